@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.25)
+project(autotour VERSION 0.1.0 LANGUAGES CXX)
+
+# One folder = one library target, in layers (see docs/architecture.md):
+#   core -> cloud -> io -> camera -> render -> features -> control -> tour -> app
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(AUTOTOUR_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(AUTOTOUR_BUILD_TESTS "Build the unit tests" ON)
+option(AUTOTOUR_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native)" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(autotour_warnings INTERFACE)
+target_compile_options(autotour_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wnon-virtual-dtor -Wno-unused-parameter)
+if(AUTOTOUR_WERROR)
+  target_compile_options(autotour_warnings INTERFACE -Werror)
+endif()
+if(AUTOTOUR_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+include(cmake/autotour_module.cmake)
+
+if(AUTOTOUR_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)  # gtest_main and shared test helpers
+endif()
+
+add_subdirectory(src/autotour/core)
+add_subdirectory(src/autotour/cloud)
+add_subdirectory(src/autotour/io)
+add_subdirectory(src/autotour/camera)
+add_subdirectory(app)
+add_subdirectory(tools)
+if(AUTOTOUR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

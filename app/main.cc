@@ -1,0 +1,66 @@
+// autotour: the command-line tool. A thin table of subcommands (COLMAP's exe/colmap.cc); each
+// one maps its flags to a library call. Errors are caught here, once, and printed as one line:
+//   autotour: error: <what> (<where>)       exit 2 (bad input or arguments)
+//   autotour: internal error: <what>        exit 3 (a bug: a broken invariant)
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <new>
+
+#include "app/commands.h"
+#include "autotour/core/error.h"
+#include "autotour/core/logging.h"
+
+namespace autotour::app {
+
+void AddScanOptions(CLI::App* cmd, ScanArgs* args) {
+  cmd->add_option("SCENE", args->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")->required();
+  cmd->add_flag("--drop-invalid", args->read.drop_invalid,
+                "Drop points with NaN/Inf coordinates instead of rejecting the file");
+  cmd->add_flag("--strict", args->read.strict,
+                "Reject files with header anomalies that are otherwise warnings");
+}
+
+}  // namespace autotour::app
+
+int main(int argc, char** argv) {
+  using namespace autotour;
+  CLI::App app{"autotour: automatic exploration of dense coloured point clouds"};
+  app.name("autotour");
+  app.require_subcommand(1);
+  bool quiet = false, verbose = false;
+  app.add_flag("-q,--quiet", quiet, "Only errors on stderr");
+  app.add_flag("-v,--verbose", verbose, "Debug messages on stderr");
+  app.set_version_flag("--version", "autotour 0.1.0");
+  app::Runner runner;
+  app::AddInfoCommand(&app, &runner);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "autotour: error: %s (run 'autotour --help')\n", e.what());
+    return 2;
+  }
+  SetLogLevel(quiet ? LogLevel::kQuiet : verbose ? LogLevel::kDebug : LogLevel::kInfo);
+  try {
+    return runner ? runner() : 2;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "autotour: error: %s\n", FormatInputError(e).c_str());
+    return 2;
+  } catch (const InternalError& e) {
+    std::fprintf(stderr, "autotour: internal error: %s\n", e.what());
+    return 3;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "autotour: error: out of memory\n");
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "autotour: error: %s\n", e.what());
+    return 1;
+  }
+}

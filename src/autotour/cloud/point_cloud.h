@@ -1,0 +1,86 @@
+#pragma once
+
+// A coloured point cloud as the rest of autotour sees it, whatever file it came from.
+//
+// Positions are float, relative to a double `origin` (DESIGN.md: georeferenced scans sit at
+// 10^5..10^6 scene units, where a float alone loses centimetres):
+//
+//   x_in_world = origin + Vector3d(p.x, p.y, p.z)
+//
+// Each point is 16 bytes (xyz float + RGB8 + one spare byte) so the renderer streams one aligned
+// 16-byte record per point.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace autotour {
+
+struct Point {
+  float x, y, z;
+  std::uint8_t r, g, b;
+  std::uint8_t flags;  // spare; 0 by default
+};
+static_assert(sizeof(Point) == 16);
+
+// std::allocator that leaves trivially constructible elements uninitialised on resize(), so the
+// readers do not pay for zero-filling memory they are about to overwrite.
+template <typename T>
+struct DefaultInitAllocator : std::allocator<T> {
+  template <typename U>
+  struct rebind {
+    using other = DefaultInitAllocator<U>;
+  };
+  using std::allocator<T>::allocator;
+  template <typename U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    std::allocator_traits<std::allocator<T>>::construct(static_cast<std::allocator<T>&>(*this), p,
+                                                        std::forward<Args>(args)...);
+  }
+};
+
+using PointVector = std::vector<Point, DefaultInitAllocator<Point>>;
+
+// Where the colours came from, so users and `info` can tell a real RGB scan from a fallback.
+enum class ColorSource {
+  kRgb8,       // 8-bit RGB in the file
+  kRgb16,      // 16-bit RGB in the file, scaled to 8 bits (value >> 8)
+  kRgbFloat,   // float RGB in [0, 1], scaled to 8 bits
+  kIntensity,  // no RGB: intensity as grey (a documented fallback)
+  kHeightRamp  // no RGB and no intensity: a colour ramp over height (a documented fallback)
+};
+
+const char* ToString(ColorSource source);
+
+struct PointCloud {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  PointVector points;
+
+  std::size_t size() const { return points.size(); }
+  bool empty() const { return points.empty(); }
+
+  Eigen::Vector3d WorldPosition(std::size_t i) const {
+    const Point& p = points[i];
+    return origin + Eigen::Vector3d(p.x, p.y, p.z);
+  }
+};
+
+// Axis-aligned box in world (file) coordinates.
+struct BoundingBox {
+  Eigen::Vector3d min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d max = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  bool IsEmpty() const { return (min.array() > max.array()).any(); }
+  Eigen::Vector3d Extent() const { return IsEmpty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min); }
+  Eigen::Vector3d Center() const { return 0.5 * (min + max); }
+};
+
+// Bounding box of the points in world coordinates (computed from the data, never from a header).
+BoundingBox ComputeBoundingBox(const PointCloud& cloud);
+
+}  // namespace autotour

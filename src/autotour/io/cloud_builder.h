@@ -1,0 +1,101 @@
+#pragma once
+
+// Shared by all readers: turns decoded double coordinates into float positions relative to the
+// cloud's origin, drops or rejects non-finite points, and collects warnings. Inline and
+// non-virtual so that readers can call it per point in their hot loop.
+//
+// Origin policy (documented in docs/formats.md): the first finite point, rounded to a multiple of
+// 1024 scene units when any coordinate of it exceeds 1024 in magnitude, else (0, 0, 0). Local
+// scans thus keep their coordinates; georeferenced ones (10^5..10^6) keep sub-millimetre floats
+// across tens of kilometres.
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include "autotour/cloud/point_cloud.h"
+#include "autotour/core/error.h"
+#include "autotour/core/logging.h"
+#include "autotour/io/read_scan.h"
+
+namespace autotour::io {
+
+inline double OriginComponentFor(double v) {
+  return std::abs(v) > 1024.0 ? std::round(v / 1024.0) * 1024.0 : 0.0;
+}
+inline Eigen::Vector3d OriginFor(double x, double y, double z) {
+  return {OriginComponentFor(x), OriginComponentFor(y), OriginComponentFor(z)};
+}
+
+class CloudBuilder {
+ public:
+  // `scan` receives points and info; `drop_nan_silently` is the PCD convention.
+  CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false)
+      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return) {}
+
+  void Reserve(std::uint64_t n) { scan_->cloud.points.reserve(n); }
+
+  // Adds one point from world (file) coordinates; returns false when it was dropped.
+  // `index` is the point's index in the file, for the error message.
+  bool Add(double x, double y, double z, std::uint8_t r, std::uint8_t g, std::uint8_t b,
+           std::uint64_t index) {
+    if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z))) {
+      HandleNonFinite(x, y, z, index);
+      return false;
+    }
+    if (!has_origin_) {
+      scan_->cloud.origin = OriginFor(x, y, z);
+      has_origin_ = true;
+    }
+    const Eigen::Vector3d& o = scan_->cloud.origin;
+    scan_->cloud.points.push_back(Point{static_cast<float>(x - o.x()), static_cast<float>(y - o.y()),
+                                        static_cast<float>(z - o.z()), r, g, b, 0});
+    return true;
+  }
+
+  // Called by readers that write points directly (fast paths) and need the same rules.
+  void HandleNonFinite(double x, double y, double z, std::uint64_t index) {
+    const bool is_nan = std::isnan(x) || std::isnan(y) || std::isnan(z);
+    if ((is_nan && nan_is_missing_return_) || options_.drop_invalid) {
+      ++scan_->info.dropped;
+      return;
+    }
+    throw InputError("point " + std::to_string(index) + " has a non-finite coordinate (" +
+                         (is_nan ? "nan" : "inf") +
+                         "); pass --drop-invalid to drop such points",
+                     scan_->info.path);
+  }
+
+  bool has_origin() const { return has_origin_; }
+  void set_origin(const Eigen::Vector3d& origin) {
+    scan_->cloud.origin = origin;
+    has_origin_ = true;
+  }
+
+  void Warn(const std::string& message) {
+    scan_->info.warnings.push_back(message);
+    spdlog::warn("{} ({})", message, scan_->info.path);
+  }
+
+  Scan& scan() { return *scan_; }
+  const ReadOptions& options() const { return options_; }
+
+ private:
+  Scan* scan_;
+  ReadOptions options_;
+  bool nan_is_missing_return_;
+  bool has_origin_ = false;
+};
+
+// Colour fallbacks for scans without RGB (entropy needs luminance). Both are documented in
+// docs/formats.md and announced by a warning.
+//  * intensity as grey: values mapped linearly from [p1, p99] percentile to [0, 255];
+//  * otherwise a height ramp: a perceptual colour map (viridis-like) over world z, min..max.
+void ColorizeFromIntensity(const std::vector<float>& intensity, PointCloud* cloud);
+void ColorizeByHeight(PointCloud* cloud);
+
+// Finishes a read: fills points count, checks that something was read, applies the colour
+// fallback when the file had none (intensity may be empty).
+void FinishScan(CloudBuilder* builder, const std::vector<float>& intensity);
+
+}  // namespace autotour::io

@@ -1,0 +1,109 @@
+#include <gtest/gtest.h>
+
+#include "autotour/io/ply_writer.h"
+#include "autotour/io/read_scan.h"
+#include "autotour/core/error.h"
+#include "tests/test_utils.h"
+
+namespace autotour::io {
+namespace {
+
+using testing::WriteTempFile;
+
+TEST(PlyReader, AsciiWithExtraPropertiesAndFaces) {
+  const std::string path = WriteTempFile("a.ply",
+                                         "ply\nformat ascii 1.0\ncomment x\nelement vertex 2\n"
+                                         "property float y\nproperty float x\nproperty double z\n"
+                                         "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+                                         "property int extra\nelement face 1\n"
+                                         "property list uchar int vertex_indices\nend_header\n"
+                                         "1 2 3 10 20 30 7\n4 5 6 40 50 60 8\n3 0 1 1\n");
+  const Scan s = ReadScan(path);
+  ASSERT_EQ(s.cloud.size(), 2u);
+  EXPECT_EQ(s.info.format, "ply ascii");
+  EXPECT_EQ(s.cloud.points[0].x, 2.f);
+  EXPECT_EQ(s.cloud.points[0].y, 1.f);
+  EXPECT_EQ(s.cloud.points[1].z, 6.f);
+  EXPECT_EQ(s.cloud.points[1].g, 50);
+  EXPECT_TRUE(s.info.has_color);
+  EXPECT_EQ(s.info.color_bits, 8);
+}
+
+std::string BinaryPly(bool big_endian, const std::string& props, const std::string& body, int n) {
+  return std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
+         " 1.0\nelement vertex " + std::to_string(n) + "\n" + props + "end_header\n" + body;
+}
+
+template <typename T>
+std::string Bytes(T v, bool big_endian = false) {
+  std::string s(sizeof(T), '\0');
+  std::memcpy(s.data(), &v, sizeof(T));
+  if (big_endian) std::reverse(s.begin(), s.end());
+  return s;
+}
+
+TEST(PlyReader, BinaryLittleEndianFastPath) {
+  std::string body;
+  for (int i = 0; i < 1000; ++i) {
+    body += Bytes<float>(i * 0.5f) + Bytes<float>(-i) + Bytes<float>(2.f) + std::string(1, char(i % 256)) +
+            std::string(1, char(7)) + std::string(1, char(9));
+  }
+  const std::string props = "property float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+                            "property uchar green\nproperty uchar blue\n";
+  const Scan s = ReadScan(WriteTempFile("b.ply", BinaryPly(false, props, body, 1000)));
+  ASSERT_EQ(s.cloud.size(), 1000u);
+  EXPECT_EQ(s.cloud.points[999].x, 499.5f);
+  EXPECT_EQ(s.cloud.points[999].y, -999.f);
+  EXPECT_EQ(s.cloud.points[300].r, 300 % 256);
+  EXPECT_EQ(s.cloud.points[300].b, 9);
+}
+
+TEST(PlyReader, BinaryBigEndianDoubleAndUshortColour) {
+  std::string body;
+  body += Bytes<double>(637012.24, true) + Bytes<double>(849028.31, true) + Bytes<double>(431.66, true) +
+          Bytes<std::uint16_t>(65535, true) + Bytes<std::uint16_t>(256, true) + Bytes<std::uint16_t>(0, true);
+  const std::string props = "property double x\nproperty double y\nproperty double z\n"
+                            "property ushort red\nproperty ushort green\nproperty ushort blue\n";
+  const Scan s = ReadScan(WriteTempFile("c.ply", BinaryPly(true, props, body, 1)));
+  ASSERT_EQ(s.cloud.size(), 1u);
+  EXPECT_NEAR(s.cloud.WorldPosition(0).x(), 637012.24, 1e-6);
+  EXPECT_NEAR(s.cloud.WorldPosition(0).y(), 849028.31, 1e-6);
+  EXPECT_EQ(s.cloud.origin.x(), 637952.0);  // rounded to a multiple of 1024
+  EXPECT_EQ(s.cloud.points[0].r, 255);
+  EXPECT_EQ(s.cloud.points[0].g, 1);
+  EXPECT_EQ(s.info.color_bits, 16);
+  EXPECT_EQ(s.info.color_source, ColorSource::kRgb16);
+}
+
+TEST(PlyReader, FloatColourInUnitRange) {
+  const Scan s = ReadScan(WriteTempFile("f.ply",
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float r\nproperty float g\nproperty float b\nend_header\n0 0 0 1 0.5 0\n1 1 1 0 0 0.25\n"));
+  EXPECT_EQ(s.cloud.points[0].r, 255);
+  EXPECT_EQ(s.cloud.points[0].g, 128);
+  EXPECT_EQ(s.cloud.points[1].b, 64);
+  EXPECT_EQ(s.info.color_source, ColorSource::kRgbFloat);
+}
+
+TEST(PlyReader, RejectsLyingHeaderBeforeAllocating) {
+  const std::string props = "property float x\nproperty float y\nproperty float z\n";
+  const std::string path = WriteTempFile("l.ply", BinaryPly(false, props, std::string(24, '\0'), 1000000000));
+  EXPECT_THROW(ReadScan(path), InputError);
+}
+
+TEST(PlyReader, WriterRoundTrip) {
+  PointCloud c;
+  c.origin = {1e5, 2e5, 0};
+  c.points.push_back(Point{1.5f, -2.f, 3.f, 1, 2, 3, 0});
+  c.points.push_back(Point{0.f, 0.f, 0.f, 255, 0, 128, 0});
+  const std::string path = testing::MakeTempDir() + "/w.ply";
+  WritePly(c, path);
+  const Scan s = ReadScan(path);
+  ASSERT_EQ(s.cloud.size(), 2u);
+  EXPECT_NEAR(s.cloud.WorldPosition(0).x(), 100001.5, 1e-9);
+  EXPECT_NEAR(s.cloud.WorldPosition(1).y(), 2e5, 1e-9);
+  EXPECT_EQ(s.cloud.points[1].b, 128);
+}
+
+}  // namespace
+}  // namespace autotour::io

@@ -1,0 +1,84 @@
+#include "autotour/io/read_scan.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+
+#include "autotour/core/mapped_file.h"
+#include "autotour/io/readers.h"
+
+namespace autotour::io {
+namespace {
+
+enum class Format { kPly, kPcd, kLas, kText, kUnknown };
+
+std::string LowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+bool StartsWith(const MappedFile& f, const char* magic) {
+  const std::size_t n = std::strlen(magic);
+  return f.size() >= n && std::memcmp(f.chars(), magic, n) == 0;
+}
+
+Format Detect(const MappedFile& f) {
+  const std::string ext = LowerExtension(f.path());
+  if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply ")) return Format::kPly;
+  if (StartsWith(f, "LASF")) return Format::kLas;
+  if (ext == ".laz") {
+    throw InputError(
+        "LAZ (compressed LAS) is not supported: decompress it first, e.g. "
+        "`laszip -i scan.laz -o scan.las` or `pdal translate scan.laz scan.las`",
+        f.path());
+  }
+  if (ext == ".pcd") return Format::kPcd;
+  // PCD files without the .pcd extension: a header of '#' comments and VERSION/FIELDS lines.
+  if (StartsWith(f, "# .PCD") || StartsWith(f, "VERSION") || StartsWith(f, "FIELDS")) {
+    return Format::kPcd;
+  }
+  if (ext == ".ply") return Format::kPly;  // lets the PLY reader say what is wrong
+  if (ext == ".las") return Format::kLas;
+  if (ext == ".xyz" || ext == ".txt" || ext == ".pts" || ext == ".csv" || ext == ".asc" ||
+      ext == ".xyzrgb" || ext == ".xyzn") {
+    return Format::kText;
+  }
+  return Format::kUnknown;
+}
+
+}  // namespace
+
+Scan ReadScan(const std::string& path, const ReadOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  Scan scan;
+  scan.info.path = path;
+  MappedFile file(path);
+  if (file.size() == 0) throw InputError("empty file", path);
+
+  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/false);
+  std::vector<float> intensity;
+  switch (Detect(file)) {
+    case Format::kPly: ReadPly(file, &builder, &intensity); break;
+    case Format::kLas: ReadLas(file, &builder, &intensity); break;
+    case Format::kText: ReadText(file, &builder, &intensity); break;
+    case Format::kPcd: {
+      CloudBuilder pcd_builder(&scan, options, /*nan_is_missing_return=*/true);
+      ReadPcd(file, &pcd_builder, &intensity);
+      FinishScan(&pcd_builder, intensity);
+      scan.info.load_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return scan;
+    }
+    case Format::kUnknown:
+      throw InputError(
+          "unknown point-cloud format (expected PLY, PCD, LAS, or text .xyz/.txt/.pts/.csv)", path);
+  }
+  FinishScan(&builder, intensity);
+  scan.info.load_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return scan;
+}
+
+}  // namespace autotour::io

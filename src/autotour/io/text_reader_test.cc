@@ -1,0 +1,4 @@
+#include <gtest/gtest.h>
+
+#include "autotour/io/read_scan.h"
+#include "tests/test_utils.h"

@@ -1,0 +1,77 @@
+#pragma once
+
+// Shared test helpers: the seeded generator, paths to the shared data, numeric tolerances, the
+// finite-difference helper and Eigen matchers (STYLE.md, items 3 and 4).
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <string>
+
+namespace autotour::testing {
+
+inline constexpr unsigned kTestSeed = 20261213u;
+std::mt19937_64& TestRng();
+
+// Root of ../shared/data (env AUTOTOUR_SHARED_DATA overrides), or nullopt when it is absent.
+std::optional<std::string> SharedDataDir();
+// Absolute path of a file under the shared data; the test is skipped (loudly) when it is absent.
+#define AT_SHARED_DATA_OR_SKIP(var, relative)                                          \
+  std::string var;                                                                     \
+  do {                                                                                 \
+    auto dir__ = ::autotour::testing::SharedDataDir();                                 \
+    if (!dir__) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";            \
+    var = *dir__ + "/" + (relative);                                                   \
+  } while (0)
+
+// Path of a file in the project's source tree (e.g. "data/sample/room.ply").
+std::string SourcePath(const std::string& relative);
+// A fresh empty directory under the system temp dir, unique per test.
+std::string MakeTempDir();
+// Writes bytes to a file, returning its path in a fresh temp dir.
+std::string WriteTempFile(const std::string& name, const std::string& bytes);
+
+template <typename T>
+inline constexpr T kTolerance = T(10) * std::numeric_limits<T>::epsilon();
+// Step for central differences in scalar type T (cube root of eps balances truncation/rounding).
+template <typename T>
+inline const T kFiniteDiffStep = std::cbrt(std::numeric_limits<T>::epsilon());
+
+// Central-difference Jacobian of f: R^n -> R^m at x, with step h.
+Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
+                                const Eigen::VectorXd& x, double h = kFiniteDiffStep<double>);
+
+// Relative error, falling back to absolute below a scale of 1.
+inline double RelativeError(double actual, double expected) {
+  return std::abs(actual - expected) / std::max(1.0, std::abs(expected));
+}
+
+// EigenNear(expected, tol): every coefficient within tol, relative (absolute near zero). The
+// failure message prints expected, actual and difference.
+MATCHER_P2(EigenNear, expected, tol, "") {
+  const Eigen::MatrixXd a = arg.template cast<double>();
+  const Eigen::MatrixXd e = expected.template cast<double>();
+  if (a.rows() != e.rows() || a.cols() != e.cols()) {
+    *result_listener << "size " << a.rows() << "x" << a.cols() << " vs " << e.rows() << "x"
+                     << e.cols();
+    return false;
+  }
+  const double scale = std::max(1.0, e.cwiseAbs().maxCoeff());
+  const double diff = (a - e).cwiseAbs().maxCoeff();
+  if (diff <= tol * scale) return true;
+  Eigen::IOFormat fmt(8, 0, ", ", "\n", "[", "]");
+  *result_listener << "\nexpected:\n"
+                   << e.format(fmt) << "\nactual:\n"
+                   << a.format(fmt) << "\ndifference:\n"
+                   << (a - e).format(fmt) << "\nmax |diff| " << diff << " > " << tol * scale;
+  return false;
+}
+
+}  // namespace autotour::testing

@@ -1,0 +1,1 @@
+# tools: the sample-scene generator
