@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Installs the Debian packages autotour needs (idempotent; silent when everything is there).
+# Usage: scripts/install_deps.sh [--bench]   (--bench adds what the benchmarks compare against)
+set -euo pipefail
+packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libcli11-dev
+          nlohmann-json3-dev libspdlog-dev libfmt-dev libpng-dev googletest libgtest-dev
+          libgmock-dev ffmpeg)
+if [[ "${1:-}" == "--bench" ]]; then
+  packages+=(libopen3d-dev libbenchmark-dev)
+fi
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if [[ ${#missing[@]} -eq 0 ]]; then exit 0; fi
+echo "autotour: installing Debian packages: ${missing[*]}" >&2
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
