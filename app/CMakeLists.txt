@@ -3,3 +3,12 @@ target_include_directories(autotour PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(autotour PRIVATE autotour_io CLI11::CLI11 nlohmann_json::nlohmann_json
                       autotour_warnings)
 set_target_properties(autotour PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+if(AUTOTOUR_BUILD_TESTS)
+  add_executable(cli_tests cli_test.cc)
+  target_link_libraries(cli_tests PRIVATE autotour_test_main nlohmann_json::nlohmann_json autotour_warnings)
+  target_compile_definitions(cli_tests PRIVATE AUTOTOUR_BINARY="$<TARGET_FILE:autotour>")
+  add_dependencies(cli_tests autotour)
+  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}")
+endif()

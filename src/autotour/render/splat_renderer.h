@@ -1,0 +1,86 @@
+#pragma once
+
+// CPU point splatting into a z-buffer, then hole filling (pull-push), the renderer of every view
+// the explorer sees.
+//
+// Each point is projected with the pinhole model (or equirectangular, 360 degrees around the
+// camera) and drawn as a screen-aligned square whose side follows the point spacing and the depth,
+//     side_px = clamp(round(splat_scale * spacing * fx / z), 1, max_splat_px),
+// so that near surfaces stay closed. The z-buffer holds one 64-bit key per pixel,
+//     key = (float bits of depth) << 32 | point index,
+// and the smallest key wins: nearest point, ties broken by index. Positive float bit patterns sort
+// like the floats, so one integer min does the depth test, and the result does not depend on the
+// order in which points arrive: each thread splats its share of the points into its own buffer
+// and the buffers are merged by min, so the bytes of a frame are the same for any thread count.
+//
+// Remaining sampling gaps (up to about 2^fill_levels pixels wide) are closed by a depth-aware
+// pull-push: the coarser levels average only the front-most samples of each 2x2 block, so a
+// foreground surface is not filled with the background behind it; larger empty regions (unscanned
+// holes, sky) stay white as in the paper.
+
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "autotour/camera/intrinsics.h"
+#include "autotour/camera/se3.h"
+#include "autotour/cloud/point_cloud.h"
+#include "autotour/render/frame.h"
+
+namespace autotour::render {
+
+enum class Projection { kPinhole, kEquirectangular };
+
+struct RenderOptions {
+  Projection projection = Projection::kPinhole;
+  // Multiplier of the spacing-based splat side; 1.0 draws squares as wide as the spacing. Jittered
+  // or scanner sampling leaves gaps of up to ~1.5x the median spacing, hence the default.
+  double splat_scale = 1.5;
+  int max_splat_px = 24;          // cap on the splat side, pixels
+  int fill_levels = 3;            // pull-push levels: closes gaps up to ~2^levels pixels
+  double near = 1e-3;             // points closer than this (scene units) are not drawn
+  double far = std::numeric_limits<double>::infinity();  // nor farther than this (range)
+  int threads = 0;                // 0 = all hardware threads
+  bool Check(std::string* why) const;
+};
+
+// A run of points drawn with one spacing: the whole cloud, or one LOD node. Indexes into the
+// point array given to Render; a pixel's point_id is that array index.
+struct PointSpan {
+  std::size_t begin = 0;
+  std::size_t count = 0;
+  float spacing = 0.0f;  // point spacing in scene units (0: one-pixel points)
+};
+
+class SplatRenderer {
+ public:
+  explicit SplatRenderer(RenderOptions options = {});
+
+  // Renders the spans (point coordinates relative to `origin`) seen from cam_from_world.
+  // For the equirectangular projection only width/height of `intrinsics` are used.
+  void Render(std::span<const Point> points, std::span<const PointSpan> spans,
+              const Eigen::Vector3d& origin,
+              const Rigid3& cam_from_world, const Intrinsics& intrinsics, Frame* frame);
+
+  // Convenience: the whole cloud with one spacing.
+  void Render(const PointCloud& cloud, float spacing, const Rigid3& cam_from_world,
+              const Intrinsics& intrinsics, Frame* frame);
+
+  const RenderOptions& options() const { return options_; }
+
+ private:
+  void Resolve(std::span<const Point> points, Frame* frame);
+  RenderOptions options_;
+  std::vector<std::vector<std::uint64_t>> keys_;  // one z-buffer per thread, reused
+};
+
+// Fills the sampling gaps of a frame in place (depth-aware pull-push over `levels` levels);
+// pixels reached only above that level stay background. Exposed for tests.
+void FillHoles(int levels, Frame* frame);
+
+// Recomputes luminance from rgb (Y = 0.299 R + 0.587 G + 0.114 B).
+void ComputeLuminance(Frame* frame);
+
+}  // namespace autotour::render
