@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "autotour/core/memory.h"
 #include "autotour/core/parallel.h"
 #include "autotour/io/binary.h"
 #include "autotour/io/readers.h"
@@ -317,6 +318,7 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
 
   PointVector& out = builder->scan().cloud.points;
   out.resize(n);
+  AdviseHugePages(out.data(), n * sizeof(Point));
   std::array<std::uint64_t, 64> non_finite{};
   const int threads = std::min(DefaultThreadCount(), 64);
   ParallelChunks(n, threads, [&](std::size_t begin, std::size_t end, int chunk) {
@@ -342,7 +344,7 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
       } else {
         q.r = q.g = q.b = 0;
       }
-      q.flags = 0;
+      q.spacing_code = 0;
       dst[i] = q;
     }
     non_finite[chunk] = bad;

@@ -66,9 +66,10 @@ TEST(PlyReader, BinaryBigEndianDoubleAndUshortColour) {
                             "property ushort red\nproperty ushort green\nproperty ushort blue\n";
   const Scan s = ReadScan(WriteTempFile("c.ply", BinaryPly(true, props, body, 1)));
   ASSERT_EQ(s.cloud.size(), 1u);
-  EXPECT_NEAR(s.cloud.WorldPosition(0).x(), 637012.24, 1e-6);
-  EXPECT_NEAR(s.cloud.WorldPosition(0).y(), 849028.31, 1e-6);
-  EXPECT_EQ(s.cloud.origin.x(), 637952.0);  // rounded to a multiple of 1024
+  // Stored as float relative to the origin: |x - origin| < 1024 gives a float step below 1.2e-4.
+  EXPECT_NEAR(s.cloud.WorldPosition(0).x(), 637012.24, 1.2e-4);
+  EXPECT_NEAR(s.cloud.WorldPosition(0).y(), 849028.31, 1.2e-4);
+  EXPECT_EQ(s.cloud.origin.x(), 622.0 * 1024);  // 637012.24 rounded to a multiple of 1024
   EXPECT_EQ(s.cloud.points[0].r, 255);
   EXPECT_EQ(s.cloud.points[0].g, 1);
   EXPECT_EQ(s.info.color_bits, 16);
