@@ -6,6 +6,8 @@
 #include <functional>
 #include <string>
 
+#include "autotour/camera/intrinsics.h"
+#include "autotour/camera/pose5.h"
 #include "autotour/io/read_scan.h"
 
 namespace CLI {
@@ -30,6 +32,25 @@ struct InfoArgs {
 // Adds the positional SCENE and the read options (--drop-invalid, --strict) to a subcommand.
 void AddScanOptions(CLI::App* cmd, ScanArgs* args);
 
+// The camera flags (DESIGN.md): eye pose, up, image size, field of view or intrinsics.
+struct CameraArgs {
+  std::string pose;
+  std::string pose_flag = "--pose";
+  std::string up = "0,0,1";
+  std::string size = "320x240";
+  double fov_deg = 60.0;
+  std::string intrinsics;
+};
+struct CameraSetup {
+  Pose5 pose;
+  CameraFrame frame;
+  Intrinsics intrinsics;
+};
+void AddCameraOptions(CLI::App* cmd, CameraArgs* args, const std::string& pose_flag);
+// Parses and validates the camera flags; InputError names the flag.
+CameraSetup ResolveCamera(const CameraArgs& args);
+
 void AddInfoCommand(CLI::App* app, Runner* runner);
+void AddRenderCommand(CLI::App* app, Runner* runner);
 
 }  // namespace autotour::app

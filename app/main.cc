@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "autotour 0.1.0");
   app::Runner runner;
   app::AddInfoCommand(&app, &runner);
+  app::AddRenderCommand(&app, &runner);
 
   try {
     app.parse(argc, argv);

@@ -21,7 +21,7 @@ namespace autotour {
 struct Point {
   float x, y, z;
   std::uint8_t r, g, b;
-  std::uint8_t flags;  // spare; 0 by default
+  std::uint8_t spacing_code;  // local spacing (cloud/local_spacing.h); 0 = unknown
 };
 static_assert(sizeof(Point) == 16);
 

@@ -43,7 +43,7 @@ void WritePng(const std::string& path, int width, int height, int channels,
   File f = OpenForWrite(tmp, path);
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png_create_info_struct(png);
-  bool ok = png != nullptr && info != nullptr;
+  volatile bool ok = png != nullptr && info != nullptr;  // volatile: survives libpng's longjmp
   if (ok && setjmp(png_jmpbuf(png)) == 0) {
     png_init_io(png, f.get());
     png_set_compression_level(png, 3);  // fast; frames are written every step

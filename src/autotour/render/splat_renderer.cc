@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "autotour/cloud/local_spacing.h"
 #include "autotour/core/error.h"
 #include "autotour/core/parallel.h"
 
@@ -66,23 +67,35 @@ inline void DepthTest(std::uint64_t* keys, std::size_t pixel, std::uint64_t key)
   if (key < keys[pixel]) keys[pixel] = key;
 }
 
-// Draws a side x side square centred on (ui, vi), clipped to the image.
-inline void DrawSquare(std::uint64_t* keys, int width, int height, int ui, int vi, int side,
-                       std::uint64_t key) {
+// Draws a side x side square around pixel (ui, vi), clipped to the image, as a paraboloid splat:
+// the depth tested at a pixel grows with its squared distance d^2 (pixels) from the projected
+// centre (u, v), key depth = z + z_per_px2 * d^2. On a surface, each pixel is thus won by the
+// point whose centre is nearest (splats of neighbours do not overwrite it), while a surface more
+// than a splat radius in front still occludes what is behind it (Botsch et al. 2005, "High-quality
+// surface splatting"). The key's low half is the point index; the true depth is recomputed from it.
+inline void DrawSplat(std::uint64_t* keys, int width, int height, float u, float v, int ui, int vi,
+                      int side, float z, float z_per_px2, std::uint32_t id) {
   const int half = side / 2;
   const int x0 = std::max(0, ui - half), x1 = std::min(width - 1, ui - half + side - 1);
   const int y0 = std::max(0, vi - half), y1 = std::min(height - 1, vi - half + side - 1);
   for (int y = y0; y <= y1; ++y) {
     std::uint64_t* row = keys + static_cast<std::size_t>(y) * width;
+    const float dy = static_cast<float>(y) - v;
     for (int x = x0; x <= x1; ++x) {
+      const float dx = static_cast<float>(x) - u;
+      const float depth = z + z_per_px2 * (dx * dx + dy * dy);
+      const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
       if (key < row[x]) row[x] = key;
     }
   }
 }
 
 struct PinholeParams {
-  float fx, fy, cx, cy;
-  float size_k;   // splat_scale * spacing * fx: side_px = size_k / z
+  float fx, fy, cx, cy, inv_fx;
+  float depth_band;  // relative depth offset at the splat's rim (RenderOptions::depth_band)
+  // side_px = size_k / z with size_k = splat_scale * spacing * fx; per point from its spacing
+  // code (size_k_of_code[code]), or the span's spacing for code 0.
+  const float* size_k_of_code;
   float near, far;
   int width, height, max_side;
 };
@@ -93,7 +106,7 @@ void SplatPinhole(const Point* pts, std::size_t count, std::uint32_t first_id, c
                   const PinholeParams& p, std::uint64_t* keys) {
   constexpr std::size_t kBlock = 256;
   alignas(64) std::int32_t ui[kBlock], vi[kBlock], side[kBlock];
-  alignas(64) std::uint32_t zbits[kBlock];
+  alignas(64) float uf[kBlock], vf[kBlock], zf[kBlock];
   alignas(64) std::uint8_t ok[kBlock];
   const float margin = 0.5f * static_cast<float>(p.max_side);
   const float umin = -0.5f - margin, umax = static_cast<float>(p.width) - 0.5f + margin;
@@ -111,22 +124,30 @@ void SplatPinhole(const Point* pts, std::size_t count, std::uint32_t first_id, c
       const float u = p.fx * xc * inv + p.cx, v = p.fy * yc * inv + p.cy;
       const bool valid = zc > p.near && zc < p.far && u >= umin && u < umax && v >= vmin && v < vmax;
       ok[i] = valid;
+      uf[i] = u;
+      vf[i] = v;
+      zf[i] = zc;
       ui[i] = valid ? static_cast<std::int32_t>(std::floor(u + 0.5f)) : 0;
       vi[i] = valid ? static_cast<std::int32_t>(std::floor(v + 0.5f)) : 0;
-      zbits[i] = std::bit_cast<std::uint32_t>(zc);
-      const float s = valid ? std::min(p.size_k * inv + 0.5f, static_cast<float>(p.max_side)) : 1.0f;
+      const float size_k = p.size_k_of_code[q[i].spacing_code];
+      const float s = valid ? std::min(size_k * inv + 0.5f, static_cast<float>(p.max_side)) : 1.0f;
       side[i] = std::max(1, static_cast<std::int32_t>(s));
     }
     for (std::size_t i = 0; i < n; ++i) {
       if (!ok[i]) continue;
-      const std::uint64_t key = (static_cast<std::uint64_t>(zbits[i]) << 32) | (first_id + b + i);
+      const auto id = static_cast<std::uint32_t>(first_id + b + i);
       if (side[i] == 1) {
         if (static_cast<unsigned>(ui[i]) < static_cast<unsigned>(p.width) &&
             static_cast<unsigned>(vi[i]) < static_cast<unsigned>(p.height)) {
+          const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(zf[i])) << 32) | id;
           DepthTest(keys, static_cast<std::size_t>(vi[i]) * p.width + ui[i], key);
         }
       } else {
-        DrawSquare(keys, p.width, p.height, ui[i], vi[i], side[i], key);
+        // Paraboloid of the splat's sphere: radius rho = (side/2) z/fx in scene units, depth
+        // offset rho (d/R)^2 at d pixels from the centre, R = side/2 pixels.
+        const float radius_px = 0.5f * static_cast<float>(side[i]);
+        const float z_per_px2 = zf[i] * std::max(p.inv_fx * radius_px, p.depth_band) / (radius_px * radius_px);
+        DrawSplat(keys, p.width, p.height, uf[i], vf[i], ui[i], vi[i], side[i], zf[i], z_per_px2, id);
       }
     }
   }
@@ -153,9 +174,12 @@ void SplatEquirect(const Point* pts, std::size_t count, std::uint32_t first_id, 
     const float v = (std::asin(std::clamp(yc / range, -1.0f, 1.0f)) + 0.5f * static_cast<float>(M_PI)) * sv - 0.5f;
     const int ui = std::clamp(static_cast<int>(std::floor(u + 0.5f)), 0, width - 1);
     const int vi = std::clamp(static_cast<int>(std::floor(v + 0.5f)), 0, height - 1);
-    const int side = std::clamp(static_cast<int>(size_k / range + 0.5f), 1, max_side);
-    const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(range)) << 32) | (first_id + i);
-    DrawSquare(keys, width, height, ui, vi, side, key);
+    const float point_k = pts[i].spacing_code != 0
+                              ? splat_scale * static_cast<float>(DecodeSpacing(pts[i].spacing_code)) * su
+                              : size_k;
+    const int side = std::clamp(static_cast<int>(point_k / range + 0.5f), 1, max_side);
+    const float z_per_px2 = side > 1 ? range / (su * 0.5f * static_cast<float>(side)) : 0.0f;
+    DrawSplat(keys, width, height, u, v, ui, vi, side, range, z_per_px2, static_cast<std::uint32_t>(first_id + i));
   }
 }
 
@@ -188,7 +212,10 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
   }
   // Small views are not worth a second thread.
   const int threads = total < 20000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
-  if (static_cast<int>(keys_.size()) < threads) keys_.resize(threads);
+  if (static_cast<int>(keys_.size()) < threads) {
+    keys_.resize(threads);
+    size_lut_.resize(threads);
+  }
   const Transform tf = CamFromCloud(cam_from_world, origin);
 
   ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t t0, std::size_t t1, int) {
@@ -205,7 +232,14 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
           p.fy = static_cast<float>(intrinsics.fy);
           p.cx = static_cast<float>(intrinsics.cx);
           p.cy = static_cast<float>(intrinsics.cy);
-          p.size_k = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
+          p.inv_fx = static_cast<float>(1.0 / intrinsics.fx);
+          p.depth_band = static_cast<float>(options_.depth_band);
+          std::array<float, 256>& lut = size_lut_[t];
+          lut[0] = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
+          for (int c = 1; c < 256; ++c) {
+            lut[c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
+          }
+          p.size_k_of_code = lut.data();
           p.near = static_cast<float>(std::max(options_.near, 1e-9));
           p.far = static_cast<float>(options_.far);
           p.width = width;
@@ -226,13 +260,16 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     const std::uint64_t* kt = keys_[t].data();
     for (std::size_t i = 0; i < npix; ++i) k0[i] = std::min(k0[i], kt[i]);
   }
-  Resolve(points, frame);
+  Resolve(points, cam_from_world, origin, frame);
   FillHoles(options_.fill_levels, frame);
   ComputeLuminance(frame);
 }
 
-void SplatRenderer::Resolve(std::span<const Point> points, Frame* frame) {
+void SplatRenderer::Resolve(std::span<const Point> points, const Rigid3& cam_from_world,
+                            const Eigen::Vector3d& origin, Frame* frame) {
   const std::uint64_t* keys = keys_[0].data();
+  const Transform tf = CamFromCloud(cam_from_world, origin);
+  const bool range = options_.projection == Projection::kEquirectangular;
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     const std::uint64_t key = keys[i];
     if (key == kEmptyKey) {
@@ -247,7 +284,13 @@ void SplatRenderer::Resolve(std::span<const Point> points, Frame* frame) {
     frame->rgb[3 * i] = p.r;
     frame->rgb[3 * i + 1] = p.g;
     frame->rgb[3 * i + 2] = p.b;
-    frame->depth[i] = std::bit_cast<float>(static_cast<std::uint32_t>(key >> 32));
+    // The key's depth includes the splat's paraboloid offset: recompute the point's own depth,
+    // with the same float arithmetic as the splatting pass.
+    const float* r = tf.r;
+    const float xc = r[0] * p.x + r[1] * p.y + r[2] * p.z + tf.t[0];
+    const float yc = r[3] * p.x + r[4] * p.y + r[5] * p.z + tf.t[1];
+    const float zc = r[6] * p.x + r[7] * p.y + r[8] * p.z + tf.t[2];
+    frame->depth[i] = range ? std::sqrt(xc * xc + yc * yc + zc * zc) : zc;
     frame->point_id[i] = id;
     frame->source[i] = PixelSource::kPoint;
   }
@@ -343,29 +386,38 @@ void FillHoles(int levels, Frame* frame) {
     }
   }
   // Accept a filled pixel only inside a surface: scene pixels on both sides of it, left and right
-  // or above and below, within the fill radius. Edges of unscanned regions thus stay where they are.
-  const int radius = 1 << levels;
+  // or above and below, within the fill radius R (in bands R/2 wide). Edges of unscanned regions
+  // thus stay where they are. Counts come from a summed-area table of the scene mask.
+  const int radius = 1 << levels, band = std::max(1, radius / 2);
   const Level& base = pyr[0];
-  auto scene = [&](int x, int y) {
-    return frame->source[static_cast<std::size_t>(y) * W + x] != PixelSource::kBackground;
+  std::vector<std::uint32_t> sat(static_cast<std::size_t>(W + 1) * (H + 1), 0);
+  for (int y = 0; y < H; ++y) {
+    std::uint32_t row = 0;
+    for (int x = 0; x < W; ++x) {
+      row += frame->source[static_cast<std::size_t>(y) * W + x] != PixelSource::kBackground;
+      sat[static_cast<std::size_t>(y + 1) * (W + 1) + x + 1] = sat[static_cast<std::size_t>(y) * (W + 1) + x + 1] + row;
+    }
+  }
+  // Scene pixels in [x0, x1] x [y0, y1], clipped to the image.
+  auto count = [&](int x0, int y0, int x1, int y1) -> std::uint32_t {
+    x0 = std::max(x0, 0);
+    y0 = std::max(y0, 0);
+    x1 = std::min(x1, W - 1);
+    y1 = std::min(y1, H - 1);
+    if (x0 > x1 || y0 > y1) return 0;
+    auto at = [&](int x, int y) { return sat[static_cast<std::size_t>(y) * (W + 1) + x]; };
+    return at(x1 + 1, y1 + 1) - at(x0, y1 + 1) - at(x1 + 1, y0) + at(x0, y0);
   };
   std::vector<std::uint8_t> accept(frame->pixels(), 0);
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * W + x;
       if (base.valid[i] != 2) continue;
-      bool left = false, right = false, up = false, down = false;
-      for (int d = 1; d <= radius && !(left && right); ++d) {
-        left = left || (x - d >= 0 && scene(x - d, y));
-        right = right || (x + d < W && scene(x + d, y));
-      }
-      if (!(left && right)) {
-        for (int d = 1; d <= radius && !(up && down); ++d) {
-          up = up || (y - d >= 0 && scene(x, y - d));
-          down = down || (y + d < H && scene(x, y + d));
-        }
-      }
-      accept[i] = (left && right) || (up && down);
+      const bool horizontal = count(x - radius, y - band, x - 1, y + band) > 0 &&
+                              count(x + 1, y - band, x + radius, y + band) > 0;
+      const bool vertical = count(x - band, y - radius, x + band, y - 1) > 0 &&
+                            count(x - band, y + 1, x + band, y + radius) > 0;
+      accept[i] = horizontal || vertical;
     }
   }
   for (std::size_t i = 0; i < frame->pixels(); ++i) {

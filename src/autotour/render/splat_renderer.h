@@ -6,9 +6,12 @@
 // Each point is projected with the pinhole model (or equirectangular, 360 degrees around the
 // camera) and drawn as a screen-aligned square whose side follows the point spacing and the depth,
 //     side_px = clamp(round(splat_scale * spacing * fx / z), 1, max_splat_px),
-// so that near surfaces stay closed. The z-buffer holds one 64-bit key per pixel,
+// so that near surfaces stay closed. The spacing is the point's own (Point::spacing_code, set by
+// AssignLocalSpacing or the LOD), or the span's where the code is 0. The z-buffer holds one 64-bit key per pixel,
 //     key = (float bits of depth) << 32 | point index,
-// and the smallest key wins: nearest point, ties broken by index. Positive float bit patterns sort
+// and the smallest key wins: nearest point, ties broken by index. Splats are paraboloids (the
+// depth tested grows with the squared distance from the projected centre), so within a surface
+// each pixel shows the point whose centre is nearest. Positive float bit patterns sort
 // like the floats, so one integer min does the depth test, and the result does not depend on the
 // order in which points arrive: each thread splats its share of the points into its own buffer
 // and the buffers are merged by min, so the bytes of a frame are the same for any thread count.
@@ -18,6 +21,7 @@
 // foreground surface is not filled with the background behind it; larger empty regions (unscanned
 // holes, sky) stay white as in the paper.
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -39,6 +43,11 @@ struct RenderOptions {
   // or scanner sampling leaves gaps of up to ~1.5x the median spacing, hence the default.
   double splat_scale = 1.5;
   int max_splat_px = 24;          // cap on the splat side, pixels
+  // Depth offset at the splat's rim, relative to its depth: pixels of a splat farther from its
+  // centre test deeper, by max(sphere, depth_band * z) * (d / R)^2. Points of one surface whose
+  // depths differ by less than the band (sensor noise, slanted surfaces) thus share the pixels by
+  // screen distance instead of the nearest one covering its neighbours.
+  double depth_band = 0.05;
   int fill_levels = 3;            // pull-push levels: closes gaps up to ~2^levels pixels
   double near = 1e-3;             // points closer than this (scene units) are not drawn
   double far = std::numeric_limits<double>::infinity();  // nor farther than this (range)
@@ -71,9 +80,11 @@ class SplatRenderer {
   const RenderOptions& options() const { return options_; }
 
  private:
-  void Resolve(std::span<const Point> points, Frame* frame);
+  void Resolve(std::span<const Point> points, const Rigid3& cam_from_world,
+               const Eigen::Vector3d& origin, Frame* frame);
   RenderOptions options_;
   std::vector<std::vector<std::uint64_t>> keys_;  // one z-buffer per thread, reused
+  std::vector<std::array<float, 256>> size_lut_;  // per thread: splat size factor per spacing code
 };
 
 // Fills the sampling gaps of a frame in place (depth-aware pull-push over `levels` levels);

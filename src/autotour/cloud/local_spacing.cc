@@ -1,0 +1,106 @@
+#include "autotour/cloud/local_spacing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace autotour {
+
+std::uint8_t EncodeSpacing(double spacing) {
+  if (!(spacing > 0)) return 0;
+  const double code = std::round(8.0 * std::log2(spacing / kSpacingCodeBase));
+  return static_cast<std::uint8_t>(std::clamp(code, 1.0, 255.0));
+}
+
+double DecodeSpacing(std::uint8_t code) {
+  return code == 0 ? 0.0 : kSpacingCodeBase * std::exp2(code / 8.0);
+}
+
+namespace {
+
+// Growable open-addressing map from a 63-bit cell key to a count.
+class CellCounts {
+ public:
+  explicit CellCounts(std::size_t expected) { Rehash(std::max<std::size_t>(1024, 2 * expected)); }
+  std::uint32_t& operator[](std::uint64_t key) {
+    if (4 * (size_ + 1) > 3 * keys_.size()) Rehash(2 * keys_.size());
+    std::size_t slot = Slot(key);
+    while (keys_[slot] != kEmpty && keys_[slot] != key) slot = (slot + 1) & mask_;
+    if (keys_[slot] == kEmpty) {
+      keys_[slot] = key;
+      ++size_;
+    }
+    return counts_[slot];
+  }
+  std::uint32_t Find(std::uint64_t key) const {
+    std::size_t slot = Slot(key);
+    while (keys_[slot] != kEmpty) {
+      if (keys_[slot] == key) return counts_[slot];
+      slot = (slot + 1) & mask_;
+    }
+    return 0;
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  std::size_t Slot(std::uint64_t k) const {
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    return static_cast<std::size_t>(k) & mask_;
+  }
+  void Rehash(std::size_t capacity) {
+    std::size_t cap = 1;
+    while (cap < capacity) cap *= 2;
+    std::vector<std::uint64_t> old_keys = std::move(keys_);
+    std::vector<std::uint32_t> old_counts = std::move(counts_);
+    keys_.assign(cap, kEmpty);
+    counts_.assign(cap, 0);
+    mask_ = cap - 1;
+    size_ = 0;
+    for (std::size_t i = 0; i < old_keys.size(); ++i) {
+      if (old_keys[i] != kEmpty) (*this)[old_keys[i]] = old_counts[i];
+    }
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> counts_;
+  std::size_t mask_ = 0, size_ = 0;
+};
+
+}  // namespace
+
+void AssignLocalSpacing(double global_spacing, PointCloud* cloud, const LocalSpacingOptions& options) {
+  if (cloud->empty()) return;
+  if (!(global_spacing > 0)) {
+    for (Point& p : cloud->points) p.spacing_code = 0;
+    return;
+  }
+  const float h = static_cast<float>(options.cells_per_spacing * global_spacing);
+  const float inv_h = 1.0f / h;
+  Eigen::Array3f lo = Eigen::Array3f::Constant(std::numeric_limits<float>::infinity());
+  for (const Point& p : cloud->points) lo = lo.min(Eigen::Array3f(p.x, p.y, p.z));
+  auto key_of = [&](const Point& p) {
+    const auto i = static_cast<std::uint64_t>((p.x - lo.x()) * inv_h) & 0x1fffff;
+    const auto j = static_cast<std::uint64_t>((p.y - lo.y()) * inv_h) & 0x1fffff;
+    const auto k = static_cast<std::uint64_t>((p.z - lo.z()) * inv_h) & 0x1fffff;
+    return i | (j << 21) | (k << 42);
+  };
+  CellCounts counts(cloud->size() / 32);
+  for (const Point& p : cloud->points) ++counts[key_of(p)];
+  // Raw spacing per point h / sqrt(n); the median over points calibrates the scale.
+  std::vector<float> raw(cloud->size());
+  for (std::size_t i = 0; i < cloud->size(); ++i) {
+    raw[i] = h / std::sqrt(static_cast<float>(counts.Find(key_of(cloud->points[i]))));
+  }
+  std::vector<float> sample;
+  const std::size_t stride = std::max<std::size_t>(1, raw.size() / 100000);
+  for (std::size_t i = 0; i < raw.size(); i += stride) sample.push_back(raw[i]);
+  std::nth_element(sample.begin(), sample.begin() + sample.size() / 2, sample.end());
+  const double scale = global_spacing / sample[sample.size() / 2];
+  const double lo_s = global_spacing / options.max_ratio, hi_s = global_spacing * options.max_ratio;
+  for (std::size_t i = 0; i < cloud->size(); ++i) {
+    cloud->points[i].spacing_code = EncodeSpacing(std::clamp(raw[i] * scale, lo_s, hi_s));
+  }
+}
+
+}  // namespace autotour

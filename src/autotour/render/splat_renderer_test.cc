@@ -1,0 +1,263 @@
+#include "autotour/render/splat_renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include "autotour/camera/pose5.h"
+#include "autotour/io/lzf.h"
+#include "autotour/io/read_scan.h"
+#include "tests/test_utils.h"
+
+namespace autotour::render {
+namespace {
+
+Rigid3 Identity() {
+  Rigid3 t;
+  t.rotation.setIdentity();
+  t.translation.setZero();
+  return t;
+}
+
+// A square grid of points in the plane z = depth (camera frame = world frame), `step` apart,
+// colour from the grid index.
+PointCloud Plane(double depth, double half, double step, std::uint8_t r = 200) {
+  PointCloud c;
+  const int n = static_cast<int>(std::round(2 * half / step));
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      c.points.push_back(Point{static_cast<float>(-half + i * step), static_cast<float>(-half + j * step),
+                               static_cast<float>(depth), r, static_cast<std::uint8_t>(i % 256),
+                               static_cast<std::uint8_t>(j % 256), 0});
+    }
+  }
+  return c;
+}
+
+TEST(SplatRenderer, ClosedPlaneHasExactDepthEverywhere) {
+  const Intrinsics K = Intrinsics::FromFov(160, 120, 60);
+  const PointCloud plane = Plane(2.0, 3.0, 0.01);
+  SplatRenderer renderer;
+  Frame f;
+  renderer.Render(plane, 0.01f, Identity(), K, &f);
+  ASSERT_EQ(f.width, 160);
+  for (std::size_t i = 0; i < f.pixels(); ++i) {
+    ASSERT_NE(f.source[i], PixelSource::kBackground) << "pixel " << i;
+    ASSERT_NEAR(f.depth[i], 2.0f, 1e-5f);
+  }
+  EXPECT_EQ(f.Coverage(), 1.0);
+  // The pixel at the principal point sees the point on the optical axis, colour (200, i, j).
+  const std::size_t centre = static_cast<std::size_t>(60) * 160 + 80;
+  const Point& p = plane.points[f.point_id[centre]];
+  EXPECT_NEAR(p.x / p.z * K.fx + K.cx, 80.0, 1.0);
+  EXPECT_EQ(f.rgb[3 * centre], 200);
+  EXPECT_NEAR(f.luminance[centre], 0.299f * 200 + 0.587f * f.rgb[3 * centre + 1] + 0.114f * f.rgb[3 * centre + 2], 1e-3f);
+}
+
+TEST(SplatRenderer, EmptySceneIsWhiteAndInfinitelyFar) {
+  const Intrinsics K = Intrinsics::FromFov(64, 48, 60);
+  PointCloud behind = Plane(-2.0, 1.0, 0.05);  // all behind the camera
+  SplatRenderer renderer;
+  Frame f;
+  renderer.Render(behind, 0.05f, Identity(), K, &f);
+  for (std::size_t i = 0; i < f.pixels(); ++i) {
+    EXPECT_EQ(f.source[i], PixelSource::kBackground);
+    EXPECT_TRUE(std::isinf(f.depth[i]));
+    EXPECT_EQ(f.point_id[i], kNoPoint);
+    EXPECT_EQ(f.luminance[i], 255.0f);
+  }
+}
+
+TEST(SplatRenderer, NearestSurfaceWins) {
+  const Intrinsics K = Intrinsics::FromFov(100, 100, 60);
+  PointCloud scene = Plane(4.0, 5.0, 0.02, 10);                 // far wall, dark red
+  const PointCloud front = Plane(2.0, 0.3, 0.005, 250);         // small near square, bright red
+  scene.points.insert(scene.points.end(), front.points.begin(), front.points.end());
+  SplatRenderer renderer;
+  Frame f;
+  renderer.Render(scene, 0.01f, Identity(), K, &f);
+  const std::size_t centre = 50 * 100 + 50, corner = 5 * 100 + 5;
+  EXPECT_EQ(f.rgb[3 * centre], 250);
+  EXPECT_NEAR(f.depth[centre], 2.0f, 1e-5f);
+  EXPECT_EQ(f.rgb[3 * corner], 10);
+  EXPECT_NEAR(f.depth[corner], 4.0f, 1e-5f);
+}
+
+TEST(SplatRenderer, SameBytesForAnyThreadCount) {
+  PointCloud scene = Plane(3.0, 4.0, 0.004);  // 4 M points
+  // Shuffle-free but overlapping: a second, slightly tilted plane crossing the first.
+  const Intrinsics K = Intrinsics::FromFov(320, 240, 60);
+  Rigid3 pose = Identity();
+  pose.rotation = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Frame one, two;
+  RenderOptions o1;
+  o1.threads = 1;
+  RenderOptions o2;
+  o2.threads = 2;
+  SplatRenderer(o1).Render(scene, 0.004f, pose, K, &one);
+  SplatRenderer(o2).Render(scene, 0.004f, pose, K, &two);
+  EXPECT_EQ(one.rgb, two.rgb);
+  EXPECT_EQ(one.point_id, two.point_id);
+  EXPECT_EQ(std::memcmp(one.depth.data(), two.depth.data(), one.pixels() * sizeof(float)), 0);
+}
+
+TEST(FillHoles, ClosesSamplingGapsButNotUnscannedRegions) {
+  const Intrinsics K = Intrinsics::FromFov(200, 200, 60);
+  PointCloud plane = Plane(2.0, 2.0, 0.03);  // 2.6 px apart
+  // Punch a 0.6 m square hole (about 50 px) in the middle: unscanned, must stay white.
+  PointCloud holed;
+  for (const Point& p : plane.points) {
+    if (std::abs(p.x) < 0.3f && std::abs(p.y) < 0.3f) continue;
+    holed.points.push_back(p);
+  }
+  RenderOptions o;
+  o.splat_scale = 0.5;  // deliberately too small splats: leaves a sampling gap around every point
+  SplatRenderer renderer(o);
+  Frame f;
+  renderer.Render(holed, 0.03f, Identity(), K, &f);
+  std::size_t filled = 0;
+  for (std::size_t i = 0; i < f.pixels(); ++i) filled += f.source[i] == PixelSource::kFilled;
+  EXPECT_GT(filled, 0u);
+  // Centre of the unscanned square: background.
+  EXPECT_EQ(f.source[100 * 200 + 100], PixelSource::kBackground);
+  EXPECT_EQ(f.rgb[3 * (100 * 200 + 100)], 255);
+  // Away from the hole the surface is closed (points or fills), with the plane's depth.
+  for (int y = 10; y < 30; ++y) {
+    for (int x = 10; x < 190; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * 200 + x;
+      ASSERT_NE(f.source[i], PixelSource::kBackground) << x << "," << y;
+      ASSERT_NEAR(f.depth[i], 2.0f, 1e-4f);
+    }
+  }
+}
+
+TEST(SplatRenderer, EquirectangularPutsForwardInTheCentreAndBackAtTheEdges) {
+  PointCloud c;
+  c.points.push_back(Point{0, 0, 0.5f, 255, 0, 0, 0});    // forward
+  c.points.push_back(Point{0, 0, -0.5f, 0, 255, 0, 0});   // behind
+  c.points.push_back(Point{0.5f, 0, 0, 0, 0, 255, 0});    // right
+  c.points.push_back(Point{0, 0.5f, 0, 9, 9, 9, 0});      // below (+y is down)
+  c.points.push_back(Point{0, 0, 2.0f, 1, 1, 1, 0});      // beyond far
+  RenderOptions o;
+  o.projection = Projection::kEquirectangular;
+  o.far = 1.0;
+  o.fill_levels = 0;
+  Intrinsics K;
+  K.width = 360;
+  K.height = 180;
+  Frame f;
+  SplatRenderer(o).Render(c, 0.0f, Identity(), K, &f);
+  auto at = [&](int u, int v) { return f.rgb[3 * (static_cast<std::size_t>(v) * 360 + u)]; };
+  auto green = [&](int u, int v) { return f.rgb[3 * (static_cast<std::size_t>(v) * 360 + u) + 1]; };
+  EXPECT_EQ(at(180, 90), 255);  // forward: longitude 0 at the centre column (u = 179.5 + 0.5)
+  EXPECT_NEAR(f.depth[90 * 360 + 180], 0.5f, 1e-6f);
+  EXPECT_TRUE(green(0, 90) == 255 || green(359, 90) == 255);  // behind: longitude +-180
+  EXPECT_EQ(f.rgb[3 * (90 * 360 + 270) + 2], 255);             // right: longitude +90
+  EXPECT_EQ(at(180, 179), 9);                                   // straight down: bottom row
+  std::size_t covered = 0;
+  for (auto s : f.source) covered += s != PixelSource::kBackground;
+  EXPECT_EQ(covered, 4u);  // the far point is not drawn
+}
+
+// The organised grid of a binary_compressed PCD with fields x y z rgb (F4 each): 640x480 values
+// per field, laid out field by field after LZF decompression (NaN where the sensor had no return).
+struct OrganisedGrid {
+  int width = 0, height = 0;
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> rgb;
+};
+
+OrganisedGrid ReadOrganisedXyzRgb(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string marker = "DATA binary_compressed\n";
+  const std::size_t at = bytes.find(marker);
+  AT_CHECK(at != std::string::npos);
+  OrganisedGrid g;
+  g.width = 640;
+  g.height = 480;
+  const std::size_t n = 640 * 480;
+  std::uint32_t sizes[2];
+  std::memcpy(sizes, bytes.data() + at + marker.size(), 8);
+  std::vector<std::uint8_t> raw(sizes[1]);
+  AT_CHECK(sizes[1] == n * 16);
+  AT_CHECK(io::LzfDecompress(reinterpret_cast<const std::uint8_t*>(bytes.data()) + at + marker.size() + 8,
+                             sizes[0], raw.data(), raw.size()));
+  g.x.resize(n);
+  g.y.resize(n);
+  g.z.resize(n);
+  g.rgb.resize(n);
+  std::memcpy(g.x.data(), raw.data(), 4 * n);
+  std::memcpy(g.y.data(), raw.data() + 4 * n, 4 * n);
+  std::memcpy(g.z.data(), raw.data() + 8 * n, 4 * n);
+  std::memcpy(g.rgb.data(), raw.data() + 12 * n, 4 * n);
+  return g;
+}
+
+// The must-show of the renderer: the organised Kinect cloud seen from its own capture pose
+// (--up 0,-1,0 --pose 0,0,0,90,0, the identity camera) with its own intrinsics reproduces its own
+// colour image. The intrinsics are recovered from the organised points by least squares on
+// u = fx x/z + cx and v = fy y/z + cy over every finite point (u, v its grid position).
+TEST(SplatRenderer, OrganisedKinectCloudReproducesItsImage) {
+  AT_SHARED_DATA_OR_SKIP(path, "indoor_office_kinect/office1.pcd");
+  const OrganisedGrid g = ReadOrganisedXyzRgb(path);
+  Eigen::Matrix2d Au = Eigen::Matrix2d::Zero(), Av = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d bu = Eigen::Vector2d::Zero(), bv = Eigen::Vector2d::Zero();
+  for (int v = 0; v < g.height; ++v) {
+    for (int u = 0; u < g.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * g.width + u;
+      if (!std::isfinite(g.z[i])) continue;
+      const Eigen::Vector2d a(g.x[i] / g.z[i], 1.0), b(g.y[i] / g.z[i], 1.0);
+      Au += a * a.transpose();
+      bu += a * u;
+      Av += b * b.transpose();
+      bv += b * v;
+    }
+  }
+  const Eigen::Vector2d ku = Au.ldlt().solve(bu), kv = Av.ldlt().solve(bv);
+  Intrinsics K;
+  K.width = g.width;
+  K.height = g.height;
+  K.fx = ku[0];
+  K.cx = ku[1];
+  K.fy = kv[0];
+  K.cy = kv[1];
+
+  io::Scan scan = io::ReadScan(path);
+  ASSERT_EQ(scan.cloud.size(), 254456u);
+
+  const CameraFrame frame = CameraFrame::FromUp(Eigen::Vector3d(0, -1, 0));
+  Pose5 q;
+  q.pan = DegToRad(90);
+  const Rigid3 cam_from_world = CamFromWorld(q, frame);
+  ASSERT_TRUE(cam_from_world.rotation.isIdentity(1e-12));
+  ASSERT_TRUE(cam_from_world.translation.isZero());
+  SplatRenderer renderer;  // the defaults, as `autotour render` and the explorer use them
+  Frame f;
+  renderer.Render(scan.cloud, 0.0085f, cam_from_world, K, &f);  // SOURCES.md: median spacing 8.5 mm
+  double se = 0;
+  std::size_t n = 0, depth_ok = 0;
+  for (std::size_t i = 0; i < f.pixels(); ++i) {
+    if (!std::isfinite(g.z[i])) continue;
+    const std::uint32_t c = g.rgb[i];
+    const int ref[3] = {static_cast<int>((c >> 16) & 255), static_cast<int>((c >> 8) & 255), static_cast<int>(c & 255)};
+    for (int k = 0; k < 3; ++k) {
+      const double d = static_cast<double>(f.rgb[3 * i + k]) - ref[k];
+      se += d * d;
+    }
+    ++n;
+    depth_ok += std::abs(f.depth[i] - g.z[i]) <= 0.01f * g.z[i];
+  }
+  const double psnr = 10 * std::log10(255.0 * 255.0 / (se / (3.0 * n)));
+  std::printf("office1 reproduction: fx %.3f fy %.3f cx %.3f cy %.3f; PSNR %.2f dB over %zu pixels; "
+              "depth within 1%% at %.3f%% of them\n",
+              K.fx, K.fy, K.cx, K.cy, psnr, n, 100.0 * depth_ok / n);
+  EXPECT_GE(psnr, 25.0);
+  EXPECT_GE(static_cast<double>(depth_ok) / n, 0.99);
+}
+
+}  // namespace
+}  // namespace autotour::render
