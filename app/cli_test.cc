@@ -28,7 +28,7 @@ std::string ReadAll(const std::string& path) {
 }
 
 // Runs the autotour binary (AUTOTOUR_BINARY, set by CMake) with a shell-quoted argument string.
-Result Run(const std::string& args) {
+Result RunAutotour(const std::string& args) {
   const std::string dir = testing::MakeTempDir();
   const std::string cmd = std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir + "/out 2>" + dir + "/err </dev/null";
   const int status = std::system(cmd.c_str());
@@ -48,27 +48,29 @@ void ExpectInputError(const Result& r, const std::string& file, const std::strin
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_THAT(r.err, ::testing::StartsWith("autotour: error: "));
   EXPECT_THAT(r.err, ::testing::EndsWith("(" + file + ")\n"));
-  if (!what.empty()) EXPECT_THAT(r.err, ::testing::HasSubstr(what));
+  if (!what.empty()) {
+    EXPECT_THAT(r.err, ::testing::HasSubstr(what));
+  }
   EXPECT_TRUE(r.out.empty()) << r.out;
 }
 
 TEST(Cli, MissingFile) {
-  ExpectInputError(Run("info /nonexistent/scan.ply"), "/nonexistent/scan.ply", "no such file");
+  ExpectInputError(RunAutotour("info /nonexistent/scan.ply"), "/nonexistent/scan.ply", "no such file");
 }
 
 TEST(Cli, Directory) {
   const std::string d = testing::MakeTempDir();
-  ExpectInputError(Run("info " + Quote(d)), d, "directory");
+  ExpectInputError(RunAutotour("info " + Quote(d)), d, "directory");
 }
 
 TEST(Cli, EmptyFile) {
   const std::string f = testing::WriteTempFile("empty.ply", "");
-  ExpectInputError(Run("info " + Quote(f)), f, "empty");
+  ExpectInputError(RunAutotour("info " + Quote(f)), f, "empty");
 }
 
 TEST(Cli, UnknownFormat) {
   const std::string f = testing::WriteTempFile("scan.xyzw", "1 2 3\n");
-  ExpectInputError(Run("info " + Quote(f)), f, "unknown point-cloud format");
+  ExpectInputError(RunAutotour("info " + Quote(f)), f, "unknown point-cloud format");
 }
 
 TEST(Cli, GarbageBytes) {
@@ -76,7 +78,7 @@ TEST(Cli, GarbageBytes) {
   for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * 2654435761u) >> 13);
   for (const char* name : {"g.ply", "g.las", "g.pcd", "g.xyz", "g.pts"}) {
     const std::string f = testing::WriteTempFile(name, (std::string(name) == "g.ply" ? "ply\n" : "") + bytes);
-    ExpectInputError(Run("info " + Quote(f)), f);
+    ExpectInputError(RunAutotour("info " + Quote(f)), f);
   }
 }
 
@@ -98,22 +100,22 @@ std::string PlyWithPoints(int declared, const std::vector<std::array<float, 3>>&
 
 TEST(Cli, TruncatedBody) {
   const std::string f = testing::WriteTempFile("t.ply", PlyWithPoints(3, {{1, 2, 3}, {4, 5, 6}}));
-  ExpectInputError(Run("info " + Quote(f)), f, "truncated");
+  ExpectInputError(RunAutotour("info " + Quote(f)), f, "truncated");
 }
 
 TEST(Cli, HeaderLyingAboutCounts) {
   const std::string f = testing::WriteTempFile("l.ply", PlyWithPoints(2000000000, {{1, 2, 3}}));
-  ExpectInputError(Run("info " + Quote(f)), f);
+  ExpectInputError(RunAutotour("info " + Quote(f)), f);
 }
 
 TEST(Cli, NonFiniteCoordinates) {
-  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::string f1 = testing::WriteTempFile("nan.ply", PlyWithPoints(2, {{1, 2, 3}, {nan, 0, 0}}));
-  ExpectInputError(Run("info " + Quote(f1)), f1, "non-finite");
+  ExpectInputError(RunAutotour("info " + Quote(f1)), f1, "non-finite");
   const std::string f2 = testing::WriteTempFile("inf.xyz", "1 2 3\n4 inf 6\n");
-  ExpectInputError(Run("info " + Quote(f2)), f2, "non-finite");
+  ExpectInputError(RunAutotour("info " + Quote(f2)), f2, "non-finite");
   // --drop-invalid keeps the finite points and counts the others.
-  const Result r = Run("info --json --drop-invalid " + Quote(f1));
+  const Result r = RunAutotour("info --json --drop-invalid " + Quote(f1));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["points"], 1);
@@ -121,22 +123,22 @@ TEST(Cli, NonFiniteCoordinates) {
 }
 
 TEST(Cli, BadArguments) {
-  const Result r = Run("info");
+  const Result r = RunAutotour("info");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, ::testing::StartsWith("autotour: error: "));
-  EXPECT_EQ(Run("frobnicate x").exit_code, 2);
-  EXPECT_EQ(Run("--help").exit_code, 0);
+  EXPECT_EQ(RunAutotour("frobnicate x").exit_code, 2);
+  EXPECT_EQ(RunAutotour("--help").exit_code, 0);
 }
 
 TEST(Cli, InfoJsonOnTheSampleScene) {
-  const Result r = Run("info --json " + Quote(testing::SourcePath("data/sample/room.ply")));
+  const Result r = RunAutotour("info --json " + Quote(testing::SourcePath("data/sample/room.ply")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"format", "points", "dropped", "bbox_min", "bbox_max", "has_color",
                           "color_bits", "origin", "spacing"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_EQ(j["points"], 305969);
+  EXPECT_EQ(j["points"], 284665);
   EXPECT_EQ(j["has_color"], true);
   EXPECT_EQ(j["color_bits"], 8);
   EXPECT_NEAR(j["bbox_max"][0].get<double>(), 7.0, 1e-5);
@@ -152,10 +154,10 @@ TEST(Cli, PeerCorpusNeverCrashes) {
   for (const auto& e : std::filesystem::recursive_directory_iterator(*dir + "/peer_pdal")) {
     if (!e.is_regular_file() || e.path().extension() == ".md") continue;
     const std::string f = e.path().string();
-    const Result r = Run("info --json " + Quote(f));
+    const Result r = RunAutotour("info --json " + Quote(f));
     ++files;
     if (r.exit_code == 0) {
-      EXPECT_NO_THROW((void)nlohmann::json::parse(r.out)) << f;
+      EXPECT_TRUE(nlohmann::json::accept(r.out)) << f;
     } else {
       ExpectInputError(r, f);
     }

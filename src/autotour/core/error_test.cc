@@ -13,6 +13,12 @@ TEST(InputError, FormatsWhatAndWhere) {
   EXPECT_EQ(e.where(), "scan.ply");
 }
 
+TEST(InputError, KeepsGarbageOnOnePrintableLine) {
+  const InputError e(std::string("unknown keyword '\n\x01\x7f'"), "f.ply");
+  EXPECT_EQ(FormatInputError(e), "unknown keyword '\\x0a\\x01\\x7f' (f.ply)");
+  EXPECT_LT(FormatInputError(InputError(std::string(5000, 'a'))).size(), 310u);
+}
+
 TEST(InputError, OmitsEmptyWhere) { EXPECT_EQ(FormatInputError(InputError("bad")), "bad"); }
 
 TEST(Check, ThrowsInternalErrorWithFileAndLine) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 namespace autotour::synth {
 namespace {
@@ -66,7 +67,8 @@ void Append(const Eigen::Vector3d& p, const Rgb& c, PointCloud* cloud) {
 
 void AddRectangle(const Eigen::Vector3d& corner, const Eigen::Vector3d& axis_s, double len_s,
                   const Eigen::Vector3d& axis_t, double len_t, double spacing,
-                  const Texture& texture, std::uint64_t seed, PointCloud* cloud) {
+                  const Texture& texture, std::uint64_t seed, PointCloud* cloud,
+                  const std::function<bool(double, double)>& skip) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const int ns = std::max(1, static_cast<int>(std::ceil(len_s / spacing)));
@@ -75,6 +77,7 @@ void AddRectangle(const Eigen::Vector3d& corner, const Eigen::Vector3d& axis_s, 
   for (int j = 0; j < nt; ++j) {
     for (int i = 0; i < ns; ++i) {
       const double s = (i + u(rng)) * ds, t = (j + u(rng)) * dt;
+      if (skip && skip(s, t)) continue;
       Append(corner + s * axis_s + t * axis_t, texture(s, t), cloud);
     }
   }
@@ -128,10 +131,8 @@ Texture WoodPlanks(std::uint64_t seed) {
     const float tone = 0.75f + 0.25f * Hash(row, col, seed + 1);
     const float grain = 0.5f + 0.5f * static_cast<float>(std::sin((t - row * plank_w) * 90.0 +
                                                                   8.0 * Fractal(s * 2, t * 8, seed + 2, 2)));
-    const bool seam = std::fmod(t, plank_w) < 0.006 || std::fmod(s + offset, 1.2) < 0.006;
-    Rgb c = Rgb(0.55f, 0.36f, 0.20f) * tone * (0.85f + 0.15f * grain);
-    if (seam) c *= 0.45f;
-    return c;
+    // No dark seams: at a 2.5 cm sampling they would alias into speckle; planks differ by tone.
+    return Rgb(Rgb(0.55f, 0.36f, 0.20f) * tone * (0.85f + 0.15f * grain));
   };
 }
 
@@ -211,44 +212,69 @@ PointCloud MakeRoom(const RoomOptions& o) {
   const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
   const double L = o.length, W = o.width, H = o.height, sp = o.spacing;
   std::uint64_t seed = o.seed * 1000;
-  const Rgb wall(0.91f, 0.90f, 0.87f);
-  // Floor and ceiling.
-  AddRectangle({0, 0, 0}, X, L, Y, W, sp, o.furniture ? WoodPlanks(seed + 1) : PlasterTexture(Rgb(0.7f, 0.7f, 0.7f), seed + 1), seed + 2, &cloud);
-  AddRectangle({0, 0, H}, X, L, Y, W, sp, PlasterTexture(Rgb(0.96f, 0.96f, 0.95f), seed + 3), seed + 4, &cloud);
-  // Four walls, each as one plaster rectangle; decorations are thin patches 1 cm in front.
-  AddRectangle({0, 0, 0}, X, L, Z, H, sp, PlasterTexture(wall, seed + 5), seed + 6, &cloud);  // y = 0
-  AddRectangle({0, W, 0}, X, L, Z, H, sp, PlasterTexture(wall, seed + 7), seed + 8, &cloud);  // y = W
-  AddRectangle({0, 0, 0}, Y, W, Z, H, sp, PlasterTexture(wall, seed + 9), seed + 10, &cloud);  // x = 0
-  AddRectangle({L, 0, 0}, Y, W, Z, H, sp, PlasterTexture(wall, seed + 11), seed + 12, &cloud);  // x = L
-  // Posters: (wall, position along it, width, height). Walls: 0 y=0, 1 y=W, 2 x=0, 3 x=L.
+  const Rgb plaster(0.91f, 0.90f, 0.87f);
+  // Decorations, each a rectangle in its wall's (s, t) coordinates (s along the wall from its
+  // corner, t up). Walls: 0 is y = 0 (s = x), 1 is y = W (s = x), 2 is x = 0 (s = y), 3 is x = L
+  // (s = y). The wall is not sampled under a decoration, as a scanner would not see it.
+  struct Decoration {
+    int wall;
+    double s0, t0, w, h;
+    Texture texture;
+    double spacing;
+  };
+  std::vector<Decoration> decorations;
   struct Slot { int wall; double along, w, h; };
   const Slot slots[8] = {{0, 1.0, 1.0, 0.7}, {0, 4.2, 0.8, 1.1}, {1, 1.6, 1.2, 0.8}, {1, 4.8, 0.7, 0.9},
                          {3, 1.2, 1.0, 0.75}, {2, 3.1, 0.9, 0.9}, {0, 2.7, 0.5, 0.5}, {3, 3.6, 0.6, 0.8}};
-  const double inset = 0.01;
   for (int k = 0; k < std::clamp(o.posters, 0, 8); ++k) {
-    const Slot& s = slots[k];
-    const double z0 = 1.55 - s.h / 2;
-    const Texture tex = PosterTexture(k, s.w, s.h, seed + 100 + k);
-    const double along = std::min(s.along, (s.wall < 2 ? L : W) - s.w - 0.1);
-    switch (s.wall) {
-      case 0: AddRectangle({along, inset, z0}, X, s.w, Z, s.h, sp * 0.6, tex, seed + 200 + k, &cloud); break;
-      case 1: AddRectangle({along + s.w, W - inset, z0}, -X, s.w, Z, s.h, sp * 0.6, tex, seed + 200 + k, &cloud); break;
-      case 2: AddRectangle({inset, along + s.w, z0}, -Y, s.w, Z, s.h, sp * 0.6, tex, seed + 200 + k, &cloud); break;
-      default: AddRectangle({L - inset, along, z0}, Y, s.w, Z, s.h, sp * 0.6, tex, seed + 200 + k, &cloud); break;
-    }
+    const Slot& sl = slots[k];
+    const double along = std::min(sl.along, (sl.wall < 2 ? L : W) - sl.w - 0.1);
+    decorations.push_back({sl.wall, along, 1.55 - sl.h / 2, sl.w, sl.h, PosterTexture(k, sl.w, sl.h, seed + 100 + k), sp * 0.6});
   }
+  if (o.furniture) {
+    decorations.push_back({2, 0.6, 0.0, 0.9, 2.05, [](double s, double t) {
+      const bool panel = std::fmod(t, 0.5) < 0.02 || s < 0.05 || s > 0.85;
+      return panel ? Rgb(0.35f, 0.2f, 0.1f) : Rgb(0.5f, 0.3f, 0.15f);
+    }, sp});
+    decorations.push_back({1, 3.0, 1.0, 1.4, 1.1, [](double s, double t) {
+      if (s < 0.05 || t < 0.05 || s > 1.35 || t > 1.05 || std::abs(s - 0.7) < 0.025) return Rgb(0.95f, 0.95f, 0.95f);
+      return Rgb(0.45f + 0.3f * static_cast<float>(t), 0.65f + 0.25f * static_cast<float>(t), 0.95f);
+    }, sp});
+  }
+  auto covered = [&decorations](int wall) {
+    return [&decorations, wall](double s, double t) {
+      for (const Decoration& d : decorations) {
+        if (d.wall == wall && s >= d.s0 && s < d.s0 + d.w && t >= d.t0 && t < d.t0 + d.h) return true;
+      }
+      return false;
+    };
+  };
+  const Eigen::Vector3d wall_corner[4] = {{0, 0, 0}, {0, W, 0}, {0, 0, 0}, {L, 0, 0}};
+  const Eigen::Vector3d wall_axis[4] = {X, X, Y, Y};
+  const double wall_len[4] = {L, L, W, W};
+  for (int w = 0; w < 4; ++w) {
+    AddRectangle(wall_corner[w], wall_axis[w], wall_len[w], Z, H, sp, PlasterTexture(plaster, seed + 5 + 2 * w),
+                 seed + 6 + 2 * w, &cloud, covered(w));
+  }
+  for (std::size_t k = 0; k < decorations.size(); ++k) {
+    const Decoration& d = decorations[k];
+    // Walls 1 and 2 face the other way: their posters are sampled mirrored so that they read
+    // correctly from inside the room.
+    const bool mirrored = d.wall == 1 || d.wall == 2;
+    const Eigen::Vector3d corner = wall_corner[d.wall] + (mirrored ? d.s0 + d.w : d.s0) * wall_axis[d.wall] + d.t0 * Z;
+    AddRectangle(corner, mirrored ? Eigen::Vector3d(-wall_axis[d.wall]) : wall_axis[d.wall], d.w, Z, d.h, d.spacing,
+                 d.texture, seed + 200 + k, &cloud);
+  }
+  // Floor (not under the rug) and ceiling.
+  const double rug_x = 2.2, rug_y = 1.5, rug_l = 2.6, rug_w = 2.0;
+  const auto under_rug = [&](double s, double t) {
+    return o.furniture && s >= rug_x && s < rug_x + rug_l && t >= rug_y && t < rug_y + rug_w;
+  };
+  AddRectangle({0, 0, 0}, X, L, Y, W, sp, o.furniture ? WoodPlanks(seed + 1) : PlasterTexture(Rgb(0.7f, 0.7f, 0.7f), seed + 1), seed + 2, &cloud, under_rug);
+  AddRectangle({0, 0, H}, X, L, Y, W, sp, PlasterTexture(Rgb(0.96f, 0.96f, 0.95f), seed + 3), seed + 4, &cloud);
   if (!o.furniture) return cloud;
-  // Door on the x = 0 wall, window on the y = W wall.
-  AddRectangle({inset, 0.6, 0}, Y, 0.9, Z, 2.05, sp, [](double s, double t) {
-    const bool panel = std::fmod(t, 0.5) < 0.02 || s < 0.05 || s > 0.85;
-    return panel ? Rgb(0.35f, 0.2f, 0.1f) : Rgb(0.5f, 0.3f, 0.15f);
-  }, seed + 300, &cloud);
-  AddRectangle({3.0, W - inset, 1.0}, X, 1.4, Z, 1.1, sp, [](double s, double t) {
-    if (s < 0.05 || t < 0.05 || s > 1.35 || t > 1.05 || std::abs(s - 0.7) < 0.025) return Rgb(0.95f, 0.95f, 0.95f);
-    return Rgb(0.45f + 0.3f * static_cast<float>(t), 0.65f + 0.25f * static_cast<float>(t), 0.95f);
-  }, seed + 301, &cloud);
   // Rug, table (top + 4 legs), two pillars, a bookshelf with coloured books.
-  AddRectangle({2.2, 1.5, 0.004}, X, 2.6, Y, 2.0, sp, [seed](double s, double t) {
+  AddRectangle({rug_x, rug_y, 0.0}, X, rug_l, Y, rug_w, sp, [seed](double s, double t) {
     const double r = std::max(std::abs(s - 1.3), std::abs(t - 1.0));
     const int band = static_cast<int>(r / 0.12);
     const Rgb c = band % 3 == 0 ? Rgb(0.6f, 0.1f, 0.12f) : band % 3 == 1 ? Rgb(0.85f, 0.7f, 0.4f) : Rgb(0.1f, 0.2f, 0.4f);

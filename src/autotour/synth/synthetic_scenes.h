@@ -21,9 +21,12 @@ using Texture = std::function<Rgb(double s, double t)>;
 
 // Appends a rectangle corner + s*axis_s + t*axis_t, s in [0, len_s], t in [0, len_t]
 // (axes unit length, world coordinates), sampled with the given spacing.
+// `skip(s, t)`, when given, leaves out the samples it returns true for (the wall behind a poster:
+// a scanner sees the poster, not the wall under it).
 void AddRectangle(const Eigen::Vector3d& corner, const Eigen::Vector3d& axis_s, double len_s,
                   const Eigen::Vector3d& axis_t, double len_t, double spacing,
-                  const Texture& texture, std::uint64_t seed, PointCloud* cloud);
+                  const Texture& texture, std::uint64_t seed, PointCloud* cloud,
+                  const std::function<bool(double, double)>& skip = {});
 
 // Appends the side of a vertical cylinder (axis +Z) of `radius` from z0 to z1.
 void AddCylinder(const Eigen::Vector3d& base_center, double radius, double height, double spacing,
