@@ -6,3 +6,6 @@ if(Open3D_FOUND)
   target_link_libraries(load_bench PRIVATE Open3D::Open3D)
   target_compile_definitions(load_bench PRIVATE AUTOTOUR_HAVE_OPEN3D)
 endif()
+
+add_executable(render_bench render_bench.cc)
+target_link_libraries(render_bench PRIVATE autotour_render autotour_io autotour_warnings)

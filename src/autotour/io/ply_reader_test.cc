@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstring>
+#include <fstream>
+
 #include "autotour/io/ply_writer.h"
 #include "autotour/io/read_scan.h"
 #include "autotour/core/error.h"
@@ -104,6 +108,79 @@ TEST(PlyReader, WriterRoundTrip) {
   EXPECT_NEAR(s.cloud.WorldPosition(0).x(), 100001.5, 1e-9);
   EXPECT_NEAR(s.cloud.WorldPosition(1).y(), 2e5, 1e-9);
   EXPECT_EQ(s.cloud.points[1].b, 128);
+}
+
+}  // namespace
+}  // namespace autotour::io
+
+namespace autotour::io {
+namespace {
+
+// The first vertex of a binary little-endian PLY with float x y z first, decoded independently of
+// the reader (header text scanned for end_header).
+std::array<float, 3> FirstVertex(const std::string& path, std::array<int, 3>* rgb, std::size_t record,
+                                 std::size_t rgb_offset) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(8192, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  const std::size_t body = head.find("end_header\n") + 11;
+  std::array<float, 3> xyz;
+  std::memcpy(xyz.data(), head.data() + body, 12);
+  for (int c = 0; c < 3; ++c) (*rgb)[c] = static_cast<unsigned char>(head[body + rgb_offset + c]);
+  (void)record;
+  return xyz;
+}
+
+struct RealPly {
+  const char* path;
+  std::size_t points;
+};
+
+// Every real PLY of ../shared/data: the count SOURCES.md gives, colour present, and the first
+// point's exact values (float coordinates stored with a zero origin are bit-exact).
+TEST(PlyRealScans, CountsColoursAndFirstPoint) {
+  const RealPly scans[] = {{"indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", 1653953},
+                           {"indoor_office_kinect/office1_finite.ply", 254456},
+                           {"statue_lion_takanawa/lion_takanawa.ply", 341989},
+                           {"cathedral_sibenik/sibenik.ply", 5999980}};
+  for (const RealPly& r : scans) {
+    AT_SHARED_DATA_OR_SKIP(path, r.path);
+    const Scan s = ReadScan(path);
+    EXPECT_EQ(s.cloud.size(), r.points) << r.path;
+    EXPECT_EQ(s.info.dropped, 0u);
+    EXPECT_TRUE(s.info.has_color) << r.path;
+    EXPECT_EQ(s.info.color_bits, 8);
+    EXPECT_TRUE(s.cloud.origin.isZero()) << r.path;
+    std::array<int, 3> rgb{};
+    const std::array<float, 3> first = FirstVertex(path, &rgb, 15, 12);
+    EXPECT_EQ(s.cloud.points[0].x, first[0]) << r.path;
+    EXPECT_EQ(s.cloud.points[0].y, first[1]) << r.path;
+    EXPECT_EQ(s.cloud.points[0].z, first[2]) << r.path;
+    EXPECT_EQ(s.cloud.points[0].r, rgb[0]) << r.path;
+    EXPECT_EQ(s.cloud.points[0].g, rgb[1]) << r.path;
+    EXPECT_EQ(s.cloud.points[0].b, rgb[2]) << r.path;
+    // Plausible colours: not all one value, mean luminance neither black nor white.
+    double sum = 0;
+    std::size_t distinct_r = 0;
+    std::array<bool, 256> seen{};
+    for (const Point& p : s.cloud.points) {
+      sum += 0.299 * p.r + 0.587 * p.g + 0.114 * p.b;
+      if (!seen[p.r]) ++distinct_r, seen[p.r] = true;
+    }
+    const double mean = sum / s.cloud.size();
+    EXPECT_GT(mean, 30.0) << r.path;
+    EXPECT_LT(mean, 240.0) << r.path;
+    EXPECT_GT(distinct_r, 64u) << r.path;
+  }
+}
+
+TEST(PlyRealScans, SibenikBoundingBoxMatchesSources) {
+  AT_SHARED_DATA_OR_SKIP(path, "cathedral_sibenik/sibenik.ply");
+  const BoundingBox b = ComputeBoundingBox(ReadScan(path).cloud);
+  EXPECT_NEAR(b.min.x(), -20.141, 1e-3);
+  EXPECT_NEAR(b.max.x(), 20.141, 1e-3);
+  EXPECT_NEAR(b.min.y(), -8.497, 1e-3);
+  EXPECT_NEAR(b.max.z(), 30.600, 1e-3);
 }
 
 }  // namespace

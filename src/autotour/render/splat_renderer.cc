@@ -1,7 +1,10 @@
 #include "autotour/render/splat_renderer.h"
 
 #include <algorithm>
+#include <immintrin.h>
+
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -38,13 +41,18 @@ bool RenderOptions::Check(std::string* why) const {
   if (max_splat_px < 1 || max_splat_px > 256) return fail("max_splat_px must be in [1, 256]");
   if (fill_levels < 0 || fill_levels > 8) return fail("fill_levels must be in [0, 8]");
   if (!(near >= 0) || !(far > near)) return fail("need 0 <= near < far");
+  if (!(see_through_band >= 0)) return fail("see_through_band must be >= 0");
+  if (!(depth_band >= 0)) return fail("depth_band must be >= 0");
   if (threads < 0) return fail("threads must be >= 0");
   return true;
 }
 
 namespace {
 
-constexpr std::uint64_t kEmptyKey = ~std::uint64_t{0};
+// Larger than every key (depth bits of a finite positive float < 0x7f800000 in the high half),
+// and below 2^63 so that keys also compare correctly as signed 64-bit integers (AVX2 has only a
+// signed 64-bit compare).
+constexpr std::uint64_t kEmptyKey = 0x7fffffffffffffffULL;
 
 struct Transform {
   float r[9];
@@ -78,10 +86,28 @@ inline void DrawSplat(std::uint64_t* keys, int width, int height, float u, float
   const int half = side / 2;
   const int x0 = std::max(0, ui - half), x1 = std::min(width - 1, ui - half + side - 1);
   const int y0 = std::max(0, vi - half), y1 = std::min(height - 1, vi - half + side - 1);
+#if defined(__AVX2__) && defined(__FMA__)
+  // Four pixels at a time: depth -> key (bits << 32 | id) -> signed 64-bit min.
+  const __m128 step = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
+  const __m128 kv = _mm_set1_ps(z_per_px2);
+  const __m256i idv = _mm256_set1_epi64x(id);
+#endif
   for (int y = y0; y <= y1; ++y) {
     std::uint64_t* row = keys + static_cast<std::size_t>(y) * width;
     const float dy = static_cast<float>(y) - v;
-    for (int x = x0; x <= x1; ++x) {
+    int x = x0;
+#if defined(__AVX2__) && defined(__FMA__)
+    const __m128 base = _mm_set1_ps(dy * dy * z_per_px2 + z);
+    for (; x + 3 <= x1; x += 4) {
+      const __m128 dx = _mm_sub_ps(_mm_add_ps(_mm_set1_ps(static_cast<float>(x)), step), _mm_set1_ps(u));
+      const __m128 depth = _mm_fmadd_ps(_mm_mul_ps(dx, dx), kv, base);
+      const __m256i key = _mm256_or_si256(_mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
+      const __m256i old_keys = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + x));
+      const __m256i smaller = _mm256_cmpgt_epi64(old_keys, key);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + x), _mm256_blendv_epi8(old_keys, key, smaller));
+    }
+#endif
+    for (; x <= x1; ++x) {
       const float dx = static_cast<float>(x) - u;
       const float depth = z + z_per_px2 * (dx * dx + dy * dy);
       const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
@@ -153,6 +179,98 @@ void SplatPinhole(const Point* pts, std::size_t count, std::uint32_t first_id, c
   }
 }
 
+#if defined(__AVX2__) && defined(__FMA__)
+// The same kernel with AVX2, 8 points per iteration (the scalar loop above does not vectorise:
+// the 16-byte records mix floats and bytes). Four 256-bit loads hold 8 points; a 4x4 transpose
+// per 128-bit lane yields x, y, z and the colour word in lane order (0 2 4 6 1 3 5 7). One-pixel
+// splats go through a branch-free min into the z-buffer (points that draw nothing there write
+// to a sink entry at keys[width * height]); larger splats are drawn by the scalar DrawSplat.
+void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
+                      const PinholeParams& p, std::uint64_t* keys) {
+  static_assert(sizeof(Point) == 16);
+  constexpr int kLane[8] = {0, 2, 4, 6, 1, 3, 5, 7};
+  const std::size_t n8 = count / 8 * 8;
+  const std::int32_t sink = p.width * p.height;
+  const float margin = 0.5f * static_cast<float>(p.max_side);
+  const __m256 r0 = _mm256_set1_ps(tf.r[0]), r1 = _mm256_set1_ps(tf.r[1]), r2 = _mm256_set1_ps(tf.r[2]);
+  const __m256 r3 = _mm256_set1_ps(tf.r[3]), r4 = _mm256_set1_ps(tf.r[4]), r5 = _mm256_set1_ps(tf.r[5]);
+  const __m256 r6 = _mm256_set1_ps(tf.r[6]), r7 = _mm256_set1_ps(tf.r[7]), r8 = _mm256_set1_ps(tf.r[8]);
+  const __m256 t0 = _mm256_set1_ps(tf.t[0]), t1 = _mm256_set1_ps(tf.t[1]), t2 = _mm256_set1_ps(tf.t[2]);
+  const __m256 fx = _mm256_set1_ps(p.fx), fy = _mm256_set1_ps(p.fy), cx = _mm256_set1_ps(p.cx), cy = _mm256_set1_ps(p.cy);
+  const __m256 near = _mm256_set1_ps(p.near), far = _mm256_set1_ps(p.far);
+  const __m256 umin = _mm256_set1_ps(-0.5f - margin), umax = _mm256_set1_ps(static_cast<float>(p.width) - 0.5f + margin);
+  const __m256 vmin = _mm256_set1_ps(-0.5f - margin), vmax = _mm256_set1_ps(static_cast<float>(p.height) - 0.5f + margin);
+  const __m256 one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f), max_side = _mm256_set1_ps(static_cast<float>(p.max_side));
+  // floor(u + 0.5) = trunc(u + 0.5 + kBias) - kBias for u + 0.5 + kBias > 0 (valid lanes).
+  constexpr float kBias = 4096.0f;
+  const __m256 round_bias = _mm256_set1_ps(0.5f + kBias);
+  const __m256i bias_i = _mm256_set1_epi32(static_cast<int>(kBias));
+  const __m256i width_i = _mm256_set1_epi32(p.width), height_i = _mm256_set1_epi32(p.height);
+  const __m256i sink_i = _mm256_set1_epi32(sink), one_i = _mm256_set1_epi32(1), zero_i = _mm256_setzero_si256();
+  alignas(32) std::int32_t pix[8], ui[8], vi[8], side[8];
+  alignas(32) std::uint32_t zbits[8];
+  alignas(32) float uf[8], vf[8], zf[8];
+  for (std::size_t b = 0; b < n8; b += 8) {
+    const float* f = reinterpret_cast<const float*>(pts + b);
+    const __m256 a = _mm256_loadu_ps(f), bb = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16), d = _mm256_loadu_ps(f + 24);
+    const __m256 lo_ab = _mm256_unpacklo_ps(a, bb), hi_ab = _mm256_unpackhi_ps(a, bb);
+    const __m256 lo_cd = _mm256_unpacklo_ps(c, d), hi_cd = _mm256_unpackhi_ps(c, d);
+    const __m256 X = _mm256_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 Y = _mm256_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 Z = _mm256_shuffle_ps(hi_ab, hi_cd, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 W = _mm256_shuffle_ps(hi_ab, hi_cd, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 xc = _mm256_fmadd_ps(r0, X, _mm256_fmadd_ps(r1, Y, _mm256_fmadd_ps(r2, Z, t0)));
+    const __m256 yc = _mm256_fmadd_ps(r3, X, _mm256_fmadd_ps(r4, Y, _mm256_fmadd_ps(r5, Z, t1)));
+    const __m256 zc = _mm256_fmadd_ps(r6, X, _mm256_fmadd_ps(r7, Y, _mm256_fmadd_ps(r8, Z, t2)));
+    const __m256 inv = _mm256_div_ps(one, zc);
+    const __m256 u = _mm256_fmadd_ps(_mm256_mul_ps(fx, xc), inv, cx);
+    const __m256 v = _mm256_fmadd_ps(_mm256_mul_ps(fy, yc), inv, cy);
+    const __m256 valid = _mm256_and_ps(
+        _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(zc, near, _CMP_GT_OQ), _mm256_cmp_ps(zc, far, _CMP_LT_OQ)),
+                      _mm256_and_ps(_mm256_cmp_ps(u, umin, _CMP_GE_OQ), _mm256_cmp_ps(u, umax, _CMP_LT_OQ))),
+        _mm256_and_ps(_mm256_cmp_ps(v, vmin, _CMP_GE_OQ), _mm256_cmp_ps(v, vmax, _CMP_LT_OQ)));
+    const int valid_bits = _mm256_movemask_ps(valid);
+    if (valid_bits == 0) continue;
+    const __m256i code = _mm256_srli_epi32(_mm256_castps_si256(W), 24);
+    const __m256 size_k = _mm256_i32gather_ps(p.size_k_of_code, code, 4);
+    const __m256 s = _mm256_min_ps(_mm256_fmadd_ps(size_k, inv, half), max_side);
+    const __m256i side_i = _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_and_ps(s, valid)), one_i);
+    const __m256i uix = _mm256_sub_epi32(_mm256_cvttps_epi32(_mm256_add_ps(_mm256_and_ps(u, valid), round_bias)), bias_i);
+    const __m256i vix = _mm256_sub_epi32(_mm256_cvttps_epi32(_mm256_add_ps(_mm256_and_ps(v, valid), round_bias)), bias_i);
+    const __m256i inside = _mm256_and_si256(
+        _mm256_and_si256(_mm256_cmpgt_epi32(uix, _mm256_sub_epi32(zero_i, one_i)), _mm256_cmpgt_epi32(width_i, uix)),
+        _mm256_and_si256(_mm256_cmpgt_epi32(vix, _mm256_sub_epi32(zero_i, one_i)), _mm256_cmpgt_epi32(height_i, vix)));
+    const __m256i single = _mm256_cmpeq_epi32(side_i, one_i);
+    const __m256i draw1 = _mm256_and_si256(_mm256_and_si256(inside, single), _mm256_castps_si256(valid));
+    const __m256i index = _mm256_add_epi32(_mm256_mullo_epi32(vix, width_i), uix);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_blendv_epi8(sink_i, index, draw1));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(zbits), _mm256_castps_si256(zc));
+    for (int j = 0; j < 8; ++j) {
+      const std::uint64_t key = (static_cast<std::uint64_t>(zbits[j]) << 32) | (first_id + b + kLane[j]);
+      std::uint64_t& slot = keys[pix[j]];
+      slot = key < slot ? key : slot;
+    }
+    const int big_bits = valid_bits & ~_mm256_movemask_ps(_mm256_castsi256_ps(single));
+    if (big_bits != 0) {
+      _mm256_store_ps(uf, u);
+      _mm256_store_ps(vf, v);
+      _mm256_store_ps(zf, zc);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ui), uix);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(vi), vix);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(side), side_i);
+      for (int j = 0; j < 8; ++j) {
+        if (!(big_bits & (1 << j))) continue;
+        const float radius_px = 0.5f * static_cast<float>(side[j]);
+        const float z_per_px2 = zf[j] * std::max(p.inv_fx * radius_px, p.depth_band) / (radius_px * radius_px);
+        DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], side[j], zf[j], z_per_px2,
+                  static_cast<std::uint32_t>(first_id + b + kLane[j]));
+      }
+    }
+  }
+  if (n8 < count) SplatPinhole(pts + n8, count - n8, static_cast<std::uint32_t>(first_id + n8), tf, p, keys);
+}
+#endif
+
 // 360-degree view around the camera: longitude atan2(x, z) across the width (forward at the
 // centre, +x to the right), latitude asin(y / r) down the height (+y, down, at the bottom); the
 // depth is the range r.
@@ -217,11 +335,14 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     size_lut_.resize(threads);
   }
   const Transform tf = CamFromCloud(cam_from_world, origin);
+  using Clock = std::chrono::steady_clock;
+  auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
+  auto t0 = Clock::now();
 
-  ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t t0, std::size_t t1, int) {
-    for (std::size_t t = t0; t < t1; ++t) {
+  ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t thread_begin, std::size_t thread_end, int) {
+    for (std::size_t t = thread_begin; t < thread_end; ++t) {
       std::vector<std::uint64_t>& keys = keys_[t];
-      keys.assign(npix, kEmptyKey);
+      keys.assign(npix + 1, kEmptyKey);  // + a sink entry for the vector kernel
       for (const PointSpan& s : spans) {
         const std::size_t b = s.count * t / threads, e = s.count * (t + 1) / threads;
         const Point* base = points.data() + s.begin + b;
@@ -245,7 +366,11 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
           p.width = width;
           p.height = height;
           p.max_side = options_.max_splat_px;
+#if defined(__AVX2__) && defined(__FMA__)
+          SplatPinholeAvx2(base, e - b, first, tf, p, keys.data());
+#else
           SplatPinhole(base, e - b, first, tf, p, keys.data());
+#endif
         } else {
           SplatEquirect(base, e - b, first, tf, s.spacing, static_cast<float>(options_.splat_scale),
                         static_cast<float>(options_.near), static_cast<float>(options_.far), width,
@@ -254,15 +379,25 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
       }
     }
   });
+  timings_.splat_ms = ms_since(t0);
+  t0 = Clock::now();
   // Merge the per-thread buffers by min (order-independent, hence deterministic).
   std::uint64_t* k0 = keys_[0].data();
   for (int t = 1; t < threads; ++t) {
     const std::uint64_t* kt = keys_[t].data();
     for (std::size_t i = 0; i < npix; ++i) k0[i] = std::min(k0[i], kt[i]);
   }
+  timings_.merge_ms = ms_since(t0);
+  t0 = Clock::now();
   Resolve(points, cam_from_world, origin, frame);
+  timings_.resolve_ms = ms_since(t0);
+  t0 = Clock::now();
+  if (options_.fill_levels > 0 && options_.see_through_band > 0) {
+    RemoveSeeThrough(std::max(1, (1 << options_.fill_levels) / 2), options_.see_through_band, frame);
+  }
   FillHoles(options_.fill_levels, frame);
   ComputeLuminance(frame);
+  timings_.fill_ms = ms_since(t0);
 }
 
 void SplatRenderer::Resolve(std::span<const Point> points, const Rigid3& cam_from_world,
@@ -270,30 +405,40 @@ void SplatRenderer::Resolve(std::span<const Point> points, const Rigid3& cam_fro
   const std::uint64_t* keys = keys_[0].data();
   const Transform tf = CamFromCloud(cam_from_world, origin);
   const bool range = options_.projection == Projection::kEquirectangular;
-  for (std::size_t i = 0; i < frame->pixels(); ++i) {
-    const std::uint64_t key = keys[i];
-    if (key == kEmptyKey) {
-      frame->rgb[3 * i] = frame->rgb[3 * i + 1] = frame->rgb[3 * i + 2] = 255;
-      frame->depth[i] = std::numeric_limits<float>::infinity();
-      frame->point_id[i] = kNoPoint;
-      frame->source[i] = PixelSource::kBackground;
-      continue;
+  const std::size_t npix = frame->pixels();
+  const int threads = npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
+  // Each pixel fetches its point at random in a large array: prefetch a few pixels ahead, and
+  // split the pixels between threads.
+  constexpr std::size_t kAhead = 16;
+  ParallelChunks(npix, threads, [&](std::size_t begin, std::size_t end, int) {
+    for (std::size_t i = begin; i < end; ++i) {
+      if (i + kAhead < end && keys[i + kAhead] != kEmptyKey) {
+        __builtin_prefetch(&points[static_cast<std::uint32_t>(keys[i + kAhead] & 0xffffffffu)]);
+      }
+      const std::uint64_t key = keys[i];
+      if (key == kEmptyKey) {
+        frame->rgb[3 * i] = frame->rgb[3 * i + 1] = frame->rgb[3 * i + 2] = 255;
+        frame->depth[i] = std::numeric_limits<float>::infinity();
+        frame->point_id[i] = kNoPoint;
+        frame->source[i] = PixelSource::kBackground;
+        continue;
+      }
+      const auto id = static_cast<std::uint32_t>(key & 0xffffffffu);
+      const Point& p = points[id];
+      frame->rgb[3 * i] = p.r;
+      frame->rgb[3 * i + 1] = p.g;
+      frame->rgb[3 * i + 2] = p.b;
+      // The key's depth includes the splat's paraboloid offset: recompute the point's own depth,
+      // with the same float arithmetic as the splatting pass.
+      const float* r = tf.r;
+      const float xc = r[0] * p.x + r[1] * p.y + r[2] * p.z + tf.t[0];
+      const float yc = r[3] * p.x + r[4] * p.y + r[5] * p.z + tf.t[1];
+      const float zc = r[6] * p.x + r[7] * p.y + r[8] * p.z + tf.t[2];
+      frame->depth[i] = range ? std::sqrt(xc * xc + yc * yc + zc * zc) : zc;
+      frame->point_id[i] = id;
+      frame->source[i] = PixelSource::kPoint;
     }
-    const auto id = static_cast<std::uint32_t>(key & 0xffffffffu);
-    const Point& p = points[id];
-    frame->rgb[3 * i] = p.r;
-    frame->rgb[3 * i + 1] = p.g;
-    frame->rgb[3 * i + 2] = p.b;
-    // The key's depth includes the splat's paraboloid offset: recompute the point's own depth,
-    // with the same float arithmetic as the splatting pass.
-    const float* r = tf.r;
-    const float xc = r[0] * p.x + r[1] * p.y + r[2] * p.z + tf.t[0];
-    const float yc = r[3] * p.x + r[4] * p.y + r[5] * p.z + tf.t[1];
-    const float zc = r[6] * p.x + r[7] * p.y + r[8] * p.z + tf.t[2];
-    frame->depth[i] = range ? std::sqrt(xc * xc + yc * yc + zc * zc) : zc;
-    frame->point_id[i] = id;
-    frame->source[i] = PixelSource::kPoint;
-  }
+  });
 }
 
 void ComputeLuminance(Frame* frame) {
@@ -324,6 +469,64 @@ struct Level {
 constexpr float kFrontBand = 1.10f;
 
 }  // namespace
+
+void RemoveSeeThrough(int radius, double band, Frame* frame) {
+  const int W = frame->width, H = frame->height;
+  const float factor = static_cast<float>(1.0 + band);
+  std::vector<std::uint8_t> hidden(frame->pixels(), 0);
+  // A nearer scene pixel at (x + d * dx + o * dy, y + d * dy + o * dx), d in [1, radius], o in
+  // [-1, 1]: a strip three pixels wide, so that regularly spaced gaps (whole empty rows between
+  // the rows of a sparse near surface) are still seen as enclosed.
+  auto nearer_towards = [&](int x, int y, int dx, int dy, float limit) {
+    for (int d = 1; d <= radius; ++d) {
+      for (int o = -1; o <= 1; ++o) {
+        const int xx = x + d * dx + o * dy, yy = y + d * dy + o * dx;
+        if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
+        const std::size_t j = static_cast<std::size_t>(yy) * W + xx;
+        if (frame->source[j] != PixelSource::kBackground && frame->depth[j] * factor < limit) return true;
+      }
+    }
+    return false;
+  };
+  // Fast rejection: the minimum depth over the (2 radius + 1)^2 window (separable min filter,
+  // background at +inf). A pixel no farther than factor * that minimum cannot be hidden.
+  std::vector<float> row_min(frame->pixels()), win_min(frame->pixels());
+  for (int y = 0; y < H; ++y) {
+    const float* d = frame->depth.data() + static_cast<std::size_t>(y) * W;
+    float* out = row_min.data() + static_cast<std::size_t>(y) * W;
+    for (int x = 0; x < W; ++x) {
+      float m = d[x];
+      for (int k = std::max(0, x - radius); k <= std::min(W - 1, x + radius); ++k) m = std::min(m, d[k]);
+      out[x] = m;
+    }
+  }
+  for (int y = 0; y < H; ++y) {
+    float* out = win_min.data() + static_cast<std::size_t>(y) * W;
+    for (int x = 0; x < W; ++x) out[x] = row_min[static_cast<std::size_t>(y) * W + x];
+    for (int k = std::max(0, y - radius); k <= std::min(H - 1, y + radius); ++k) {
+      const float* r = row_min.data() + static_cast<std::size_t>(k) * W;
+      for (int x = 0; x < W; ++x) out[x] = std::min(out[x], r[x]);
+    }
+  }
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      if (frame->source[i] == PixelSource::kBackground) continue;
+      const float z = frame->depth[i];
+      if (!(win_min[i] * factor < z)) continue;
+      // A nearer surface on all four sides within the radius: this pixel looks through a gap.
+      hidden[i] = nearer_towards(x, y, -1, 0, z) && nearer_towards(x, y, 1, 0, z) &&
+                  nearer_towards(x, y, 0, -1, z) && nearer_towards(x, y, 0, 1, z);
+    }
+  }
+  for (std::size_t i = 0; i < frame->pixels(); ++i) {
+    if (!hidden[i]) continue;
+    frame->source[i] = PixelSource::kBackground;
+    frame->depth[i] = std::numeric_limits<float>::infinity();
+    frame->point_id[i] = kNoPoint;
+    frame->rgb[3 * i] = frame->rgb[3 * i + 1] = frame->rgb[3 * i + 2] = 255;
+  }
+}
 
 void FillHoles(int levels, Frame* frame) {
   if (levels <= 0) return;

@@ -16,7 +16,8 @@
 // order in which points arrive: each thread splats its share of the points into its own buffer
 // and the buffers are merged by min, so the bytes of a frame are the same for any thread count.
 //
-// Remaining sampling gaps (up to about 2^fill_levels pixels wide) are closed by a depth-aware
+// Pixels that see a far surface through a gap of a near one are cleared first. Remaining
+// sampling gaps (up to about 2^fill_levels pixels wide) are closed by a depth-aware
 // pull-push: the coarser levels average only the front-most samples of each 2x2 block, so a
 // foreground surface is not filled with the background behind it; larger empty regions (unscanned
 // holes, sky) stay white as in the paper.
@@ -48,6 +49,10 @@ struct RenderOptions {
   // depths differ by less than the band (sensor noise, slanted surfaces) thus share the pixels by
   // screen distance instead of the nearest one covering its neighbours.
   double depth_band = 0.05;
+  // See-through removal: a pixel whose depth exceeds, by more than this fraction, that of scene
+  // pixels on all four sides of it (within half the fill radius) shows a farther surface through
+  // a sampling gap of a nearer one; it is cleared and filled from the nearer surface. 0 = off.
+  double see_through_band = 0.1;
   int fill_levels = 3;            // pull-push levels: closes gaps up to ~2^levels pixels
   double near = 1e-3;             // points closer than this (scene units) are not drawn
   double far = std::numeric_limits<double>::infinity();  // nor farther than this (range)
@@ -61,6 +66,12 @@ struct PointSpan {
   std::size_t begin = 0;
   std::size_t count = 0;
   float spacing = 0.0f;  // point spacing in scene units (0: one-pixel points)
+};
+
+// Wall time of the stages of the last Render call, milliseconds (for benchmarks and profiling).
+struct RenderTimings {
+  double splat_ms = 0, merge_ms = 0, resolve_ms = 0, fill_ms = 0;
+  double total_ms() const { return splat_ms + merge_ms + resolve_ms + fill_ms; }
 };
 
 class SplatRenderer {
@@ -78,14 +89,19 @@ class SplatRenderer {
               const Intrinsics& intrinsics, Frame* frame);
 
   const RenderOptions& options() const { return options_; }
+  const RenderTimings& timings() const { return timings_; }
 
  private:
   void Resolve(std::span<const Point> points, const Rigid3& cam_from_world,
                const Eigen::Vector3d& origin, Frame* frame);
   RenderOptions options_;
+  RenderTimings timings_;
   std::vector<std::vector<std::uint64_t>> keys_;  // one z-buffer per thread, reused
   std::vector<std::array<float, 256>> size_lut_;  // per thread: splat size factor per spacing code
 };
+
+// Clears pixels that look through a gap of a nearer surface (RenderOptions::see_through_band).
+void RemoveSeeThrough(int radius, double band, Frame* frame);
 
 // Fills the sampling gaps of a frame in place (depth-aware pull-push over `levels` levels);
 // pixels reached only above that level stay background. Exposed for tests.

@@ -134,6 +134,32 @@ TEST(FillHoles, ClosesSamplingGapsButNotUnscannedRegions) {
   }
 }
 
+TEST(RemoveSeeThrough, HidesAFarSurfaceSeenThroughGapsOfANearOne) {
+  const Intrinsics K = Intrinsics::FromFov(120, 120, 60);
+  PointCloud scene = Plane(4.0, 6.0, 0.01, 250);                // far, dense, bright
+  const PointCloud front = Plane(2.0, 3.0, 0.03, 10);           // near, sparse (2.6 px apart), dark
+  scene.points.insert(scene.points.end(), front.points.begin(), front.points.end());
+  RenderOptions leaky;
+  leaky.see_through_band = 0.0;
+  leaky.splat_scale = 0.5;  // one-pixel splats: the front plane has gaps between its points
+  RenderOptions clean = leaky;
+  clean.see_through_band = 0.1;
+  Frame a, b;
+  SplatRenderer(leaky).Render(scene, 0.01f, Identity(), K, &a);
+  SplatRenderer(clean).Render(scene, 0.01f, Identity(), K, &b);
+  std::size_t leaks_a = 0, leaks_b = 0;
+  for (int y = 20; y < 100; ++y) {
+    for (int x = 20; x < 100; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * 120 + x;
+      leaks_a += a.rgb[3 * i] > 128;
+      leaks_b += b.rgb[3 * i] > 128;
+      ASSERT_NEAR(b.depth[i], 2.0f, 1e-3f) << x << "," << y;
+    }
+  }
+  EXPECT_GT(leaks_a, 1000u);  // without the filter the far plane shows through
+  EXPECT_EQ(leaks_b, 0u);
+}
+
 TEST(SplatRenderer, EquirectangularPutsForwardInTheCentreAndBackAtTheEdges) {
   PointCloud c;
   c.points.push_back(Point{0, 0, 0.5f, 255, 0, 0, 0});    // forward
