@@ -9,3 +9,23 @@ endif()
 
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE autotour_render autotour_io autotour_warnings)
+
+# Radius search: SpatialGrid vs nanoflann (header-only, optional: libnanoflann-dev) vs Open3D's
+# KDTreeFlann (optional) vs brute force, and ObstacleField::Evaluate, on the shared cathedral.
+add_executable(radius_bench radius_bench.cc)
+target_link_libraries(radius_bench PRIVATE autotour_features autotour_io autotour_synth
+                      autotour_warnings)
+target_compile_definitions(radius_bench PRIVATE
+  AUTOTOUR_DEFAULT_SCAN="${PROJECT_SOURCE_DIR}/../shared/data/cathedral_sibenik/sibenik.ply")
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp)
+if(NANOFLANN_INCLUDE_DIR)
+  target_include_directories(radius_bench SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
+  target_compile_definitions(radius_bench PRIVATE AUTOTOUR_HAVE_NANOFLANN)
+endif()
+if(Open3D_FOUND)
+  target_link_libraries(radius_bench PRIVATE Open3D::Open3D)
+  target_compile_definitions(radius_bench PRIVATE AUTOTOUR_HAVE_OPEN3D)
+endif()
+
+add_executable(entropy_bench entropy_bench.cc)
+target_link_libraries(entropy_bench PRIVATE autotour_features autotour_io autotour_warnings)
