@@ -1,0 +1,54 @@
+#pragma once
+
+// Obstacle avoidance cost of the paper (Eq. 3) and its gradient (Eq. 14), over the scan points
+// within a radius of the camera centre, from a spatial index of the cloud (no copy of the points).
+// (Interface fixed here; see obstacle.cc for the implementation and its normalisation.)
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "autotour/camera/se3.h"
+#include "autotour/cloud/point_cloud.h"
+
+namespace autotour::features {
+
+struct ObstacleOptions {
+  double radius = 1.0;  // scene units: points closer than this to the eye are obstacles (paper: 1 m)
+  // Normalisation for dense scans (documented in obstacle.cc / docs): size of the voxels that
+  // obstacles are grouped into, scene units; 0 = every point counts (the paper's raw sum).
+  double voxel = 0.05;
+  bool Check(std::string* why) const;
+};
+
+struct ObstacleCost {
+  double cost = 0.0;  // O (Eq. 3, normalised as documented)
+  // dO/dxi for a camera twist xi = [v, w] in the camera frame (camera convention of
+  // camera/se3.h); the rotational part is 0 (the camera is a point, paper Sec. 2.2).
+  Eigen::Matrix<double, 6, 1> grad6 = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Vector3d grad_eye_in_world = Eigen::Vector3d::Zero();  // dO/d(eye position), world frame
+  std::int64_t points = 0;   // scan points within the radius (the paper's obstacle count)
+  std::int64_t voxels = 0;   // occupied voxels within the radius (what the cost sums over)
+  double nearest = 0.0;      // distance to the nearest point within the radius (radius if none)
+};
+
+// Built once per scan; queries are thread-safe.
+class ObstacleField {
+ public:
+  ObstacleField(const PointCloud& cloud, const ObstacleOptions& options);
+  ~ObstacleField();
+  ObstacleField(ObstacleField&&) noexcept;
+  ObstacleField& operator=(ObstacleField&&) noexcept;
+
+  // Evaluates O, its gradient and the counts at the camera pose.
+  ObstacleCost Evaluate(const Rigid3& cam_from_world) const;
+  const ObstacleOptions& options() const { return options_; }
+
+ private:
+  struct Impl;
+  ObstacleOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace autotour::features
