@@ -1,0 +1,112 @@
+#pragma once
+
+// The explorer: the paper's whole navigation loop (Sec. 2-3). At every step it renders the view
+// at the current 5-DOF pose q_k, evaluates the entropy task and the obstacle constraint, takes the
+// hierarchical control step (controller.h: direction from Eq. 17/22, magnitude from the optical
+// flow, Eq. 18-20/23) and alternates entropy maximisation and minimisation (Sec. 3.4) to make a
+// long tour. Each finished step is handed to an observer (the tour recorder writes the outputs).
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "autotour/camera/intrinsics.h"
+#include "autotour/cloud/point_cloud.h"
+#include "autotour/features/entropy.h"
+#include "autotour/features/obstacle.h"
+#include "autotour/camera/pose5.h"
+#include "autotour/control/controller.h"
+#include "autotour/render/frame.h"
+#include "autotour/render/splat_renderer.h"
+
+namespace autotour::control {
+
+enum class Mode { kMaximise, kMinimise, kAlternate };
+enum class Phase { kMax, kMin };
+const char* ToString(Mode mode);
+const char* ToString(Phase phase);  // "max" / "min" (metrics.csv's phase column)
+
+struct ExplorerOptions {
+  Mode mode = Mode::kAlternate;
+  int steps = 500;                 // control steps to run
+  ControllerOptions controller;    // step 1 / step 2 (controller.h)
+  // Convergence of a maximisation phase: the entropy gained over the last `window` steps is
+  // below `converge_bits` and the camera slowed down (mean flow below half of C), or the entropy
+  // has not risen over four windows.
+  int window = 15;
+  double converge_bits = 0.02;
+  // A minimisation phase lasts until the entropy fell by `leave_bits` below the maximum it left,
+  // or `max_min_steps` steps, whichever first (then maximisation starts again).
+  double leave_bits = 0.5;
+  int max_min_steps = 60;
+  // Stall: the eye moved less than `stall_distance` (scene units) over `stall_window` steps while
+  // the view's entropy did not change by more than converge_bits: the tour stops (--mode max
+  // converged) or, in alternate mode, is recorded as stalled and the phase is switched.
+  int stall_window = 40;
+  double stall_distance = 0.05;
+  // Minimisation drives the view towards empty space (white background has the lowest entropy):
+  // a minimisation phase ends as soon as the scene covers less than this fraction of the view.
+  double min_coverage = 0.5;
+  // The eye stays inside the scan's bounding box grown by this fraction of its diagonal.
+  double box_margin = 0.05;
+  int threads = 0;                 // rendering threads (0 = all)
+  features::EntropyOptions entropy;
+  render::RenderOptions render;
+  bool Check(std::string* why) const;
+};
+
+// What the explorer explores: the scan and how to look at it. The cloud and the obstacle field
+// must outlive the explorer.
+struct Scene {
+  const PointCloud* cloud = nullptr;
+  double spacing = 0.0;                       // median point spacing (EstimateSpacing)
+  const features::ObstacleField* obstacles = nullptr;
+  CameraFrame frame;                          // world up
+  Intrinsics intrinsics;
+};
+
+// Everything known about one step (one line of metrics.csv, one pose of trajectory.tum).
+struct StepRecord {
+  int step = 0;
+  Phase phase = Phase::kMax;
+  Pose5 pose;                       // q_k, the pose the view was rendered at
+  Rigid3 cam_from_world;
+  double entropy = 0.0;             // bits
+  double obstacle_cost = 0.0;
+  std::int64_t obstacles = 0;       // scan points within the obstacle radius
+  double nearest_obstacle = 0.0;    // scene units
+  double flow_mean = 0.0;           // mean optical flow (px) between this view and the next
+  double step_length = 0.0;         // |delta eye| (scene units) of the step taken from here
+  double coverage = 0.0;            // fraction of the view showing the scene (points or fills)
+  bool recovering = false;          // the view was (almost) empty: turning back to the scan
+  StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
+};
+
+struct ExplorerSummary {
+  int steps = 0;                    // steps done
+  std::string termination;          // "steps", "converged", "stalled", "interrupted", ...
+  bool interrupted = false;
+  int phase_switches = 0;
+  double control_seconds = 0.0;     // wall time of the loop (steps_per_second = steps / this)
+};
+
+// Called after every step with the record and the frame the step saw (valid only during the call).
+using StepObserver = std::function<void(const StepRecord&, const render::Frame&)>;
+
+class Explorer {
+ public:
+  // Throws InputError when the options are invalid.
+  Explorer(const Scene& scene, const ExplorerOptions& options);
+  // Runs up to options.steps steps from `start`, calling `observer` after each; stops early when
+  // *stop becomes true (Ctrl-C: termination "interrupted") or the tour converges/stalls.
+  ExplorerSummary Run(const Pose5& start, const StepObserver& observer,
+                      const std::atomic<bool>* stop = nullptr);
+
+ private:
+  Scene scene_;
+  ExplorerOptions options_;
+};
+
+}  // namespace autotour::control

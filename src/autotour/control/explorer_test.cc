@@ -1,0 +1,152 @@
+#include "autotour/control/explorer.h"
+
+#include <gtest/gtest.h>
+
+#include <numeric>
+
+#include "autotour/cloud/spacing.h"
+#include "autotour/synth/synthetic_scenes.h"
+#include "tests/test_utils.h"
+
+namespace autotour::control {
+namespace {
+
+// The paper's lab (Fig. 4): white walls and posters. Starting in front of a bare stretch of wall,
+// entropy maximisation must bring posters into view.
+TEST(Explorer, MaximisationBringsThePostersIntoView) {
+  synth::RoomOptions ro;
+  ro.furniture = false;
+  ro.spacing = 0.03;
+  const PointCloud room = synth::MakeRoom(ro);
+  const double spacing = EstimateSpacing(room).median;
+  features::ObstacleOptions oo;
+  const features::ObstacleField obstacles(room, oo);
+  Scene scene;
+  scene.cloud = &room;
+  scene.spacing = spacing;
+  scene.obstacles = &obstacles;
+  scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
+  scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
+  ExplorerOptions o;
+  o.mode = Mode::kMaximise;
+  o.steps = 120;
+  Explorer explorer(scene, o);
+  Pose5 start;
+  start.eye = {3.5, 1.2, 1.4};
+  start.pan = -M_PI / 2 + 0.35;  // facing the y = 0 wall, between posters
+  std::vector<StepRecord> records;
+  const ExplorerSummary s = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  ASSERT_GT(s.steps, 5);
+  const double e0 = records.front().entropy, e1 = records.back().entropy;
+  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1, s.termination.c_str());
+  EXPECT_GT(e1, e0 + 0.3);
+  for (const StepRecord& r : records) {
+    // Never roll: the camera x axis (first row of R) stays horizontal.
+    EXPECT_NEAR(r.cam_from_world.rotation.row(0).dot(Eigen::Vector3d::UnitZ()), 0.0, 1e-9);
+    EXPECT_GT(r.nearest_obstacle, 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace autotour::control
+
+namespace autotour::control {
+namespace {
+
+// A corridor 12 m long, 3 m wide, 2.8 m high, posters on both walls and two pillars in the way.
+PointCloud Corridor() {
+  PointCloud c;
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+  const double sp = 0.03;
+  synth::AddRectangle({0, -1.5, 0}, X, 12, Y, 3, sp, synth::CheckerTexture(0.3, {0.3f, 0.3f, 0.3f}, {0.7f, 0.7f, 0.7f}), 1, &c);
+  synth::AddRectangle({0, -1.5, 2.8}, X, 12, Y, 3, sp, synth::Solid({0.95f, 0.95f, 0.95f}), 2, &c);
+  synth::AddRectangle({0, -1.5, 0}, X, 12, Z, 2.8, sp, synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 3), 3, &c);
+  synth::AddRectangle({0, 1.5, 0}, X, 12, Z, 2.8, sp, synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 4), 4, &c);
+  synth::AddRectangle({12, -1.5, 0}, Y, 3, Z, 2.8, sp, synth::PosterTexture(4, 3, 2.8, 5), 5, &c);
+  for (int k = 0; k < 5; ++k) {
+    synth::AddRectangle({1.5 + 2.2 * k, k % 2 ? 1.49 : -1.49, 1.0}, X, 1.0, Z, 0.8, 0.015,
+                        synth::PosterTexture(k, 1.0, 0.8, 10 + k), 20 + k, &c);
+  }
+  synth::AddCylinder({3.5, 0.3, 0}, 0.2, 2.8, sp, synth::CheckerTexture(0.1, {0.8f, 0.2f, 0.2f}, {0.9f, 0.9f, 0.9f}), 30, &c);
+  synth::AddCylinder({7.0, -0.4, 0}, 0.2, 2.8, sp, synth::CheckerTexture(0.1, {0.2f, 0.2f, 0.8f}, {0.9f, 0.9f, 0.9f}), 31, &c);
+  return c;
+}
+
+struct TestScene {
+  PointCloud cloud;
+  features::ObstacleField obstacles;
+  Scene scene;
+  explicit TestScene(PointCloud c) : cloud(std::move(c)), obstacles(cloud, features::ObstacleOptions{}) {
+    scene.cloud = &cloud;
+    scene.spacing = EstimateSpacing(cloud).median;
+    scene.obstacles = &obstacles;
+    scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
+    scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
+  }
+};
+
+// Paper Fig. 6-7: the camera passes the pillars without ever coming closer than the safety
+// distance, and the obstacle count falls as it moves away from the pillar it starts next to.
+TEST(Explorer, CorridorWithPillarsKeepsTheSafetyDistance) {
+  TestScene s(Corridor());
+  ExplorerOptions o;
+  o.mode = Mode::kAlternate;
+  o.steps = 250;
+  o.controller.safety_distance = 0.3;
+  Pose5 start;
+  start.eye = {2.85, 0.3, 1.5};  // 0.45 m from the pillar surface (its axis at x = 3.5)
+  start.pan = 0.0;
+  std::vector<StepRecord> records;
+  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  ASSERT_GT(records.size(), 50u);
+  double closest = 1e9;
+  for (const StepRecord& r : records) {
+    if (r.obstacles > 0) closest = std::min(closest, r.nearest_obstacle);
+    EXPECT_NEAR(r.cam_from_world.rotation.row(0).dot(Eigen::Vector3d::UnitZ()), 0.0, 1e-9);
+  }
+  std::printf("corridor: %zu steps, closest approach %.3f m, obstacles %lld -> %lld (after 20 steps)\n", records.size(),
+              closest, static_cast<long long>(records.front().obstacles), static_cast<long long>(records[20].obstacles));
+  EXPECT_GE(closest, 0.3 - 1e-6);
+  EXPECT_LT(records[20].obstacles, records.front().obstacles);
+}
+
+double CoefficientOfVariation(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x / v.size();
+  double var = 0;
+  for (double x : v) var += (x - m) * (x - m) / v.size();
+  return std::sqrt(var) / m;
+}
+
+// Paper Fig. 8: with flow regulation the mean optical flow per step is nearly constant in the
+// minimisation phase (coefficient of variation <= 0.2) and clearly steadier than without.
+TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
+  TestScene s(Corridor());
+  Pose5 start;
+  start.eye = {1.0, 0.0, 1.5};
+  auto run = [&](bool flow_off) {
+    ExplorerOptions o;
+    o.mode = Mode::kMinimise;
+    o.steps = 80;
+    o.controller.flow_off = flow_off;
+    std::vector<double> flows;
+    int clamped = 0, safety = 0, recovering = 0;
+    Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+      flows.push_back(r.flow_mean);
+      clamped += r.diagnostics.flow_clamped;
+      safety += r.diagnostics.safety_clamped;
+      recovering += r.recovering;
+    });
+    std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n", flow_off, flows.size(), clamped, safety, recovering);
+    return flows;
+  };
+  const std::vector<double> regulated = run(false), raw = run(true);
+  const double cv_on = CoefficientOfVariation(regulated), cv_off = CoefficientOfVariation(raw);
+  std::printf("flow CoV: regulated %.3f (mean %.2f px), --flow off %.3f\n", cv_on,
+              std::accumulate(regulated.begin(), regulated.end(), 0.0) / regulated.size(), cv_off);
+  EXPECT_LE(cv_on, 0.2);
+  EXPECT_LT(cv_on, 0.5 * cv_off);
+}
+
+}  // namespace
+}  // namespace autotour::control
