@@ -3,7 +3,11 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -11,8 +15,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "tests/test_utils.h"
+
+extern char** environ;
 
 namespace autotour {
 namespace {
@@ -163,6 +171,223 @@ TEST(Cli, PeerCorpusNeverCrashes) {
     }
   }
   EXPECT_GE(files, 32);
+}
+
+// ---- explore -------------------------------------------------------------------------------
+
+const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";
+
+std::string Room() { return Quote(testing::SourcePath("data/sample/room.ply")); }
+
+int CountLines(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  std::string line;
+  while (std::getline(in, line)) ++n;
+  return n;
+}
+
+int CountFiles(const std::string& dir, const std::string& extension) {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    n += e.path().extension() == extension;
+  return n;
+}
+
+bool HaveProgram(const char* name) {
+  return std::system((std::string("command -v ") + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  return nlohmann::json::parse(ReadAll(path), nullptr, /*allow_exceptions=*/false);
+}
+
+TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
+  const std::string out = testing::MakeTempDir() + "/tour";
+  const bool video = HaveProgram("ffmpeg");
+  if (!video) std::fprintf(stderr, "SKIPPED LOUDLY: ffmpeg absent, tour.mp4 not checked\n");
+  constexpr int kSteps = 6;
+  const Result r = RunAutotour("explore " + Room() + " " + kRoomStart + " --steps " +
+                               std::to_string(kSteps) + " --out " + Quote(out) +
+                               " --frames --report --size 160x120" + (video ? " --video" : ""));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_EQ(CountLines(out + "/trajectory.tum"), kSteps);
+  EXPECT_EQ(CountLines(out + "/metrics.csv"), kSteps + 1);
+  EXPECT_EQ(CountLines(out + "/diagnostics.csv"), kSteps + 1);
+  EXPECT_EQ(CountFiles(out + "/frames", ".png"), kSteps);
+  EXPECT_THAT(
+      ReadAll(out + "/metrics.csv"),
+      ::testing::StartsWith("step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,"
+                            "x,y,z,pan_deg,tilt_deg\n"));
+  const nlohmann::json summary = ReadJson(out + "/summary.json");
+  ASSERT_TRUE(summary.is_object());
+  EXPECT_EQ(summary["steps"], kSteps);
+  EXPECT_EQ(summary["interrupted"], false);
+  EXPECT_EQ(summary["finished"], true);
+  EXPECT_GT(summary["steps_per_second"].get<double>(), 0.0);
+  EXPECT_EQ(summary["scene"]["points"], 284665);
+  EXPECT_EQ(summary["options"]["steps"], kSteps);
+  EXPECT_EQ(summary["options"]["camera"]["width"], 160);
+  EXPECT_THAT(ReadAll(out + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  if (video) {
+    EXPECT_TRUE(std::filesystem::exists(out + "/tour.mp4"));
+  }
+  // The first pose is the start pose: eye (1, 2.5, 1.6), looking along +X with up +Z.
+  std::ifstream tum(out + "/trajectory.tum");
+  double t, x, y, z, qx, qy, qz, qw;
+  tum >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
+  EXPECT_DOUBLE_EQ(t, 0.0);
+  EXPECT_NEAR(x, 1.0, 1e-6);
+  EXPECT_NEAR(y, 2.5, 1e-6);
+  EXPECT_NEAR(z, 1.6, 1e-6);
+  EXPECT_NEAR(std::abs(qw), 0.5, 1e-6);  // world_from_cam maps z (forward) to +X
+}
+
+TEST(CliExplore, PrintConfigIsAValidConfigFile) {
+  const Result r = RunAutotour("explore --print-config --flow 2.5 --mode max");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false, /*ignore_comments=*/true);
+  ASSERT_TRUE(j.is_object()) << r.out;
+  EXPECT_EQ(j["controller"]["flow"], 2.5);
+  EXPECT_EQ(j["mode"], "max");
+  EXPECT_THAT(r.out, ::testing::HasSubstr("// default"));
+  // Fed back as --config, it is accepted.
+  const std::string config = testing::WriteTempFile("config.json", r.out);
+  const Result again = RunAutotour("explore --print-config --config " + Quote(config));
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(again.out, r.out);
+}
+
+TEST(CliExplore, ConfigFileIsOverriddenByFlags) {
+  const std::string config = testing::WriteTempFile(
+      "c.json", R"({"steps": 3, "controller": {"flow": 1.5}, "tour": {"fps": 10}})");
+  const Result r = RunAutotour("explore --print-config --config " + Quote(config) + " --flow 4");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false, true);
+  EXPECT_EQ(j["steps"], 3);
+  EXPECT_EQ(j["controller"]["flow"], 4.0);
+  EXPECT_EQ(j["tour"]["fps"], 10.0);
+}
+
+TEST(CliExplore, ExistingOutputDirectoryIsRefused) {
+  const std::string out = testing::MakeTempDir();
+  std::ofstream(out + "/summary.json") << "{\"mine\": true}\n";
+  ExpectInputError(
+      RunAutotour("explore " + Room() + " " + kRoomStart + " --steps 2 --out " + Quote(out)), out,
+      "--force");
+  EXPECT_EQ(ReadAll(out + "/summary.json"), "{\"mine\": true}\n");
+  // --force replaces it.
+  const Result r = RunAutotour("explore " + Room() + " " + kRoomStart +
+                               " --steps 2 --size 80x60 --out " + Quote(out) + " --force");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(ReadJson(out + "/summary.json")["steps"], 2);
+}
+
+TEST(CliExplore, BadArgumentsAreOneLineErrors) {
+  const std::string out = testing::MakeTempDir() + "/tour";
+  const std::string base = "explore " + Room() + " --steps 2 --out " + Quote(out);
+  ExpectInputError(RunAutotour(base + " --start 1,2,3"), "--start");
+  ExpectInputError(RunAutotour(base + " --start 1,2,3,0,95"), "--start");
+  ExpectInputError(RunAutotour(base + " --start a,b,c,d,e"), "--start");
+  ExpectInputError(RunAutotour(base), "--start", "missing");
+  ExpectInputError(RunAutotour(base + " " + kRoomStart + " --flow -1"), "--flow");
+  ExpectInputError(RunAutotour("explore " + Room() + " " + kRoomStart + " --out " + Quote(out)),
+                   "--steps");
+  ExpectInputError(RunAutotour("explore " + Room() + " " + kRoomStart + " --steps 2"), "--out");
+  const std::string config = testing::WriteTempFile("c.json", R"({"controller": {"flw": 2}})");
+  ExpectInputError(RunAutotour(base + " " + kRoomStart + " --config " + Quote(config)), config,
+                   "unknown option 'controller.flw'");
+  ExpectInputError(
+      RunAutotour("explore /nonexistent.ply " + kRoomStart + " --steps 2 --out " + Quote(out)),
+      "/nonexistent.ply");
+  EXPECT_FALSE(std::filesystem::exists(out));  // no run started: nothing created
+  EXPECT_EQ(RunAutotour(base + " " + kRoomStart + " --mode sideways").exit_code, 2);
+}
+
+// Starts autotour with `args` (no shell), stdout/stderr to files in `log_dir`; returns its pid.
+pid_t SpawnAutotour(const std::vector<std::string>& args, const std::string& log_dir) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, (log_dir + "/out").c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, (log_dir + "/err").c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> all = {AUTOTOUR_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int error = posix_spawn(&pid, AUTOTOUR_BINARY, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return error == 0 ? pid : -1;
+}
+
+// Waits until `path` has at least `lines` lines (or 60 s pass).
+bool WaitForLines(const std::string& path, int lines) {
+  for (int i = 0; i < 600; ++i) {
+    if (CountLines(path) >= lines) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
+TEST(CliExplore, CtrlCStopsCleanlyWithValidFiles) {
+  const std::string logs = testing::MakeTempDir();
+  const std::string out = logs + "/tour";
+  const pid_t pid = SpawnAutotour(
+      {"explore", testing::SourcePath("data/sample/room.ply"), "--start", "1.0,2.5,1.6,0,0",
+       "--steps", "100000", "--size", "80x60", "--out", out, "--frames", "--report"},
+      logs);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 5)) << ReadAll(logs + "/err");
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadAll(logs + "/err");  // 128 + SIGINT: documented
+  const nlohmann::json summary = ReadJson(out + "/summary.json");
+  ASSERT_TRUE(summary.is_object());
+  EXPECT_EQ(summary["interrupted"], true);
+  EXPECT_EQ(summary["termination"], "interrupted");
+  EXPECT_EQ(summary["finished"], true);
+  const int steps = summary["steps"].get<int>();
+  EXPECT_GE(steps, 5);
+  EXPECT_EQ(CountLines(out + "/trajectory.tum"), steps);
+  EXPECT_EQ(CountLines(out + "/metrics.csv"), steps + 1);
+  EXPECT_EQ(CountFiles(out + "/frames", ".png"), steps);
+  EXPECT_TRUE(std::filesystem::exists(out + "/report.html"));
+}
+
+TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
+  const std::string logs = testing::MakeTempDir();
+  const std::string out = logs + "/tour";
+  const pid_t pid = SpawnAutotour(
+      {"explore", testing::SourcePath("data/sample/room.ply"), "--start", "1.0,2.5,1.6,0,0",
+       "--steps", "100000", "--size", "80x60", "--out", out, "--frames"},
+      logs);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 30)) << ReadAll(logs + "/err");
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  const nlohmann::json summary = ReadJson(out + "/summary.json");
+  ASSERT_TRUE(summary.is_object());
+  EXPECT_EQ(summary["termination"], "running");
+  EXPECT_EQ(summary["interrupted"], true);
+  EXPECT_EQ(summary["finished"], false);
+  // Whole lines only; the files may differ by the one step being written at the kill.
+  const std::string tum = ReadAll(out + "/trajectory.tum");
+  const std::string metrics = ReadAll(out + "/metrics.csv");
+  ASSERT_FALSE(tum.empty());
+  EXPECT_EQ(tum.back(), '\n');
+  EXPECT_EQ(metrics.back(), '\n');
+  EXPECT_LE(std::abs(CountLines(out + "/trajectory.tum") - (CountLines(out + "/metrics.csv") - 1)),
+            1);
+  EXPECT_LE(summary["steps"].get<int>(), CountLines(out + "/trajectory.tum"));
 }
 
 }  // namespace

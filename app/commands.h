@@ -52,5 +52,7 @@ CameraSetup ResolveCamera(const CameraArgs& args);
 
 void AddInfoCommand(CLI::App* app, Runner* runner);
 void AddRenderCommand(CLI::App* app, Runner* runner);
+// `explore`: the automatic tour, recorded into an output directory (app/explore_command.cc).
+void AddExploreCommand(CLI::App* app, Runner* runner);
 
 }  // namespace autotour::app

@@ -1,0 +1,360 @@
+// `autotour explore SCENE --start X,Y,Z,PAN,TILT --steps N --out DIR [...]`: the automatic tour
+// (control/explorer.h), recorded into DIR by the tour recorder (tour/recorder.h,
+// docs/outputs.md).
+//
+// Options come from three places, later ones overriding earlier ones: the defaults, the JSON file
+// of --config, then the flags. --print-config prints every option (resolved value, default, unit)
+// as commented JSON, a valid --config file, and exits 0.
+//
+// Ctrl-C (SIGINT) or SIGTERM stops the tour cleanly after the current step: everything written
+// stays valid, summary.json says "interrupted": true, and the exit code is 128 + the signal
+// (130 for SIGINT, 143 for SIGTERM, the shell's convention), so that a script can tell an
+// interrupted tour from a finished one (exit 0). A second signal kills the process at once (the
+// files are still valid, summary.json then says "running").
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "app/commands.h"
+#include "autotour/cloud/spacing.h"
+#include "autotour/control/explorer.h"
+#include "autotour/core/error.h"
+#include "autotour/core/logging.h"
+#include "autotour/features/obstacle.h"
+#include "autotour/tour/config.h"
+#include "autotour/tour/output_dir.h"
+#include "autotour/tour/recorder.h"
+#include "autotour/tour/video.h"
+
+namespace autotour::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct ExploreArgs {
+  ScanArgs scan;
+  CameraArgs camera;
+  int steps = 0;
+  std::string out;
+  std::string mode;  // max|min|alternate
+  std::string flow;  // C or "off"
+  bool frames = false, video = false, report = false;
+  std::string config_file;
+  bool print_config = false;
+  std::uint64_t seed = 1;
+  int threads = 0;
+  double fps = 25.0;
+  bool force = false;
+  // Which optional flags were given (they override the config file).
+  const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
+                    *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr;
+};
+
+// The signal that stopped the tour (0 = none) and the flag Explorer::Run polls.
+std::atomic<bool> g_stop{false};
+volatile sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free, "the stop flag is set from a signal handler");
+
+extern "C" void OnStopSignal(int signal_number) {
+  g_signal = signal_number;
+  g_stop.store(true);
+}
+
+// Installs OnStopSignal for SIGINT and SIGTERM for its lifetime. SA_RESETHAND: a second signal
+// takes the default action (terminate) for a user who does not want to wait for the step.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop.store(false);
+    g_signal = 0;
+    struct sigaction action {};
+    action.sa_handler = OnStopSignal;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, &old_int_);
+    sigaction(SIGTERM, &action, &old_term_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_int_ {
+  }, old_term_{};
+};
+
+// The progress of the tour on stderr: a bar updated in place on a terminal (at most 10 times a
+// second), plain log lines every 50 steps otherwise; nothing with --quiet.
+class Progress {
+ public:
+  Progress(int planned, bool enabled)
+      : planned_(std::max(planned, 1)),
+        enabled_(enabled),
+        terminal_(enabled && ::isatty(STDERR_FILENO) == 1),
+        start_(Clock::now()) {}
+
+  void Update(const control::StepRecord& r) {
+    ++steps_;
+    if (!enabled_) return;
+    const double seconds = Since(start_);
+    const double rate = seconds > 0 ? steps_ / seconds : 0.0;
+    if (terminal_) {
+      if (steps_ < planned_ && Since(last_draw_) < 0.1) return;
+      last_draw_ = Clock::now();
+      constexpr int kWidth = 28;
+      const int filled = std::clamp(kWidth * steps_ / planned_, 0, kWidth);
+      const double eta = rate > 0 ? (planned_ - steps_) / rate : 0.0;
+      std::fprintf(stderr, "\r[%s%s] %d/%d  %.1f steps/s  %s  E %.3f bits  ETA %.0f s\x1b[K",
+                   std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(),
+                   steps_, planned_, rate, control::ToString(r.phase), r.entropy, eta);
+      std::fflush(stderr);
+      drawn_ = true;
+    } else if (steps_ % 50 == 0) {
+      spdlog::info("step {}/{}: {:.1f} steps/s, phase {}, entropy {:.3f} bits, obstacles {}",
+                   steps_, planned_, rate, control::ToString(r.phase), r.entropy, r.obstacles);
+    }
+  }
+
+  // Ends the bar's line.
+  void Done() {
+    if (drawn_) std::fprintf(stderr, "\n");
+    drawn_ = false;
+  }
+
+ private:
+  int planned_, steps_ = 0;
+  bool enabled_, terminal_, drawn_ = false;
+  Clock::time_point start_, last_draw_{};
+};
+
+nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// defaults -> --config file -> flags. Sets *steps_given when --steps or the file gave steps.
+tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
+  tour::TourConfig config;
+  *steps_given = false;
+  if (!args.config_file.empty()) {
+    const nlohmann::json j = tour::ReadConfigJson(args.config_file);
+    tour::ApplyConfigJson(j, &config, args.config_file);
+    *steps_given = j.contains("steps");
+  }
+  if (args.steps_flag->count() > 0) {
+    config.explorer.steps = args.steps;
+    *steps_given = true;
+  }
+  if (args.mode_flag->count() > 0) {
+    config.explorer.mode = args.mode == "max"   ? control::Mode::kMaximise
+                           : args.mode == "min" ? control::Mode::kMinimise
+                                                : control::Mode::kAlternate;
+  }
+  if (args.flow_flag->count() > 0) {
+    if (args.flow == "off") {
+      config.explorer.controller.flow_off = true;
+    } else {
+      double c = 0.0;
+      std::size_t used = 0;
+      try {
+        c = std::stod(args.flow, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != args.flow.size() || !(std::isfinite(c) && c > 0.0)) {
+        throw InputError(
+            "--flow takes a positive number of pixels per step or 'off', not '" + args.flow + "'",
+            "--flow");
+      }
+      config.explorer.controller.flow = c;
+      config.explorer.controller.flow_off = false;
+    }
+  }
+  if (args.seed_flag->count() > 0) config.spacing.seed = args.seed;
+  if (args.threads_flag->count() > 0) config.explorer.threads = args.threads;
+  if (args.fps_flag->count() > 0) config.recording.fps = args.fps;
+  // Flags only switch outputs on (a config file may switch them on too).
+  config.recording.frames = config.recording.frames || args.frames;
+  config.recording.video = config.recording.video || args.video;
+  config.recording.report = config.recording.report || args.report;
+  std::string why;
+  if (!config.Check(&why)) {
+    throw InputError(why, args.config_file.empty() ? "explore options" : args.config_file);
+  }
+  return config;
+}
+
+int RunExplore(const ExploreArgs& args) {
+  bool steps_given = false;
+  const tour::TourConfig config = ResolveConfig(args, &steps_given);
+  if (args.print_config) {
+    std::fputs(tour::FormatConfigWithComments(config).c_str(), stdout);
+    return 0;
+  }
+  // What --print-config does not need but a tour does (CLI11 cannot say "required unless").
+  if (args.scan.path.empty()) throw InputError("the scene file argument is missing", "SCENE");
+  if (args.camera.pose.empty()) throw InputError("the start pose is missing", "--start");
+  if (!steps_given) throw InputError("the number of steps is missing", "--steps");
+  if (args.out.empty()) throw InputError("the output directory is missing", "--out");
+  const CameraSetup camera = ResolveCamera(args.camera);
+  // Refuse early, before loading a scan that may take minutes.
+  tour::CheckOutputDir(args.out, args.force);
+  if (config.recording.video && !tour::FindProgram("ffmpeg")) {
+    throw InputError(
+        "ffmpeg not found on PATH, needed for the video (install the Debian package "
+        "ffmpeg: scripts/install_deps.sh)",
+        "--video");
+  }
+
+  // Loading: the scan, its spacing and the obstacles' spatial index (load_seconds).
+  const Clock::time_point load_start = Clock::now();
+  io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
+  if (scan.cloud.empty()) throw InputError("the scan has no points", args.scan.path);
+  const double read_seconds = Since(load_start);
+  Clock::time_point t0 = Clock::now();
+  const SpacingEstimate spacing = EstimateSpacing(scan.cloud, config.spacing);
+  const double spacing_seconds = Since(t0);
+  t0 = Clock::now();
+  const features::ObstacleField obstacles(scan.cloud, config.obstacles);
+  const double obstacle_seconds = Since(t0);
+  const double load_seconds = Since(load_start);
+  const BoundingBox box = ComputeBoundingBox(scan.cloud);
+  if (((camera.pose.eye - box.min).array() < 0).any() ||
+      ((box.max - camera.pose.eye).array() < 0).any()) {
+    spdlog::warn("the start eye ({}, {}, {}) is outside the scan's bounding box",
+                 camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z());
+  }
+
+  control::Scene scene;
+  scene.cloud = &scan.cloud;
+  scene.spacing = spacing.median;
+  scene.obstacles = &obstacles;
+  scene.frame = camera.frame;
+  scene.intrinsics = camera.intrinsics;
+  control::Explorer explorer(scene, config.explorer);
+
+  tour::RunInfo info;
+  info.options = tour::ConfigToJson(config);
+  const Intrinsics& k = camera.intrinsics;
+  info.options["camera"] = {{"start",
+                             {{"eye", Vec(camera.pose.eye)},
+                              {"pan_deg", RadToDeg(camera.pose.pan)},
+                              {"tilt_deg", RadToDeg(camera.pose.tilt)}}},
+                            {"up", Vec(camera.frame.up)},
+                            {"width", k.width},
+                            {"height", k.height},
+                            {"fx", k.fx},
+                            {"fy", k.fy},
+                            {"cx", k.cx},
+                            {"cy", k.cy}};
+  info.options["command"] = {
+      {"scene", args.scan.path},
+      {"out", args.out},
+      {"config",
+       args.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.config_file)},
+      {"force", args.force},
+      {"drop_invalid", args.scan.read.drop_invalid},
+      {"strict", args.scan.read.strict}};
+  info.scene = {{"path", scan.info.path},
+                {"format", scan.info.format},
+                {"points", scan.info.points},
+                {"dropped", scan.info.dropped},
+                {"bbox_min", Vec(box.min)},
+                {"bbox_max", Vec(box.max)},
+                {"origin", Vec(scan.cloud.origin)},
+                {"spacing", spacing.median},
+                {"spacing_p90", spacing.p90},
+                {"has_color", scan.info.has_color},
+                {"color_source", ToString(scan.info.color_source)},
+                {"read_seconds", read_seconds},
+                {"spacing_seconds", spacing_seconds},
+                {"obstacle_index_seconds", obstacle_seconds},
+                {"warnings", scan.info.warnings}};
+  info.load_seconds = load_seconds;
+  info.planned_steps = config.explorer.steps;
+  info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
+  info.cloud = &scan.cloud;
+  info.frame = camera.frame;
+  spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
+               scan.cloud.size(), load_seconds, spacing.median, config.explorer.steps, args.out);
+
+  tour::TourRecorder recorder(args.out, args.force, config.recording, std::move(info));
+  Progress progress(config.explorer.steps,
+                    spdlog::default_logger()->should_log(spdlog::level::info));
+  const control::StepObserver record = recorder.Observer();
+  control::ExplorerSummary summary;
+  {
+    const StopSignals signals;
+    recorder.StartLoop();
+    summary = explorer.Run(
+        camera.pose,
+        [&](const control::StepRecord& r, const render::Frame& frame) {
+          record(r, frame);
+          progress.Update(r);
+        },
+        &g_stop);
+    progress.Done();
+  }
+  const int stop_signal = g_signal;
+  if (stop_signal != 0 && !summary.interrupted) {
+    // The signal came after the explorer's last poll: the tour did finish.
+    spdlog::debug("signal {} arrived after the last step", stop_signal);
+  }
+  recorder.Finish(summary);
+  const double rate = summary.control_seconds > 0 ? summary.steps / summary.control_seconds : 0.0;
+  spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}",
+               summary.steps, summary.control_seconds, rate, summary.termination,
+               summary.interrupted ? " (interrupted)" : "", args.out);
+  if (summary.interrupted) return 128 + (stop_signal != 0 ? stop_signal : SIGINT);
+  return 0;
+}
+
+}  // namespace
+
+void AddExploreCommand(CLI::App* app, Runner* runner) {
+  auto args = std::make_shared<ExploreArgs>();
+  CLI::App* cmd = app->add_subcommand(
+      "explore",
+      "Explore a scan automatically and record the tour (trajectory, metrics, summary, "
+      "frames, video, report) into a directory");
+  AddScanOptions(cmd, &args->scan);
+  AddCameraOptions(cmd, &args->camera, /*pose_flag=*/"--start");
+  // Required for a tour, but not for --print-config: checked in RunExplore.
+  cmd->get_option("SCENE")->required(false);
+  cmd->get_option("--start")->required(false);
+  args->steps_flag = cmd->add_option("--steps", args->steps, "Control steps to run (N >= 0)");
+  cmd->add_option("--out", args->out, "Output directory (refused if not empty, unless --force)");
+  args->mode_flag =
+      cmd->add_option("--mode", args->mode, "Entropy task: max, min or alternate (default)")
+          ->check(CLI::IsMember({"max", "min", "alternate"}));
+  args->flow_flag = cmd->add_option("--flow", args->flow,
+                                    "Mean optical flow C in pixels per step, or 'off' (default 3)");
+  cmd->add_flag("--frames", args->frames, "Write every frame to DIR/frames/NNNNNN.png");
+  cmd->add_flag("--video", args->video, "Encode DIR/tour.mp4 (H.264, needs ffmpeg)");
+  cmd->add_flag("--report", args->report, "Write DIR/report.html (one offline page)");
+  cmd->add_option("--config", args->config_file, "JSON file of options (see --print-config)");
+  cmd->add_flag("--print-config", args->print_config,
+                "Print every option (value, default, unit) as commented JSON and exit");
+  args->seed_flag =
+      cmd->add_option("--seed", args->seed, "Seed of the point-spacing sample (default 1)");
+  args->threads_flag = cmd->add_option("--threads", args->threads, "Rendering threads (0 = all)");
+  args->fps_flag = cmd->add_option("--fps", args->fps,
+                                   "Frames per second of trajectory time and video (default 25)");
+  cmd->add_flag("--force", args->force, "Replace the tour files of an existing output directory");
+  cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
+}
+
+}  // namespace autotour::app

@@ -1,0 +1,398 @@
+#include "autotour/tour/config.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "autotour/core/error.h"
+
+namespace autotour::tour {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void WrongType(const std::string& key, const char* what, const json& value,
+                            const std::string& where) {
+  throw InputError(fmt::format("option '{}' must be {}, not {}", key, what, value.dump()), where);
+}
+
+// The option types. `access` is a generic lambda returning a reference to the field of a
+// (const or mutable) TourConfig, e.g. [](auto& c) -> auto& { return c.explorer.steps; }.
+template <typename Access>
+ConfigOption Real(std::string key, std::string unit, std::string help, Access access) {
+  ConfigOption o{key, std::move(unit), std::move(help), nullptr, nullptr};
+  o.get = [access](const TourConfig& c) {
+    const double v = access(c);
+    return std::isinf(v) ? json(v > 0 ? "inf" : "-inf") : json(v);
+  };
+  o.set = [access, key](const json& v, TourConfig* c, const std::string& where) {
+    if (v.is_string() && (v == "inf" || v == "-inf")) {
+      access(*c) = (v == "inf" ? 1 : -1) * std::numeric_limits<double>::infinity();
+    } else if (v.is_number()) {
+      access(*c) = v.get<double>();
+    } else {
+      WrongType(key, "a number", v, where);
+    }
+  };
+  return o;
+}
+
+template <typename Access>
+ConfigOption Integer(std::string key, std::string unit, std::string help, Access access) {
+  using T = std::remove_cvref_t<decltype(access(std::declval<TourConfig&>()))>;
+  ConfigOption o{key, std::move(unit), std::move(help), nullptr, nullptr};
+  o.get = [access](const TourConfig& c) { return json(access(c)); };
+  o.set = [access, key](const json& v, TourConfig* c, const std::string& where) {
+    if (!v.is_number_integer()) WrongType(key, "an integer", v, where);
+    if constexpr (std::is_unsigned_v<T>) {
+      if (v.is_number_unsigned()) {
+        access(*c) = v.get<T>();
+      } else {
+        WrongType(key, "an integer >= 0", v, where);
+      }
+    } else {
+      const std::int64_t x = v.get<std::int64_t>();
+      if (x < std::numeric_limits<T>::min() || x > std::numeric_limits<T>::max()) {
+        WrongType(key, "an integer in range", v, where);
+      }
+      access(*c) = static_cast<T>(x);
+    }
+  };
+  return o;
+}
+
+template <typename Access>
+ConfigOption Boolean(std::string key, std::string help, Access access) {
+  ConfigOption o{key, "true|false", std::move(help), nullptr, nullptr};
+  o.get = [access](const TourConfig& c) { return json(static_cast<bool>(access(c))); };
+  o.set = [access, key](const json& v, TourConfig* c, const std::string& where) {
+    if (!v.is_boolean()) WrongType(key, "true or false", v, where);
+    access(*c) = v.get<bool>();
+  };
+  return o;
+}
+
+// An enum with its values and their names (the modules' own ToString names).
+template <typename E, typename Access>
+ConfigOption Choice(std::string key, std::string help,
+                    std::vector<std::pair<E, std::string>> values, Access access) {
+  std::string unit;
+  for (const auto& [value, name] : values) unit += (unit.empty() ? "" : "|") + name;
+  ConfigOption o{key, unit, std::move(help), nullptr, nullptr};
+  o.get = [access, values](const TourConfig& c) {
+    for (const auto& [value, name] : values) {
+      if (value == access(c)) return json(name);
+    }
+    return json(nullptr);
+  };
+  o.set = [access, key, values, unit](const json& v, TourConfig* c, const std::string& where) {
+    if (v.is_string()) {
+      for (const auto& [value, name] : values) {
+        if (v == name) {
+          access(*c) = value;
+          return;
+        }
+      }
+    }
+    WrongType(key, ("one of " + unit).c_str(), v, where);
+  };
+  return o;
+}
+
+std::vector<ConfigOption> MakeOptions() {
+  using control::Mode;
+  using features::GradientFilter;
+  using features::HessianTerms;
+  using features::SplineOrder;
+  std::vector<ConfigOption> o;
+  // control::ExplorerOptions.
+  o.push_back(Choice<Mode>(
+      "mode", "entropy task: maximise, minimise, or alternate the two phases (Sec. 3.4)",
+      {{Mode::kMaximise, "max"}, {Mode::kMinimise, "min"}, {Mode::kAlternate, "alternate"}},
+      [](auto& c) -> auto& { return c.explorer.mode; }));
+  o.push_back(Integer(
+      "steps", "steps", "control steps to run (--steps)",
+      [](auto& c) -> auto& { return c.explorer.steps; }));
+  o.push_back(Integer(
+      "window", "steps", "convergence window of a maximisation phase",
+      [](auto& c) -> auto& { return c.explorer.window; }));
+  o.push_back(Real(
+      "converge_bits", "bits",
+      "entropy gain over the window below which a maximisation phase has converged",
+      [](auto& c) -> auto& { return c.explorer.converge_bits; }));
+  o.push_back(Real(
+      "leave_bits", "bits",
+      "a minimisation phase ends when the entropy fell this far below the maximum it left",
+      [](auto& c) -> auto& { return c.explorer.leave_bits; }));
+  o.push_back(Integer(
+      "max_min_steps", "steps", "longest minimisation phase",
+      [](auto& c) -> auto& { return c.explorer.max_min_steps; }));
+  o.push_back(Integer(
+      "stall_window", "steps", "window of the stall test",
+      [](auto& c) -> auto& { return c.explorer.stall_window; }));
+  o.push_back(Real(
+      "stall_distance", "scene units",
+      "the eye moved less than this over the stall window: stalled",
+      [](auto& c) -> auto& { return c.explorer.stall_distance; }));
+  o.push_back(Real(
+      "min_coverage", "fraction",
+      "a minimisation phase ends when the scene covers less of the view",
+      [](auto& c) -> auto& { return c.explorer.min_coverage; }));
+  o.push_back(Real(
+      "box_margin", "x diagonal", "the eye stays inside the scan's bounding box grown by this",
+      [](auto& c) -> auto& { return c.explorer.box_margin; }));
+  o.push_back(Integer(
+      "threads", "threads", "rendering threads, 0 = all (--threads)",
+      [](auto& c) -> auto& { return c.explorer.threads; }));
+  // control::ControllerOptions.
+  o.push_back(Real(
+      "controller.flow", "px/step", "mean optical flow C of step 2 (--flow)",
+      [](auto& c) -> auto& { return c.explorer.controller.flow; }));
+  o.push_back(Boolean(
+      "controller.flow_off", "disable step 2: raw step-1 steps bounded by max_step (--flow off)",
+      [](auto& c) -> auto& { return c.explorer.controller.flow_off; }));
+  o.push_back(Real(
+      "controller.max_step", "scene units",
+      "largest translation of one step (0 = bounded by the flow only)",
+      [](auto& c) -> auto& { return c.explorer.controller.max_step; }));
+  o.push_back(Real(
+      "controller.max_turn", "rad", "largest rotation of one step",
+      [](auto& c) -> auto& { return c.explorer.controller.max_turn; }));
+  o.push_back(Real(
+      "controller.obstacle_weight", "bits per unit of O", "weight of the obstacle row in Eq. 17",
+      [](auto& c) -> auto& { return c.explorer.controller.obstacle_weight; }));
+  o.push_back(Real(
+      "controller.svd_threshold", "", "relative singular-value threshold of the pseudo-inverse",
+      [](auto& c) -> auto& { return c.explorer.controller.svd_threshold; }));
+  o.push_back(Real(
+      "controller.safety_distance", "scene units",
+      "the eye stays at least this far from every point",
+      [](auto& c) -> auto& { return c.explorer.controller.safety_distance; }));
+  // features::EntropyOptions.
+  o.push_back(Integer(
+      "entropy.bins", "bins", "histogram bins Nc over 0..255 (Eq. 2)",
+      [](auto& c) -> auto& { return c.explorer.entropy.bins; }));
+  o.push_back(Choice<SplineOrder>(
+      "entropy.spline", "B-spline kernel of the histogram",
+      {{SplineOrder::kQuadratic, features::ToString(SplineOrder::kQuadratic)},
+       {SplineOrder::kCubic, features::ToString(SplineOrder::kCubic)}},
+      [](auto& c) -> auto& { return c.explorer.entropy.spline; }));
+  o.push_back(Real(
+      "entropy.blur_sigma", "px", "Gaussian pre-blur of the luminance (0 = none)",
+      [](auto& c) -> auto& { return c.explorer.entropy.blur_sigma; }));
+  o.push_back(Choice<GradientFilter>(
+      "entropy.filter", "image derivative stencil",
+      {{GradientFilter::kCentral, features::ToString(GradientFilter::kCentral)},
+       {GradientFilter::kSobel, features::ToString(GradientFilter::kSobel)},
+       {GradientFilter::kScharr, features::ToString(GradientFilter::kScharr)},
+       {GradientFilter::kGaussianDerivative,
+        features::ToString(GradientFilter::kGaussianDerivative)}},
+      [](auto& c) -> auto& { return c.explorer.entropy.filter; }));
+  o.push_back(Choice<HessianTerms>(
+      "entropy.hessian", "terms of Eq. 11-12 kept in the Hessian",
+      {{HessianTerms::kProbability, features::ToString(HessianTerms::kProbability)},
+       {HessianTerms::kFirstOrderImage, features::ToString(HessianTerms::kFirstOrderImage)},
+       {HessianTerms::kSecondOrderImage, features::ToString(HessianTerms::kSecondOrderImage)}},
+      [](auto& c) -> auto& { return c.explorer.entropy.hessian; }));
+  o.push_back(Integer(
+      "entropy.border", "px", "pixels left out at each image side (-1 = the blur radius)",
+      [](auto& c) -> auto& { return c.explorer.entropy.border; }));
+  o.push_back(Integer(
+      "entropy.occluder_radius", "px",
+      "L_u uses the nearest depth within this radius (-1 = 2 blur_sigma)",
+      [](auto& c) -> auto& { return c.explorer.entropy.occluder_radius; }));
+  // render::RenderOptions (threads: see "threads"; the explorer renders pinhole views).
+  o.push_back(Real(
+      "render.splat_scale", "x spacing", "splat side as a multiple of the point spacing",
+      [](auto& c) -> auto& { return c.explorer.render.splat_scale; }));
+  o.push_back(Integer(
+      "render.max_splat_px", "px", "cap on the splat side",
+      [](auto& c) -> auto& { return c.explorer.render.max_splat_px; }));
+  o.push_back(Real(
+      "render.depth_band", "x depth", "relative depth offset at a splat's rim",
+      [](auto& c) -> auto& { return c.explorer.render.depth_band; }));
+  o.push_back(Real(
+      "render.see_through_band", "x depth", "see-through removal threshold (0 = off)",
+      [](auto& c) -> auto& { return c.explorer.render.see_through_band; }));
+  o.push_back(Integer(
+      "render.fill_levels", "levels", "pull-push hole-filling levels (0 = off)",
+      [](auto& c) -> auto& { return c.explorer.render.fill_levels; }));
+  o.push_back(Real(
+      "render.near", "scene units", "points closer than this are not drawn",
+      [](auto& c) -> auto& { return c.explorer.render.near; }));
+  o.push_back(Real(
+      "render.far", "scene units", "nor farther than this (\"inf\" = no limit)",
+      [](auto& c) -> auto& { return c.explorer.render.far; }));
+  // features::ObstacleOptions.
+  o.push_back(Real(
+      "obstacles.radius", "scene units", "points closer than this to the eye are obstacles",
+      [](auto& c) -> auto& { return c.obstacles.radius; }));
+  o.push_back(Real(
+      "obstacles.voxel", "scene units",
+      "voxel size obstacles are grouped into (0 = every point counts)",
+      [](auto& c) -> auto& { return c.obstacles.voxel; }));
+  // SpacingOptions.
+  o.push_back(Integer(
+      "spacing.queries", "points", "query points of the spacing estimate",
+      [](auto& c) -> auto& { return c.spacing.queries; }));
+  o.push_back(Integer(
+      "spacing.seed", "", "seed of the spacing estimate's sample (--seed)",
+      [](auto& c) -> auto& { return c.spacing.seed; }));
+  // tour::RecordingOptions.
+  o.push_back(Real(
+      "tour.fps", "frames/s", "trajectory time t = step / fps, and the video's frame rate",
+      [](auto& c) -> auto& { return c.recording.fps; }));
+  o.push_back(Boolean(
+      "tour.frames", "write frames/NNNNNN.png (--frames)",
+      [](auto& c) -> auto& { return c.recording.frames; }));
+  o.push_back(Boolean(
+      "tour.video", "encode tour.mp4 with ffmpeg (--video)",
+      [](auto& c) -> auto& { return c.recording.video; }));
+  o.push_back(Boolean(
+      "tour.report", "write report.html (--report)",
+      [](auto& c) -> auto& { return c.recording.report; }));
+  o.push_back(Integer(
+      "tour.summary_every", "steps", "steps between rewrites of summary.json",
+      [](auto& c) -> auto& { return c.recording.summary_every; }));
+  o.push_back(Integer(
+      "tour.thumbnails", "frames", "frames in the report's strip",
+      [](auto& c) -> auto& { return c.recording.thumbnails; }));
+  o.push_back(Integer(
+      "tour.video_crf", "", "x264 constant rate factor (0 lossless .. 51)",
+      [](auto& c) -> auto& { return c.recording.video_crf; }));
+  return o;
+}
+
+const ConfigOption* FindOption(const std::string& key) {
+  for (const ConfigOption& o : ConfigOptions()) {
+    if (o.key == key) return &o;
+  }
+  return nullptr;
+}
+
+bool IsSection(const std::string& key) {
+  for (const ConfigOption& o : ConfigOptions()) {
+    if (o.key.size() > key.size() && o.key.compare(0, key.size(), key) == 0 &&
+        o.key[key.size()] == '.') {
+      return true;
+    }
+  }
+  return false;
+}
+
+void Apply(const json& j, const std::string& prefix, TourConfig* config, const std::string& where) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (const ConfigOption* o = FindOption(key)) {
+      o->set(it.value(), config, where);
+    } else if (IsSection(key) && it.value().is_object()) {
+      Apply(it.value(), key, config, where);
+    } else if (IsSection(key)) {
+      throw InputError(fmt::format("option section '{}' must be an object", key), where);
+    } else {
+      throw InputError(fmt::format("unknown option '{}'", key), where);
+    }
+  }
+}
+
+}  // namespace
+
+bool TourConfig::Check(std::string* why) const {
+  std::string reason;
+  const auto fail = [&](const char* section) {
+    if (why != nullptr) *why = std::string(section) + ": " + reason;
+    return false;
+  };
+  if (!explorer.Check(&reason)) return fail("explorer");
+  if (!obstacles.Check(&reason)) return fail("obstacles");
+  if (spacing.queries < 1) {
+    reason = "queries must be >= 1";
+    return fail("spacing");
+  }
+  if (!recording.Check(&reason)) return fail("tour");
+  return true;
+}
+
+const std::vector<ConfigOption>& ConfigOptions() {
+  static const std::vector<ConfigOption> options = MakeOptions();
+  return options;
+}
+
+nlohmann::json ConfigToJson(const TourConfig& config) {
+  json j = json::object();
+  for (const ConfigOption& o : ConfigOptions()) {
+    std::string pointer(1, '/');
+    pointer.append(o.key);
+    std::replace(pointer.begin(), pointer.end(), '.', '/');
+    j[json::json_pointer(pointer)] = o.get(config);
+  }
+  return j;
+}
+
+void ApplyConfigJson(const nlohmann::json& j, TourConfig* config, const std::string& where) {
+  if (!j.is_object()) throw InputError("a config must be a JSON object", where);
+  Apply(j, "", config, where);
+}
+
+nlohmann::json ReadConfigJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open the config file", path);
+  json j;
+  try {
+    j = json::parse(in, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+  } catch (const json::parse_error& e) {
+    std::string what = e.what();
+    if (const std::size_t p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError("config is not valid JSON: " + what, path);
+  }
+  if (!j.is_object()) throw InputError("a config must be a JSON object", path);
+  return j;
+}
+
+void ReadConfigFile(const std::string& path, TourConfig* config) {
+  ApplyConfigJson(ReadConfigJson(path), config, path);
+}
+
+std::string FormatConfigWithComments(const TourConfig& config) {
+  const TourConfig defaults;
+  std::ostringstream out;
+  out << "// autotour explore options: value, then // default, unit: meaning.\n"
+         "// Save as a file and pass it with --config FILE (comments are allowed; command-line\n"
+         "// flags override it). Units: scene units of the file, radians, pixels, bits.\n{\n";
+  const std::vector<ConfigOption>& options = ConfigOptions();
+  std::string section;  // the object currently open ("" = top level)
+  for (std::size_t i = 0; i < options.size(); ++i) {
+    const ConfigOption& o = options[i];
+    const std::size_t dot = o.key.find('.');
+    const std::string s = dot == std::string::npos ? "" : o.key.substr(0, dot);
+    const std::string name = dot == std::string::npos ? o.key : o.key.substr(dot + 1);
+    if (s != section) {
+      if (!section.empty()) out << "  },\n";
+      if (!s.empty()) out << "  \"" << s << "\": {\n";
+      section = s;
+    }
+    const std::string indent = section.empty() ? "  " : "    ";
+    // Is this the last entry of its object? Then no comma.
+    const bool last_in_object = i + 1 == options.size() || [&] {
+      const std::string& next = options[i + 1].key;
+      const std::size_t nd = next.find('.');
+      return (nd == std::string::npos ? "" : next.substr(0, nd)) != section;
+    }();
+    const bool last_overall = i + 1 == options.size();
+    std::string line = indent + json(name).dump() + ": " + o.get(config).dump();
+    if (section.empty() ? !last_overall : !last_in_object) line += ",";
+    const std::size_t pad = line.size() < 44 ? 44 - line.size() : 1;
+    out << line << std::string(pad, ' ') << "// default " << o.get(defaults).dump();
+    if (!o.unit.empty()) out << ", " << o.unit;
+    out << ": " << o.help << "\n";
+  }
+  if (!section.empty()) out << "  }\n";
+  out << "}\n";
+  return out.str();
+}
+
+}  // namespace autotour::tour

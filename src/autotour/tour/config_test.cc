@@ -1,0 +1,132 @@
+#include "autotour/tour/config.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "autotour/core/error.h"
+#include "tests/test_utils.h"
+
+namespace autotour::tour {
+namespace {
+
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+std::string ErrorOf(const json& j) {
+  TourConfig c;
+  try {
+    ApplyConfigJson(j, &c, "cfg.json");
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where(), "cfg.json");
+    return e.message();
+  }
+  return "";
+}
+
+TEST(Config, DefaultsAreValidAndEveryOptionIsDocumented) {
+  std::string why;
+  EXPECT_TRUE(TourConfig{}.Check(&why)) << why;
+  std::set<std::string> keys;
+  for (const ConfigOption& o : ConfigOptions()) {
+    EXPECT_TRUE(keys.insert(o.key).second) << "duplicate " << o.key;
+    EXPECT_FALSE(o.help.empty()) << o.key;
+  }
+  EXPECT_GE(keys.size(), 30u);
+}
+
+// Catches an enum value or option added to a module but not to the table (its get gives null).
+TEST(Config, EveryOptionReadsBackItsOwnValue) {
+  const TourConfig defaults;
+  for (const ConfigOption& o : ConfigOptions()) {
+    const json value = o.get(defaults);
+    EXPECT_FALSE(value.is_null()) << o.key;
+    TourConfig c;
+    EXPECT_NO_THROW(o.set(value, &c, "x")) << o.key;
+    EXPECT_EQ(o.get(c), value) << o.key;
+  }
+}
+
+TEST(Config, JsonRoundTrips) {
+  TourConfig c;
+  c.explorer.mode = control::Mode::kMinimise;
+  c.explorer.controller.flow = 1.75;
+  c.explorer.entropy.spline = features::SplineOrder::kQuadratic;
+  c.explorer.render.far = 50.0;
+  c.spacing.seed = 99;
+  c.recording.fps = 30;
+  TourConfig d;
+  ApplyConfigJson(ConfigToJson(c), &d, "x");
+  EXPECT_EQ(ConfigToJson(d), ConfigToJson(c));
+  EXPECT_EQ(d.explorer.mode, control::Mode::kMinimise);
+  EXPECT_EQ(d.spacing.seed, 99u);
+  // Infinity, which JSON lacks, is "inf".
+  EXPECT_EQ(ConfigToJson(TourConfig{})["render"]["far"], "inf");
+}
+
+TEST(Config, CommentedPrintoutIsAValidConfigOfTheSameValues) {
+  TourConfig c;
+  c.explorer.steps = 77;
+  c.obstacles.radius = 0.5;
+  const std::string text = FormatConfigWithComments(c);
+  EXPECT_THAT(text, HasSubstr("// default 3.0, px/step: mean optical flow C"));
+  const json j = json::parse(text, nullptr, true, /*ignore_comments=*/true);
+  EXPECT_EQ(j, ConfigToJson(c));
+  const std::string path = autotour::testing::WriteTempFile("c.json", text);
+  TourConfig d;
+  ReadConfigFile(path, &d);
+  EXPECT_EQ(d.explorer.steps, 77);
+  EXPECT_EQ(d.obstacles.radius, 0.5);
+}
+
+TEST(Config, NestedAndDottedKeys) {
+  TourConfig c;
+  ApplyConfigJson(json::parse(R"({"controller": {"flow": 2}, "entropy.bins": 16, "mode": "max"})"),
+                  &c, "x");
+  EXPECT_EQ(c.explorer.controller.flow, 2.0);
+  EXPECT_EQ(c.explorer.entropy.bins, 16);
+  EXPECT_EQ(c.explorer.mode, control::Mode::kMaximise);
+}
+
+TEST(Config, ErrorsNameTheKey) {
+  EXPECT_EQ(ErrorOf(json::parse(R"({"controller": {"flw": 2}})")),
+            "unknown option 'controller.flw'");
+  EXPECT_EQ(ErrorOf(json::parse(R"({"nonsense": 1})")), "unknown option 'nonsense'");
+  EXPECT_THAT(ErrorOf(json::parse(R"({"steps": "ten"})")), HasSubstr("'steps' must be an integer"));
+  EXPECT_THAT(ErrorOf(json::parse(R"({"steps": 1.5})")), HasSubstr("'steps'"));
+  EXPECT_THAT(ErrorOf(json::parse(R"({"mode": "sideways"})")), HasSubstr("max|min|alternate"));
+  EXPECT_THAT(ErrorOf(json::parse(R"({"tour": {"frames": 1}})")), HasSubstr("true or false"));
+  EXPECT_THAT(ErrorOf(json::parse(R"({"controller": 3})")), HasSubstr("must be an object"));
+  EXPECT_THAT(ErrorOf(json::parse(R"({"spacing": {"seed": -1}})")), HasSubstr("'spacing.seed'"));
+  EXPECT_THAT(ErrorOf(json::parse("[1]")), HasSubstr("object"));
+}
+
+TEST(Config, FileErrorsAreOneLine) {
+  TourConfig c;
+  const std::string bad = autotour::testing::WriteTempFile("bad.json", "{\"steps\": 3,,}");
+  try {
+    ReadConfigFile(bad, &c);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where(), bad);
+    EXPECT_THAT(e.message(), HasSubstr("not valid JSON"));
+    EXPECT_EQ(e.message().find('\n'), std::string::npos);
+  }
+  EXPECT_THROW(ReadConfigFile("/nonexistent/c.json", &c), InputError);
+}
+
+TEST(Config, CheckReportsTheSection) {
+  TourConfig c;
+  c.recording.fps = -1;
+  std::string why;
+  EXPECT_FALSE(c.Check(&why));
+  EXPECT_THAT(why, ::testing::StartsWith("tour: "));
+  c = TourConfig{};
+  c.obstacles.radius = 0;
+  EXPECT_FALSE(c.Check(&why));
+  EXPECT_THAT(why, ::testing::StartsWith("obstacles: "));
+}
+
+}  // namespace
+}  // namespace autotour::tour

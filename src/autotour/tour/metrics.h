@@ -1,0 +1,54 @@
+#pragma once
+
+// metrics.csv and diagnostics.csv: one line per step (docs/outputs.md).
+//
+// metrics.csv (DESIGN.md, a contract; exactly these columns in this order):
+//   step          control step k (0 = the start pose)
+//   phase         "max" or "min": the entropy phase of the step (Sec. 3.4 of the paper)
+//   entropy       E of the view at q_k, bits (Eq. 1)
+//   obstacle_cost O at q_k (Eq. 3, normalised as features/obstacle.h documents)
+//   obstacles     scan points within the obstacle radius of the eye
+//   flow_mean     mean optical-flow magnitude, pixels, between this view and the next
+//   step_length   |eye_{k+1} - eye_k|, scene units
+//   x,y,z         eye position, world (file) coordinates
+//   pan_deg       PAN, degrees, not wrapped (continuous over the tour; DESIGN.md conventions)
+//   tilt_deg      TILT, degrees
+// diagnostics.csv: what step 1 / step 2 of the controller did (control/controller.h):
+//   step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,coverage
+// (booleans as 0/1; coverage = fraction of pixels that show the scene).
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "autotour/control/explorer.h"
+
+namespace autotour::tour {
+
+// The header line of metrics.csv (with '\n').
+inline constexpr std::string_view kMetricsHeader =
+    "step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,x,y,z,pan_deg,tilt_deg\n";
+// The header line of diagnostics.csv (with '\n').
+inline constexpr std::string_view kDiagnosticsHeader =
+    "step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,"
+    "coverage\n";
+
+// One line of metrics.csv for a step (with '\n').
+std::string FormatMetricsLine(const control::StepRecord& record);
+
+// One line of diagnostics.csv for a step; `coverage` of the step's frame (with '\n').
+std::string FormatDiagnosticsLine(const control::StepRecord& record, double coverage);
+
+// A parsed CSV file: the header's column names and the rows as strings (for tests and exports).
+struct CsvTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+  // Index of a column, or -1.
+  int Column(std::string_view name) const;
+};
+
+// Reads a comma-separated file with a header line (no quoting: our files need none). Throws
+// InputError(what, path) when a row has a different number of fields than the header.
+CsvTable ReadCsv(const std::string& path);
+
+}  // namespace autotour::tour
