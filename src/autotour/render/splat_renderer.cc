@@ -391,11 +391,12 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
   t0 = Clock::now();
   Resolve(points, cam_from_world, origin, frame);
   timings_.resolve_ms = ms_since(t0);
+  const int post_threads = npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
   t0 = Clock::now();
   if (options_.fill_levels > 0 && options_.see_through_band > 0) {
-    RemoveSeeThrough(std::max(1, (1 << options_.fill_levels) / 2), options_.see_through_band, frame);
+    RemoveSeeThrough(std::max(1, (1 << options_.fill_levels) / 2), options_.see_through_band, frame, post_threads);
   }
-  FillHoles(options_.fill_levels, frame);
+  FillHoles(options_.fill_levels, frame, post_threads);
   ComputeLuminance(frame);
   timings_.fill_ms = ms_since(t0);
 }
@@ -470,7 +471,7 @@ constexpr float kFrontBand = 1.10f;
 
 }  // namespace
 
-void RemoveSeeThrough(int radius, double band, Frame* frame) {
+void RemoveSeeThrough(int radius, double band, Frame* frame, int threads) {
   const int W = frame->width, H = frame->height;
   const float factor = static_cast<float>(1.0 + band);
   std::vector<std::uint8_t> hidden(frame->pixels(), 0);
@@ -508,7 +509,8 @@ void RemoveSeeThrough(int radius, double band, Frame* frame) {
       for (int x = 0; x < W; ++x) out[x] = std::min(out[x], r[x]);
     }
   }
-  for (int y = 0; y < H; ++y) {
+  ParallelChunks(static_cast<std::size_t>(H), threads, [&](std::size_t y_begin, std::size_t y_end, int) {
+  for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
     for (int x = 0; x < W; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * W + x;
       if (frame->source[i] == PixelSource::kBackground) continue;
@@ -519,6 +521,7 @@ void RemoveSeeThrough(int radius, double band, Frame* frame) {
                   nearer_towards(x, y, 0, -1, z) && nearer_towards(x, y, 0, 1, z);
     }
   }
+  });
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     if (!hidden[i]) continue;
     frame->source[i] = PixelSource::kBackground;
@@ -528,7 +531,7 @@ void RemoveSeeThrough(int radius, double band, Frame* frame) {
   }
 }
 
-void FillHoles(int levels, Frame* frame) {
+void FillHoles(int levels, Frame* frame, int threads) {
   if (levels <= 0) return;
   const int W = frame->width, H = frame->height;
   std::vector<Level> pyr(levels + 1);
@@ -612,7 +615,8 @@ void FillHoles(int levels, Frame* frame) {
     return at(x1 + 1, y1 + 1) - at(x0, y1 + 1) - at(x1 + 1, y0) + at(x0, y0);
   };
   std::vector<std::uint8_t> accept(frame->pixels(), 0);
-  for (int y = 0; y < H; ++y) {
+  ParallelChunks(static_cast<std::size_t>(H), threads, [&](std::size_t y_begin, std::size_t y_end, int) {
+  for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
     for (int x = 0; x < W; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * W + x;
       if (base.valid[i] != 2) continue;
@@ -623,6 +627,7 @@ void FillHoles(int levels, Frame* frame) {
       accept[i] = horizontal || vertical;
     }
   }
+  });
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     if (!accept[i]) continue;
     frame->source[i] = PixelSource::kFilled;

@@ -101,11 +101,11 @@ class SplatRenderer {
 };
 
 // Clears pixels that look through a gap of a nearer surface (RenderOptions::see_through_band).
-void RemoveSeeThrough(int radius, double band, Frame* frame);
+void RemoveSeeThrough(int radius, double band, Frame* frame, int threads = 1);
 
 // Fills the sampling gaps of a frame in place (depth-aware pull-push over `levels` levels);
 // pixels reached only above that level stay background. Exposed for tests.
-void FillHoles(int levels, Frame* frame);
+void FillHoles(int levels, Frame* frame, int threads = 1);
 
 // Recomputes luminance from rgb (Y = 0.299 R + 0.587 G + 0.114 B).
 void ComputeLuminance(Frame* frame);
