@@ -460,8 +460,9 @@ struct Level {
   void Resize(int width, int height) {
     w = width;
     h = height;
-    rgb.assign(3 * static_cast<std::size_t>(w) * h, 0.0f);
-    depth.assign(static_cast<std::size_t>(w) * h, 0.0f);
+    // Colour and depth are read only where `valid` is set, so only that is cleared.
+    rgb.resize(3 * static_cast<std::size_t>(w) * h);
+    depth.resize(static_cast<std::size_t>(w) * h);
     valid.assign(static_cast<std::size_t>(w) * h, 0);
   }
 };
@@ -474,7 +475,13 @@ constexpr float kFrontBand = 1.10f;
 void RemoveSeeThrough(int radius, double band, Frame* frame, int threads) {
   const int W = frame->width, H = frame->height;
   const float factor = static_cast<float>(1.0 + band);
-  std::vector<std::uint8_t> hidden(frame->pixels(), 0);
+  // Buffers kept per thread across frames: fresh allocations cost more in page faults (this VM)
+  // than the passes themselves.
+  // (Bound to references: a lambda run by a worker thread would otherwise see that thread's own
+  // thread_local instances.)
+  thread_local std::vector<std::uint8_t> hidden_buffer;
+  std::vector<std::uint8_t>& hidden = hidden_buffer;
+  hidden.assign(frame->pixels(), 0);
   // A nearer scene pixel at (x + d * dx + o * dy, y + d * dy + o * dx), d in [1, radius], o in
   // [-1, 1]: a strip three pixels wide, so that regularly spaced gaps (whole empty rows between
   // the rows of a sparse near surface) are still seen as enclosed.
@@ -491,7 +498,11 @@ void RemoveSeeThrough(int radius, double band, Frame* frame, int threads) {
   };
   // Fast rejection: the minimum depth over the (2 radius + 1)^2 window (separable min filter,
   // background at +inf). A pixel no farther than factor * that minimum cannot be hidden.
-  std::vector<float> row_min(frame->pixels()), win_min(frame->pixels());
+  thread_local std::vector<float> row_min_buffer, win_min_buffer;
+  std::vector<float>& row_min = row_min_buffer;
+  std::vector<float>& win_min = win_min_buffer;
+  row_min.resize(frame->pixels());
+  win_min.resize(frame->pixels());
   for (int y = 0; y < H; ++y) {
     const float* d = frame->depth.data() + static_cast<std::size_t>(y) * W;
     float* out = row_min.data() + static_cast<std::size_t>(y) * W;
@@ -534,7 +545,9 @@ void RemoveSeeThrough(int radius, double band, Frame* frame, int threads) {
 void FillHoles(int levels, Frame* frame, int threads) {
   if (levels <= 0) return;
   const int W = frame->width, H = frame->height;
-  std::vector<Level> pyr(levels + 1);
+  thread_local std::vector<Level> pyramid_buffer;  // reused across frames (see RemoveSeeThrough)
+  std::vector<Level>& pyr = pyramid_buffer;
+  if (static_cast<int>(pyr.size()) < levels + 1) pyr.resize(levels + 1);
   pyr[0].Resize(W, H);
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     if (frame->source[i] == PixelSource::kBackground) continue;
@@ -596,7 +609,9 @@ void FillHoles(int levels, Frame* frame, int threads) {
   // thus stay where they are. Counts come from a summed-area table of the scene mask.
   const int radius = 1 << levels, band = std::max(1, radius / 2);
   const Level& base = pyr[0];
-  std::vector<std::uint32_t> sat(static_cast<std::size_t>(W + 1) * (H + 1), 0);
+  thread_local std::vector<std::uint32_t> sat_buffer;
+  std::vector<std::uint32_t>& sat = sat_buffer;
+  sat.assign(static_cast<std::size_t>(W + 1) * (H + 1), 0);
   for (int y = 0; y < H; ++y) {
     std::uint32_t row = 0;
     for (int x = 0; x < W; ++x) {
@@ -614,7 +629,9 @@ void FillHoles(int levels, Frame* frame, int threads) {
     auto at = [&](int x, int y) { return sat[static_cast<std::size_t>(y) * (W + 1) + x]; };
     return at(x1 + 1, y1 + 1) - at(x0, y1 + 1) - at(x1 + 1, y0) + at(x0, y0);
   };
-  std::vector<std::uint8_t> accept(frame->pixels(), 0);
+  thread_local std::vector<std::uint8_t> accept_buffer;
+  std::vector<std::uint8_t>& accept = accept_buffer;
+  accept.assign(frame->pixels(), 0);
   ParallelChunks(static_cast<std::size_t>(H), threads, [&](std::size_t y_begin, std::size_t y_end, int) {
   for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
     for (int x = 0; x < W; ++x) {
