@@ -52,6 +52,8 @@ CameraSetup ResolveCamera(const CameraArgs& args);
 
 void AddInfoCommand(CLI::App* app, Runner* runner);
 void AddRenderCommand(CLI::App* app, Runner* runner);
+// `autotour probe`: entropy, its derivatives (6 and 5 DOF) and the obstacle cost at one pose.
+void AddProbeCommand(CLI::App* app, Runner* runner);
 // `explore`: the automatic tour, recorded into an output directory (app/explore_command.cc).
 void AddExploreCommand(CLI::App* app, Runner* runner);
 

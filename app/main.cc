@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   app::Runner runner;
   app::AddInfoCommand(&app, &runner);
   app::AddRenderCommand(&app, &runner);
+  app::AddProbeCommand(&app, &runner);
   app::AddExploreCommand(&app, &runner);
 
   try {

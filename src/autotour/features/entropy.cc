@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "autotour/core/error.h"
@@ -72,7 +73,8 @@ bool EntropyOptions::Check(std::string* why) const {
   }
   if (!Gradient().Check(why)) return false;
   if (border < -1) return fail("border must be >= 0 (or -1: automatic)");
-  if (occluder_radius < -1 || occluder_radius > 16) return fail("occluder_radius must be in [-1, 16]");
+  if (occluder_radius < -1 || occluder_radius > 16)
+    return fail("occluder_radius must be in [-1, 16]");
   return true;
 }
 
@@ -108,6 +110,8 @@ constexpr double kLn2 = std::numbers::ln2;
 //   [6]     sum_u w_i(s_u)           (N P_i, Eq. 2; pass 1)
 //   [7]     padding (the 8-wide loop of pass 2 adds 0 there: J[6] = J[7] = 0)
 constexpr int kStride = 8;
+// One bin's sums as a vector (GCC/Clang vector extension: one 512-bit or two 256-bit adds).
+typedef double Vector8 __attribute__((vector_size(64)));
 constexpr int kP = 6;
 // The per-pixel Hessian sum: the upper triangle of a symmetric 6 x 6, row by row (21 entries).
 constexpr int kTriangle = 21;
@@ -118,7 +122,7 @@ struct QuadraticKernel {
   static constexpr int kCount = 3;
   static int Weights(double s, int /*nc*/, double* w, double* dw, double* d2w) {
     const int c = static_cast<int>(s + 0.5);  // nearest bin (s >= 0)
-    const double t = s - c;                     // in [-1/2, 1/2]
+    const double t = s - c;                   // in [-1/2, 1/2]
     w[0] = 0.5 * (0.5 - t) * (0.5 - t);
     w[1] = 0.75 - t * t;
     w[2] = 0.5 * (0.5 + t) * (0.5 + t);
@@ -130,18 +134,35 @@ struct QuadraticKernel {
     d2w[2] = 1.0;
     return c - 1;
   }
+  // The same with the first bin as a double (floor instead of an integer conversion, so that a
+  // loop over pixels vectorises).
+  static double WeightsD(double s, double /*top*/, double* w, double* dw, double* d2w) {
+    const double c = std::floor(s + 0.5);
+    const double t = s - c;
+    w[0] = 0.5 * (0.5 - t) * (0.5 - t);
+    w[1] = 0.75 - t * t;
+    w[2] = 0.5 * (0.5 + t) * (0.5 + t);
+    dw[0] = t - 0.5;
+    dw[1] = -2.0 * t;
+    dw[2] = t + 0.5;
+    d2w[0] = 1.0;
+    d2w[1] = -2.0;
+    d2w[2] = 1.0;
+    return c - 1.0;
+  }
 };
 
 struct CubicKernel {
   static constexpr int kCount = 4;
   static int Weights(double s, int nc, double* w, double* dw, double* d2w) {
     // s = i0 + t, t in [0, 1]; at s = Nc - 1, i0 = Nc - 2 and t = 1 keep the bins in range.
+    constexpr double k6 = 1.0 / 6.0;  // (a multiplication: no division in the pixel loops)
     const int i0 = std::min(static_cast<int>(s), nc - 2);
     const double t = s - i0, t2 = t * t, t3 = t2 * t, u = 1.0 - t;
-    w[0] = u * u * u / 6.0;
-    w[1] = (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0;
-    w[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0;
-    w[3] = t3 / 6.0;
+    w[0] = u * u * u * k6;
+    w[1] = (3.0 * t3 - 6.0 * t2 + 4.0) * k6;
+    w[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) * k6;
+    w[3] = t3 * k6;
     dw[0] = -0.5 * u * u;
     dw[1] = 1.5 * t2 - 2.0 * t;
     dw[2] = -1.5 * t2 + t + 0.5;
@@ -151,6 +172,25 @@ struct CubicKernel {
     d2w[2] = 1.0 - 3.0 * t;
     d2w[3] = t;
     return i0 - 1;
+  }
+  // The same with the first bin as a double (top = Nc - 1; see QuadraticKernel::WeightsD).
+  static double WeightsD(double s, double top, double* w, double* dw, double* d2w) {
+    constexpr double k6 = 1.0 / 6.0;
+    const double i0 = std::min(std::floor(s), top - 1.0);
+    const double t = s - i0, t2 = t * t, t3 = t2 * t, u = 1.0 - t;
+    w[0] = u * u * u * k6;
+    w[1] = (3.0 * t3 - 6.0 * t2 + 4.0) * k6;
+    w[2] = (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) * k6;
+    w[3] = t3 * k6;
+    dw[0] = -0.5 * u * u;
+    dw[1] = 1.5 * t2 - 2.0 * t;
+    dw[2] = -1.5 * t2 + t + 0.5;
+    dw[3] = 0.5 * t2;
+    d2w[0] = u;
+    d2w[1] = 3.0 * t - 2.0;
+    d2w[2] = 1.0 - 3.0 * t;
+    d2w[3] = t;
+    return i0 - 1.0;
   }
 };
 
@@ -184,7 +224,8 @@ inline void AddGradient(double s, const double* J, int nc, const double* lambda,
 }
 
 // lambda_i = 1 + ln P_i (0 for empty bins, whose sums are 0 too) from pass 1's counts.
-void LogTerms(const std::vector<double>& bins, int nc, std::int64_t n, std::vector<double>* lambda) {
+void LogTerms(const std::vector<double>& bins, int nc, std::int64_t n,
+              std::vector<double>* lambda) {
   lambda->assign(nc + 2, 0.0);
   const double inv_n = 1.0 / static_cast<double>(std::max<std::int64_t>(n, 1));
   for (int b = 0; b < nc + 2; ++b) {
@@ -215,12 +256,12 @@ void Combine(const std::vector<double>& bins, int nc, std::int64_t n, bool deriv
     const double* a = bins.data() + b * kStride;
     const double p = a[kP] * inv_n;
     r->histogram[b] = p;
-    if (!(p > 0.0)) continue;  // empty bin: 0 log 0 = 0, and its sums are 0 too
+    if (!(p > 0.0)) continue;        // empty bin: 0 log 0 = 0, and its sums are 0 too
     r->entropy -= p * std::log2(p);  // Eq. 1
     if (!derivatives) continue;
     const Vector6d dp = Eigen::Map<const Vector6d>(a) * inv_n;  // dP_i/dxi, Eq. 8
-    grad += (1.0 + std::log(p)) * dp;                          // Eq. 7
-    hess.noalias() += (dp / p) * dp.transpose();               // Eq. 11, first sum
+    grad += (1.0 + std::log(p)) * dp;                           // Eq. 7
+    hess.noalias() += (dp / p) * dp.transpose();                // Eq. 11, first sum
   }
   if (derivatives && hsum != nullptr) {
     // Eq. 11, second sum: sum_i lambda_i d2P_i/dxi2 = 1/N sum_u [c2 J^T J + c1 d2s/dxi2].
@@ -268,7 +309,8 @@ void ModelSums(std::span<const double> intensity, std::span<const Vector6d> dI_d
   for (std::size_t k = 0; k < intensity.size(); ++k) {
     for (int i = 0; i < 6; ++i) J[i] = a * dI_dxi[k][i];  // ds/dxi = a dI/dxi
     double c1, c2;
-    AddGradient<Kernel>(ClampToBins(a * intensity[k], nc), J, nc, lambda.data(), bins->data(), &c1, &c2);
+    AddGradient<Kernel>(ClampToBins(a * intensity[k], nc), J, nc, lambda.data(), bins->data(), &c1,
+                        &c2);
     if (terms == HessianTerms::kProbability) continue;
     int t = 0;
     for (int i = 0; i < 6; ++i) {
@@ -296,47 +338,213 @@ struct FrameInputs {
   double a, fx, fy;
 };
 
+// Consecutive pixels mostly fall in the same bins; adding them into one set of bin sums makes
+// every add wait for the previous one (store-to-load latency). kCopies interleaved copies of the
+// sums (pixel k into copy k % kCopies), added together at the end, break that chain.
+constexpr int kCopies = 4;
+
+// Adds copies 1..kCopies-1 of `copies` (each `size` doubles) into copy 0.
+void ReduceCopies(std::size_t size, double* copies) {
+  for (int c = 1; c < kCopies; ++c) {
+    const double* src = copies + c * size;
+    for (std::size_t i = 0; i < size; ++i) copies[i] += src[i];
+  }
+}
+
+// Per-row kernels of pass 2 (below). Each is a function with restrict-qualified parameters, kept
+// out of line: GCC vectorises these loops only when it knows the arrays (all in one scratch
+// buffer) do not overlap, which it forgets once they are inlined into the row loop. (One call
+// per row: the call costs nothing next to the ~300 pixels of work.)
+
+// The non-zero entries of l_u = fx [-1/Z, 0, x/Z, x y, -(1 + x^2), y] and l_v = fy [0, -1/Z,
+// y/Z, 1 + y^2, -x y, -x] (rows of L_u = diag(fx, fy) L_x, pose5.h, Eq. 9-10).
+[[gnu::noinline]] void RowsOfInteractionMatrix(
+    int n, const double* __restrict x_of_u, const float* __restrict inv_z, double y, double fx,
+    double fy, double* __restrict lu0, double* __restrict lu2, double* __restrict lu3,
+    double* __restrict lu4, double* __restrict lu5, double* __restrict lv1, double* __restrict lv2,
+    double* __restrict lv3, double* __restrict lv4, double* __restrict lv5) {
+  const double one_y2 = 1.0 + y * y;
+  for (int i = 0; i < n; ++i) {
+    const double x = x_of_u[i], z = inv_z[i];
+    lu0[i] = -fx * z;
+    lu2[i] = fx * x * z;
+    lu3[i] = fx * x * y;
+    lu4[i] = -fx * (1.0 + x * x);
+    lu5[i] = fx * y;
+    lv1[i] = -fy * z;
+    lv2[i] = fy * y * z;
+    lv3[i] = fy * one_y2;
+    lv4[i] = -fy * x * y;
+    lv5[i] = -fy * x;
+  }
+}
+
+// s = clamp(a B, 0, Nc - 1) and the gradient, in double.
+[[gnu::noinline]] void RowValues(int n, const float* __restrict b, const float* __restrict du,
+                                 const float* __restrict dv, double a, double top,
+                                 double* __restrict s, double* __restrict gu,
+                                 double* __restrict gv) {
+  for (int i = 0; i < n; ++i) {
+    s[i] = std::min(std::max(a * static_cast<double>(b[i]), 0.0), top);
+    gu[i] = du[i];
+    gv[i] = dv[i];
+  }
+}
+
+// One component of J = -a (B_u l_u + B_v l_v).
+[[gnu::noinline]] void RowJacobian(int n, double a, const double* __restrict gu,
+                                   const double* __restrict gv, const double* __restrict lu,
+                                   const double* __restrict lv, double* __restrict j) {
+  for (int i = 0; i < n; ++i) j[i] = -a * (gu[i] * lu[i] + gv[i] * lv[i]);
+}
+
+// The first bin and the s-derivatives of the weights of every pixel of the row.
+template <class Kernel>
+[[gnu::noinline]] void RowWeights(int n, int nc, const double* __restrict s,
+                                  double* __restrict first, double* __restrict dw_out,
+                                  double* __restrict d2w_out) {
+  const double top = nc - 1;
+  for (int i = 0; i < n; ++i) {
+    double w[4], dw[4], d2w[4];
+    first[i] = Kernel::WeightsD(s[i], top, w, dw, d2w) + 1.0;
+    for (int b = 0; b < Kernel::kCount; ++b) {
+      dw_out[b * n + i] = dw[b];
+      d2w_out[b * n + i] = d2w[b];
+    }
+  }
+}
+
+// alpha, beta, gamma: c2 a^2 (B_u^2, B_u B_v, B_v^2) [+ c1 a (B_uu, B_uv, B_vv)].
+template <bool kSecond>
+[[gnu::noinline]] void RowCoefficients(int n, double a, const double* __restrict gu,
+                                       const double* __restrict gv, const double* __restrict c1,
+                                       const double* __restrict c2, const float* __restrict duu,
+                                       const float* __restrict duv, const float* __restrict dvv,
+                                       double* __restrict alpha, double* __restrict beta,
+                                       double* __restrict gamma) {
+  const double a2 = a * a;
+  for (int i = 0; i < n; ++i) {
+    const double w = c2[i] * a2;
+    alpha[i] = w * gu[i] * gu[i];
+    beta[i] = w * gu[i] * gv[i];
+    gamma[i] = w * gv[i] * gv[i];
+    if constexpr (kSecond) {
+      const double w1 = c1[i] * a;
+      alpha[i] += w1 * duu[i];
+      beta[i] += w1 * duv[i];
+      gamma[i] += w1 * dvv[i];
+    }
+  }
+}
+
+// One component of m = alpha l_u + beta l_v and n = beta l_u + gamma l_v.
+[[gnu::noinline]] void RowMN(int n, const double* __restrict alpha, const double* __restrict beta,
+                             const double* __restrict gamma, const double* __restrict lu,
+                             const double* __restrict lv, double* __restrict m,
+                             double* __restrict nn) {
+  for (int i = 0; i < n; ++i) {
+    m[i] = alpha[i] * lu[i] + beta[i] * lv[i];
+    nn[i] = beta[i] * lu[i] + gamma[i] * lv[i];
+  }
+}
+
+// Pass 2 over the interior, one row at a time in structure-of-arrays form so that the per-pixel
+// algebra vectorises along the row: (A) l_u, l_v and J per pixel; (B) the bin weights, the per-bin
+// sums of w_i' J and the scalars c1, c2 (scalar: scattered into bins); (C) alpha, beta, gamma and
+// m = alpha l_u + beta l_v, n = beta l_u + gamma l_v; (D) the Hessian sum of the row, sum_u l_u m^T
+// + l_v n^T, as dot products along the row (upper triangle of *hsum). `bins` holds kCopies
+// copies.
 template <class Kernel, HessianTerms kTerms>
-void FrameSums(const FrameInputs& in, double* bins, double* hsum) {
-  double J[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-  alignas(64) double h[24] = {};
-  const double a = in.a, a2 = a * a, top = static_cast<double>(in.nc - 1);
+void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins, Matrix6d* hsum) {
+  const int n = in.width - 2 * in.border;
+  const std::size_t copy_size = static_cast<std::size_t>(in.nc + 2) * kStride;
+  // Row arrays, column-major n x 6 blocks: LU, LV, J, M, N, then s, c1, c2, gu, gv, alpha,
+  // beta, gamma, the first bin and the kCount weights w' and w''.
+  scratch->resize(static_cast<std::size_t>(n) * (5 * 6 + 9 + 2 * Kernel::kCount));
+  double* const LU = scratch->data();
+  double* const LV = LU + 6 * n;
+  double* const JJ = LV + 6 * n;
+  double* const MM = JJ + 6 * n;
+  double* const NN = MM + 6 * n;
+  double* const S = NN + 6 * n;
+  double* const C1 = S + n;
+  double* const C2 = C1 + n;
+  double* const GU = C2 + n;
+  double* const GV = GU + n;
+  double* const AL = GV + n;
+  double* const BE = AL + n;
+  double* const GA = BE + n;
+  double* const F = GA + n;
+  double* const DW = F + n;
+  double* const D2W = DW + Kernel::kCount * n;
+  Matrix6d h = Matrix6d::Zero();
+  const double a = in.a, top = static_cast<double>(in.nc - 1), fx = in.fx, fy = in.fy;
+  const double* xs = in.x_of_u + in.border;
+  std::fill(LU + n, LU + 2 * n, 0.0);  // l_u,1 = 0 and l_v,0 = 0 (Eq. 9)
+  std::fill(LV, LV + n, 0.0);
   for (int v = in.border; v < in.height - in.border; ++v) {
-    const std::size_t row = static_cast<std::size_t>(v) * in.width;
-    const double y = in.y_of_v[v], one_y2 = 1.0 + y * y;
-    for (int u = in.border; u < in.width - in.border; ++u) {
-      const std::size_t k = row + u;
-      const double x = in.x_of_u[u], iz = in.inv_depth[k];
-      // Rows of L_u = diag(fx, fy) L_x(x, y, Z) (pose5.h, Eq. 9-10).
-      const double lu[6] = {-in.fx * iz, 0.0, in.fx * x * iz, in.fx * x * y, -in.fx * (1.0 + x * x), in.fx * y};
-      const double lv[6] = {0.0, -in.fy * iz, in.fy * y * iz, in.fy * one_y2, -in.fy * x * y, -in.fy * x};
-      const double gu = in.du[k], gv = in.dv[k];
-      for (int i = 0; i < 6; ++i) J[i] = -a * (gu * lu[i] + gv * lv[i]);  // ds/dxi, sign: entropy.h
-      double c1, c2;
-      AddGradient<Kernel>(std::clamp(a * in.smoothed[k], 0.0, top), J, in.nc, in.lambda, bins, &c1, &c2);
-      if constexpr (kTerms != HessianTerms::kProbability) {
-        double alpha = c2 * a2 * gu * gu, beta = c2 * a2 * gu * gv, gamma = c2 * a2 * gv * gv;
-        if constexpr (kTerms == HessianTerms::kSecondOrderImage) {
-          alpha += c1 * a * in.duu[k];
-          beta += c1 * a * in.duv[k];
-          gamma += c1 * a * in.dvv[k];
-        }
-        double m[6], n[6];
-        for (int i = 0; i < 6; ++i) {
-          m[i] = alpha * lu[i] + beta * lv[i];
-          n[i] = beta * lu[i] + gamma * lv[i];
-        }
-        int t = 0;
-        for (int i = 0; i < 6; ++i) {
-          for (int j = i; j < 6; ++j, ++t) h[t] += lu[i] * m[j] + lv[i] * n[j];
+    const std::size_t row = static_cast<std::size_t>(v) * in.width + in.border;
+    const float* B = in.smoothed + row;
+    const float* gu = in.du + row;
+    const float* gv = in.dv + row;
+    const float* iz = in.inv_depth + row;
+    const double y = in.y_of_v[v];
+    // (A) Rows of L_u = diag(fx, fy) L_x(x, y, Z) (pose5.h, Eq. 9-10), l_u = fx [-1/Z, 0, x/Z,
+    // x y, -(1 + x^2), y], l_v = fy [0, -1/Z, y/Z, 1 + y^2, -x y, -x], one array per entry so that
+    // each loop vectorises along the row; then J = ds/dxi = -a (B_u l_u + B_v l_v) (the sign:
+    // entropy.h).
+    RowsOfInteractionMatrix(n, xs, iz, y, fx, fy, LU, LU + 2 * n, LU + 3 * n, LU + 4 * n,
+                            LU + 5 * n, LV + n, LV + 2 * n, LV + 3 * n, LV + 4 * n, LV + 5 * n);
+    RowValues(n, B, gu, gv, a, top, S, GU, GV);
+    for (int k = 0; k < 6; ++k) RowJacobian(n, a, GU, GV, LU + k * n, LV + k * n, JJ + k * n);
+    RowWeights<Kernel>(n, in.nc, S, F, DW, D2W);
+    // (B) Per-bin sums of w_i' J (pixel i into copy i % kCopies) and c1, c2: a scattered loop;
+    // each bin's 8 doubles (J padded with two zeros) are added as one vector.
+    for (int i = 0; i < n; ++i) {
+      const int first = static_cast<int>(F[i]);
+      double* bin = bins + (i % kCopies) * copy_size + first * kStride;
+      const Vector8 J = {JJ[i],         JJ[n + i],     JJ[2 * n + i], JJ[3 * n + i],
+                         JJ[4 * n + i], JJ[5 * n + i], 0.0,           0.0};
+      double s1 = 0.0, s2 = 0.0;
+      for (int b = 0; b < Kernel::kCount; ++b, bin += kStride) {
+        const double d = DW[b * n + i];
+        Vector8 acc;
+        std::memcpy(&acc, bin, sizeof acc);
+        acc += d * J;
+        std::memcpy(bin, &acc, sizeof acc);
+        s1 += in.lambda[first + b] * d;
+        s2 += in.lambda[first + b] * D2W[b * n + i];
+      }
+      C1[i] = s1;
+      C2[i] = s2;
+    }
+    if constexpr (kTerms != HessianTerms::kProbability) {
+      // (C) The coefficients of l_u^T l_u, l_u^T l_v + l_v^T l_u, l_v^T l_v, and m, n.
+      constexpr bool kSecond = kTerms == HessianTerms::kSecondOrderImage;
+      RowCoefficients<kSecond>(n, a, GU, GV, C1, C2, kSecond ? in.duu + row : nullptr,
+                               kSecond ? in.duv + row : nullptr, kSecond ? in.dvv + row : nullptr,
+                               AL, BE, GA);
+      for (int k = 0; k < 6; ++k)
+        RowMN(n, AL, BE, GA, LU + k * n, LV + k * n, MM + k * n, NN + k * n);
+      // (D) sum over the row of l_u m^T + l_v n^T: the upper triangle as dot products along the row
+      // (l_u,1 = 0 and l_v,0 = 0 skipped).
+      using Row = Eigen::Map<const Eigen::VectorXd>;
+      for (int r = 0; r < 6; ++r) {
+        for (int k = r; k < 6; ++k) {
+          double sum = 0.0;
+          if (r != 1) sum += Row(LU + r * n, n).dot(Row(MM + k * n, n));
+          if (r != 0) sum += Row(LV + r * n, n).dot(Row(NN + k * n, n));
+          h(r, k) += sum;
         }
       }
     }
   }
-  for (int t = 0; t < kTriangle; ++t) hsum[t] = h[t];
+  ReduceCopies(copy_size, bins);
+  *hsum = h;
 }
 
 // Separable maximum over a (2r + 1)^2 window, clamped at the image edges, in place via tmp.
+// Offset by offset over whole runs, so that the loops vectorise.
 void MaxFilter(int width, int height, int r, std::vector<float>* data, std::vector<float>* tmp) {
   if (r <= 0) return;
   tmp->resize(data->size());
@@ -345,17 +553,19 @@ void MaxFilter(int width, int height, int r, std::vector<float>* data, std::vect
   for (int v = 0; v < height; ++v) {
     const float* src = d + static_cast<std::size_t>(v) * width;
     float* dst = t + static_cast<std::size_t>(v) * width;
-    for (int u = 0; u < width; ++u) {
-      float m = src[u];
-      const int lo = std::max(0, u - r), hi = std::min(width - 1, u + r);
-      for (int j = lo; j <= hi; ++j) m = std::max(m, src[j]);
-      dst[u] = m;
+    std::copy(src, src + width, dst);
+    for (int j = 1; j <= r; ++j) {
+      // dst[u] = max(dst[u], src[u + j], src[u - j]) where those exist (the clamped index
+      // repeats an edge pixel, already in the window).
+      for (int u = 0; u + j < width; ++u) dst[u] = std::max(dst[u], src[u + j]);
+      for (int u = j; u < width; ++u) dst[u] = std::max(dst[u], src[u - j]);
     }
   }
   for (int v = 0; v < height; ++v) {
     float* dst = d + static_cast<std::size_t>(v) * width;
     const int lo = std::max(0, v - r), hi = std::min(height - 1, v + r);
-    std::copy(t + static_cast<std::size_t>(lo) * width, t + static_cast<std::size_t>(lo + 1) * width, dst);
+    std::copy(t + static_cast<std::size_t>(lo) * width,
+              t + static_cast<std::size_t>(lo + 1) * width, dst);
     for (int j = lo + 1; j <= hi; ++j) {
       const float* src = t + static_cast<std::size_t>(j) * width;
       for (int u = 0; u < width; ++u) dst[u] = std::max(dst[u], src[u]);
@@ -423,11 +633,13 @@ EntropyResult EntropyOfImageModel(std::span<const double> intensity,
   if (options.spline == SplineOrder::kQuadratic) {
     HistogramOf<QuadraticKernel>(intensity, nc, a, &bins);
     LogTerms(bins, nc, n, &lambda);
-    ModelSums<QuadraticKernel>(intensity, dI_dxi, d2I_dxi2, nc, a, options.hessian, lambda, &bins, hsum);
+    ModelSums<QuadraticKernel>(intensity, dI_dxi, d2I_dxi2, nc, a, options.hessian, lambda, &bins,
+                               hsum);
   } else {
     HistogramOf<CubicKernel>(intensity, nc, a, &bins);
     LogTerms(bins, nc, n, &lambda);
-    ModelSums<CubicKernel>(intensity, dI_dxi, d2I_dxi2, nc, a, options.hessian, lambda, &bins, hsum);
+    ModelSums<CubicKernel>(intensity, dI_dxi, d2I_dxi2, nc, a, options.hessian, lambda, &bins,
+                           hsum);
   }
   EntropyResult r;
   Combine(bins, nc, n, true, options.hessian == HessianTerms::kProbability ? nullptr : hsum, &r);
@@ -442,18 +654,65 @@ EntropyEvaluator::EntropyEvaluator(EntropyOptions options)
 
 namespace {
 
-// Pass 1 over the interior of a blurred frame.
+// s = clamp(a B, 0, Nc - 1) for a row (restrict: see the row kernels of pass 2).
+[[gnu::noinline]] void RowBinValues(int n, const float* __restrict b, double a, double top,
+                                    double* __restrict s) {
+  for (int i = 0; i < n; ++i) s[i] = std::min(std::max(a * static_cast<double>(b[i]), 0.0), top);
+}
+
+// The first bin (plus one) and the weights w0..w3 of every pixel of a row, written out per kernel
+// (the formulas of Kernel::WeightsD), one restrict pointer per weight so that the loop vectorises.
 template <class Kernel>
-void FrameHistogram(const std::vector<float>& smoothed, int w, int h, int border, int nc, double a,
-                    std::vector<double>* bins) {
-  bins->assign(static_cast<std::size_t>(nc + 2) * kStride, 0.0);
-  const double top = nc - 1;
-  for (int v = border; v < h - border; ++v) {
-    const float* row = smoothed.data() + static_cast<std::size_t>(v) * w;
-    for (int u = border; u < w - border; ++u) {
-      AddValue<Kernel>(std::clamp(a * row[u], 0.0, top), nc, bins->data());
+[[gnu::noinline]] void RowHistogramWeights(int n, const double* __restrict s, double top,
+                                           double* __restrict first, double* __restrict w0,
+                                           double* __restrict w1, double* __restrict w2,
+                                           double* __restrict w3) {
+  for (int i = 0; i < n; ++i) {
+    if constexpr (Kernel::kCount == 4) {
+      constexpr double k6 = 1.0 / 6.0;
+      const double i0 = std::min(std::floor(s[i]), top - 1.0);
+      const double t = s[i] - i0, t2 = t * t, t3 = t2 * t, u = 1.0 - t;
+      first[i] = i0;  // (i0 - 1) + 1
+      w0[i] = u * u * u * k6;
+      w1[i] = (3.0 * t3 - 6.0 * t2 + 4.0) * k6;
+      w2[i] = (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) * k6;
+      w3[i] = t3 * k6;
+    } else {
+      const double c = std::floor(s[i] + 0.5);
+      const double t = s[i] - c;
+      first[i] = c;  // (c - 1) + 1
+      w0[i] = 0.5 * (0.5 - t) * (0.5 - t);
+      w1[i] = 0.75 - t * t;
+      w2[i] = 0.5 * (0.5 + t) * (0.5 + t);
+      w3[i] = 0.0;
     }
   }
+}
+
+// Pass 1 over the interior of a blurred frame, into kCopies interleaved copies (see kCopies),
+// reduced into the first. Per row: the bin weights of every pixel first (a loop that vectorises),
+// then the scattered adds.
+template <class Kernel>
+void FrameHistogram(const std::vector<float>& smoothed, int w, int h, int border, int nc, double a,
+                    std::vector<double>* bins, std::vector<double>* scratch) {
+  const std::size_t copy_size = static_cast<std::size_t>(nc + 2) * kStride;
+  bins->assign(kCopies * copy_size, 0.0);
+  const double top = nc - 1;
+  const int n = w - 2 * border;
+  scratch->resize(static_cast<std::size_t>(n) * 6);
+  double* const W = scratch->data();  // 4 arrays of weights (the quadratic uses 3)
+  double* const F = W + 4 * n;        // first bin (as a double, exact)
+  double* const S = F + n;            // s = a B in bin units
+  for (int v = border; v < h - border; ++v) {
+    const float* row = smoothed.data() + static_cast<std::size_t>(v) * w + border;
+    RowBinValues(n, row, a, top, S);
+    RowHistogramWeights<Kernel>(n, S, top, F, W, W + n, W + 2 * n, W + 3 * n);
+    for (int i = 0; i < n; ++i) {
+      double* p = bins->data() + (i % kCopies) * copy_size + static_cast<int>(F[i]) * kStride + kP;
+      for (int b = 0; b < Kernel::kCount; ++b) p[b * kStride] += W[b * n + i];
+    }
+  }
+  ReduceCopies(copy_size, bins->data());
 }
 
 }  // namespace
@@ -464,9 +723,11 @@ double EntropyEvaluator::Entropy(const render::Frame& frame) {
   AT_CHECK_MSG(2 * border < std::min(w, h), "entropy border leaves no pixel");
   filter_.Blur(frame.luminance.data(), w, h, &gradients_.smoothed);
   if (options_.spline == SplineOrder::kQuadratic) {
-    FrameHistogram<QuadraticKernel>(gradients_.smoothed, w, h, border, nc, options_.BinScale(), &bins_);
+    FrameHistogram<QuadraticKernel>(gradients_.smoothed, w, h, border, nc, options_.BinScale(),
+                                    &bins_, &row_);
   } else {
-    FrameHistogram<CubicKernel>(gradients_.smoothed, w, h, border, nc, options_.BinScale(), &bins_);
+    FrameHistogram<CubicKernel>(gradients_.smoothed, w, h, border, nc, options_.BinScale(), &bins_,
+                                &row_);
   }
   const double inv_n = 1.0 / (static_cast<double>(w - 2 * border) * (h - 2 * border));
   double e = 0.0;
@@ -480,7 +741,8 @@ double EntropyEvaluator::Entropy(const render::Frame& frame) {
 void EntropyEvaluator::Evaluate(const render::Frame& frame, const Intrinsics& intrinsics,
                                 EntropyResult* result) {
   const int w = frame.width, h = frame.height, border = options_.Border(), nc = options_.bins;
-  AT_CHECK_MSG(w == intrinsics.width && h == intrinsics.height, "frame and intrinsics differ in size");
+  AT_CHECK_MSG(w == intrinsics.width && h == intrinsics.height,
+               "frame and intrinsics differ in size");
   AT_CHECK(frame.luminance.size() == frame.pixels() && frame.depth.size() == frame.pixels());
   AT_CHECK_MSG(2 * border < std::min(w, h), "entropy border leaves no pixel");
   filter_.Compute(frame.luminance.data(), w, h, &gradients_);
@@ -499,32 +761,60 @@ void EntropyEvaluator::Evaluate(const render::Frame& frame, const Intrinsics& in
   const auto n = static_cast<std::int64_t>(w - 2 * border) * (h - 2 * border);
   const bool quadratic = options_.spline == SplineOrder::kQuadratic;
   // Pass 1: the histogram, then lambda_i = 1 + ln P_i.
-  if (quadratic) FrameHistogram<QuadraticKernel>(gradients_.smoothed, w, h, border, nc, a, &bins_);
-  else FrameHistogram<CubicKernel>(gradients_.smoothed, w, h, border, nc, a, &bins_);
+  if (quadratic)
+    FrameHistogram<QuadraticKernel>(gradients_.smoothed, w, h, border, nc, a, &bins_, &row_);
+  else
+    FrameHistogram<CubicKernel>(gradients_.smoothed, w, h, border, nc, a, &bins_, &row_);
   LogTerms(bins_, nc, n, &log_terms_);
+  // Pass 2 adds the per-bin sums of w' J into the copies: clear copies 1.. (copy 0 keeps the
+  // counts N P_i of pass 1 in its slot kP, which pass 2 adds 0 to).
+  const std::size_t copy_size = static_cast<std::size_t>(nc + 2) * kStride;
+  std::fill(bins_.begin() + copy_size, bins_.end(), 0.0);
   // Pass 2: dP_i per bin and the per-pixel Hessian sum.
   const bool second = options_.hessian == HessianTerms::kSecondOrderImage;
-  const FrameInputs in{gradients_.smoothed.data(), gradients_.du.data(), gradients_.dv.data(),
+  const FrameInputs in{gradients_.smoothed.data(),
+                       gradients_.du.data(),
+                       gradients_.dv.data(),
                        second ? gradients_.duu.data() : nullptr,
                        second ? gradients_.duv.data() : nullptr,
-                       second ? gradients_.dvv.data() : nullptr, inv_depth_.data(), x_of_u_.data(),
-                       y_of_v_.data(), log_terms_.data(), w, h, border, nc, a, intrinsics.fx,
+                       second ? gradients_.dvv.data() : nullptr,
+                       inv_depth_.data(),
+                       x_of_u_.data(),
+                       y_of_v_.data(),
+                       log_terms_.data(),
+                       w,
+                       h,
+                       border,
+                       nc,
+                       a,
+                       intrinsics.fx,
                        intrinsics.fy};
-  double hsum[kTriangle] = {};
+  Matrix6d hess_sum = Matrix6d::Zero();
   using T = HessianTerms;
   switch (options_.hessian) {
     case T::kProbability:
-      if (quadratic) FrameSums<QuadraticKernel, T::kProbability>(in, bins_.data(), hsum);
-      else FrameSums<CubicKernel, T::kProbability>(in, bins_.data(), hsum);
+      if (quadratic)
+        FrameSums<QuadraticKernel, T::kProbability>(in, &row_, bins_.data(), &hess_sum);
+      else
+        FrameSums<CubicKernel, T::kProbability>(in, &row_, bins_.data(), &hess_sum);
       break;
     case T::kFirstOrderImage:
-      if (quadratic) FrameSums<QuadraticKernel, T::kFirstOrderImage>(in, bins_.data(), hsum);
-      else FrameSums<CubicKernel, T::kFirstOrderImage>(in, bins_.data(), hsum);
+      if (quadratic)
+        FrameSums<QuadraticKernel, T::kFirstOrderImage>(in, &row_, bins_.data(), &hess_sum);
+      else
+        FrameSums<CubicKernel, T::kFirstOrderImage>(in, &row_, bins_.data(), &hess_sum);
       break;
     case T::kSecondOrderImage:
-      if (quadratic) FrameSums<QuadraticKernel, T::kSecondOrderImage>(in, bins_.data(), hsum);
-      else FrameSums<CubicKernel, T::kSecondOrderImage>(in, bins_.data(), hsum);
+      if (quadratic)
+        FrameSums<QuadraticKernel, T::kSecondOrderImage>(in, &row_, bins_.data(), &hess_sum);
+      else
+        FrameSums<CubicKernel, T::kSecondOrderImage>(in, &row_, bins_.data(), &hess_sum);
       break;
+  }
+  double hsum[kTriangle];
+  int t = 0;
+  for (int i = 0; i < 6; ++i) {
+    for (int j = i; j < 6; ++j) hsum[t++] = hess_sum(i, j);  // FrameSums fills the upper triangle
   }
   Combine(bins_, nc, n, true, options_.hessian == T::kProbability ? nullptr : hsum, result);
 }

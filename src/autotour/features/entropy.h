@@ -43,10 +43,10 @@
 //     needs the depth gradient for the translations, ~ feature size / focal length relative to
 //     the image term). Why the image term matters: for an image translation the two terms of
 //     Eq. 12 cancel up to boundary terms (sum_u d2/du2 phi(s(u)) telescopes), and each alone is
-//     10-30x the true curvature.
+//     one to two orders of magnitude larger than their sum.
 //   kFirstOrderImage: Eq. 12 without H_I (ViSP's MI default, HESSIAN_0): the exact Hessian of
-//     the entropy of the first-order image model I(xi) = I + dI/dxi xi; it measured 10-30x too
-//     large on rendered views (the uncancelled phi'' term).
+//     the entropy of the first-order image model I(xi) = I + dI/dxi xi; it measured 9-130x too
+//     large on rendered views (the uncancelled phi'' term), the default 1-20x.
 //   kProbability: the first sum of Eq. 11 only, positive semi-definite (ViSP's
 //     HESSIAN_NONSECOND): a metric for gradient-like steps, not a curvature.
 //
@@ -113,12 +113,14 @@ enum class HessianTerms {
 const char* ToString(HessianTerms terms);
 
 struct EntropyOptions {
-  // Nc: number of histogram bins over 0..255 (Eq. 2), in [2, 256]. ViSP's MI uses 8; 32 keeps
-  // the gradient direction right on every view measured, including silhouettes against the white
-  // background, where 8 and 16 lose it (docs/entropy.md).
-  int bins = 32;
+  // Nc: number of histogram bins over 0..255 (Eq. 2), in [2, 256]. ViSP's MI uses 8. 16: a
+  // high-contrast edge (white background against a dark surface) spans fewer bins per pixel than
+  // with 32, whose analytic gradient then loses the re-rendered one (pan sweep correlation 0.05
+  // against 0.89 at 16, docs/entropy.md), while 8 bins blunt the texture (single-view cosines
+  // down to 0.87).
+  int bins = 16;
   // Histogram kernel. Cubic (C^2, its Hessian term continuous in the image): the quadratic
-  // (C^1) reversed the gradient on one measured view.
+  // (C^1) reversed the gradient on one measured view at 32 bins, and is slightly worse at 16.
   SplineOrder spline = SplineOrder::kCubic;
   // Gaussian pre-blur of the luminance, pixels (0 = none), applied before both the histogram and
   // the gradient, and the derivative stencil (image_gradient.h). sigma = 2: at 1 the analytic
@@ -157,8 +159,8 @@ struct EntropyOptions {
 // in bits per unit twist ([v, w] in the camera frame: scene units, radians) and per unit q
 // (q = (tx, ty, tz, pan, tilt): scene units, radians).
 struct EntropyResult {
-  double entropy = 0.0;       // E (Eq. 1), bits, of the pre-blurred image over the used pixels
-  std::int64_t pixels = 0;    // N: pixels used
+  double entropy = 0.0;     // E (Eq. 1), bits, of the pre-blurred image over the used pixels
+  std::int64_t pixels = 0;  // N: pixels used
   // P_i of Eq. 2 for i = -1 .. Nc: histogram[i + 1] (Nc + 2 entries, sum 1).
   std::vector<double> histogram;
   Vector6d grad6 = Vector6d::Zero();  // d(-E)/dxi (Eq. 7)
@@ -221,11 +223,12 @@ class EntropyEvaluator {
   EntropyOptions options_;
   ImageGradientFilter filter_;
   ImageGradients gradients_;
-  std::vector<float> inv_depth_;      // 1/Z per pixel (0 on background), then window-maximised
-  std::vector<float> inv_depth_tmp_;  // separable max filter pass
+  std::vector<float> inv_depth_;         // 1/Z per pixel (0 on background), then window-maximised
+  std::vector<float> inv_depth_tmp_;     // separable max filter pass
   std::vector<double> x_of_u_, y_of_v_;  // normalised image coordinates of columns and rows
-  std::vector<double> bins_;          // per-bin sums (see entropy.cc)
-  std::vector<double> log_terms_;     // lambda_i = 1 + ln P_i per bin
+  std::vector<double> bins_;             // per-bin sums, in interleaved copies (see entropy.cc)
+  std::vector<double> row_;              // one row of per-pixel arrays (pass 2)
+  std::vector<double> log_terms_;        // lambda_i = 1 + ln P_i per bin
 };
 
 }  // namespace autotour::features

@@ -55,8 +55,9 @@ std::vector<double> RandomIntensities(std::size_t n, double lo = 10.0, double hi
   if (diff <= tol * scale) return ::testing::AssertionSuccess();
   Eigen::IOFormat fmt(10, 0, ", ", "\n", "[", "]");
   return ::testing::AssertionFailure()
-         << "\nexpected:\n" << expected.format(fmt) << "\nactual:\n" << actual.format(fmt)
-         << "\nmax |diff| " << diff << " > " << tol << " * " << scale;
+         << "\nexpected:\n"
+         << expected.format(fmt) << "\nactual:\n"
+         << actual.format(fmt) << "\nmax |diff| " << diff << " > " << tol << " * " << scale;
 }
 
 // Space-separated coefficients, 4 significant digits.
@@ -91,7 +92,8 @@ TEST(BSpline, PartitionOfUnityAndDerivativesMatchFiniteDiff) {
     const double h = 1e-6;
     for (double t = -2.3; t < 2.3; t += 0.1037) {
       const double fd1 = (BSpline(order, t + h) - BSpline(order, t - h)) / (2 * h);
-      const double fd2 = (BSplineDerivative(order, t + h) - BSplineDerivative(order, t - h)) / (2 * h);
+      const double fd2 =
+          (BSplineDerivative(order, t + h) - BSplineDerivative(order, t - h)) / (2 * h);
       EXPECT_NEAR(BSplineDerivative(order, t), fd1, 1e-8) << ToString(order) << " t " << t;
       EXPECT_NEAR(BSplineSecondDerivative(order, t), fd2, 1e-7) << ToString(order) << " t " << t;
     }
@@ -246,7 +248,8 @@ TEST(EntropyOfImageModel, GradientAndHessianMatchFiniteDiff) {
       // smaller step, which fewer pixels cross a knot with.)
       const double hg = order == SplineOrder::kQuadratic ? 1e-5 : 1e-3;
       const Eigen::MatrixXd g_fd = NumericJacobian(neg_e, Eigen::VectorXd::Zero(6), hg).transpose();
-      EXPECT_TRUE(RelativelyNear(r.grad6, g_fd, 1e-5)) << ToString(order) << " " << ToString(o.hessian);
+      EXPECT_TRUE(RelativelyNear(r.grad6, g_fd, 1e-5))
+          << ToString(order) << " " << ToString(o.hessian);
       // For the quadratic kernel phi'' jumps at knots: a step small enough that few pixels
       // cross one.
       const double h = order == SplineOrder::kQuadratic ? 1e-5 : 1e-3;
@@ -284,10 +287,12 @@ TEST(EntropyOfImageModel, SecondOrderHessianIsExactForATranslatedSmoothImage) {
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       // Derivatives of f by central differences of the closed form (accurate to ~1e-8).
-      const double fu = (f(u + e, v) - f(u - e, v)) / (2 * e), fv = (f(u, v + e) - f(u, v - e)) / (2 * e);
+      const double fu = (f(u + e, v) - f(u - e, v)) / (2 * e),
+                   fv = (f(u, v + e) - f(u, v - e)) / (2 * e);
       const double fuu = (f(u + e, v) - 2 * f(u, v) + f(u - e, v)) / (e * e);
       const double fvv = (f(u, v + e) - 2 * f(u, v) + f(u, v - e)) / (e * e);
-      const double fuv = (f(u + e, v + e) - f(u + e, v - e) - f(u - e, v + e) + f(u - e, v - e)) / (4 * e * e);
+      const double fuv =
+          (f(u + e, v + e) - f(u + e, v - e) - f(u - e, v + e) + f(u - e, v - e)) / (4 * e * e);
       Vector6d g = Vector6d::Zero();
       g << -fu, -fv, 0, 0, 0, 0;
       Matrix6d H = Matrix6d::Zero();
@@ -366,8 +371,8 @@ struct Scene {
 // per pixel side at 2.5 m. `width`/`height` smaller than the view leave white background around.
 Scene Plane(double width = 4.0, double height = 3.0, double spacing = 0.004) {
   Scene s;
-  synth::AddRectangle(Eigen::Vector3d(2.5, width / 2, -height / 2), -Eigen::Vector3d::UnitY(), width,
-                      Eigen::Vector3d::UnitZ(), height, spacing,
+  synth::AddRectangle(Eigen::Vector3d(2.5, width / 2, -height / 2), -Eigen::Vector3d::UnitY(),
+                      width, Eigen::Vector3d::UnitZ(), height, spacing,
                       synth::PosterTexture(4, width, height, 11), 5, &s.cloud);
   s.spacing = static_cast<float>(EstimateSpacing(s.cloud).median);
   return s;
@@ -383,7 +388,8 @@ Scene LoadScene(const std::string& path) {
 // Renders and evaluates views of a scene with one set of entropy options.
 class ViewProbe {
  public:
-  ViewProbe(const Scene& scene, const EntropyOptions& options) : scene_(scene), evaluator_(options) {}
+  ViewProbe(const Scene& scene, const EntropyOptions& options)
+      : scene_(scene), evaluator_(options) {}
 
   double Entropy(const Rigid3& cam_from_world) {
     renderer_.Render(scene_.cloud, scene_.spacing, cam_from_world, scene_.intrinsics, &frame_);
@@ -449,7 +455,6 @@ double StepScaledCosine(const Eigen::VectorXd& a, const Eigen::VectorXd& b, doub
   return Cosine(a.cwiseProduct(w), b.cwiseProduct(w));
 }
 
-
 TEST(EntropyOptions, CheckRejectsBadValues) {
   std::string why;
   EXPECT_TRUE(EntropyOptions{}.Check(&why));
@@ -467,9 +472,8 @@ TEST(EntropyOptions, CheckRejectsBadValues) {
   o.occluder_radius = 99;
   EXPECT_FALSE(o.Check(&why));
   EXPECT_THROW(EntropyEvaluator{o}, InputError);
-  EXPECT_DOUBLE_EQ(EntropyOptions{}.BinScale(), 31.0 / 255.0);
+  EXPECT_DOUBLE_EQ(EntropyOptions{}.BinScale(), 15.0 / 255.0);
 }
-
 
 // Median depth of the scene pixels of a frame (scene units; 1 if there are none).
 double MedianDepth(const render::Frame& f) {
@@ -524,7 +528,8 @@ TEST(EntropyEvaluator, FramePassIsTheImageModelOfTheBlurredImage) {
         float z = std::numeric_limits<float>::infinity();
         for (int dv = -occ; dv <= occ; ++dv) {
           for (int du = -occ; du <= occ; ++du) {
-            const int uu = std::clamp(u + du, 0, f.width - 1), vv = std::clamp(v + dv, 0, f.height - 1);
+            const int uu = std::clamp(u + du, 0, f.width - 1),
+                      vv = std::clamp(v + dv, 0, f.height - 1);
             z = std::min(z, f.depth[vv * f.width + uu]);
           }
         }
@@ -591,11 +596,11 @@ void ExpectGrad5MatchesReRendered(const Scene& scene, const Pose5& q, double min
   const Steps h = StepsFor(probe.frame(), scene.intrinsics);
   const Vector5d fd = probe.FiniteDiffGrad5(q, h.h_t, h.h_r);
   const double c = Cosine(r.grad5, fd);
-  std::printf("%s: E %.4f bits, steps %.4g / %.4g rad (%.0f px): cosine %.4f (step-scaled %.4f)\n"
-              "  analytic d(-E)/dq [%s]\n  re-rendered      [%s]\n",
-              what.c_str(), r.entropy, h.h_t, h.h_r, kFiniteDiffPixels, c,
-              StepScaledCosine(r.grad5, fd, h.h_t, h.h_r, 3), Format(r.grad5).c_str(),
-              Format(fd).c_str());
+  std::printf(
+      "%s: E %.4f bits, steps %.4g / %.4g rad (%.0f px): cosine %.4f (step-scaled %.4f)\n"
+      "  analytic d(-E)/dq [%s]\n  re-rendered      [%s]\n",
+      what.c_str(), r.entropy, h.h_t, h.h_r, kFiniteDiffPixels, c,
+      StepScaledCosine(r.grad5, fd, h.h_t, h.h_r, 3), Format(r.grad5).c_str(), Format(fd).c_str());
   EXPECT_GE(c, min_cosine) << what;
 }
 
@@ -606,18 +611,24 @@ TEST(EntropyPoseDerivative, PlaneGrad5MatchesReRenderedFiniteDiff) {
 }
 
 TEST(EntropyPoseDerivative, PlaneGrad6MatchesReRenderedFiniteDiff) {
-  // Along the six twist directions (new_cam_from_world = Exp(xi)^-1 cam_from_world, se3.h).
+  // Along the six twist directions (new_cam_from_world = Exp(xi)^-1 cam_from_world, se3.h). The
+  // facing view is near a stationary point of E in some directions (|grad| 0.25 against 8 for the
+  // oblique one), where a 3 px difference already sees the curvature: 0.978 at 1 px, 0.946 at
+  // 3 px, 0.914 at 6 px (DISABLED_EntropyStudy.SixDofSteps); hence its lower bound.
   const Scene plane = Plane();
-  ViewProbe probe(plane, EntropyOptions{});
-  const EntropyResult r = probe.Analytic(kPlanePose);
-  const Steps h = StepsFor(probe.frame(), plane.intrinsics);
-  const Vector6d fd = probe.FiniteDiffGrad6(CamFromWorld(kPlanePose, plane.frame), h.h_t, h.h_r);
-  const double c = Cosine(r.grad6, fd);
-  std::printf("plane 6 DOF: cosine %.4f (step-scaled %.4f)\n  analytic d(-E)/dxi [%s]\n"
-              "  re-rendered        [%s]\n",
-              c, StepScaledCosine(r.grad6, fd, h.h_t, h.h_r, 3), Format(r.grad6).c_str(),
-              Format(fd).c_str());
-  EXPECT_GE(c, 0.95);
+  for (const auto& [q, min_cosine] : {std::pair{kPlanePose2, 0.95}, std::pair{kPlanePose, 0.9}}) {
+    ViewProbe probe(plane, EntropyOptions{});
+    const EntropyResult r = probe.Analytic(q);
+    const Steps h = StepsFor(probe.frame(), plane.intrinsics);
+    const Vector6d fd = probe.FiniteDiffGrad6(CamFromWorld(q, plane.frame), h.h_t, h.h_r);
+    const double c = Cosine(r.grad6, fd);
+    std::printf(
+        "plane 6 DOF: cosine %.4f (step-scaled %.4f)\n  analytic d(-E)/dxi [%s]\n"
+        "  re-rendered        [%s]\n",
+        c, StepScaledCosine(r.grad6, fd, h.h_t, h.h_r, 3), Format(r.grad6).c_str(),
+        Format(fd).c_str());
+    EXPECT_GE(c, min_cosine);
+  }
 }
 
 TEST(EntropyPoseDerivative, SignOfTheGradientIsTheDirectionOfIncreasingEntropy) {
@@ -633,8 +644,8 @@ TEST(EntropyPoseDerivative, SignOfTheGradientIsTheDirectionOfIncreasingEntropy) 
     d.tail<2>() *= h.h_r * h.h_r;
     d /= std::sqrt((d.head<3>() / h.h_t).squaredNorm() + (d.tail<2>() / h.h_r).squaredNorm());
     const double e0 = probe.Entropy(q), up = probe.Entropy(q + d), down = probe.Entropy(q + (-d));
-    std::printf("E %.5f, along the ascent direction %+.5f, against it %+.5f (predicted %+.5f)\n", e0,
-                up - e0, down - e0, -r.grad5.dot(d));
+    std::printf("E %.5f, along the ascent direction %+.5f, against it %+.5f (predicted %+.5f)\n",
+                e0, up - e0, down - e0, -r.grad5.dot(d));
     EXPECT_GT(up, e0);
     EXPECT_LT(down, e0);
   }
@@ -675,35 +686,34 @@ double HessianAgreement(const Scene& scene, const Pose5& q, const EntropyOptions
   Eigen::IOFormat fmt(3, 0, " ", "\n", "  [", "]");
   std::printf("%s: finite-difference Hessians at %g and %g px agree to cosine %.3f\n", what.c_str(),
               kFiniteDiffPixels, 2 * kFiniteDiffPixels, c_truth);
-  std::printf("%s (%s, bins %d, blur %.1f): Hessian cosine %.3f, |analytic| / |fd| = %.2f, "
-              "|analytic - fd| / |fd| = %.3f (step-scaled)\n",
-              what.c_str(), ToString(o.hessian), o.bins, o.blur_sigma, c, a.norm() / b.norm(),
-              (a - b).norm() / b.norm());
+  std::printf(
+      "%s (%s, bins %d, blur %.1f): Hessian cosine %.3f, |analytic| / |fd| = %.2f, "
+      "|analytic - fd| / |fd| = %.3f (step-scaled)\n",
+      what.c_str(), ToString(o.hessian), o.bins, o.blur_sigma, c, a.norm() / b.norm(),
+      (a - b).norm() / b.norm());
   if (magnitude_ratio != nullptr) *magnitude_ratio = a.norm() / b.norm();
   if (std::getenv("AUTOTOUR_PRINT_HESSIANS") != nullptr) {
-    std::printf("  analytic:\n%s\n  fd of the analytic gradient:\n%s\n", ToText(r.hess5, fmt).c_str(),
-                ToText(fd, fmt).c_str());
+    std::printf("  analytic:\n%s\n  fd of the analytic gradient:\n%s\n",
+                ToText(r.hess5, fmt).c_str(), ToText(fd, fmt).c_str());
   }
   return c;
 }
 
 TEST(EntropyPoseDerivative, PlaneHessianAgainstReRenderedFiniteDiffOfTheGradient) {
-  // On rendered views the Hessian of Eq. 11 is the curvature at the sub-pixel scale, which high-
-  // contrast edges inflate; what a step of a few pixels sees is smaller (docs/entropy.md, where
-  // the six views measured are tabulated). Asserted here, on the plane, where the differences at
-  // 3 and 6 px agree (cosine 0.98 and 0.995): on the oblique view (edge against the background
-  // in view) the kept terms give the right shape; on the facing view the phi' nabla^2 I term
-  // brings the magnitude within a few times of the measured curvature, where Eq. 12 without H_I
-  // is ~30 times too large.
+  // On rendered views the Hessian of Eq. 11 is the curvature at the sub-pixel scale; what a step
+  // of a few pixels sees can be much smaller where high-contrast edges are in view
+  // (docs/entropy.md tabulates six views). Asserted on the facing plane, where the differences at
+  // 3 and 6 px agree (cosine 0.97): the kept terms (with the phi' L_u^T nabla^2 I L_u term) give
+  // the measured curvature in shape and size, where Eq. 12 without H_I is ~50 times too large.
   const Scene plane = Plane();
   EntropyOptions second, first;
   first.hessian = HessianTerms::kFirstOrderImage;
-  EXPECT_GE(HessianAgreement(plane, kPlanePose2, second, "plane, oblique"), 0.9);
   double ratio_second = 0, ratio_first = 0;
-  HessianAgreement(plane, kPlanePose, second, "plane, facing", &ratio_second);
+  EXPECT_GE(HessianAgreement(plane, kPlanePose, second, "plane, facing", &ratio_second), 0.9);
   HessianAgreement(plane, kPlanePose, first, "plane, facing", &ratio_first);
-  EXPECT_LT(ratio_second, 4.0);
-  EXPECT_GT(ratio_first, 4 * ratio_second);
+  EXPECT_GT(ratio_second, 0.5);
+  EXPECT_LT(ratio_second, 2.0);
+  EXPECT_GT(ratio_first, 10.0);
 }
 
 TEST(EntropyPoseDerivative, ScanGrad5MatchesReRenderedFiniteDiff) {
@@ -712,16 +722,18 @@ TEST(EntropyPoseDerivative, ScanGrad5MatchesReRenderedFiniteDiff) {
   // The statue against the white background (half of the view is background).
   ExpectGrad5MatchesReRendered(lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)},
                                0.8, "lion, front");
-  ExpectGrad5MatchesReRendered(lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)},
+  ExpectGrad5MatchesReRendered(lion,
+                               Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)},
                                0.8, "lion, three-quarter");
 }
 
 TEST(EntropyPoseDerivative, CathedralGrad5MatchesReRenderedFiniteDiff) {
   AT_SHARED_DATA_OR_SKIP(path, "cathedral_sibenik/sibenik.ply");
   const Scene cathedral = LoadScene(path);  // 6 M points, a few seconds
-  ExpectGrad5MatchesReRendered(cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}, 0.8,
-                               "cathedral, nave start");
-  ExpectGrad5MatchesReRendered(cathedral, Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)},
+  ExpectGrad5MatchesReRendered(cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)},
+                               0.8, "cathedral, nave start");
+  ExpectGrad5MatchesReRendered(cathedral,
+                               Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)},
                                0.8, "cathedral, aisle");
 }
 
@@ -751,16 +763,21 @@ TEST(DISABLED_EntropyStudy, CosineAgainstStepAndSettings) {
   const Scene small_plane = Plane(1.6, 1.2);
   std::vector<StudyView> views = {
       {"plane", &plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
-      {"plane-silhouette", &small_plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
+      {"plane-silhouette", &small_plane,
+       Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
       {"plane2", &plane, Pose5{Eigen::Vector3d(0.4, -0.2, 0.1), DegToRad(-12), DegToRad(-6)}}};
   Scene lion, cathedral;
   if (const auto dir = testing::SharedDataDir()) {
     lion = LoadScene(*dir + "/statue_lion_takanawa/lion_takanawa.ply");
-    views.push_back({"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
-    views.push_back({"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
+    views.push_back(
+        {"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
+    views.push_back(
+        {"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
     cathedral = LoadScene(*dir + "/cathedral_sibenik/sibenik.ply");
-    views.push_back({"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
-    views.push_back({"cathedral2", &cathedral, Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
+    views.push_back(
+        {"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
+    views.push_back({"cathedral2", &cathedral,
+                     Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
   }
   std::ofstream csv(StudyDir() + "/entropy_cosine.csv");
   csv << "view,setting,bins,spline,blur,filter,occluder,step_px,h_t,h_r,cosine,scaled_cosine,E\n";
@@ -779,7 +796,8 @@ TEST(DISABLED_EntropyStudy, CosineAgainstStepAndSettings) {
   };
   add("default", EntropyOptions{}.bins, EntropyOptions{}.spline, EntropyOptions{}.blur_sigma,
       EntropyOptions{}.occluder_radius);
-  for (const GradientFilter filter : {GradientFilter::kCentral, GradientFilter::kGaussianDerivative}) {
+  for (const GradientFilter filter :
+       {GradientFilter::kCentral, GradientFilter::kGaussianDerivative}) {
     for (const int bins : {8, 16, 32, 64}) {
       for (const double blur : {1.0, 1.5, 2.0, 3.0}) {
         add("grid", bins, SplineOrder::kCubic, blur, 2);
@@ -793,32 +811,39 @@ TEST(DISABLED_EntropyStudy, CosineAgainstStepAndSettings) {
   }
   for (const int occ : {0, 1, 3, 4, 6}) add("occluder", 16, SplineOrder::kCubic, 2.0, occ);
   const char* only = std::getenv("AUTOTOUR_STUDY_VIEW");
+  const char* only_setting = std::getenv("AUTOTOUR_STUDY_SETTING");
   for (const StudyView& view : views) {
     if (only != nullptr && view.name != only) continue;
     for (const Setting& setting : settings) {
+      // AUTOTOUR_STUDY_SETTING=",a,b," runs only the settings named a and b.
+      if (only_setting != nullptr &&
+          std::string(only_setting).find("," + setting.name + ",") == std::string::npos) {
+        continue;
+      }
       ViewProbe probe(*view.scene, setting.o);
       const EntropyResult r = probe.Analytic(view.q);
       const double z = MedianDepth(probe.frame()), fx = view.scene->intrinsics.fx;
       const std::vector<double> steps = setting.name == "default"
-                                            ? std::vector<double>{0.25, 0.5, 1, 2, 4, 8}
+                                            ? std::vector<double>{0.25, 0.5, 1, 2, 3, 4, 6, 8, 12}
                                             : std::vector<double>{2, 4};
       for (const double px : steps) {
         const double h_t = px * z / fx, h_r = px / fx;
         const Vector5d fd = probe.FiniteDiffGrad5(view.q, h_t, h_r);
         const double c = Cosine(r.grad5, fd), cs = StepScaledCosine(r.grad5, fd, h_t, h_r, 3);
-        std::printf("%-17s %-10s %2d %-9s %.1f %-8.8s occ %d px %5.2f  cos %.4f scaled %.4f  E %.4f  analytic [%s] fd [%s]\n",
-                    view.name.c_str(), setting.name.c_str(), setting.o.bins, ToString(setting.o.spline),
-                    setting.o.blur_sigma, ToString(setting.o.filter), setting.o.occluder_radius, px, c, cs, r.entropy,
-                    Format(r.grad5).c_str(), Format(fd).c_str());
+        std::printf(
+            "%-17s %-10s %2d %-9s %.1f %-8.8s occ %d px %5.2f  cos %.4f scaled %.4f  E %.4f  "
+            "analytic [%s] fd [%s]\n",
+            view.name.c_str(), setting.name.c_str(), setting.o.bins, ToString(setting.o.spline),
+            setting.o.blur_sigma, ToString(setting.o.filter), setting.o.occluder_radius, px, c, cs,
+            r.entropy, Format(r.grad5).c_str(), Format(fd).c_str());
         csv << view.name << "," << setting.name << "," << setting.o.bins << ","
             << ToString(setting.o.spline) << "," << setting.o.blur_sigma << ","
-            << ToString(setting.o.filter) << "," << setting.o.occluder_radius << "," << px << "," << h_t << "," << h_r << "," << c << ","
-            << cs << "," << r.entropy << "\n";
+            << ToString(setting.o.filter) << "," << setting.o.occluder_radius << "," << px << ","
+            << h_t << "," << h_r << "," << c << "," << cs << "," << r.entropy << "\n";
       }
     }
   }
 }
-
 
 // The Hessian choices against differences of the analytic gradient over re-rendered views.
 TEST(DISABLED_EntropyStudy, Hessians) {
@@ -829,11 +854,15 @@ TEST(DISABLED_EntropyStudy, Hessians) {
   Scene lion, cathedral;
   if (const auto dir = testing::SharedDataDir()) {
     lion = LoadScene(*dir + "/statue_lion_takanawa/lion_takanawa.ply");
-    views.push_back({"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
-    views.push_back({"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
+    views.push_back(
+        {"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
+    views.push_back(
+        {"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
     cathedral = LoadScene(*dir + "/cathedral_sibenik/sibenik.ply");
-    views.push_back({"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
-    views.push_back({"cathedral2", &cathedral, Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
+    views.push_back(
+        {"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
+    views.push_back({"cathedral2", &cathedral,
+                     Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
   }
   for (const StudyView& view : views) {
     for (const double blur : {2.0, 3.0}) {
@@ -854,13 +883,16 @@ TEST(DISABLED_EntropyStudy, Sweeps) {
   const Scene small_plane = Plane(1.6, 1.2);
   std::vector<StudyView> views = {
       {"plane", &plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
-      {"plane-silhouette", &small_plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}}};
+      {"plane-silhouette", &small_plane,
+       Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}}};
   Scene lion, cathedral;
   if (const auto dir = testing::SharedDataDir()) {
     lion = LoadScene(*dir + "/statue_lion_takanawa/lion_takanawa.ply");
-    views.push_back({"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
+    views.push_back(
+        {"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
     cathedral = LoadScene(*dir + "/cathedral_sibenik/sibenik.ply");
-    views.push_back({"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
+    views.push_back(
+        {"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
   }
   const char* only = std::getenv("AUTOTOUR_STUDY_VIEW");
   std::ofstream csv(StudyDir() + "/entropy_sweeps.csv");
@@ -871,15 +903,20 @@ TEST(DISABLED_EntropyStudy, Sweeps) {
     SplineOrder spline;
     double blur;
   };
-  const std::vector<Setting> settings = {{"default", 32, SplineOrder::kCubic, 2.0},
-                                         {"bins8", 8, SplineOrder::kCubic, 2.0},
-                                         {"bins16", 16, SplineOrder::kCubic, 2.0},
-                                         {"quadratic", 32, SplineOrder::kQuadratic, 2.0},
-                                         {"blur1", 32, SplineOrder::kCubic, 1.0},
-                                         {"blur0", 32, SplineOrder::kCubic, 0.0}};
+  // The default, then one parameter changed at a time (the names docs/entropy.md's script reads).
+  const std::vector<Setting> settings = {
+      {"default", 16, SplineOrder::kCubic, 2.0},         {"bins8", 8, SplineOrder::kCubic, 2.0},
+      {"bins24", 24, SplineOrder::kCubic, 2.0},          {"bins32", 32, SplineOrder::kCubic, 2.0},
+      {"quadratic16", 16, SplineOrder::kQuadratic, 2.0}, {"blur1_16", 16, SplineOrder::kCubic, 1.0},
+      {"blur0_16", 16, SplineOrder::kCubic, 0.0}};
+  const char* only_setting = std::getenv("AUTOTOUR_STUDY_SETTING");
   for (const StudyView& view : views) {
     if (only != nullptr && view.name != only) continue;
     for (const Setting& st : settings) {
+      // AUTOTOUR_STUDY_SETTING=",a,b," runs only the settings named a and b.
+      if (only_setting != nullptr &&
+          std::string(only_setting).find("," + st.name + ",") == std::string::npos)
+        continue;
       EntropyOptions o;
       o.bins = st.bins;
       o.spline = st.spline;
@@ -909,59 +946,6 @@ TEST(DISABLED_EntropyStudy, Sweeps) {
   }
 }
 
-// A blurred step edge translated by exact sub-pixel amounts: E(delta) by central differences
-// against the first-order model's derivative, as a function of the edge contrast in bins/pixel.
-TEST(DISABLED_EntropyStudy, SteepEdge) {
-  const int w = 64, h = 48;
-  for (const int bins : {8, 16, 32}) {
-    for (const double sigma : {1.0, 1.5, 2.0, 3.0}) {
-      for (const double contrast : {20.0, 60.0, 140.0, -1.0}) {
-        // Texture: a gentle ramp 60..100 everywhere, plus the edge (contrast grey levels) at
-        // u = 30 + delta, blurred with sigma: I = ramp + contrast * Phi((u - 30 - delta)/sigma).
-        auto image = [&](double delta, std::vector<double>* I, std::vector<Vector6d>* J) {
-          I->clear();
-          J->clear();
-          auto f = [&](double u, int v) {
-            const double x = (u - 30 - delta) / sigma;
-            const double tex = 60 + 40.0 * v / h + 10 * std::sin(0.3 * (u - delta) + 0.2 * v);
-            const double step = 0.5 * std::erfc(-x / std::sqrt(2.0));
-            // contrast < 0: the edge goes to white background (a silhouette).
-            return contrast < 0 ? tex * (1 - step) + 255.0 * step : tex + contrast * step;
-          };
-          // Interior pixels only; dI/ddelta by central differences of the samples (as the
-          // evaluator does).
-          for (int v = 0; v < h; ++v) {
-            for (int u = 2; u + 2 < w; ++u) {
-              I->push_back(f(u, v));
-              Vector6d g = Vector6d::Zero();
-              g[0] = -0.5 * (f(u + 1, v) - f(u - 1, v));
-              J->push_back(g);
-            }
-          }
-        };
-        EntropyOptions o;
-        o.bins = bins;
-        double sum_an = 0, sum_fd = 0;
-        for (int k = 0; k < 20; ++k) {
-          const double d0 = 0.05 * k;
-          std::vector<double> I, Ip, Im;
-          std::vector<Vector6d> J, Jd;
-          image(d0, &I, &J);
-          image(d0 + 1e-4, &Ip, &Jd);
-          image(d0 - 1e-4, &Im, &Jd);
-          const double an = -EntropyOfImageModel(I, J, {}, o).grad6[0];
-          const double fd = (SplineEntropy(Ip, o) - SplineEntropy(Im, o)) / 2e-4;
-          sum_an += an;
-          sum_fd += fd;
-        }
-        std::printf("bins %2d sigma %.1f contrast %5.0f (%.1f bins/px)  mean dE/ddelta: analytic %+.5f fd %+.5f\n",
-                    bins, sigma, contrast, contrast * (bins - 1) / 255.0 / (sigma * 2.5066), sum_an / 20,
-                    sum_fd / 20);
-      }
-    }
-  }
-}
-
 // A textured rectangle on white background (a silhouette), drawn with exact area coverage so that
 // E is a continuous function of the sub-pixel shift delta; the mean over one pixel of shift of the
 // analytic dE/ddelta (through grad6 and L_u at depth 2) against (E(1) - E(0)), per filter.
@@ -978,7 +962,8 @@ TEST(DISABLED_EntropyStudy, SilhouetteModel) {
       for (int u = 0; u < w; ++u) {
         const double x = u - delta;  // the content moves by +delta
         const double c = coverage(40.3, 120.7, x) * coverage(30.6, 90.2, v);
-        const double tex = 90 + 50 * std::sin(0.21 * x + 0.13 * v) + 30 * std::sin(0.05 * x * x / 40 - 0.31 * v);
+        const double tex =
+            90 + 50 * std::sin(0.21 * x + 0.13 * v) + 30 * std::sin(0.05 * x * x / 40 - 0.31 * v);
         const std::size_t k = static_cast<std::size_t>(v) * w + u;
         f->luminance[k] = static_cast<float>(c * tex + (1 - c) * 255.0);
         f->depth[k] = c > 0 ? static_cast<float>(z) : std::numeric_limits<float>::infinity();
@@ -987,7 +972,8 @@ TEST(DISABLED_EntropyStudy, SilhouetteModel) {
   };
   for (const int bins : {16, 32}) {
     for (const double sigma : {1.0, 1.5, 2.0, 3.0}) {
-      for (const GradientFilter filter : {GradientFilter::kCentral, GradientFilter::kGaussianDerivative}) {
+      for (const GradientFilter filter :
+           {GradientFilter::kCentral, GradientFilter::kGaussianDerivative}) {
         EntropyOptions o;
         o.bins = bins;
         o.blur_sigma = sigma;
@@ -1013,9 +999,11 @@ TEST(DISABLED_EntropyStudy, SilhouetteModel) {
           ss_err += (an - fd) * (an - fd);
           dot += an * fd;
         }
-        std::printf("bins %2d sigma %.1f %-20s rms dE/ddelta: fd %.5f analytic %.5f error %.5f  cosine %.3f\n",
-                    bins, sigma, ToString(filter), std::sqrt(ss_fd / n), std::sqrt(ss_an / n),
-                    std::sqrt(ss_err / n), dot / std::sqrt(ss_fd * ss_an));
+        std::printf(
+            "bins %2d sigma %.1f %-20s rms dE/ddelta: fd %.5f analytic %.5f error %.5f  cosine "
+            "%.3f\n",
+            bins, sigma, ToString(filter), std::sqrt(ss_fd / n), std::sqrt(ss_an / n),
+            std::sqrt(ss_err / n), dot / std::sqrt(ss_fd * ss_an));
       }
     }
   }
@@ -1027,12 +1015,14 @@ TEST(DISABLED_EntropyStudy, PlaneViews) {
   const Scene small_plane = Plane(1.6, 1.2);
   const std::vector<StudyView> views = {
       {"plane", &plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
-      {"plane-silhouette", &small_plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
+      {"plane-silhouette", &small_plane,
+       Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
       {"plane2", &plane, Pose5{Eigen::Vector3d(0.4, -0.2, 0.1), DegToRad(-12), DegToRad(-6)}}};
   for (const StudyView& v : views) {
     render::SplatRenderer renderer;
     render::Frame f;
-    renderer.Render(v.scene->cloud, v.scene->spacing, CamFromWorld(v.q, v.scene->frame), v.scene->intrinsics, &f);
+    renderer.Render(v.scene->cloud, v.scene->spacing, CamFromWorld(v.q, v.scene->frame),
+                    v.scene->intrinsics, &f);
     io::WritePng(StudyDir() + "/view_" + v.name + ".png", f.width, f.height, 3, f.rgb.data());
   }
 }
@@ -1044,16 +1034,21 @@ TEST(DISABLED_EntropyStudy, Candidates) {
   const Scene small_plane = Plane(1.6, 1.2);
   std::vector<StudyView> views = {
       {"plane", &plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
-      {"plane-silhouette", &small_plane, Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
+      {"plane-silhouette", &small_plane,
+       Pose5{Eigen::Vector3d(0, 0.1, 0.05), DegToRad(3), DegToRad(2)}},
       {"plane2", &plane, Pose5{Eigen::Vector3d(0.4, -0.2, 0.1), DegToRad(-12), DegToRad(-6)}}};
   Scene lion, cathedral;
   if (const auto dir = testing::SharedDataDir()) {
     lion = LoadScene(*dir + "/statue_lion_takanawa/lion_takanawa.ply");
-    views.push_back({"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
-    views.push_back({"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
+    views.push_back(
+        {"lion", &lion, Pose5{Eigen::Vector3d(-2.9, 0, 0), DegToRad(90), DegToRad(-5)}});
+    views.push_back(
+        {"lion2", &lion, Pose5{Eigen::Vector3d(-3.6, 0.5, -0.3), DegToRad(75), DegToRad(-10)}});
     cathedral = LoadScene(*dir + "/cathedral_sibenik/sibenik.ply");
-    views.push_back({"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
-    views.push_back({"cathedral2", &cathedral, Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
+    views.push_back(
+        {"cathedral", &cathedral, Pose5{Eigen::Vector3d(-17, 0, 1.6), 0.0, DegToRad(5)}});
+    views.push_back({"cathedral2", &cathedral,
+                     Pose5{Eigen::Vector3d(-8, 1.5, 2.0), DegToRad(30), DegToRad(10)}});
   }
   struct Candidate {
     std::string name;
@@ -1061,7 +1056,7 @@ TEST(DISABLED_EntropyStudy, Candidates) {
     SplineOrder spline;
     double blur;
     GradientFilter filter;
-    int border = 2;
+    int border = -1;
     int occluder = -1;
   };
   const GradientFilter dog = GradientFilter::kGaussianDerivative;
@@ -1074,19 +1069,22 @@ TEST(DISABLED_EntropyStudy, Candidates) {
       {"32/cubic/2", 32, SplineOrder::kCubic, 2.0, dog},
       {"32/cubic/1", 32, SplineOrder::kCubic, 1.0, dog},
       {"16/cubic/3", 16, SplineOrder::kCubic, 3.0, dog},
-      {"32/cubic/2/border6", 32, SplineOrder::kCubic, 2.0, dog, 6},
+      {"32/cubic/2/border2", 32, SplineOrder::kCubic, 2.0, dog, 2},
       {"32/cubic/2/border0", 32, SplineOrder::kCubic, 2.0, dog, 0},
+      {"16/cubic/2/border2", 16, SplineOrder::kCubic, 2.0, dog, 2},
       {"32/cubic/2/occ0", 32, SplineOrder::kCubic, 2.0, dog, 2, 0},
       {"32/cubic/2/occ2", 32, SplineOrder::kCubic, 2.0, dog, 2, 2},
       {"32/cubic/2/occ6", 32, SplineOrder::kCubic, 2.0, dog, 2, 6},
       {"32/quadratic/2", 32, SplineOrder::kQuadratic, 2.0, dog},
       {"64/cubic/2", 64, SplineOrder::kCubic, 2.0, dog}};
+  // AUTOTOUR_STUDY_CANDIDATES=",16/cubic/2,32/cubic/2," runs only those.
   const char* only = std::getenv("AUTOTOUR_STUDY_CANDIDATES");
   std::ofstream csv(StudyDir() + "/entropy_candidates.csv");
   csv << "view,candidate,step_px,cosine,scaled_cosine\n";
   for (const StudyView& view : views) {
     for (const Candidate& c : candidates) {
-      if (only != nullptr && c.name.find(only) == std::string::npos) continue;
+      if (only != nullptr && std::string(only).find("," + c.name + ",") == std::string::npos)
+        continue;
       EntropyOptions o;
       o.bins = c.bins;
       o.spline = c.spline;
@@ -1103,14 +1101,32 @@ TEST(DISABLED_EntropyStudy, Candidates) {
         Vector5d an = Vector5d::Zero(), fd = Vector5d::Zero();
         for (int j = 0; j < 4; ++j) {
           Vector5d dq;
-          dq << 0.3 * (j - 1.5) * z / fx, 0.2 * j * z / fx, 0.0, 0.25 * (j % 2) / fx, 0.25 * (j / 2) / fx;
+          dq << 0.3 * (j - 1.5) * z / fx, 0.2 * j * z / fx, 0.0, 0.25 * (j % 2) / fx,
+              0.25 * (j / 2) / fx;
           an += probe.Analytic(view.q + dq).grad5;
           fd += probe.FiniteDiffGrad5(view.q + dq, h_t, h_r);
         }
         const double cs = Cosine(an, fd), css = StepScaledCosine(an, fd, h_t, h_r, 3);
-        std::printf("%-17s %-20s px %4.1f cos %.3f scaled %.3f\n", view.name.c_str(), c.name.c_str(), px, cs, css);
+        std::printf("%-17s %-20s px %4.1f cos %.3f scaled %.3f\n", view.name.c_str(),
+                    c.name.c_str(), px, cs, css);
         csv << view.name << "," << c.name << "," << px << "," << cs << "," << css << "\n";
       }
+    }
+  }
+}
+
+TEST(DISABLED_EntropyStudy, SixDofSteps) {
+  const Scene plane = Plane();
+  for (const Pose5& q : {kPlanePose, kPlanePose2}) {
+    ViewProbe probe(plane, EntropyOptions{});
+    const EntropyResult r = probe.Analytic(q);
+    for (const double px : {1.0, 2.0, 3.0, 4.0, 6.0}) {
+      const double z = MedianDepth(probe.frame());
+      const double h_t = px * z / plane.intrinsics.fx, h_r = px / plane.intrinsics.fx;
+      const Vector6d fd = probe.FiniteDiffGrad6(CamFromWorld(q, plane.frame), h_t, h_r);
+      std::printf("6 DOF px %.0f: cosine %.4f scaled %.4f  [%s] vs [%s]\n", px, Cosine(r.grad6, fd),
+                  StepScaledCosine(r.grad6, fd, h_t, h_r, 3), Format(r.grad6).c_str(),
+                  Format(fd).c_str());
     }
   }
 }

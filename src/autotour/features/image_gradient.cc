@@ -55,7 +55,8 @@ ImageGradientFilter::ImageGradientFilter(GradientOptions options) : options_(opt
   // sum o^2 D2_o = 2 (u^2 -> 2).
   const double m = moment / sum;
   double m2 = 0.0;
-  for (int i = -radius; i <= radius; ++i) m2 += static_cast<double>(i) * i * (i * i - m) * w[i + radius];
+  for (int i = -radius; i <= radius; ++i)
+    m2 += static_cast<double>(i) * i * (i * i - m) * w[i + radius];
   second_kernel_.resize(w.size());
   for (int i = -radius; i <= radius; ++i) {
     second_kernel_[i + radius] = static_cast<float>(2.0 * (i * i - m) * w[i + radius] / m2);
@@ -96,7 +97,9 @@ void ImageGradientFilter::VerticalPass(const float* in, int width, int height,
   const float* k = kernel.data() + radius;
   const bool odd = radius > 0 && k[radius] == -k[-radius];
   const float sign = odd ? -1.0f : 1.0f;
-  auto row = [&](int v) { return in + static_cast<std::size_t>(std::clamp(v, 0, height - 1)) * width; };
+  auto row = [&](int v) {
+    return in + static_cast<std::size_t>(std::clamp(v, 0, height - 1)) * width;
+  };
   for (int v = 0; v < height; ++v) {
     float* dst = out + static_cast<std::size_t>(v) * width;
     const float* mid = row(v);
@@ -143,7 +146,8 @@ void DiffRow(const float* row, int width, float* dst) {
 // v, and the central difference along v of the central difference along u.
 void SecondDifferences(const float* b, int width, int height, ImageGradients* out) {
   auto at = [&](int u, int v) {
-    return b[static_cast<std::size_t>(std::clamp(v, 0, height - 1)) * width + std::clamp(u, 0, width - 1)];
+    return b[static_cast<std::size_t>(std::clamp(v, 0, height - 1)) * width +
+             std::clamp(u, 0, width - 1)];
   };
   for (int v = 0; v < height; ++v) {
     for (int u = 0; u < width; ++u) {
@@ -151,7 +155,8 @@ void SecondDifferences(const float* b, int width, int height, ImageGradients* ou
       const float c = at(u, v);
       out->duu[k] = at(u + 1, v) - 2.0f * c + at(u - 1, v);
       out->dvv[k] = at(u, v + 1) - 2.0f * c + at(u, v - 1);
-      out->duv[k] = 0.25f * (at(u + 1, v + 1) - at(u + 1, v - 1) - at(u - 1, v + 1) + at(u - 1, v - 1));
+      out->duv[k] =
+          0.25f * (at(u + 1, v + 1) - at(u + 1, v - 1) - at(u - 1, v + 1) + at(u - 1, v - 1));
     }
   }
 }
@@ -195,7 +200,9 @@ void ImageGradientFilter::Compute(const float* image, int width, int height, Ima
   float* du = out->du.data();
   float* dv = out->dv.data();
   // Plain central differences (the Sobel and Scharr variants smooth them across below).
-  for (int v = 0; v < height; ++v) DiffRow(b + static_cast<std::size_t>(v) * width, width, du + static_cast<std::size_t>(v) * width);
+  for (int v = 0; v < height; ++v)
+    DiffRow(b + static_cast<std::size_t>(v) * width, width,
+            du + static_cast<std::size_t>(v) * width);
   for (int v = 0; v < height; ++v) {
     float* dst = dv + static_cast<std::size_t>(v) * width;
     if (height == 1) {
@@ -209,7 +216,8 @@ void ImageGradientFilter::Compute(const float* image, int width, int height, Ima
     const float* r1 = b + static_cast<std::size_t>(v1) * width;
     for (int u = 0; u < width; ++u) dst[u] = scale * (r1[u] - r0[u]);
   }
-  if (options_.filter != GradientFilter::kSobel && options_.filter != GradientFilter::kScharr) return;
+  if (options_.filter != GradientFilter::kSobel && options_.filter != GradientFilter::kScharr)
+    return;
   // Across-smoothing [c, 1 - 2c, c]: Sobel c = 1/4, Scharr c = 3/16; indices clamped.
   const float c = options_.filter == GradientFilter::kSobel ? 0.25f : 0.1875f;
   const float m = 1.0f - 2.0f * c;

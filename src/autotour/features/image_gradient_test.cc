@@ -18,7 +18,8 @@ namespace {
 std::vector<float> Sample(int width, int height, const std::function<double(double, double)>& f) {
   std::vector<float> image(static_cast<std::size_t>(width) * height);
   for (int v = 0; v < height; ++v) {
-    for (int u = 0; u < width; ++u) image[static_cast<std::size_t>(v) * width + u] = static_cast<float>(f(u, v));
+    for (int u = 0; u < width; ++u)
+      image[static_cast<std::size_t>(v) * width + u] = static_cast<float>(f(u, v));
   }
   return image;
 }
@@ -53,17 +54,19 @@ TEST(ImageGradient, LinearRampHasItsExactSlope) {
       f.Compute(image.data(), w, h, &g);
       // Interior: the normalised symmetric kernels keep a ramp unchanged, differences are exact.
       const int margin = static_cast<int>(f.kernel().size() / 2) + 1;
-      EXPECT_LT(MaxGradientError(g, margin, [](double, double) { return 3.0; },
-                                 [](double, double) { return -2.0; }),
-                2e-4)
+      EXPECT_LT(
+          MaxGradientError(
+              g, margin, [](double, double) { return 3.0; }, [](double, double) { return -2.0; }),
+          2e-4)
           << ToString(filter) << " sigma " << sigma;
       if (sigma == 0.0) {
         // Without blur the one-sided differences at the edges are exact for a ramp too (Sobel and
         // Scharr smooth across with clamped indices, which keeps a constant slope; the Gaussian
         // derivative falls back to the central difference).
-        EXPECT_LT(MaxGradientError(g, 0, [](double, double) { return 3.0; },
-                                   [](double, double) { return -2.0; }),
-                  2e-4)
+        EXPECT_LT(
+            MaxGradientError(
+                g, 0, [](double, double) { return 3.0; }, [](double, double) { return -2.0; }),
+            2e-4)
             << ToString(filter);
       }
     }
@@ -83,14 +86,31 @@ TEST(ImageGradient, QuadraticHasItsExactGradientInTheInterior) {
   const std::vector<float> image = Sample(w, h, f);
   for (const GradientFilter filter : kFilters) {
     for (const double sigma : {0.0, 1.0, 1.5}) {
-      ImageGradientFilter flt({sigma, filter});
+      ImageGradientFilter flt({sigma, filter, /*second_derivatives=*/true});
       ImageGradients g;
       flt.Compute(image.data(), w, h, &g);
       const int margin = static_cast<int>(flt.kernel().size() / 2) + 1;
       // Tolerance: float rounding of values up to ~150 grey levels.
-      EXPECT_LT(MaxGradientError(g, margin, fu, fv), 1e-4) << ToString(filter) << " sigma " << sigma;
+      EXPECT_LT(MaxGradientError(g, margin, fu, fv), 1e-4)
+          << ToString(filter) << " sigma " << sigma;
+      // Second derivatives: 2a, b, 2d everywhere in the interior.
+      ASSERT_EQ(g.duu.size(), image.size());
+      for (int v = margin; v < h - margin; ++v) {
+        for (int u = margin; u < w - margin; ++u) {
+          const std::size_t k = static_cast<std::size_t>(v) * w + u;
+          ASSERT_NEAR(g.duu[k], 2 * a, 2e-4)
+              << ToString(filter) << " sigma " << sigma << " " << u << "," << v;
+          ASSERT_NEAR(g.duv[k], b, 2e-4) << ToString(filter) << " sigma " << sigma;
+          ASSERT_NEAR(g.dvv[k], 2 * d, 2e-4) << ToString(filter) << " sigma " << sigma;
+        }
+      }
     }
   }
+  // Without the option the second derivatives are not computed.
+  ImageGradientFilter first_only({1.0, GradientFilter::kGaussianDerivative, false});
+  ImageGradients g1;
+  first_only.Compute(image.data(), w, h, &g1);
+  EXPECT_TRUE(g1.duu.empty());
 }
 
 TEST(ImageGradient, GaussianKernelIsNormalisedSymmetricWithTheRequestedWidth) {
@@ -134,7 +154,8 @@ TEST(ImageGradient, BlurOfAnImpulseIsTheSeparableKernel) {
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const int du = u - 10, dv = v - 8;
-      const double expected = (std::abs(du) <= r && std::abs(dv) <= r) ? k[du + r] * k[dv + r] : 0.0;
+      const double expected =
+          (std::abs(du) <= r && std::abs(dv) <= r) ? k[du + r] * k[dv + r] : 0.0;
       EXPECT_NEAR(out[v * w + u], expected, 1e-7) << u << "," << v;
     }
   }
@@ -150,25 +171,39 @@ TEST(ImageGradient, GaussianDerivativeIsTheDerivativeOfTheGaussianInterpolant) {
   std::vector<float> image(w * h);
   for (float& x : image) x = static_cast<float>(dist(testing::TestRng()));
   const double sigma = 1.2;
-  ImageGradientFilter f({sigma, GradientFilter::kGaussianDerivative});
+  ImageGradientFilter f({sigma, GradientFilter::kGaussianDerivative, /*second_derivatives=*/true});
   ImageGradients g;
   f.Compute(image.data(), w, h, &g);
   const int r = static_cast<int>(f.kernel().size() / 2);
   double norm = 0.0;
   for (int o = -r; o <= r; ++o) norm += std::exp(-0.5 * o * o / (sigma * sigma));
-  auto gauss = [&](int x) { return std::abs(x) <= r ? std::exp(-0.5 * x * x / (sigma * sigma)) / norm : 0.0; };
+  auto gauss = [&](int x) {
+    return std::abs(x) <= r ? std::exp(-0.5 * x * x / (sigma * sigma)) / norm : 0.0;
+  };
   auto dgauss = [&](int x) { return -x / (sigma * sigma) * gauss(x); };
+  auto d2gauss = [&](int x) {
+    return (x * x / (sigma * sigma) - 1.0) / (sigma * sigma) * gauss(x);
+  };
   for (int v = r; v < h - r; ++v) {
     for (int u = r; u < w - r; ++u) {
-      double b = 0.0, du = 0.0, dv = 0.0;
+      double b = 0.0, du = 0.0, dv = 0.0, duu = 0.0, duv = 0.0, dvv = 0.0;
       for (int j = 0; j < h; ++j) {
         for (int i = 0; i < w; ++i) {
           const double I = image[j * w + i];
           b += gauss(u - i) * gauss(v - j) * I;
           du += dgauss(u - i) * gauss(v - j) * I;
           dv += gauss(u - i) * dgauss(v - j) * I;
+          duu += d2gauss(u - i) * gauss(v - j) * I;
+          duv += dgauss(u - i) * dgauss(v - j) * I;
+          dvv += gauss(u - i) * d2gauss(v - j) * I;
         }
       }
+      // Second derivatives: the sampled G'' is normalised to zero sum and sum o^2 G''_o = 2 (exact
+      // on quadratics) rather than taken as is; the two differ by up to 2 % at sigma = 1.2
+      // (truncation), relative to the largest second derivative.
+      EXPECT_NEAR(g.duu[v * w + u], duu, 0.02 * (std::abs(duu) + 10)) << u << "," << v;
+      EXPECT_NEAR(g.duv[v * w + u], duv, 0.005 * (std::abs(duv) + 10)) << u << "," << v;
+      EXPECT_NEAR(g.dvv[v * w + u], dvv, 0.02 * (std::abs(dvv) + 10)) << u << "," << v;
       // The kernel is normalised to the ramp slope instead of by sigma^2: they differ by the
       // ratio of the truncated sampled Gaussian's variance to sigma^2 (0.998 here), plus float
       // rounding.
