@@ -7,53 +7,17 @@
 
 #include "autotour/core/error.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/io/io_test_utils.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
 namespace {
 
 using testing::WriteTempFile;
+using reader_testing::ExpectInputError;
+using reader_testing::ExpectUtm17;
+using reader_testing::kUtm17;
 
-// The x y z of PDAL's utm17.las (EXPECTATIONS.md, "Reference values").
-constexpr std::array<std::array<double, 3>, 10> kUtm17 = {{{289814.15, 4320978.61, 170.76},
-                                                           {289814.64, 4320978.84, 170.76},
-                                                           {289815.12, 4320979.06, 170.75},
-                                                           {289815.60, 4320979.28, 170.74},
-                                                           {289816.08, 4320979.50, 170.68},
-                                                           {289816.56, 4320979.71, 170.66},
-                                                           {289817.03, 4320979.92, 170.63},
-                                                           {289817.53, 4320980.16, 170.62},
-                                                           {289818.01, 4320980.38, 170.61},
-                                                           {289818.50, 4320980.59, 170.58}}};
-
-// The stored float offsets must equal (double reference - origin) rounded once to float, which
-// only holds when the text was parsed as double.
-void ExpectUtm17(const Scan& scan) {
-  ASSERT_EQ(scan.cloud.size(), kUtm17.size());
-  const Eigen::Vector3d& o = scan.cloud.origin;
-  for (std::size_t i = 0; i < kUtm17.size(); ++i) {
-    const Point& p = scan.cloud.points[i];
-    EXPECT_EQ(p.x, static_cast<float>(kUtm17[i][0] - o.x())) << "point " << i;
-    EXPECT_EQ(p.y, static_cast<float>(kUtm17[i][1] - o.y())) << "point " << i;
-    EXPECT_EQ(p.z, static_cast<float>(kUtm17[i][2] - o.z())) << "point " << i;
-    const Eigen::Vector3d w = scan.cloud.WorldPosition(i);
-    EXPECT_NEAR(w.x(), kUtm17[i][0], 3e-5);
-    EXPECT_NEAR(w.y(), kUtm17[i][1], 3e-5);
-    EXPECT_NEAR(w.z(), kUtm17[i][2], 3e-5);
-  }
-}
-
-void ExpectInputError(const std::string& path, const std::string& needle,
-                      const ReadOptions& options = {}) {
-  try {
-    ReadScan(path, options);
-    ADD_FAILURE() << "no InputError for " << path << " (expected '" << needle << "')";
-  } catch (const InputError& e) {
-    EXPECT_NE(e.message().find(needle), std::string::npos)
-        << "message '" << e.message() << "' does not contain '" << needle << "'";
-    EXPECT_EQ(e.where(), path);
-  }
-}
 
 bool HasWarning(const Scan& s, const std::string& needle) {
   return std::any_of(s.info.warnings.begin(), s.info.warnings.end(),
