@@ -21,6 +21,7 @@
 
 #include "autotour/core/error.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/io/io_test_utils.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
@@ -387,16 +388,7 @@ TEST(LasPeer, BadVlrCountWarnsAndReadsAllPoints) {
   const Scan s = ReadScan(path);
   EXPECT_TRUE(HasWarning(s, "header declares 3 VLRs, 2 present"));
   // The utm17.las points (EXPECTATIONS.md, reference table).
-  const std::array<std::array<double, 3>, 10> utm17 = {{{289814.15, 4320978.61, 170.76},
-                                                        {289814.64, 4320978.84, 170.76},
-                                                        {289815.12, 4320979.06, 170.75},
-                                                        {289815.60, 4320979.28, 170.74},
-                                                        {289816.08, 4320979.50, 170.68},
-                                                        {289816.56, 4320979.71, 170.66},
-                                                        {289817.03, 4320979.92, 170.63},
-                                                        {289817.53, 4320980.16, 170.62},
-                                                        {289818.01, 4320980.38, 170.61},
-                                                        {289818.50, 4320980.59, 170.58}}};
+  const auto& utm17 = reader_testing::kUtm17;
   ASSERT_EQ(s.cloud.size(), 10u);
   for (std::size_t i = 0; i < utm17.size(); ++i)
     ExpectWorldNear(s, i, utm17[i][0], utm17[i][1], utm17[i][2]);
