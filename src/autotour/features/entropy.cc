@@ -386,7 +386,7 @@ void ReduceCopies(std::size_t size, double* copies) {
 
 // The first bin and the s-derivatives of the weights of every pixel of the row.
 template <class Kernel>
-[[gnu::noinline]] void RowWeights(int n, int nc, const double* __restrict s,
+[[gnu::noinline]] void RowWeights(int n, int stride, int nc, const double* __restrict s,
                                   double* __restrict first, double* __restrict dw_out,
                                   double* __restrict d2w_out) {
   const double top = nc - 1;
@@ -394,8 +394,8 @@ template <class Kernel>
     double w[4], dw[4], d2w[4];
     first[i] = Kernel::WeightsD(s[i], top, w, dw, d2w) + 1.0;
     for (int b = 0; b < Kernel::kCount; ++b) {
-      dw_out[b * n + i] = dw[b];
-      d2w_out[b * n + i] = d2w[b];
+      dw_out[b * stride + i] = dw[b];
+      d2w_out[b * stride + i] = d2w[b];
     }
   }
 }
@@ -442,85 +442,93 @@ template <bool kSecond>
 // copies.
 template <class Kernel, HessianTerms kTerms>
 void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins, Matrix6d* hsum) {
-  const int n = in.width - 2 * in.border;
+  // A row is processed in chunks of at most kChunk pixels so that the ~50 row arrays (47 doubles
+  // a pixel) stay in the L1 cache: m is their stride, n the pixel count of the chunk.
+  constexpr int kChunk = 64;
+  const int row_n = in.width - 2 * in.border;
+  const int m = std::min(kChunk, row_n);
   const std::size_t copy_size = static_cast<std::size_t>(in.nc + 2) * kStride;
-  // Row arrays, column-major n x 6 blocks: LU, LV, J, M, N, then s, c1, c2, gu, gv, alpha,
+  // Row arrays, column-major m x 6 blocks: LU, LV, J, M, N, then s, c1, c2, gu, gv, alpha,
   // beta, gamma, the first bin and the kCount weights w' and w''.
-  scratch->resize(static_cast<std::size_t>(n) * (5 * 6 + 9 + 2 * Kernel::kCount));
+  scratch->resize(static_cast<std::size_t>(m) * (5 * 6 + 9 + 2 * Kernel::kCount));
   double* const LU = scratch->data();
-  double* const LV = LU + 6 * n;
-  double* const JJ = LV + 6 * n;
-  double* const MM = JJ + 6 * n;
-  double* const NN = MM + 6 * n;
-  double* const S = NN + 6 * n;
-  double* const C1 = S + n;
-  double* const C2 = C1 + n;
-  double* const GU = C2 + n;
-  double* const GV = GU + n;
-  double* const AL = GV + n;
-  double* const BE = AL + n;
-  double* const GA = BE + n;
-  double* const F = GA + n;
-  double* const DW = F + n;
-  double* const D2W = DW + Kernel::kCount * n;
+  double* const LV = LU + 6 * m;
+  double* const JJ = LV + 6 * m;
+  double* const MM = JJ + 6 * m;
+  double* const NN = MM + 6 * m;
+  double* const S = NN + 6 * m;
+  double* const C1 = S + m;
+  double* const C2 = C1 + m;
+  double* const GU = C2 + m;
+  double* const GV = GU + m;
+  double* const AL = GV + m;
+  double* const BE = AL + m;
+  double* const GA = BE + m;
+  double* const F = GA + m;
+  double* const DW = F + m;
+  double* const D2W = DW + Kernel::kCount * m;
   Matrix6d h = Matrix6d::Zero();
   const double a = in.a, top = static_cast<double>(in.nc - 1), fx = in.fx, fy = in.fy;
-  const double* xs = in.x_of_u + in.border;
-  std::fill(LU + n, LU + 2 * n, 0.0);  // l_u,1 = 0 and l_v,0 = 0 (Eq. 9)
-  std::fill(LV, LV + n, 0.0);
+  const double* xs0 = in.x_of_u + in.border;
+  std::fill(LU + m, LU + 2 * m, 0.0);  // l_u,1 = 0 and l_v,0 = 0 (Eq. 9)
+  std::fill(LV, LV + m, 0.0);
   for (int v = in.border; v < in.height - in.border; ++v) {
-    const std::size_t row = static_cast<std::size_t>(v) * in.width + in.border;
-    const float* B = in.smoothed + row;
-    const float* gu = in.du + row;
-    const float* gv = in.dv + row;
-    const float* iz = in.inv_depth + row;
-    const double y = in.y_of_v[v];
-    // (A) Rows of L_u = diag(fx, fy) L_x(x, y, Z) (pose5.h, Eq. 9-10), l_u = fx [-1/Z, 0, x/Z,
-    // x y, -(1 + x^2), y], l_v = fy [0, -1/Z, y/Z, 1 + y^2, -x y, -x], one array per entry so that
-    // each loop vectorises along the row; then J = ds/dxi = -a (B_u l_u + B_v l_v) (the sign:
-    // entropy.h).
-    RowsOfInteractionMatrix(n, xs, iz, y, fx, fy, LU, LU + 2 * n, LU + 3 * n, LU + 4 * n,
-                            LU + 5 * n, LV + n, LV + 2 * n, LV + 3 * n, LV + 4 * n, LV + 5 * n);
-    RowValues(n, B, gu, gv, a, top, S, GU, GV);
-    for (int k = 0; k < 6; ++k) RowJacobian(n, a, GU, GV, LU + k * n, LV + k * n, JJ + k * n);
-    RowWeights<Kernel>(n, in.nc, S, F, DW, D2W);
-    // (B) Per-bin sums of w_i' J (pixel i into copy i % kCopies) and c1, c2: a scattered loop;
-    // each bin's 8 doubles (J padded with two zeros) are added as one vector.
-    for (int i = 0; i < n; ++i) {
-      const int first = static_cast<int>(F[i]);
-      double* bin = bins + (i % kCopies) * copy_size + first * kStride;
-      const Vector8 J = {JJ[i],         JJ[n + i],     JJ[2 * n + i], JJ[3 * n + i],
-                         JJ[4 * n + i], JJ[5 * n + i], 0.0,           0.0};
-      double s1 = 0.0, s2 = 0.0;
-      for (int b = 0; b < Kernel::kCount; ++b, bin += kStride) {
-        const double d = DW[b * n + i];
-        Vector8 acc;
-        std::memcpy(&acc, bin, sizeof acc);
-        acc += d * J;
-        std::memcpy(bin, &acc, sizeof acc);
-        s1 += in.lambda[first + b] * d;
-        s2 += in.lambda[first + b] * D2W[b * n + i];
+    for (int c0 = 0; c0 < row_n; c0 += m) {
+      const int n = std::min(m, row_n - c0);
+      const std::size_t row = static_cast<std::size_t>(v) * in.width + in.border + c0;
+      const float* B = in.smoothed + row;
+      const float* gu = in.du + row;
+      const float* gv = in.dv + row;
+      const float* iz = in.inv_depth + row;
+      const double y = in.y_of_v[v];
+      const double* xs = xs0 + c0;
+      // (A) Rows of L_u = diag(fx, fy) L_x(x, y, Z) (pose5.h, Eq. 9-10), l_u = fx [-1/Z, 0, x/Z,
+      // x y, -(1 + x^2), y], l_v = fy [0, -1/Z, y/Z, 1 + y^2, -x y, -x], one array per entry so
+      // that each loop vectorises along the row; then J = ds/dxi = -a (B_u l_u + B_v l_v) (the
+      // sign: entropy.h).
+      RowsOfInteractionMatrix(n, xs, iz, y, fx, fy, LU, LU + 2 * m, LU + 3 * m, LU + 4 * m,
+                              LU + 5 * m, LV + m, LV + 2 * m, LV + 3 * m, LV + 4 * m, LV + 5 * m);
+      RowValues(n, B, gu, gv, a, top, S, GU, GV);
+      for (int k = 0; k < 6; ++k) RowJacobian(n, a, GU, GV, LU + k * m, LV + k * m, JJ + k * m);
+      RowWeights<Kernel>(n, m, in.nc, S, F, DW, D2W);
+      // (B) Per-bin sums of w_i' J (pixel i into copy i % kCopies) and c1, c2: a scattered loop;
+      // each bin's 8 doubles (J padded with two zeros) are added as one vector.
+      for (int i = 0; i < n; ++i) {
+        const int first = static_cast<int>(F[i]);
+        double* bin = bins + (i % kCopies) * copy_size + first * kStride;
+        const Vector8 J = {JJ[i],         JJ[m + i],     JJ[2 * m + i], JJ[3 * m + i],
+                           JJ[4 * m + i], JJ[5 * m + i], 0.0,           0.0};
+        double s1 = 0.0, s2 = 0.0;
+        for (int b = 0; b < Kernel::kCount; ++b, bin += kStride) {
+          const double d = DW[b * m + i];
+          Vector8 acc;
+          std::memcpy(&acc, bin, sizeof acc);
+          acc += d * J;
+          std::memcpy(bin, &acc, sizeof acc);
+          s1 += in.lambda[first + b] * d;
+          s2 += in.lambda[first + b] * D2W[b * m + i];
+        }
+        C1[i] = s1;
+        C2[i] = s2;
       }
-      C1[i] = s1;
-      C2[i] = s2;
-    }
-    if constexpr (kTerms != HessianTerms::kProbability) {
-      // (C) The coefficients of l_u^T l_u, l_u^T l_v + l_v^T l_u, l_v^T l_v, and m, n.
-      constexpr bool kSecond = kTerms == HessianTerms::kSecondOrderImage;
-      RowCoefficients<kSecond>(n, a, GU, GV, C1, C2, kSecond ? in.duu + row : nullptr,
-                               kSecond ? in.duv + row : nullptr, kSecond ? in.dvv + row : nullptr,
-                               AL, BE, GA);
-      for (int k = 0; k < 6; ++k)
-        RowMN(n, AL, BE, GA, LU + k * n, LV + k * n, MM + k * n, NN + k * n);
-      // (D) sum over the row of l_u m^T + l_v n^T: the upper triangle as dot products along the row
-      // (l_u,1 = 0 and l_v,0 = 0 skipped).
-      using Row = Eigen::Map<const Eigen::VectorXd>;
-      for (int r = 0; r < 6; ++r) {
-        for (int k = r; k < 6; ++k) {
-          double sum = 0.0;
-          if (r != 1) sum += Row(LU + r * n, n).dot(Row(MM + k * n, n));
-          if (r != 0) sum += Row(LV + r * n, n).dot(Row(NN + k * n, n));
-          h(r, k) += sum;
+      if constexpr (kTerms != HessianTerms::kProbability) {
+        // (C) The coefficients of l_u^T l_u, l_u^T l_v + l_v^T l_u, l_v^T l_v, and m, n.
+        constexpr bool kSecond = kTerms == HessianTerms::kSecondOrderImage;
+        RowCoefficients<kSecond>(n, a, GU, GV, C1, C2, kSecond ? in.duu + row : nullptr,
+                                 kSecond ? in.duv + row : nullptr, kSecond ? in.dvv + row : nullptr,
+                                 AL, BE, GA);
+        for (int k = 0; k < 6; ++k)
+          RowMN(n, AL, BE, GA, LU + k * m, LV + k * m, MM + k * m, NN + k * m);
+        // (D) sum over the row of l_u m^T + l_v n^T: the upper triangle as dot products along the
+        // row (l_u,1 = 0 and l_v,0 = 0 skipped).
+        using Row = Eigen::Map<const Eigen::VectorXd>;
+        for (int r = 0; r < 6; ++r) {
+          for (int k = r; k < 6; ++k) {
+            double sum = 0.0;
+            if (r != 1) sum += Row(LU + r * m, n).dot(Row(MM + k * m, n));
+            if (r != 0) sum += Row(LV + r * m, n).dot(Row(NN + k * m, n));
+            h(r, k) += sum;
+          }
         }
       }
     }
