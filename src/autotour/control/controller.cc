@@ -163,6 +163,12 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   AT_CHECK(in.view != nullptr);
   StepOutput out;
   out.direction = DirectionStep(in, o, &out.diagnostics);
+  for (int i = 0; i < 3; ++i) {
+    if ((in.pose.eye[i] <= in.eye_min[i] && out.direction[i] < 0) ||
+        (in.pose.eye[i] >= in.eye_max[i] && out.direction[i] > 0)) {
+      out.direction[i] = 0.0;  // at a face of the box: that motion cannot be made
+    }
+  }
   const Rigid3 cam_now = CamFromWorld(in.pose, in.frame);
   auto flow_of = [&](const Vector5d& dq) {
     return MeanReprojectionFlow(*in.view, in.intrinsics, cam_now, CamFromWorld(Apply(in.pose, dq), in.frame));
@@ -205,8 +211,10 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
     }
   }
   out.diagnostics.scale = scale;
-  out.delta = delta;
   out.next = Apply(in.pose, delta);
+  out.next.eye = out.next.eye.cwiseMax(in.eye_min).cwiseMin(in.eye_max);
+  out.delta.head<3>() = out.next.eye - in.pose.eye;
+  out.delta.tail<2>() = delta.tail<2>();
   out.step_length = (out.next.eye - in.pose.eye).norm();
   out.flow_mean = MeanReprojectionFlow(*in.view, in.intrinsics, cam_now, CamFromWorld(out.next, in.frame));
   return out;

@@ -13,6 +13,7 @@
 //           surface between two steps (the step is shortened).
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 
 #include "autotour/camera/intrinsics.h"
@@ -71,6 +72,11 @@ struct StepInput {
   // cause, which makes them independent of the scene units and of the pan/tilt scale.
   Matrix5d flow_metric = Matrix5d::Identity();
   Objective objective = Objective::kMaximiseEntropy;
+  // The box the eye must stay in (world frame). At a face of it the direction's component that
+  // would leave the box is dropped before step 2 (an active-set projection: step 2 then scales a
+  // motion that can really be made), and the step is clamped into the box.
+  Eigen::Vector3d eye_min = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  Eigen::Vector3d eye_max = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
 };
 
 struct StepOutput {

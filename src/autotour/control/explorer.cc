@@ -28,8 +28,12 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (steps < 0) return fail("steps must be >= 0");
   if (window < 2) return fail("window must be >= 2");
   if (!(converge_bits >= 0)) return fail("converge_bits must be >= 0");
+  if (patience < 1) return fail("patience must be >= 1");
   if (!(leave_bits > 0) || max_min_steps < 1) return fail("leave_bits must be > 0 and max_min_steps >= 1");
   if (stall_window < 2 || !(stall_distance >= 0)) return fail("stall_window must be >= 2, stall_distance >= 0");
+  if (!(revisit_radius >= 0) || !(revisit_weight >= 0) || revisit_memory < 1) {
+    return fail("revisit_radius and revisit_weight must be >= 0, revisit_memory >= 1");
+  }
   if (threads < 0) return fail("threads must be >= 0");
   if (!(min_coverage >= 0 && min_coverage < 1)) return fail("min_coverage must be in [0, 1)");
   if (!(box_margin >= 0)) return fail("box_margin must be >= 0");
@@ -48,6 +52,8 @@ Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(
 }
 
 namespace {
+
+constexpr double kStallTurn = 0.05;  // radians over the stall window
 
 // The phase logic of Sec. 3.4: maximise until the entropy stops rising, then minimise to leave
 // the area until it has fallen by leave_bits (or for max_min_steps), then maximise again.
@@ -87,16 +93,17 @@ class PhaseMachine {
     const bool full = static_cast<int>(history_.size()) == o_.window + 1 && in_phase_ > o_.window;
     // Converged: the entropy stopped rising over the window and the camera slowed down (the
     // confined flow fell below half of C: the Newton steps became short), or the entropy has not
-    // risen for four windows at full speed.
+    // risen over the window after `patience` windows at full speed (a plain wall: the camera backs
+    // away at full speed for a while before anything richer comes into view).
     double mean_flow = 0;
     for (double f : steps_) mean_flow += f / static_cast<double>(steps_.size());
     const bool flat = full && history_.back() - history_.front() < o_.converge_bits;
-    const bool converged = flat && (mean_flow < 0.5 * o_.controller.flow || in_phase_ >= 4 * o_.window);
+    const bool converged = flat && (mean_flow < 0.5 * o_.controller.flow || in_phase_ >= o_.patience * o_.window);
     if (o_.mode == Mode::kMaximise) return converged || *stalled;
     if (o_.mode == Mode::kMinimise) return false;
     if (phase_ == Phase::kMax && (converged || *stalled)) {
+      left_at_ = max_seen_;  // (before Switch, which forgets it)
       Switch(Phase::kMin);
-      left_at_ = max_seen_;
     } else if (phase_ == Phase::kMin &&
                (entropy < left_at_ - o_.leave_bits || in_phase_ >= o_.max_min_steps || *stalled)) {
       Switch(Phase::kMax);
@@ -122,8 +129,26 @@ class PhaseMachine {
   std::deque<double> history_, steps_;
   std::deque<Eigen::Vector3d> eyes_;
   std::deque<Eigen::Vector2d> angles_;
-  static constexpr double kStallTurn = 0.05;  // radians over the stall window
 };
+
+}  // namespace
+
+RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen::Vector3d>& landmarks,
+                            double radius) {
+  RevisitCost c;
+  const double r2 = radius * radius;
+  for (const Eigen::Vector3d& m : landmarks) {
+    const Eigen::Vector3d d = eye - m;
+    const double x = d.squaredNorm() / r2;
+    if (x >= 1.0) continue;
+    c.cost += (1.0 - x) * (1.0 - x);
+    c.grad += -4.0 * (1.0 - x) / r2 * d;  // d/d eye of (1 - |d|^2/R^2)^2
+    ++c.near;
+  }
+  return c;
+}
+
+namespace {
 
 // The pose with the same eye turned by at most max_turn towards looking at `target`.
 Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFrame& frame, double max_turn) {
@@ -157,10 +182,13 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   features::EntropyResult er;
   PhaseMachine phases(options_);
   Pose5 q = ClampTilt(start);
-  int stalls_in_a_row = 0;
+  std::deque<Pose5> switch_poses;  // the poses of the last phase switches (stall test)
   ControllerOptions controller_options = options_.controller;
   const BoundingBox box = ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
+  std::vector<Eigen::Vector3d> landmarks;  // eyes of the converged maxima
+  const double revisit_radius = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
+  const bool revisit = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius > 0;
   if (controller_options.max_step == 0.0) {
     // Where the view is nearly empty a few far points must move C pixels: bound the step by 5 %
     // of the scan's diagonal (also the step of --flow off).
@@ -193,8 +221,28 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
     in.grad_obstacle = J.transpose() * obstacle.grad6;  // dO/dq = cJc^T dO/dxi (Eq. 22)
     in.nearest_obstacle = obstacle.points > 0 ? obstacle.nearest : std::numeric_limits<double>::infinity();
     in.flow_metric = FlowMetric(frame, scene_.intrinsics, J);
+    in.eye_min = box_lo;
+    in.eye_max = box_hi;
     in.objective = phases.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
+    StepInput without_revisit;
+    bool revisiting = false;
+    if (revisit && phases.phase() == Phase::kMax && !landmarks.empty()) {
+      // Stacked with the obstacles in the row of Eq. 17 (the same first-order law drives the
+      // sum to zero): V pushes the eye away from the maxima already visited.
+      const RevisitCost v = EvaluateRevisit(q.eye, landmarks, revisit_radius);
+      if (v.near > 0) {
+        without_revisit = in;
+        revisiting = true;
+        in.obstacle_cost += options_.revisit_weight * v.cost;
+        in.grad_obstacle.head<3>() += options_.revisit_weight * v.grad;  // q = (eye, pan, tilt)
+      }
+    }
     StepOutput out = ControlStep(in, controller_options, scene_.obstacles);
+    if (revisiting && out.delta.dot(in.grad_neg_entropy) >= 0.0) {
+      // The revisit term is a preference among the ways up, never a reason to go down: when the
+      // step it produces would not raise the entropy (to first order), it is dropped.
+      out = ControlStep(without_revisit, controller_options, scene_.obstacles);
+    }
     const double coverage = frame.Coverage();
     const bool recovering = coverage < 0.01;
     if (recovering) {
@@ -225,14 +273,35 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
 
     bool stalled = false;
     if (coverage < options_.min_coverage) phases.LeaveMinimisation();
+    const Phase phase_before = phases.phase();
+    const int switches_before = phases.switches();
     const bool done = !recovering && phases.Update(er.entropy, out.flow_mean, q, &stalled);
+    const Pose5 q_before = q;
+    if (revisit && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
+      std::erase_if(landmarks, [&](const Eigen::Vector3d& m) { return (m - q.eye).norm() < 0.5 * revisit_radius; });
+      landmarks.push_back(q.eye);
+      if (static_cast<int>(landmarks.size()) > options_.revisit_memory) landmarks.erase(landmarks.begin());
+      ++summary.landmarks;
+    }
     q = out.next;
     if (done) {
       summary.termination = stalled ? "converged (stalled: the view stopped changing)" : "converged";
       break;
     }
-    stalls_in_a_row = stalled ? stalls_in_a_row + 1 : 0;
-    if (stalls_in_a_row >= 3 * options_.stall_window) {
+    // Stuck in place: in min mode a stall ends the tour; in alternate mode, the poses at the
+    // last four phase switches (two max-min cycles) all within the stall distance and turn of
+    // each other mean the alternation no longer moves the camera.
+    bool stuck = options_.mode == Mode::kMinimise && stalled;
+    if (phases.switches() != switches_before) {
+      switch_poses.push_back(q_before);
+      if (switch_poses.size() > 4) switch_poses.pop_front();
+      stuck = switch_poses.size() == 4;
+      for (const Pose5& p : switch_poses) {
+        stuck = stuck && (p.eye - switch_poses.front().eye).norm() < options_.stall_distance &&
+                std::hypot(p.pan - switch_poses.front().pan, p.tilt - switch_poses.front().tilt) < kStallTurn;
+      }
+    }
+    if (stuck) {
       summary.termination = "stalled: the camera stopped moving in both phases";
       break;
     }

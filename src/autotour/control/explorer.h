@@ -34,9 +34,10 @@ struct ExplorerOptions {
   ControllerOptions controller;    // step 1 / step 2 (controller.h)
   // Convergence of a maximisation phase: the entropy gained over the last `window` steps is
   // below `converge_bits` and the camera slowed down (mean flow below half of C), or the entropy
-  // has not risen over four windows.
+  // has not risen over the last window after `patience` windows at full speed.
   int window = 15;
   double converge_bits = 0.02;
+  int patience = 8;
   // A minimisation phase lasts until the entropy fell by `leave_bits` below the maximum it left,
   // or `max_min_steps` steps, whichever first (then maximisation starts again).
   double leave_bits = 0.5;
@@ -51,6 +52,17 @@ struct ExplorerOptions {
   double min_coverage = 0.5;
   // The eye stays inside the scan's bounding box grown by this fraction of its diagonal.
   double box_margin = 0.05;
+  // Revisit repulsion (alternate mode; beyond the paper, which has no memory of where it has
+  // been): the eye of every converged maximum becomes a landmark, and in later maximisation phases
+  // the cost V = revisit_weight * sum_j (1 - d_j^2 / R^2)^2 over the landmarks closer than
+  // R = revisit_radius is added to the obstacle row of Eq. 17, so the camera seeks a new maximum
+  // instead of returning to the last one. revisit_radius 0 = 15 % of the scan's diagonal;
+  // revisit_weight 0 turns it off (the paper's alternation). Only the last `revisit_memory`
+  // landmarks are kept (a new one closer than R/2 to an old one replaces it), so that a region
+  // full of old maxima does not push the camera out of the scan.
+  double revisit_radius = 0.0;
+  double revisit_weight = 1.0;
+  int revisit_memory = 4;
   int threads = 0;                 // rendering threads (0 = all)
   features::EntropyOptions entropy;
   render::RenderOptions render;
@@ -84,8 +96,20 @@ struct StepRecord {
   StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
 };
 
+// The revisit cost V at an eye (ExplorerOptions::revisit_radius) and its gradient dV/d eye
+// (world frame; unweighted): V = sum_j (1 - d_j^2 / R^2)^2 over the landmarks with d_j < R, a
+// bump of height 1 at each landmark that vanishes with its gradient at d = R.
+struct RevisitCost {
+  double cost = 0.0;
+  Eigen::Vector3d grad = Eigen::Vector3d::Zero();
+  int near = 0;  // landmarks closer than R
+};
+RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen::Vector3d>& landmarks,
+                            double radius);
+
 struct ExplorerSummary {
   int steps = 0;                    // steps done
+  int landmarks = 0;                // converged maxima that became landmarks (revisit repulsion)
   std::string termination;          // "steps", "converged", "stalled", "interrupted", ...
   bool interrupted = false;
   int phase_switches = 0;

@@ -35,10 +35,12 @@ TEST(Explorer, MaximisationBringsThePostersIntoView) {
   start.eye = {3.5, 1.2, 1.4};
   start.pan = -M_PI / 2 + 0.35;  // facing the y = 0 wall, between posters
   std::vector<StepRecord> records;
-  const ExplorerSummary s = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  const ExplorerSummary s =
+      explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
   ASSERT_GT(s.steps, 5);
   const double e0 = records.front().entropy, e1 = records.back().entropy;
-  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1, s.termination.c_str());
+  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1,
+              s.termination.c_str());
   EXPECT_GT(e1, e0 + 0.3);
   for (const StepRecord& r : records) {
     // Never roll: the camera x axis (first row of R) stays horizontal.
@@ -56,19 +58,25 @@ namespace {
 // A corridor 12 m long, 3 m wide, 2.8 m high, posters on both walls and two pillars in the way.
 PointCloud Corridor() {
   PointCloud c;
-  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
   const double sp = 0.03;
-  synth::AddRectangle({0, -1.5, 0}, X, 12, Y, 3, sp, synth::CheckerTexture(0.3, {0.3f, 0.3f, 0.3f}, {0.7f, 0.7f, 0.7f}), 1, &c);
+  synth::AddRectangle({0, -1.5, 0}, X, 12, Y, 3, sp,
+                      synth::CheckerTexture(0.3, {0.3f, 0.3f, 0.3f}, {0.7f, 0.7f, 0.7f}), 1, &c);
   synth::AddRectangle({0, -1.5, 2.8}, X, 12, Y, 3, sp, synth::Solid({0.95f, 0.95f, 0.95f}), 2, &c);
-  synth::AddRectangle({0, -1.5, 0}, X, 12, Z, 2.8, sp, synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 3), 3, &c);
-  synth::AddRectangle({0, 1.5, 0}, X, 12, Z, 2.8, sp, synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 4), 4, &c);
+  synth::AddRectangle({0, -1.5, 0}, X, 12, Z, 2.8, sp,
+                      synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 3), 3, &c);
+  synth::AddRectangle({0, 1.5, 0}, X, 12, Z, 2.8, sp, synth::PlasterTexture({0.9f, 0.9f, 0.88f}, 4),
+                      4, &c);
   synth::AddRectangle({12, -1.5, 0}, Y, 3, Z, 2.8, sp, synth::PosterTexture(4, 3, 2.8, 5), 5, &c);
   for (int k = 0; k < 5; ++k) {
     synth::AddRectangle({1.5 + 2.2 * k, k % 2 ? 1.49 : -1.49, 1.0}, X, 1.0, Z, 0.8, 0.015,
                         synth::PosterTexture(k, 1.0, 0.8, 10 + k), 20 + k, &c);
   }
-  synth::AddCylinder({3.5, 0.3, 0}, 0.2, 2.8, sp, synth::CheckerTexture(0.1, {0.8f, 0.2f, 0.2f}, {0.9f, 0.9f, 0.9f}), 30, &c);
-  synth::AddCylinder({7.0, -0.4, 0}, 0.2, 2.8, sp, synth::CheckerTexture(0.1, {0.2f, 0.2f, 0.8f}, {0.9f, 0.9f, 0.9f}), 31, &c);
+  synth::AddCylinder({3.5, 0.3, 0}, 0.2, 2.8, sp,
+                     synth::CheckerTexture(0.1, {0.8f, 0.2f, 0.2f}, {0.9f, 0.9f, 0.9f}), 30, &c);
+  synth::AddCylinder({7.0, -0.4, 0}, 0.2, 2.8, sp,
+                     synth::CheckerTexture(0.1, {0.2f, 0.2f, 0.8f}, {0.9f, 0.9f, 0.9f}), 31, &c);
   return c;
 }
 
@@ -76,7 +84,8 @@ struct TestScene {
   PointCloud cloud;
   features::ObstacleField obstacles;
   Scene scene;
-  explicit TestScene(PointCloud c) : cloud(std::move(c)), obstacles(cloud, features::ObstacleOptions{}) {
+  explicit TestScene(PointCloud c)
+      : cloud(std::move(c)), obstacles(cloud, features::ObstacleOptions{}) {
     scene.cloud = &cloud;
     scene.spacing = EstimateSpacing(cloud).median;
     scene.obstacles = &obstacles;
@@ -97,15 +106,19 @@ TEST(Explorer, CorridorWithPillarsKeepsTheSafetyDistance) {
   start.eye = {2.85, 0.3, 1.5};  // 0.45 m from the pillar surface (its axis at x = 3.5)
   start.pan = 0.0;
   std::vector<StepRecord> records;
-  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+    records.push_back(r);
+  });
   ASSERT_GT(records.size(), 50u);
   double closest = 1e9;
   for (const StepRecord& r : records) {
     if (r.obstacles > 0) closest = std::min(closest, r.nearest_obstacle);
     EXPECT_NEAR(r.cam_from_world.rotation.row(0).dot(Eigen::Vector3d::UnitZ()), 0.0, 1e-9);
   }
-  std::printf("corridor: %zu steps, closest approach %.3f m, obstacles %lld -> %lld (after 20 steps)\n", records.size(),
-              closest, static_cast<long long>(records.front().obstacles), static_cast<long long>(records[20].obstacles));
+  std::printf(
+      "corridor: %zu steps, closest approach %.3f m, obstacles %lld -> %lld (after 20 steps)\n",
+      records.size(), closest, static_cast<long long>(records.front().obstacles),
+      static_cast<long long>(records[20].obstacles));
   EXPECT_GE(closest, 0.3 - 1e-6);
   EXPECT_LT(records[20].obstacles, records.front().obstacles);
 }
@@ -137,7 +150,8 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
       safety += r.diagnostics.safety_clamped;
       recovering += r.recovering;
     });
-    std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n", flow_off, flows.size(), clamped, safety, recovering);
+    std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n",
+                flow_off, flows.size(), clamped, safety, recovering);
     return flows;
   };
   const std::vector<double> regulated = run(false), raw = run(true);
@@ -147,6 +161,55 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
   EXPECT_LE(cv_on, 0.2);
   EXPECT_LT(cv_on, 0.5 * cv_off);
 }
+
+TEST(Revisit, GradientMatchesFiniteDifferences) {
+  const std::vector<Eigen::Vector3d> landmarks = {{0, 0, 0}, {0.5, 0.2, -0.1}, {3, 3, 3}};
+  const double radius = 0.8;
+  for (const Eigen::Vector3d& eye :
+       {Eigen::Vector3d(0.3, 0.1, 0.05), Eigen::Vector3d(-0.4, 0.2, 0.3),
+        Eigen::Vector3d(0.7, 0.5, 0.0)}) {
+    const RevisitCost c = EvaluateRevisit(eye, landmarks, radius);
+    EXPECT_GT(c.near, 0);
+    const Eigen::VectorXd fd =
+        testing::NumericJacobian(
+            [&](const Eigen::VectorXd& e) {
+              return Eigen::VectorXd::Constant(1, EvaluateRevisit(e, landmarks, radius).cost);
+            },
+            Eigen::VectorXd(eye), 1e-6)
+            .row(0)
+            .transpose();
+    EXPECT_THAT(Eigen::VectorXd(c.grad), testing::EigenNear(fd, 1e-7));
+  }
+  // Height 1 at a landmark, 0 (with a zero gradient) from the radius on.
+  EXPECT_DOUBLE_EQ(EvaluateRevisit({0, 0, 0}, {{0, 0, 0}}, radius).cost, 1.0);
+  const RevisitCost far = EvaluateRevisit({0.8, 0, 0}, {{0, 0, 0}}, radius);
+  EXPECT_EQ(far.near, 0);
+  EXPECT_EQ(far.cost, 0.0);
+}
+
+// A closed box of one uniform colour: the entropy has no gradient anywhere, the camera cannot
+// move in either phase, and the alternate tour must say it stalled rather than run in place.
+TEST(Explorer, AUniformClosedBoxStallsAndSaysSo) {
+  PointCloud c;
+  synth::AddBox({-2, -2, -1}, {2, 2, 2}, 0.03, synth::Solid({0.5f, 0.5f, 0.5f}), 1, &c);
+  TestScene s(std::move(c));
+  ExplorerOptions o;
+  o.mode = Mode::kAlternate;
+  o.steps = 1000;
+  Pose5 start;
+  start.eye = {0.0, 0.0, 0.5};
+  int steps = 0;
+  const ExplorerSummary summary =
+      Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+        ++steps;
+        ASSERT_TRUE(r.pose.eye.allFinite());
+      });
+  std::printf("uniform box: %d steps, termination '%s', %d phase switches\n", steps,
+              summary.termination.c_str(), summary.phase_switches);
+  EXPECT_LT(summary.steps, 400);
+  EXPECT_EQ(summary.termination.rfind("stalled", 0), 0u) << summary.termination;
+}
+
 
 }  // namespace
 }  // namespace autotour::control

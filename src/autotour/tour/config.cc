@@ -124,6 +124,10 @@ std::vector<ConfigOption> MakeOptions() {
       "converge_bits", "bits",
       "entropy gain over the window below which a maximisation phase has converged",
       [](auto& c) -> auto& { return c.explorer.converge_bits; }));
+  o.push_back(Integer(
+      "patience", "windows",
+      "a maximisation phase still moving at full speed converges only after this many windows",
+      [](auto& c) -> auto& { return c.explorer.patience; }));
   o.push_back(Real(
       "leave_bits", "bits",
       "a minimisation phase ends when the entropy fell this far below the maximum it left",
@@ -145,6 +149,18 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Real(
       "box_margin", "x diagonal", "the eye stays inside the scan's bounding box grown by this",
       [](auto& c) -> auto& { return c.explorer.box_margin; }));
+  o.push_back(Real(
+      "revisit_radius", "scene units",
+      "alternate mode: converged maxima repel later maximisations within this radius, 0 = 15 % of "
+      "the scan's diagonal",
+      [](auto& c) -> auto& { return c.explorer.revisit_radius; }));
+  o.push_back(Real(
+      "revisit_weight", "bits per unit of V",
+      "weight of the revisit repulsion in the obstacle row of Eq. 17, 0 = off (the paper)",
+      [](auto& c) -> auto& { return c.explorer.revisit_weight; }));
+  o.push_back(Integer(
+      "revisit_memory", "maxima", "how many converged maxima the revisit repulsion remembers",
+      [](auto& c) -> auto& { return c.explorer.revisit_memory; }));
   o.push_back(Integer(
       "threads", "threads", "rendering threads, 0 = all (--threads)",
       [](auto& c) -> auto& { return c.explorer.threads; }));
