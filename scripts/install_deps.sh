@@ -4,7 +4,10 @@
 set -euo pipefail
 packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libcli11-dev
           nlohmann-json3-dev libspdlog-dev libfmt-dev libpng-dev googletest libgtest-dev
-          libgmock-dev ffmpeg)
+          libgmock-dev ffmpeg
+          # test-only: OpenCV's Farneback flow for the independent check of the regulated optical
+          # flow (flow_crosscheck_tests); the library and the tool never link it.
+          libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libopen3d-dev libbenchmark-dev)
 fi

@@ -122,6 +122,15 @@ Texture PlasterTexture(const Rgb& base, std::uint64_t seed) {
   };
 }
 
+Texture NoiseTexture(const Rgb& base, float stddev, double frequency, std::uint64_t seed) {
+  return [=](double s, double t) {
+    // Three octaves of Fractal have a standard deviation of 0.142 about 0.5 (measured over 2500
+    // cells).
+    const float n = (Fractal(s * frequency, t * frequency, seed, 3) - 0.5f) / 0.142f;
+    return Rgb((base + Rgb::Constant(stddev * n)).cwiseMax(0.0f).cwiseMin(1.0f));
+  };
+}
+
 Texture WoodPlanks(std::uint64_t seed) {
   return [seed](double s, double t) {
     const double plank_w = 0.18;

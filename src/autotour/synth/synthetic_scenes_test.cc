@@ -1,5 +1,8 @@
-#include <set>
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <set>
+
 #include "autotour/synth/synthetic_scenes.h"
 
 #include <gtest/gtest.h>
@@ -37,6 +40,28 @@ TEST(MakeRoom, IsClosedDeterministicAndTextured) {
   std::set<int> colours;
   for (const Point& p : a.points) colours.insert((p.r >> 3) << 10 | (p.g >> 3) << 5 | (p.b >> 3));
   EXPECT_GT(colours.size(), 400u);
+}
+
+// The stucco has the standard deviation asked, varies on the scale of 1/frequency (smooth from
+// one centimetre to the next, not flat) and is deterministic for a seed.
+TEST(NoiseTexture, HasTheDeviationAndScaleAsked) {
+  const Texture tex = NoiseTexture(Rgb(0.5f, 0.5f, 0.5f), 0.1f, 4.0, 3);
+  double sum = 0, sum2 = 0, step_change = 0;
+  const int n = 500;  // 5 m x 5 m at 1 cm: 400 cells of the coarsest octave
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double y = tex(0.01 * i, 0.01 * j).x() - 0.5;
+      sum += y;
+      sum2 += y * y;
+      if (i > 0) step_change += std::abs(y + 0.5 - tex(0.01 * (i - 1), 0.01 * j).x()) / (n * (n - 1.0));
+    }
+  }
+  const double mean = sum / (n * n), stddev = std::sqrt(sum2 / (n * n) - mean * mean);
+  EXPECT_NEAR(mean, 0.0, 0.02);
+  EXPECT_NEAR(stddev, 0.1, 0.02);
+  EXPECT_LT(step_change, 0.1 * stddev);   // smooth at 1 cm
+  EXPECT_GT(step_change, 0.01 * stddev);  // but not flat
+  EXPECT_EQ(tex(1.234, 0.567), NoiseTexture(Rgb(0.5f, 0.5f, 0.5f), 0.1f, 4.0, 3)(1.234, 0.567));
 }
 
 }  // namespace
