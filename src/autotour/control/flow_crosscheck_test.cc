@@ -26,14 +26,14 @@ namespace {
 
 #if AUTOTOUR_HAVE_OPENCV
 
-// Farnebäck's parameters for 160x120 views and flows of a few pixels: 3 pyramid levels below the
-// image (160 -> 20 px wide; a 3 px flow is 0.4 px at the top, well inside the method's range, and
-// the 10 px first step without regulation 1.3 px), a 15 px averaging window (about one blob of
-// the stucco at 1.5 m), 5 iterations per level, polynomial neighbourhood 5 with sigma 1.1
-// (OpenCV's recommended pair). Winsize 9 with 2 levels or 21 with 3 gave the same agreement
-// within 2 % (docs/control.md).
+// Farnebäck's parameters for 160x120 views and flows of a few pixels. One pyramid level below
+// the image (80x60): OpenCV stops before a level would be under 32 px, so more levels change
+// nothing here (measured), and none reads the 3 px flow 14 % short. A 15 px averaging window
+// (about one blob of the stucco at 1.5 m; 9 and 21 px give median relative differences 0.029 and
+// 0.048 against 0.035), 5 iterations, polynomial neighbourhood 5 with sigma 1.1 (OpenCV's
+// recommended pair).
 constexpr double kPyrScale = 0.5;
-constexpr int kLevels = 3;
+constexpr int kLevels = 1;
 constexpr int kWinsize = 15;
 constexpr int kIterations = 5;
 constexpr int kPolyN = 5;
@@ -59,7 +59,8 @@ cv::Mat MeasuredPixels(const render::Frame& f) {
       bool ok = f.source[at(u, v)] != render::PixelSource::kBackground;
       for (int dv = -kSilhouetteBand; dv <= kSilhouetteBand && ok; ++dv) {
         for (int du = -kSilhouetteBand; du <= kSilhouetteBand && ok; ++du) {
-          const int uu = std::clamp(u + du, 0, f.width - 1), vv = std::clamp(v + dv, 0, f.height - 1);
+          const int uu = std::clamp(u + du, 0, f.width - 1),
+                    vv = std::clamp(v + dv, 0, f.height - 1);
           ok = f.source[at(uu, vv)] != render::PixelSource::kBackground &&
                std::abs(f.depth[at(uu, vv)] - f.depth[at(u, v)]) <= 0.1f * f.depth[at(u, v)];
         }
@@ -80,10 +81,12 @@ std::vector<Step> RunTour(const Scene& scene, const Pose5& start, bool flow_off,
   Explorer(scene, o).Run(start, [&](const StepRecord& r, const render::Frame& f) {
     Step s;
     s.record = r;
-    s.luminance = cv::Mat(f.height, f.width, CV_32F, const_cast<float*>(f.luminance.data())).clone();
+    s.luminance =
+        cv::Mat(f.height, f.width, CV_32F, const_cast<float*>(f.luminance.data())).clone();
     s.measured = MeasuredPixels(f);
     s.covered.resize(f.pixels());
-    for (std::size_t i = 0; i < f.pixels(); ++i) s.covered[i] = f.source[i] != render::PixelSource::kBackground;
+    for (std::size_t i = 0; i < f.pixels(); ++i)
+      s.covered[i] = f.source[i] != render::PixelSource::kBackground;
     tour.push_back(std::move(s));
   });
   return tour;
@@ -99,8 +102,8 @@ struct StepFlow {
 // flow lands on the scene in b (a point in both frames).
 StepFlow MeasureStep(const Step& a, const Step& b) {
   cv::Mat flow;
-  cv::calcOpticalFlowFarneback(a.luminance, b.luminance, flow, kPyrScale, kLevels, kWinsize, kIterations, kPolyN,
-                               kPolySigma, 0);
+  cv::calcOpticalFlowFarneback(a.luminance, b.luminance, flow, kPyrScale, kLevels, kWinsize,
+                               kIterations, kPolyN, kPolySigma, 0);
   const int w = a.luminance.cols, h = a.luminance.rows;
   double sum = 0;
   std::int64_t n = 0;
@@ -109,7 +112,9 @@ StepFlow MeasureStep(const Step& a, const Step& b) {
       if (!a.measured.at<std::uint8_t>(v, u)) continue;
       const cv::Point2f f = flow.at<cv::Point2f>(v, u);
       const long u1 = std::lround(u + f.x), v1 = std::lround(v + f.y);
-      if (u1 < 0 || v1 < 0 || u1 >= w || v1 >= h || !b.covered[static_cast<std::size_t>(v1 * w + u1)]) continue;
+      if (u1 < 0 || v1 < 0 || u1 >= w || v1 >= h ||
+          !b.covered[static_cast<std::size_t>(v1 * w + u1)])
+        continue;
       sum += std::hypot(f.x, f.y);
       ++n;
     }
@@ -168,10 +173,12 @@ void Print(const char* name, const Series& s, double lo, double hi) {
     last = std::max(last, k);
   }
   if (t.controller.empty()) return;
-  std::printf("%-9s %2zu steps (%2zu-%2zu) with flow in [%g, %g) px: reprojection mean %.3f px CoV %.3f | "
-              "Farneback mean %.3f px CoV %.3f | median |rel diff| %.3f | measured %.2f of the view\n",
-              name, t.controller.size(), first, last, lo, hi, Mean(t.controller), CoefficientOfVariation(t.controller),
-              Mean(t.farneback), CoefficientOfVariation(t.farneback), Median(t.relative_difference), Mean(t.measured));
+  std::printf(
+      "%-9s %2zu steps (%2zu-%2zu) with flow in [%g, %g) px: reprojection mean %.3f px CoV %.3f | "
+      "Farneback mean %.3f px CoV %.3f | median |rel diff| %.3f | measured %.2f of the view\n",
+      name, t.controller.size(), first, last, lo, hi, Mean(t.controller),
+      CoefficientOfVariation(t.controller), Mean(t.farneback), CoefficientOfVariation(t.farneback),
+      Median(t.relative_difference), Mean(t.measured));
 }
 
 // Fig. 8, measured on the images: in the textured corridor (Farnebäck needs texture wherever it
@@ -198,11 +205,11 @@ TEST(FlowCrossCheck, FarnebackSeesTheRegulatedFlowConstant) {
   EXPECT_GT(Mean(regulated.measured), 0.7);
   EXPECT_GT(Mean(raw.measured), 0.7);
   // Agreement with the controller's flow where the flow is regulated (3 px): median relative
-  // difference 0.046 measured, asserted at 0.15; and no bias beyond 10 % on the mean (0.965).
+  // difference 0.035 measured, asserted at 0.15; and no bias beyond 10 % on the mean (0.965).
   EXPECT_LE(Median(regulated.relative_difference), 0.15);
   EXPECT_NEAR(Mean(regulated.farneback) / Mean(regulated.controller), 1.0, 0.1);
   // Fig. 8: the visual speed measured on the images is nearly constant with regulation (CoV
-  // 0.081 measured) and far steadier than without (3.9).
+  // 0.083 measured) and far steadier than without (2.87).
   const double cv_regulated = CoefficientOfVariation(regulated.farneback);
   const double cv_raw = CoefficientOfVariation(raw.farneback);
   EXPECT_LE(cv_regulated, 0.2);
@@ -212,8 +219,9 @@ TEST(FlowCrossCheck, FarnebackSeesTheRegulatedFlowConstant) {
 #else
 
 TEST(FlowCrossCheck, FarnebackSeesTheRegulatedFlowConstant) {
-  GTEST_SKIP() << "SKIPPED LOUDLY: OpenCV (test-only: libopencv-video-dev, libopencv-imgproc-dev, "
-                  "libopencv-core-dev) was not found when configuring; scripts/install_deps.sh installs it";
+  GTEST_SKIP()
+      << "SKIPPED LOUDLY: OpenCV (test-only: libopencv-video-dev, libopencv-imgproc-dev, "
+         "libopencv-core-dev) was not found when configuring; scripts/install_deps.sh installs it";
 }
 
 #endif
