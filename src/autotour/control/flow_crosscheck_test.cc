@@ -182,7 +182,7 @@ void Print(const char* name, const Series& s, double lo, double hi) {
 }
 
 // Fig. 8, measured on the images: in the textured corridor (Farnebäck needs texture wherever it
-// measures; on the plain corridor's plaster it reads about half the flow, docs/control.md), from
+// measures; on the plain corridor's plaster it reads 1.2 of the 3 px, docs/control.md), from
 // the start of Explorer.FlowRegulationKeepsTheVisualSpeedConstant, 80 minimisation steps with
 // flow regulation and with --flow off.
 TEST(FlowCrossCheck, FarnebackSeesTheRegulatedFlowConstant) {
