@@ -297,7 +297,25 @@ void SplatEquirect(const Point* pts, std::size_t count, std::uint32_t first_id, 
                               : size_k;
     const int side = std::clamp(static_cast<int>(point_k / range + 0.5f), 1, max_side);
     const float z_per_px2 = side > 1 ? range / (su * 0.5f * static_cast<float>(side)) : 0.0f;
-    DrawSplat(keys, width, height, u, v, ui, vi, side, range, z_per_px2, static_cast<std::uint32_t>(first_id + i));
+    // A point of angular size a covers a su / cos(latitude) pixels across: towards the poles the
+    // splat widens (and wraps around the +-180 degree seam), so that the image stays closed there.
+    const float cos_lat = std::max(std::sqrt(xc * xc + zc * zc) / range, 1e-3f);
+    const int side_x = std::clamp(static_cast<int>(point_k / (range * cos_lat) + 0.5f), side, width);
+    const float kx = z_per_px2 * cos_lat * cos_lat, ky = z_per_px2;
+    const auto id = static_cast<std::uint32_t>(first_id + i);
+    const int x0 = ui - side_x / 2, y0 = std::max(0, vi - side / 2), y1 = std::min(height - 1, vi - side / 2 + side - 1);
+    for (int py = y0; py <= y1; ++py) {
+      std::uint64_t* row = keys + static_cast<std::size_t>(py) * width;
+      const float dy = static_cast<float>(py) - v;
+      for (int k = 0; k < side_x; ++k) {
+        const int px = x0 + k;
+        const float dx = static_cast<float>(px) - u;
+        const float depth = range + kx * dx * dx + ky * dy * dy;
+        const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
+        std::uint64_t& slot = row[((px % width) + width) % width];
+        if (key < slot) slot = key;
+      }
+    }
   }
 }
 

@@ -285,5 +285,38 @@ TEST(SplatRenderer, OrganisedKinectCloudReproducesItsImage) {
   EXPECT_GE(static_cast<double>(depth_ok) / n, 0.99);
 }
 
+
+// A sphere of points around the camera, sampled evenly (Fibonacci lattice): the equirectangular
+// view must be closed everywhere, up to the poles, where a point spans many pixels across.
+TEST(SplatRenderer, EquirectangularViewOfASphereIsClosedUpToThePoles) {
+  PointCloud c;
+  const int n = 240000;  // about 0.4 px apart at the equator
+  const double radius = 2.0, golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y), phi = golden * i;
+    c.points.push_back(Point{static_cast<float>(radius * r * std::cos(phi)), static_cast<float>(radius * y),
+                             static_cast<float>(radius * r * std::sin(phi)), 100, 100, 100, 0});
+  }
+  const float spacing = static_cast<float>(std::sqrt(4.0 * M_PI * radius * radius / n));
+  RenderOptions o;
+  o.projection = Projection::kEquirectangular;
+  o.fill_levels = 0;  // the splats alone must close the view
+  Intrinsics K;
+  K.width = 360;
+  K.height = 180;
+  Frame f;
+  SplatRenderer(o).Render(c, spacing, Identity(), K, &f);
+  std::size_t empty = 0, empty_polar = 0;
+  for (int y = 0; y < K.height; ++y) {
+    for (int x = 0; x < K.width; ++x) {
+      const bool bg = f.source[static_cast<std::size_t>(y) * K.width + x] == PixelSource::kBackground;
+      empty += bg;
+      empty_polar += bg && (y < 15 || y >= K.height - 15);  // within 15 degrees of a pole
+    }
+  }
+  EXPECT_EQ(empty_polar, 0u);
+  EXPECT_EQ(empty, 0u);
+}
+
 }  // namespace
 }  // namespace autotour::render
