@@ -56,6 +56,29 @@ class PhaseMachine {
   PhaseMachine(const ExplorerOptions& o) : o_(o) {
     phase_ = o.mode == Mode::kMinimise ? Phase::kMin : Phase::kMax;
   }
+  // The machine's part of ExplorerState.
+  void Save(ExplorerState* s) const {
+    s->phase = phase_;
+    s->phase_switches = switches_;
+    s->in_phase = in_phase_;
+    s->max_seen = max_seen_;
+    s->left_at = left_at_;
+    s->entropies.assign(history_.begin(), history_.end());
+    s->flows.assign(steps_.begin(), steps_.end());
+    s->eyes.assign(eyes_.begin(), eyes_.end());
+    s->angles.assign(angles_.begin(), angles_.end());
+  }
+  void Restore(const ExplorerState& s) {
+    phase_ = s.phase;
+    switches_ = s.phase_switches;
+    in_phase_ = s.in_phase;
+    max_seen_ = s.max_seen;
+    left_at_ = s.left_at;
+    history_.assign(s.entropies.begin(), s.entropies.end());
+    steps_.assign(s.flows.begin(), s.flows.end());
+    eyes_.assign(s.eyes.begin(), s.eyes.end());
+    angles_.assign(s.angles.begin(), s.angles.end());
+  }
   Phase phase() const { return phase_; }
   int switches() const { return switches_; }
 
@@ -148,16 +171,40 @@ Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFra
 
 }  // namespace
 
+ExplorerState Explorer::InitialState(const Pose5& start) const {
+  ExplorerState state;
+  PhaseMachine(options_).Save(&state);
+  state.pose = ClampTilt(start);
+  return state;
+}
+
+void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) const {
+  render::SplatRenderer renderer(options_.render);
+  renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, frame);
+}
+
 ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, const std::atomic<bool>* stop) {
+  return Run(InitialState(start), observer, stop, nullptr);
+}
+
+ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& observer,
+                              const std::atomic<bool>* stop, const StateObserver& checkpoint) {
   ExplorerSummary summary;
   summary.termination = "steps";
+  summary.steps = state.next_step;
   render::SplatRenderer renderer(options_.render);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame frame;
   features::EntropyResult er;
   PhaseMachine phases(options_);
-  Pose5 q = ClampTilt(start);
-  int stalls_in_a_row = 0;
+  phases.Restore(state);
+  Pose5 q = state.pose;
+  int stalls_in_a_row = state.stalls_in_a_row;
+  int recovering_steps = state.recovering_steps;
+  // Turning round to face the scan takes at most pi / max_turn steps; a view still (almost) empty
+  // after that (a scan too small or too far to cover 1 % of the view) ends the tour.
+  const int max_recovering_steps =
+      static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
   ControllerOptions controller_options = options_.controller;
   const BoundingBox box = ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
@@ -169,7 +216,7 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   const Eigen::Vector3d box_lo = box.min.array() - options_.box_margin * diagonal;
   const Eigen::Vector3d box_hi = box.max.array() + options_.box_margin * diagonal;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < options_.steps; ++k) {
+  for (int k = state.next_step; k < options_.steps; ++k) {
     if (stop != nullptr && stop->load()) {
       summary.termination = "interrupted";
       summary.interrupted = true;
@@ -203,6 +250,15 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
       out.step_length = 0.0;
       out.flow_mean = MeanReprojectionFlow(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame));
     }
+    // Never a NaN pose: a step that is not finite (a degenerate view the safeguards missed) ends
+    // the tour at the last finite pose.
+    const bool finite = out.next.ToVector().allFinite() && std::isfinite(out.flow_mean) &&
+                        std::isfinite(out.step_length);
+    if (!finite) {
+      out.next = q;
+      out.flow_mean = 0.0;
+      out.step_length = 0.0;
+    }
     // Keep the eye near the scan.
     out.next.eye = out.next.eye.cwiseMax(box_lo).cwiseMin(box_hi);
 
@@ -223,15 +279,40 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
     if (observer) observer(record, frame);
     summary.steps = k + 1;
 
+    if (!finite) {
+      summary.termination = "numerical failure: the control step was not finite";
+      spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
+                    summary.termination, er.entropy, obstacle.cost);
+      break;
+    }
     bool stalled = false;
     if (coverage < options_.min_coverage) phases.LeaveMinimisation();
     const bool done = !recovering && phases.Update(er.entropy, out.flow_mean, q, &stalled);
     q = out.next;
+    stalls_in_a_row = stalled ? stalls_in_a_row + 1 : 0;
+    if (recovering && recovering_steps == 0) {
+      spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
+                   100.0 * coverage);
+    }
+    recovering_steps = recovering ? recovering_steps + 1 : 0;
+    if (checkpoint) {
+      ExplorerState next;
+      next.next_step = k + 1;
+      next.pose = q;
+      next.stalls_in_a_row = stalls_in_a_row;
+      next.recovering_steps = recovering_steps;
+      phases.Save(&next);
+      checkpoint(next);
+    }
     if (done) {
       summary.termination = stalled ? "converged (stalled: the view stopped changing)" : "converged";
       break;
     }
-    stalls_in_a_row = stalled ? stalls_in_a_row + 1 : 0;
+    if (recovering_steps >= max_recovering_steps) {
+      summary.termination = "empty view: the scan covers less than 1 % of the view even facing it";
+      spdlog::warn("{} (after {} steps)", summary.termination, recovering_steps);
+      break;
+    }
     if (stalls_in_a_row >= 3 * options_.stall_window) {
       summary.termination = "stalled: the camera stopped moving in both phases";
       break;

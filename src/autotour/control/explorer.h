@@ -95,6 +95,27 @@ struct ExplorerSummary {
 // Called after every step with the record and the frame the step saw (valid only during the call).
 using StepObserver = std::function<void(const StepRecord&, const render::Frame&)>;
 
+// The explorer's loop state between two steps: everything the next step depends on besides the
+// scene and the options (the renderer and the entropy evaluator keep no state across steps). A
+// tour continued from the state after step k gives the same steps k + 1, ... as the uninterrupted
+// tour (the checkpoint of `autotour explore --resume`, tour/checkpoint.h).
+struct ExplorerState {
+  int next_step = 0;                // the step to take next (= steps done)
+  Pose5 pose;                       // q_{next_step}
+  int stalls_in_a_row = 0;
+  // The phase machine (Sec. 3.4) and its history windows, oldest first.
+  Phase phase = Phase::kMax;
+  int phase_switches = 0, in_phase = 0;
+  double max_seen = -1e300, left_at = 0.0;
+  std::vector<double> entropies, flows;
+  std::vector<Eigen::Vector3d> eyes;
+  std::vector<Eigen::Vector2d> angles;  // (pan, tilt)
+  int recovering_steps = 0;             // steps in a row that saw an (almost) empty view
+};
+
+// Called after every step, after the StepObserver, with the state the next step starts from.
+using StateObserver = std::function<void(const ExplorerState&)>;
+
 class Explorer {
  public:
   // Throws InputError when the options are invalid.
@@ -103,6 +124,14 @@ class Explorer {
   // *stop becomes true (Ctrl-C: termination "interrupted") or the tour converges/stalls.
   ExplorerSummary Run(const Pose5& start, const StepObserver& observer,
                       const std::atomic<bool>* stop = nullptr);
+  // Continues a tour from a saved state (steps state.next_step .. options.steps - 1), calling
+  // `checkpoint` (if set) after each step with the state the next one starts from.
+  ExplorerSummary Run(const ExplorerState& state, const StepObserver& observer,
+                      const std::atomic<bool>* stop, const StateObserver& checkpoint);
+  // The state a tour from `start` begins with.
+  ExplorerState InitialState(const Pose5& start) const;
+  // Renders the view at cam_from_world as the loop does (to re-render frames lost by a kill).
+  void RenderView(const Rigid3& cam_from_world, render::Frame* frame) const;
 
  private:
   Scene scene_;

@@ -43,7 +43,8 @@ void SyncDirectory(const fs::path& dir) {
 std::vector<std::string> OwnedEntries() {
   std::vector<std::string> names;
   for (std::string_view n : {kTrajectoryFile, kMetricsFile, kDiagnosticsFile, kSummaryFile,
-                             kFramesDir, kVideoFile, kReportFile, kTempFramesDir}) {
+                             kFramesDir, kVideoFile, kReportFile, kTempFramesDir,
+                             kStateFile}) {
     names.emplace_back(n);
     names.push_back(std::string(n) + ".tmp");
   }
@@ -88,21 +89,72 @@ void RenameDurably(const std::string& from, const std::string& to) {
   SyncDirectory(fs::path(to).parent_path());
 }
 
-void WriteFileAtomic(const std::string& path, std::string_view bytes) {
+void WriteFileAtomic(const std::string& path, std::string_view bytes, bool sync) {
   const std::string tmp = path + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw InputError("cannot write: " + Errno(), path);
-  const bool ok = WriteAll(fd, bytes) && ::fsync(fd) == 0;
+  const bool ok = WriteAll(fd, bytes) && (!sync || ::fsync(fd) == 0);
   const std::string why = ok ? std::string() : Errno();
   if (::close(fd) != 0 || !ok) {
     std::remove(tmp.c_str());
     throw InputError("write failed: " + (why.empty() ? Errno() : why), path);
   }
-  RenameDurably(tmp, path);
+  if (sync) {
+    RenameDurably(tmp, path);
+  } else if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string rename_error = Errno();
+    std::remove(tmp.c_str());
+    throw InputError("cannot rename " + tmp + ": " + rename_error, path);
+  }
 }
 
-LineFile::LineFile(const std::string& path) : path_(path) {
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+int TruncateToLines(const std::string& path, std::int64_t lines) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) throw InputError("cannot open: " + Errno(), path);
+  std::int64_t seen = 0;
+  off_t offset = 0, cut = lines == 0 ? 0 : -1;
+  char buffer[1 << 16];
+  ssize_t n = 0;
+  while (cut < 0 && (n = ::read(fd, buffer, sizeof(buffer))) > 0) {
+    for (ssize_t i = 0; i < n; ++i) {
+      if (buffer[i] == '\n' && ++seen == lines) {
+        cut = offset + i + 1;
+        break;
+      }
+    }
+    offset += n;
+  }
+  if (cut < 0) {
+    ::close(fd);
+    throw InputError("has " + std::to_string(seen) + " whole lines, fewer than the checkpoint's " +
+                         std::to_string(lines),
+                     path);
+  }
+  int removed = 0;
+  if (::lseek(fd, cut, SEEK_SET) >= 0) {
+    bool partial = false;
+    while ((n = ::read(fd, buffer, sizeof(buffer))) > 0) {
+      for (ssize_t i = 0; i < n; ++i) {
+        if (buffer[i] == '\n') {
+          ++removed;
+          partial = false;
+        } else {
+          partial = true;
+        }
+      }
+    }
+    removed += partial;
+  }
+  const bool ok = ::ftruncate(fd, cut) == 0;
+  const std::string why = ok ? std::string() : Errno();
+  ::close(fd);
+  if (!ok) throw InputError("cannot truncate: " + why, path);
+  return removed;
+}
+
+LineFile::LineFile(const std::string& path, bool append) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | (append ? 0 : O_TRUNC) | O_APPEND | O_CLOEXEC,
+               0644);
   if (fd_ < 0) throw InputError("cannot write: " + Errno(), path);
 }
 

@@ -8,6 +8,7 @@
 //  * whole-file outputs (summary.json, report.html, tour.mp4) are written to "<name>.tmp",
 //    fsync'ed and renamed over the old file, so a reader sees the previous or the new version.
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,6 +23,8 @@ inline constexpr std::string_view kSummaryFile = "summary.json";
 inline constexpr std::string_view kFramesDir = "frames";
 inline constexpr std::string_view kVideoFile = "tour.mp4";
 inline constexpr std::string_view kReportFile = "report.html";
+// The checkpoint that `--resume` continues from (tour/checkpoint.h).
+inline constexpr std::string_view kStateFile = "state.json";
 // Where --video puts its frames when --frames is off (removed after encoding).
 inline constexpr std::string_view kTempFramesDir = ".frames.tmp";
 
@@ -42,8 +45,14 @@ void PrepareOutputDir(const std::string& dir, bool force);
 void CheckOutputDir(const std::string& dir, bool force);
 
 // Writes `bytes` to `path` atomically: "<path>.tmp", fsync, rename over `path`, fsync of the
-// parent directory. Throws InputError(what, path) on any failure (the .tmp is removed).
-void WriteFileAtomic(const std::string& path, std::string_view bytes);
+// parent directory. Throws InputError(what, path) on any failure (the .tmp is removed). With
+// sync = false, no fsync: still atomic against a killed process (the page cache survives it), not
+// against a power loss (the checkpoint, rewritten every step, takes this way).
+void WriteFileAtomic(const std::string& path, std::string_view bytes, bool sync = true);
+
+// Cuts the text file `path` after its first `lines` lines ('\n'-terminated); returns the number of
+// lines (or partial last line) removed. Throws InputError(what, path) when it has fewer lines.
+int TruncateToLines(const std::string& path, std::int64_t lines);
 
 // Renames `from` to `to` and fsyncs the parent directory of `to` (InputError on failure).
 void RenameDurably(const std::string& from, const std::string& to);
@@ -54,8 +63,9 @@ void RenameDurably(const std::string& from, const std::string& to);
 class LineFile {
  public:
   LineFile() = default;
-  // Creates (truncates) `path`. Throws InputError(what, path).
-  explicit LineFile(const std::string& path);
+  // Creates (truncates) `path`, or with `append` opens it to append after its existing lines.
+  // Throws InputError(what, path).
+  explicit LineFile(const std::string& path, bool append = false);
   ~LineFile();
   LineFile(LineFile&& other) noexcept;
   LineFile& operator=(LineFile&& other) noexcept;

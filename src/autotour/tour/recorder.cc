@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "autotour/core/error.h"
@@ -18,6 +20,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// What identifies the scan a tour runs on (kept in the checkpoint).
+nlohmann::json SceneIdentity(const nlohmann::json& scene) {
+  nlohmann::json id = nlohmann::json::object();
+  for (const char* key : {"path", "bytes", "points", "bbox_min", "bbox_max"}) {
+    if (scene.is_object() && scene.contains(key)) id[key] = scene[key];
+  }
+  return id;
+}
 
 // Most seconds between two rewrites of summary.json while the tour runs.
 constexpr double kSummaryMaxSeconds = 5.0;
@@ -59,6 +70,65 @@ TourRecorder::TourRecorder(const std::string& dir, bool force, const RecordingOp
   } else if (options_.video) {
     frames_dir_ = Path(kTempFramesDir);
   }
+  OpenFramesDir();
+  started_at_ = UtcNow();
+  options_hash_ = OptionsHash(info_.options);
+  scene_id_ = SceneIdentity(info_.scene);
+  StartLoop();
+  SummaryState state;
+  WriteSummary(state);
+}
+
+TourRecorder::TourRecorder(const std::string& dir, const ResumeInput& resume,
+                           const RecordingOptions& options, RunInfo info)
+    : dir_(dir), options_(options), info_(std::move(info)) {
+  std::string why;
+  if (!options_.Check(&why)) throw InputError(why, "recording options");
+  if (options_.video && !FindProgram("ffmpeg")) {
+    throw InputError(
+        "ffmpeg not found on PATH, needed for the video (install the Debian package "
+        "ffmpeg: scripts/install_deps.sh)",
+        "--video");
+  }
+  const Checkpoint& c = resume.checkpoint;
+  const int steps = c.explorer.next_step;
+  // Lines beyond the checkpoint come from a step whose state was not saved: drop them.
+  int dropped = TruncateToLines(Path(kTrajectoryFile), steps);
+  dropped = std::max(dropped, TruncateToLines(Path(kMetricsFile), steps + 1));
+  dropped = std::max(dropped, TruncateToLines(Path(kDiagnosticsFile), steps + 1));
+  if (dropped > 0) {
+    spdlog::info("resume: dropped {} line(s) of the step after the checkpoint (step {})", dropped,
+                 steps);
+  }
+  trajectory_ = LineFile(Path(kTrajectoryFile), /*append=*/true);
+  metrics_ = LineFile(Path(kMetricsFile), /*append=*/true);
+  diagnostics_ = LineFile(Path(kDiagnosticsFile), /*append=*/true);
+  stats_ = c.statistics;
+  control_offset_ = c.control_seconds;
+  record_offset_ = c.record_seconds;
+  sessions_ = c.sessions + 1;
+  recent_.assign(c.recent.begin(), c.recent.end());
+  options_hash_ = OptionsHash(info_.options);
+  scene_id_ = SceneIdentity(info_.scene);
+  OpenFramesDir();
+  const int rendered = ResumeFrames(resume, steps);
+  ResumeReport(resume, steps);
+  info_.cloud = nullptr;
+  started_at_ = resume.previous_summary.value("started_at", UtcNow());
+  info_.resume = {{"sessions", sessions_},
+                  {"resumed_at_step", steps},
+                  {"lines_dropped", dropped},
+                  {"frames_rendered", rendered}};
+  StartLoop();
+  WriteSummary(SummaryState{});
+}
+
+void TourRecorder::OpenFramesDir() {
+  if (options_.frames) {
+    frames_dir_ = Path(kFramesDir);
+  } else if (options_.video) {
+    frames_dir_ = Path(kTempFramesDir);
+  }
   if (!frames_dir_.empty()) {
     std::error_code ec;
     fs::create_directories(frames_dir_, ec);
@@ -69,10 +139,112 @@ TourRecorder::TourRecorder(const std::string& dir, bool force, const RecordingOp
     map_ = ComputeTopDownMap(*info_.cloud, info_.frame);
   }
   info_.cloud = nullptr;  // not kept: the recorder may outlive the scan
-  started_at_ = UtcNow();
-  StartLoop();
-  SummaryState state;
-  WriteSummary(state);
+}
+
+int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
+  if (frames_dir_.empty()) return 0;
+  // Frames of steps at or after the checkpoint (and half-written .tmp files) go.
+  std::error_code ec;
+  std::vector<bool> present(static_cast<std::size_t>(steps), false);
+  for (const auto& entry : fs::directory_iterator(frames_dir_, ec)) {
+    const std::string name = entry.path().filename().string();
+    int step = -1;
+    const bool png = name.size() == 10 && name.ends_with(".png") &&
+                     std::sscanf(name.c_str(), "%6d.png", &step) == 1;
+    if (png && step >= 0 && step < steps) {
+      present[static_cast<std::size_t>(step)] = true;
+    } else {
+      fs::remove(entry.path(), ec);
+    }
+  }
+  // Frames the stopped run had queued but not written: rendered again, from the exact pose when
+  // the checkpoint has it, else from trajectory.tum (6 decimals).
+  std::vector<TumPose> tum;
+  int rendered = 0;
+  render::Frame frame;
+  for (int k = 0; k < steps; ++k) {
+    if (present[static_cast<std::size_t>(k)]) continue;
+    AT_CHECK_MSG(static_cast<bool>(resume.render), "ResumeInput.render is required");
+    Rigid3 cam_from_world;
+    const auto it = std::find_if(recent_.begin(), recent_.end(),
+                                 [k](const RecentPose& p) { return p.step == k; });
+    if (it != recent_.end()) {
+      cam_from_world = it->cam_from_world;
+    } else {
+      if (tum.empty()) tum = ReadTum(Path(kTrajectoryFile));
+      AT_CHECK(k < static_cast<int>(tum.size()));
+      cam_from_world = CamFromWorldFromTumPose(tum[static_cast<std::size_t>(k)]);
+      spdlog::warn("resume: frame {} rendered again from trajectory.tum (not the exact pose)", k);
+    }
+    resume.render(cam_from_world, &frame);
+    frame_writer_->Push(
+        (fs::path(frames_dir_) / fmt::format("{:06d}.png", k)).string(), frame.width,
+        frame.height,
+        std::vector<std::uint8_t>(frame.rgb.begin(), frame.rgb.begin() + frame.pixels() * 3));
+    ++rendered;
+  }
+  frame_writer_->Flush();
+  if (rendered > 0) spdlog::info("resume: rendered {} frame(s) the stopped run had not written", rendered);
+  // written() counts the frames rendered here; the offset counts those found on disk.
+  frames_written_offset_ = steps - frame_writer_->written();
+  frames_queued_ = steps;
+  first_frame_step_ = steps > 0 ? 0 : -1;
+  return rendered;
+}
+
+void TourRecorder::ResumeReport(const ResumeInput& resume, int steps) {
+  if (!options_.report || steps == 0) return;
+  // The report's per-step data, from the line files (as written: rounded to their decimals).
+  const CsvTable metrics = ReadCsv(Path(kMetricsFile));
+  const CsvTable diagnostics = ReadCsv(Path(kDiagnosticsFile));
+  const std::vector<TumPose> tum = ReadTum(Path(kTrajectoryFile));
+  AT_CHECK(static_cast<int>(metrics.rows.size()) == steps &&
+           static_cast<int>(diagnostics.rows.size()) == steps &&
+           static_cast<int>(tum.size()) == steps);
+  auto number = [](const std::vector<std::string>& row, const CsvTable& t, const char* name) {
+    const int c = t.Column(name);
+    return c >= 0 ? std::strtod(row[static_cast<std::size_t>(c)].c_str(), nullptr) : 0.0;
+  };
+  for (int k = 0; k < steps; ++k) {
+    const auto& m = metrics.rows[static_cast<std::size_t>(k)];
+    const auto& d = diagnostics.rows[static_cast<std::size_t>(k)];
+    control::StepRecord r;
+    r.step = k;
+    r.phase = m[static_cast<std::size_t>(metrics.Column("phase"))] == "min" ? control::Phase::kMin
+                                                                           : control::Phase::kMax;
+    r.entropy = number(m, metrics, "entropy");
+    r.obstacle_cost = number(m, metrics, "obstacle_cost");
+    r.obstacles = static_cast<std::int64_t>(number(m, metrics, "obstacles"));
+    r.flow_mean = number(m, metrics, "flow_mean");
+    r.step_length = number(m, metrics, "step_length");
+    r.pose.eye = {number(m, metrics, "x"), number(m, metrics, "y"), number(m, metrics, "z")};
+    r.pose.pan = DegToRad(number(m, metrics, "pan_deg"));
+    r.pose.tilt = DegToRad(number(m, metrics, "tilt_deg"));
+    r.cam_from_world = CamFromWorldFromTumPose(tum[static_cast<std::size_t>(k)]);
+    r.diagnostics.damped = number(d, diagnostics, "damped") != 0.0;
+    r.diagnostics.gradient_fallback = number(d, diagnostics, "gradient_fallback") != 0.0;
+    r.diagnostics.flow_clamped = number(d, diagnostics, "flow_clamped") != 0.0;
+    r.diagnostics.safety_clamped = number(d, diagnostics, "safety_clamped") != 0.0;
+    r.diagnostics.lambda = number(d, diagnostics, "lambda");
+    r.diagnostics.scale = number(d, diagnostics, "scale");
+    r.nearest_obstacle = number(d, diagnostics, "nearest_obstacle");
+    r.coverage = number(d, diagnostics, "coverage");
+    records_.push_back(r);
+  }
+  // The thumbnails of the steps already done, rendered again.
+  if (options_.thumbnails > 0 && resume.render) {
+    const int k = options_.thumbnails;
+    const int planned = std::max(info_.planned_steps, 1);
+    render::Frame frame;
+    for (int i = 0; i < k; ++i) {
+      const int target =
+          k == 1 ? 0
+                 : static_cast<int>(std::lround(static_cast<double>(i) * (planned - 1) / (k - 1)));
+      if (target >= steps || (!thumbnails_.empty() && thumbnails_.back().step == target)) continue;
+      resume.render(records_[static_cast<std::size_t>(target)].cam_from_world, &frame);
+      thumbnails_.push_back(MakeThumbnail(target, frame));
+    }
+  }
 }
 
 TourRecorder::~TourRecorder() {
@@ -91,6 +263,24 @@ std::string TourRecorder::Path(std::string_view name) const {
   return (fs::path(dir_) / std::string(name)).string();
 }
 
+void TourRecorder::SaveCheckpoint(const control::ExplorerState& state) {
+  Checkpoint c;
+  c.explorer = state;
+  c.statistics = stats_;
+  c.recent.assign(recent_.begin(), recent_.end());
+  c.control_seconds = control_offset_ + Seconds(Clock::now() - loop_start_);
+  c.record_seconds = record_offset_ + record_seconds_;
+  c.sessions = sessions_;
+  c.options_hash = options_hash_;
+  c.scene = scene_id_;
+  // No fsync: atomic against a kill, and cheap enough for every step (docs/outputs.md).
+  WriteFileAtomic(Path(kStateFile), CheckpointToJson(c).dump() + "\n", /*sync=*/false);
+}
+
+control::StateObserver TourRecorder::CheckpointObserver() {
+  return [this](const control::ExplorerState& state) { SaveCheckpoint(state); };
+}
+
 void TourRecorder::StartLoop() {
   loop_start_ = Clock::now();
   last_summary_ = loop_start_;
@@ -99,10 +289,10 @@ void TourRecorder::StartLoop() {
 
 nlohmann::json TourRecorder::BuildSummary(SummaryState state) const {
   if (!state.finished) {
-    state.control_seconds = Seconds(Clock::now() - loop_start_);
+    state.control_seconds = control_offset_ + Seconds(Clock::now() - loop_start_);
     state.phase_switches = stats_.phase_changes;
   }
-  state.record_seconds = record_seconds_;
+  state.record_seconds = record_offset_ + record_seconds_;
   state.started_at = started_at_;
   state.updated_at = UtcNow();
   if (state.files.empty()) {
@@ -111,7 +301,8 @@ nlohmann::json TourRecorder::BuildSummary(SummaryState state) const {
         {"metrics", std::string(kMetricsFile)},
         {"diagnostics", std::string(kDiagnosticsFile)},
         {"frames", options_.frames ? nlohmann::json(std::string(kFramesDir)) : nullptr},
-        {"frames_written", options_.frames && frame_writer_ ? frame_writer_->written() : 0},
+        {"frames_written",
+         options_.frames && frame_writer_ ? frames_written_offset_ + frame_writer_->written() : 0},
         {"video", nullptr},
         {"report", nullptr}};
   }
@@ -167,6 +358,8 @@ void TourRecorder::Record(const control::StepRecord& record, const render::Frame
     ++frames_queued_;
   }
   stats_.Add(record);
+  recent_.push_back({record.step, record.cam_from_world});
+  if (static_cast<int>(recent_.size()) > kRecentPoses) recent_.pop_front();
   if (options_.report) records_.push_back(record);
   KeepThumbnail(record, frame);
   const Clock::time_point t1 = Clock::now();
@@ -190,7 +383,8 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   state.interrupted = summary.interrupted;
   state.finished = true;
   state.control_seconds =
-      summary.control_seconds > 0.0 ? summary.control_seconds : Seconds(Clock::now() - loop_start_);
+      control_offset_ + (summary.control_seconds > 0.0 ? summary.control_seconds
+                                                       : Seconds(Clock::now() - loop_start_));
   state.phase_switches = summary.phase_switches;
   finished_ = true;  // from here on the destructor leaves summary.json alone
   if (frame_writer_) frame_writer_->Flush();  // every frame on disk (throws a write error)

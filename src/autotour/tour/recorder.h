@@ -11,6 +11,7 @@
 //   frames/NNNNNN.png with `frames`, one per step, NNNNNN = the step number
 //   tour.mp4          with `video`, encoded by ffmpeg at Finish (video.h)
 //   report.html       with `report`, written at Finish (report.h)
+//   state.json        the checkpoint (checkpoint.h), rewritten atomically after every step
 //
 // Each file that exists is complete and valid even when the process is killed at any moment: the
 // line files only ever hold whole lines, the whole-file outputs appear by rename. A killed run
@@ -20,6 +21,8 @@
 #include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -29,6 +32,7 @@
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/control/explorer.h"
+#include "autotour/tour/checkpoint.h"
 #include "autotour/render/frame.h"
 #include "autotour/tour/frame_writer.h"
 #include "autotour/tour/output_dir.h"
@@ -51,10 +55,26 @@ struct RecordingOptions {
   bool Check(std::string* why) const;
 };
 
+// What a recorder continuing a stopped tour (`--resume`) starts from.
+struct ResumeInput {
+  Checkpoint checkpoint;            // DIR/state.json
+  nlohmann::json previous_summary;  // DIR/summary.json as the stopped run left it
+  // Renders the view at a pose: the frames (and report thumbnails) of steps before the
+  // checkpoint that the stopped run did not write are rendered again.
+  std::function<void(const Rigid3& cam_from_world, render::Frame* frame)> render;
+};
+
 // Writes a tour's outputs (see the top of this file). Not thread-safe: Record is called from the
 // explorer's loop.
 class TourRecorder {
  public:
+  // Continues the tour in DIR from resume.checkpoint: the line files are cut to the checkpoint's
+  // step count (lines beyond it come from a step whose state was not saved), frames of later
+  // steps are removed and missing earlier ones rendered again, the statistics restored; then the
+  // recorder appends as usual. `info` must describe the same options (the caller checks the
+  // checkpoint's options hash). Throws InputError.
+  TourRecorder(const std::string& dir, const ResumeInput& resume, const RecordingOptions& options,
+               RunInfo info);
   // Prepares DIR (PrepareOutputDir: refuses a non-empty DIR unless `force`), opens the line
   // files, writes their headers and the first summary.json. With options.video, checks first that
   // ffmpeg is on PATH (InputError otherwise, before anything is written). Throws InputError.
@@ -74,6 +94,12 @@ class TourRecorder {
   // An observer for Explorer::Run that calls Record. The recorder must outlive it.
   control::StepObserver Observer();
 
+  // Writes state.json: the explorer's state after the last recorded step, with the recorder's
+  // statistics. Call after Record of that step (the explorer's StateObserver does).
+  void SaveCheckpoint(const control::ExplorerState& state);
+  // A StateObserver for Explorer::Run that calls SaveCheckpoint.
+  control::StateObserver CheckpointObserver();
+
   // Ends the tour: summary.json with the explorer's summary, then tour.mp4 (removing the scratch
   // frames) and report.html when asked, then summary.json again listing them. Throws InputError
   // when encoding fails (summary.json then says so in "video_error").
@@ -90,6 +116,10 @@ class TourRecorder {
 
  private:
   std::string Path(std::string_view name) const;
+  // The parts of both constructors after the line files are open.
+  void OpenFramesDir();
+  int ResumeFrames(const ResumeInput& resume, int steps);  // returns the frames rendered
+  void ResumeReport(const ResumeInput& resume, int steps);
   // summary.json's object for a state (times and files filled in here).
   nlohmann::json BuildSummary(SummaryState state) const;
   void WriteSummary(const SummaryState& state);
@@ -112,6 +142,12 @@ class TourRecorder {
   int frames_queued_ = 0;
   int first_frame_step_ = -1;
   std::string started_at_;
+  // For the checkpoint: the latest poses, the earlier sessions' loop time, the run's identity.
+  std::deque<RecentPose> recent_;
+  double control_offset_ = 0.0, record_offset_ = 0.0;
+  int sessions_ = 1, frames_written_offset_ = 0;
+  std::string options_hash_;
+  nlohmann::json scene_id_;
   nlohmann::json summary_;
   bool finished_ = false;
   // Last member: destroyed first, so its queue is drained while the rest still exists.

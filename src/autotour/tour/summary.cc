@@ -89,6 +89,7 @@ nlohmann::json MakeSummary(const TourStatistics& stats, const SummaryState& stat
   j["files"] = state.files;
   j["options"] = info.options;
   j["scene"] = info.scene;
+  if (!info.resume.is_null()) j["resume"] = info.resume;
   return j;
 }
 

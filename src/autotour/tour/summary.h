@@ -32,6 +32,9 @@ struct RunInfo {
   // optional).
   const PointCloud* cloud = nullptr;
   CameraFrame frame;  // world up: "top-down" looks along -up
+  // A resumed tour: {"sessions", "resumed_at_step", "lines_dropped", "frames_rendered"}
+  // (summary.json's "resume"); null for a tour run in one go.
+  nlohmann::json resume = nullptr;
 };
 
 // Running statistics of the recorded steps (summary.json's "statistics").
