@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -30,6 +31,7 @@
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 #include "autotour/features/obstacle.h"
+#include "autotour/tour/checkpoint.h"
 #include "autotour/tour/config.h"
 #include "autotour/tour/output_dir.h"
 #include "autotour/tour/recorder.h"
@@ -58,6 +60,8 @@ struct ExploreArgs {
   int threads = 0;
   double fps = 25.0;
   bool force = false;
+  std::string resume;           // --resume DIR
+  const CLI::App* cmd = nullptr;  // the subcommand (which flags were given)
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
                     *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr;
@@ -197,7 +201,213 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   return config;
 }
 
+// The scan and what the loop needs of it, with the loading times (load_seconds).
+struct LoadedScene {
+  io::Scan scan;
+  SpacingEstimate spacing;
+  std::unique_ptr<features::ObstacleField> obstacles;
+  BoundingBox box;
+  double read_seconds = 0, spacing_seconds = 0, obstacle_seconds = 0, load_seconds = 0;
+};
+
+LoadedScene LoadScene(const ScanArgs& scan_args, const tour::TourConfig& config) {
+  LoadedScene s;
+  const Clock::time_point load_start = Clock::now();
+  s.scan = io::ReadScan(scan_args.path, scan_args.read);
+  if (s.scan.cloud.empty()) throw InputError("the scan has no points", scan_args.path);
+  s.read_seconds = Since(load_start);
+  Clock::time_point t0 = Clock::now();
+  s.spacing = EstimateSpacing(s.scan.cloud, config.spacing);
+  s.spacing_seconds = Since(t0);
+  t0 = Clock::now();
+  s.obstacles = std::make_unique<features::ObstacleField>(s.scan.cloud, config.obstacles);
+  s.obstacle_seconds = Since(t0);
+  s.load_seconds = Since(load_start);
+  s.box = ComputeBoundingBox(s.scan.cloud);
+  return s;
+}
+
+// Size of the scene file in bytes (part of the tour's identity for --resume), -1 if unknown.
+std::int64_t FileBytes(const std::string& path) {
+  std::error_code ec;
+  const auto n = std::filesystem::file_size(path, ec);
+  return ec ? -1 : static_cast<std::int64_t>(n);
+}
+
+nlohmann::json SceneJson(const LoadedScene& s, const std::string& path) {
+  const io::ScanInfo& i = s.scan.info;
+  return {{"path", i.path},
+          {"bytes", FileBytes(path)},
+          {"format", i.format},
+          {"points", i.points},
+          {"dropped", i.dropped},
+          {"bbox_min", Vec(s.box.min)},
+          {"bbox_max", Vec(s.box.max)},
+          {"origin", Vec(s.scan.cloud.origin)},
+          {"spacing", s.spacing.median},
+          {"spacing_p90", s.spacing.p90},
+          {"has_color", i.has_color},
+          {"color_source", ToString(i.color_source)},
+          {"read_seconds", s.read_seconds},
+          {"spacing_seconds", s.spacing_seconds},
+          {"obstacle_index_seconds", s.obstacle_seconds},
+          {"warnings", i.warnings}};
+}
+
+control::Scene MakeScene(const LoadedScene& s, const CameraSetup& camera) {
+  control::Scene scene;
+  scene.cloud = &s.scan.cloud;
+  scene.spacing = s.spacing.median;
+  scene.obstacles = s.obstacles.get();
+  scene.frame = camera.frame;
+  scene.intrinsics = camera.intrinsics;
+  return scene;
+}
+
+// Runs the loop from `state` under the stop signals, then finishes the recorder; returns the exit
+// code (0 finished, 128 + signal when stopped by SIGINT/SIGTERM).
+int RunLoop(control::Explorer& explorer, const control::ExplorerState& state,
+            tour::TourRecorder& recorder, int planned, const std::string& out) {
+  Progress progress(planned - state.next_step,
+                    spdlog::default_logger()->should_log(spdlog::level::info));
+  const control::StepObserver record = recorder.Observer();
+  control::ExplorerSummary summary;
+  {
+    const StopSignals signals;
+    recorder.StartLoop();
+    // The state before the first step of this run, so that a kill at any moment is resumable.
+    recorder.SaveCheckpoint(state);
+    summary = explorer.Run(
+        state,
+        [&](const control::StepRecord& r, const render::Frame& frame) {
+          record(r, frame);
+          progress.Update(r);
+        },
+        &g_stop, recorder.CheckpointObserver());
+    progress.Done();
+  }
+  const int stop_signal = g_signal;
+  if (stop_signal != 0 && !summary.interrupted) {
+    // The signal came after the explorer's last poll: the tour did finish.
+    spdlog::debug("signal {} arrived after the last step", stop_signal);
+  }
+  const int done_here = summary.steps - state.next_step;
+  recorder.Finish(summary);
+  const double rate = summary.control_seconds > 0 ? done_here / summary.control_seconds : 0.0;
+  spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}",
+               done_here, summary.control_seconds, rate, summary.termination,
+               summary.interrupted ? " (interrupted)" : "", out);
+  if (summary.interrupted) {
+    spdlog::info("continue it with: autotour explore --resume {}", out);
+    return 128 + (stop_signal != 0 ? stop_signal : SIGINT);
+  }
+  return 0;
+}
+
+// `explore --resume DIR`: continues the stopped tour in DIR with its own options.
+int RunResume(const ExploreArgs& args) {
+  const std::string& dir = args.resume;
+  // The options are the stopped tour's: any other tour flag is refused rather than ignored.
+  for (const CLI::Option* o : args.cmd->get_options()) {
+    const std::string name = o->get_name();
+    if (o->count() == 0 || name == "--resume" || name == "--threads" || name == "--help") continue;
+    throw InputError(name + " cannot be combined with --resume (the tour continues with the "
+                            "options it was started with; only --threads may be given)",
+                     name);
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) throw InputError("no such tour directory", dir);
+  const std::string summary_path = (std::filesystem::path(dir) / tour::kSummaryFile).string();
+  const std::string state_path = (std::filesystem::path(dir) / tour::kStateFile).string();
+  const nlohmann::json previous = tour::ReadSummary(summary_path);
+  if (previous.value("finished", false) && !previous.value("interrupted", true)) {
+    throw InputError("the tour finished (termination: " +
+                         previous.value("termination", std::string("?")) +
+                         "); there is nothing to resume",
+                     dir);
+  }
+  const tour::Checkpoint checkpoint = tour::ReadCheckpoint(state_path);
+  const nlohmann::json& options = previous["options"];
+  if (tour::OptionsHash(options) != checkpoint.options_hash) {
+    throw InputError("summary.json and state.json do not belong to the same tour (options differ)",
+                     dir);
+  }
+  // The options as the tour resolved them.
+  tour::TourConfig config;
+  nlohmann::json tour_options = options;
+  for (const char* key : {"camera", "command"}) tour_options.erase(key);
+  tour::ApplyConfigJson(tour_options, &config, summary_path);
+  if (args.threads_flag->count() > 0) config.explorer.threads = args.threads;
+  std::string why;
+  if (!config.Check(&why)) throw InputError(why, summary_path);
+  CameraSetup camera;
+  try {
+    const nlohmann::json& c = options.at("camera");
+    camera.frame = CameraFrame::FromUp(
+        {c.at("up")[0].get<double>(), c.at("up")[1].get<double>(), c.at("up")[2].get<double>()});
+    camera.intrinsics.width = c.at("width").get<int>();
+    camera.intrinsics.height = c.at("height").get<int>();
+    camera.intrinsics.fx = c.at("fx").get<double>();
+    camera.intrinsics.fy = c.at("fy").get<double>();
+    camera.intrinsics.cx = c.at("cx").get<double>();
+    camera.intrinsics.cy = c.at("cy").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("options.camera is incomplete: ") + e.what(), summary_path);
+  }
+  if (!camera.intrinsics.Check(&why)) throw InputError(why, summary_path);
+  ScanArgs scan_args;
+  try {
+    const nlohmann::json& command = options.at("command");
+    scan_args.path = command.at("scene").get<std::string>();
+    scan_args.read.drop_invalid = command.at("drop_invalid").get<bool>();
+    scan_args.read.strict = command.at("strict").get<bool>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("options.command is incomplete: ") + e.what(), summary_path);
+  }
+  // Refuse a changed scan before loading it, when its size tells, and after, by its points.
+  const nlohmann::json& id = checkpoint.scene;
+  if (id.contains("bytes") && id["bytes"].get<std::int64_t>() != FileBytes(scan_args.path)) {
+    throw InputError("the scan is not the one the tour started on (its size changed)",
+                     scan_args.path);
+  }
+  if (config.recording.video && !tour::FindProgram("ffmpeg")) {
+    throw InputError("ffmpeg not found on PATH, needed for the video", "--video");
+  }
+  LoadedScene loaded = LoadScene(scan_args, config);
+  const nlohmann::json scene_json = SceneJson(loaded, scan_args.path);
+  for (const char* key : {"points", "bbox_min", "bbox_max"}) {
+    if (id.contains(key) && id[key] != scene_json[key]) {
+      throw InputError(std::string("the scan is not the one the tour started on (") + key +
+                           " differ)",
+                       scan_args.path);
+    }
+  }
+  if (checkpoint.explorer.next_step >= config.explorer.steps) {
+    spdlog::info("resume: the checkpoint is at the last step; finishing the outputs");
+  }
+  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
+  tour::RunInfo info;
+  info.options = options;
+  info.scene = previous["scene"];
+  info.load_seconds = loaded.load_seconds;
+  info.planned_steps = config.explorer.steps;
+  info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
+  info.cloud = &loaded.scan.cloud;
+  info.frame = camera.frame;
+  tour::ResumeInput resume;
+  resume.checkpoint = checkpoint;
+  resume.previous_summary = previous;
+  resume.render = [&explorer](const Rigid3& cam_from_world, render::Frame* frame) {
+    explorer.RenderView(cam_from_world, frame);
+  };
+  spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir,
+               checkpoint.explorer.next_step, config.explorer.steps, checkpoint.sessions + 1);
+  tour::TourRecorder recorder(dir, resume, config.recording, std::move(info));
+  return RunLoop(explorer, checkpoint.explorer, recorder, config.explorer.steps, dir);
+}
+
 int RunExplore(const ExploreArgs& args) {
+  if (!args.resume.empty()) return RunResume(args);
   bool steps_given = false;
   const tour::TourConfig config = ResolveConfig(args, &steps_given);
   if (args.print_config) {
@@ -220,31 +430,17 @@ int RunExplore(const ExploreArgs& args) {
   }
 
   // Loading: the scan, its spacing and the obstacles' spatial index (load_seconds).
-  const Clock::time_point load_start = Clock::now();
-  io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
-  if (scan.cloud.empty()) throw InputError("the scan has no points", args.scan.path);
-  const double read_seconds = Since(load_start);
-  Clock::time_point t0 = Clock::now();
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud, config.spacing);
-  const double spacing_seconds = Since(t0);
-  t0 = Clock::now();
-  const features::ObstacleField obstacles(scan.cloud, config.obstacles);
-  const double obstacle_seconds = Since(t0);
-  const double load_seconds = Since(load_start);
-  const BoundingBox box = ComputeBoundingBox(scan.cloud);
+  LoadedScene loaded = LoadScene(args.scan, config);
+  const BoundingBox& box = loaded.box;
   if (((camera.pose.eye - box.min).array() < 0).any() ||
       ((box.max - camera.pose.eye).array() < 0).any()) {
-    spdlog::warn("the start eye ({}, {}, {}) is outside the scan's bounding box",
-                 camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z());
+    spdlog::warn(
+        "the start eye ({}, {}, {}) is outside the scan's bounding box ({}, {}, {}) - ({}, {}, "
+        "{}); the tour keeps the eye within the box grown by box_margin",
+        camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z(), box.min.x(), box.min.y(),
+        box.min.z(), box.max.x(), box.max.y(), box.max.z());
   }
-
-  control::Scene scene;
-  scene.cloud = &scan.cloud;
-  scene.spacing = spacing.median;
-  scene.obstacles = &obstacles;
-  scene.frame = camera.frame;
-  scene.intrinsics = camera.intrinsics;
-  control::Explorer explorer(scene, config.explorer);
+  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
 
   tour::RunInfo info;
   info.options = tour::ConfigToJson(config);
@@ -268,58 +464,20 @@ int RunExplore(const ExploreArgs& args) {
       {"force", args.force},
       {"drop_invalid", args.scan.read.drop_invalid},
       {"strict", args.scan.read.strict}};
-  info.scene = {{"path", scan.info.path},
-                {"format", scan.info.format},
-                {"points", scan.info.points},
-                {"dropped", scan.info.dropped},
-                {"bbox_min", Vec(box.min)},
-                {"bbox_max", Vec(box.max)},
-                {"origin", Vec(scan.cloud.origin)},
-                {"spacing", spacing.median},
-                {"spacing_p90", spacing.p90},
-                {"has_color", scan.info.has_color},
-                {"color_source", ToString(scan.info.color_source)},
-                {"read_seconds", read_seconds},
-                {"spacing_seconds", spacing_seconds},
-                {"obstacle_index_seconds", obstacle_seconds},
-                {"warnings", scan.info.warnings}};
-  info.load_seconds = load_seconds;
+  info.scene = SceneJson(loaded, args.scan.path);
+  info.load_seconds = loaded.load_seconds;
   info.planned_steps = config.explorer.steps;
   info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = &scan.cloud;
+  info.cloud = &loaded.scan.cloud;
   info.frame = camera.frame;
   spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
-               scan.cloud.size(), load_seconds, spacing.median, config.explorer.steps, args.out);
+               loaded.scan.cloud.size(), loaded.load_seconds, loaded.spacing.median,
+               config.explorer.steps, args.out);
+  if (config.explorer.steps == 0) spdlog::info("--steps 0: the outputs hold no step");
 
   tour::TourRecorder recorder(args.out, args.force, config.recording, std::move(info));
-  Progress progress(config.explorer.steps,
-                    spdlog::default_logger()->should_log(spdlog::level::info));
-  const control::StepObserver record = recorder.Observer();
-  control::ExplorerSummary summary;
-  {
-    const StopSignals signals;
-    recorder.StartLoop();
-    summary = explorer.Run(
-        camera.pose,
-        [&](const control::StepRecord& r, const render::Frame& frame) {
-          record(r, frame);
-          progress.Update(r);
-        },
-        &g_stop);
-    progress.Done();
-  }
-  const int stop_signal = g_signal;
-  if (stop_signal != 0 && !summary.interrupted) {
-    // The signal came after the explorer's last poll: the tour did finish.
-    spdlog::debug("signal {} arrived after the last step", stop_signal);
-  }
-  recorder.Finish(summary);
-  const double rate = summary.control_seconds > 0 ? summary.steps / summary.control_seconds : 0.0;
-  spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}",
-               summary.steps, summary.control_seconds, rate, summary.termination,
-               summary.interrupted ? " (interrupted)" : "", args.out);
-  if (summary.interrupted) return 128 + (stop_signal != 0 ? stop_signal : SIGINT);
-  return 0;
+  return RunLoop(explorer, explorer.InitialState(camera.pose), recorder, config.explorer.steps,
+                 args.out);
 }
 
 }  // namespace
@@ -354,6 +512,10 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   args->fps_flag = cmd->add_option("--fps", args->fps,
                                    "Frames per second of trajectory time and video (default 25)");
   cmd->add_flag("--force", args->force, "Replace the tour files of an existing output directory");
+  cmd->add_option("--resume", args->resume,
+                  "Continue the stopped (killed or interrupted) tour in DIR with its own options "
+                  "(only --threads may be given too)");
+  args->cmd = cmd;
   cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
 }
 
