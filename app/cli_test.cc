@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -388,6 +390,215 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
   EXPECT_LE(std::abs(CountLines(out + "/trajectory.tum") - (CountLines(out + "/metrics.csv") - 1)),
             1);
   EXPECT_LE(summary["steps"].get<int>(), CountLines(out + "/trajectory.tum"));
+}
+
+// ---- kill, resume, degenerate inputs -------------------------------------------------------
+
+namespace fs = std::filesystem;
+
+// Waits (polling every 5 ms, up to 60 s) until `path` has at least `lines` lines.
+bool WaitForLinesFast(const std::string& path, int lines) {
+  for (int i = 0; i < 12000; ++i) {
+    if (CountLines(path) >= lines) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(line);
+  return lines;
+}
+
+// Every output file of a stopped (killed) tour is parseable and consistent with the others.
+// Returns the checkpoint's step count.
+int ExpectConsistentOutputs(const std::string& out) {
+  const nlohmann::json summary = ReadJson(out + "/summary.json");
+  EXPECT_TRUE(summary.is_object()) << "summary.json does not parse";
+  const nlohmann::json state = ReadJson(out + "/state.json");
+  EXPECT_TRUE(state.is_object()) << "state.json does not parse";
+  if (!summary.is_object() || !state.is_object()) return -1;
+  EXPECT_EQ(summary["finished"], false);
+  EXPECT_EQ(summary["interrupted"], true);
+  const std::string tum = ReadAll(out + "/trajectory.tum");
+  const std::string metrics = ReadAll(out + "/metrics.csv");
+  const std::string diagnostics = ReadAll(out + "/diagnostics.csv");
+  for (const std::string* s : {&tum, &metrics, &diagnostics}) {
+    if (!s->empty()) {
+      EXPECT_EQ(s->back(), '\n') << "a line file ends with a partial line";
+    }
+  }
+  const std::vector<std::string> tum_lines = Lines(out + "/trajectory.tum");
+  for (const std::string& line : tum_lines) {
+    std::istringstream fields(line);
+    double v[8];
+    int n = 0;
+    while (n < 8 && fields >> v[n]) ++n;
+    EXPECT_EQ(n, 8) << line;
+    for (int i = 0; i < n; ++i) EXPECT_TRUE(std::isfinite(v[i])) << line;
+  }
+  const int steps = static_cast<int>(tum_lines.size());
+  for (const std::string& name : {std::string("metrics.csv"), std::string("diagnostics.csv")}) {
+    const std::vector<std::string> lines = Lines(out + "/" + name);
+    EXPECT_FALSE(lines.empty()) << name << " has no header";
+    if (lines.empty()) continue;
+    const auto commas = std::count(lines[0].begin(), lines[0].end(), ',');
+    for (const std::string& l : lines) EXPECT_EQ(std::count(l.begin(), l.end(), ','), commas) << name;
+    // The trajectory line of a step is written first: at most one line ahead.
+    const int rows = static_cast<int>(lines.size()) - 1;
+    EXPECT_TRUE(rows == steps || rows == steps - 1) << name << ": " << rows << " vs " << steps;
+  }
+  const int checkpoint = state["next_step"].get<int>();
+  EXPECT_LE(checkpoint, steps);
+  EXPECT_GE(checkpoint, steps - 1);
+  EXPECT_LE(summary["steps"].get<int>(), steps);
+  // Frames: complete PNGs only (each appears by rename), one per step at most.
+  for (const auto& e : fs::directory_iterator(out + "/frames")) {
+    if (e.path().extension() != ".png") continue;
+    const std::string png = ReadAll(e.path().string());
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << e.path();
+    EXPECT_LT(std::stoi(e.path().stem().string()), steps) << e.path();
+  }
+  return checkpoint;
+}
+
+std::vector<std::string> TourArgs(const std::string& out, int steps) {
+  return {"explore", testing::SourcePath("data/sample/room.ply"), "--start", "1.0,2.5,1.6,0,0",
+          "--steps", std::to_string(steps), "--size", "80x60", "--out", out, "--frames"};
+}
+
+std::string JoinQuoted(const std::vector<std::string>& args) {
+  std::string s;
+  for (const std::string& a : args) s += Quote(a) + " ";
+  return s;
+}
+
+void ExpectSameTour(const std::string& a, const std::string& b) {
+  for (const char* f : {"trajectory.tum", "metrics.csv", "diagnostics.csv"}) {
+    EXPECT_EQ(ReadAll(a + "/" + f), ReadAll(b + "/" + f)) << f << " differs";
+  }
+  int frames = 0;
+  for (const auto& e : fs::directory_iterator(a + "/frames")) {
+    const std::string other = b + "/frames/" + e.path().filename().string();
+    EXPECT_EQ(ReadAll(e.path().string()), ReadAll(other)) << other;
+    ++frames;
+  }
+  EXPECT_EQ(frames, CountFiles(b + "/frames", ".png"));
+  const nlohmann::json sa = ReadJson(a + "/summary.json"), sb = ReadJson(b + "/summary.json");
+  EXPECT_EQ(sa["steps"], sb["steps"]);
+  EXPECT_EQ(sa["termination"], sb["termination"]);
+  EXPECT_EQ(sa["statistics"], sb["statistics"]);
+  EXPECT_EQ(sb["finished"], true);
+  EXPECT_EQ(sb["interrupted"], false);
+}
+
+// The test: SIGKILL a running tour at a random step (twice: the resumed run is killed
+// too), check every output file after each kill, resume, and compare with an uninterrupted run,
+// byte for byte (trajectory, metrics, diagnostics, frames) and in the summary's statistics.
+TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
+  constexpr int kSteps = 240;
+  const std::string root = testing::MakeTempDir();
+  const std::string full = root + "/full", part = root + "/part";
+  const Result r = RunAutotour(JoinQuoted(TourArgs(full, kSteps)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(CountLines(full + "/trajectory.tum"), kSteps);
+  std::mt19937 rng(testing::kTestSeed);
+  const int kill1 = std::uniform_int_distribution<int>(2, 100)(rng);
+  const int kill2 = std::uniform_int_distribution<int>(kill1 + 20, 200)(rng);
+  int resumed_at = 0;
+  for (int round = 0; round < 2; ++round) {
+    const std::vector<std::string> args =
+        round == 0 ? TourArgs(part, kSteps) : std::vector<std::string>{"explore", "--resume", part};
+    const pid_t pid = SpawnAutotour(args, root);
+    ASSERT_GT(pid, 0);
+    ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", round == 0 ? kill1 : kill2))
+        << ReadAll(root + "/err");
+    ASSERT_EQ(::kill(pid, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the tour ended before the kill: " << ReadAll(root + "/err");
+    const int checkpoint = ExpectConsistentOutputs(part);
+    std::printf("kill %d at >= %d steps: checkpoint at step %d, %d trajectory lines\n", round + 1,
+                round == 0 ? kill1 : kill2, checkpoint, CountLines(part + "/trajectory.tum"));
+    EXPECT_GE(checkpoint, resumed_at);
+    resumed_at = checkpoint;
+  }
+  // A kill inside a step leaves lines beyond the checkpoint (here made certain: a whole line and
+  // a partial one); the resume drops them.
+  std::ofstream(part + "/metrics.csv", std::ios::app) << "999,max,1,2,3,4,5,6,7,8,9,10\n";
+  std::ofstream(part + "/trajectory.tum", std::ios::app) << "9.99 1 2";
+  const Result resumed = RunAutotour("explore --resume " + Quote(part));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_THAT(resumed.err, ::testing::HasSubstr("resuming the tour"));
+  EXPECT_THAT(resumed.err, ::testing::HasSubstr("dropped 1 line"));
+  ExpectSameTour(full, part);
+  const nlohmann::json summary = ReadJson(part + "/summary.json");
+  EXPECT_EQ(summary["resume"]["sessions"], 3);
+  EXPECT_EQ(summary["files"]["frames_written"], kSteps);
+  // A finished tour has nothing to resume.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(part)), part, "nothing to resume");
+}
+
+// SIGTERM stops like Ctrl-C (exit 143, summary "interrupted"), and the tour resumes to the same
+// trajectory as the uninterrupted one, with --video and --report.
+TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
+  constexpr int kSteps = 150;
+  const std::string root = testing::MakeTempDir();
+  const std::string full = root + "/full", part = root + "/part";
+  std::vector<std::string> args = TourArgs(full, kSteps);
+  args.push_back("--report");
+  ASSERT_EQ(RunAutotour(JoinQuoted(args)).exit_code, 0);
+  args = TourArgs(part, kSteps);
+  args.push_back("--report");
+  const pid_t pid = SpawnAutotour(args, root);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", 40)) << ReadAll(root + "/err");
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  EXPECT_THAT(ReadAll(root + "/err"), ::testing::HasSubstr("--resume"));
+  const nlohmann::json stopped = ReadJson(part + "/summary.json");
+  EXPECT_EQ(stopped["termination"], "interrupted");
+  EXPECT_LT(stopped["steps"].get<int>(), kSteps);
+  EXPECT_EQ(ReadJson(part + "/state.json")["next_step"], stopped["steps"]);
+  const Result resumed = RunAutotour("explore --resume " + Quote(part));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  ExpectSameTour(full, part);
+  EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+}
+
+TEST(CliResume, RefusesWhatItCannotContinue) {
+  const std::string root = testing::MakeTempDir();
+  // Not a tour directory.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root + "/none")), root + "/none",
+                   "no such tour directory");
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root)), root + "/summary.json");
+  // Other options are refused, not ignored.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root) + " --steps 5"), "--steps",
+                   "cannot be combined with --resume");
+  // A scan that changed since the tour started.
+  const std::string scene = root + "/room.ply";
+  fs::copy_file(testing::SourcePath("data/sample/room.ply"), scene);
+  const std::string out = root + "/tour";
+  std::vector<std::string> args = TourArgs(out, 100000);
+  args[1] = scene;
+  const pid_t pid = SpawnAutotour(args, root);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLinesFast(out + "/trajectory.tum", 5));
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  std::ofstream(scene, std::ios::app) << "x";
+  ExpectInputError(RunAutotour("explore --resume " + Quote(out)), scene, "not the one");
+  // summary.json and state.json of different tours.
+  nlohmann::json summary = ReadJson(out + "/summary.json");
+  summary["options"]["controller"]["flow"] = 2.0;
+  std::ofstream(out + "/summary.json") << summary.dump();
+  ExpectInputError(RunAutotour("explore --resume " + Quote(out)), out, "same tour");
 }
 
 }  // namespace
