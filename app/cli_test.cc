@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -392,6 +393,30 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
   EXPECT_LE(summary["steps"].get<int>(), CountLines(out + "/trajectory.tum"));
 }
 
+
+// A comma-separated file with a header line (the project's own files need no quoting).
+namespace tour_csv {
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+};
+inline std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream in(line);
+  std::string x;
+  while (std::getline(in, x, ',')) f.push_back(x);
+  return f;
+}
+inline Table Read(const std::string& path) {
+  Table t;
+  std::ifstream in(path);
+  std::string line;
+  if (std::getline(in, line)) t.columns = Split(line);
+  while (std::getline(in, line)) t.rows.push_back(Split(line));
+  return t;
+}
+}  // namespace tour_csv
+
 // ---- kill, resume, degenerate inputs -------------------------------------------------------
 
 namespace fs = std::filesystem;
@@ -599,6 +624,177 @@ TEST(CliResume, RefusesWhatItCannotContinue) {
   summary["options"]["controller"]["flow"] = 2.0;
   std::ofstream(out + "/summary.json") << summary.dump();
   ExpectInputError(RunAutotour("explore --resume " + Quote(out)), out, "same tour");
+}
+
+
+// A binary PLY of `points` with per-point colours.
+std::string WritePly(const std::string& name, const std::vector<std::array<float, 3>>& points,
+                     const std::function<std::array<std::uint8_t, 3>(std::size_t)>& colour) {
+  char header[512];
+  std::snprintf(header, sizeof(header), kPlyHeader, static_cast<int>(points.size()));
+  std::string s = header;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    s.append(reinterpret_cast<const char*>(points[i].data()), 12);
+    const auto c = colour(i);
+    s.append(reinterpret_cast<const char*>(c.data()), 3);
+  }
+  return testing::WriteTempFile(name, s);
+}
+
+std::array<std::uint8_t, 3> Grey(std::size_t) { return {90, 90, 90}; }
+
+// Runs a tour of `steps` steps on `scene` from `start` into a fresh directory; expects exit 0, a
+// finished summary with a termination reason, and finite numbers in every line file.
+struct Tour {
+  Result result;
+  std::string out;
+  nlohmann::json summary;
+  std::vector<std::vector<double>> eyes;  // x, y, z of each step (metrics.csv)
+};
+
+Tour RunTour(const std::string& scene, const std::string& start, int steps,
+             const std::string& extra = "") {
+  Tour t;
+  t.out = testing::MakeTempDir() + "/tour";
+  t.result = RunAutotour("explore " + Quote(scene) + " --start " + start + " --steps " +
+                         std::to_string(steps) + " --out " + Quote(t.out) + " " +
+                         (extra.find("--size") == std::string::npos ? "--size 80x60 " : "") + extra);
+  EXPECT_EQ(t.result.exit_code, 0) << t.result.err;
+  t.summary = ReadJson(t.out + "/summary.json");
+  EXPECT_TRUE(t.summary.is_object());
+  if (!t.summary.is_object()) return t;
+  EXPECT_EQ(t.summary["finished"], true);
+  EXPECT_NE(t.summary["termination"], "running");
+  const int done = t.summary["steps"].get<int>();
+  EXPECT_EQ(CountLines(t.out + "/trajectory.tum"), done);
+  for (const std::string& line : Lines(t.out + "/trajectory.tum")) {
+    std::istringstream in(line);
+    double v = 0;
+    int n = 0;
+    while (in >> v) {
+      EXPECT_TRUE(std::isfinite(v)) << line;
+      ++n;
+    }
+    EXPECT_EQ(n, 8) << line;
+  }
+  const tour_csv::Table metrics = tour_csv::Read(t.out + "/metrics.csv");
+  for (const auto& row : metrics.rows) {
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (i == 1) continue;  // phase
+      EXPECT_TRUE(std::isfinite(std::strtod(row[i].c_str(), nullptr))) << row[i];
+    }
+    t.eyes.push_back({std::strtod(row[7].c_str(), nullptr), std::strtod(row[8].c_str(), nullptr),
+                      std::strtod(row[9].c_str(), nullptr)});
+  }
+  EXPECT_EQ(static_cast<int>(metrics.rows.size()), done);
+  return t;
+}
+
+TEST(CliDegenerate, StepsZeroWritesEmptyButCompleteOutputs) {
+  const Tour t = RunTour(testing::SourcePath("data/sample/room.ply"), "1.0,2.5,1.6,0,0", 0);
+  EXPECT_EQ(t.summary["steps"], 0);
+  EXPECT_EQ(t.summary["termination"], "steps");
+  EXPECT_EQ(CountLines(t.out + "/metrics.csv"), 1);  // the header
+  EXPECT_EQ(CountLines(t.out + "/diagnostics.csv"), 1);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("--steps 0"));
+  ExpectInputError(RunAutotour("explore --resume " + Quote(t.out)), t.out, "nothing to resume");
+}
+
+TEST(CliDegenerate, ScanOfOnePointEndsAsAnEmptyView) {
+  const std::string scene = WritePly("one.ply", {{1, 2, 3}}, Grey);
+  const Tour t = RunTour(scene, "1,2,1,0,0", 200);
+  EXPECT_THAT(t.summary["termination"].get<std::string>(), ::testing::StartsWith("empty view"));
+  EXPECT_LT(t.summary["steps"].get<int>(), 200);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("the view is (almost) empty"));
+}
+
+TEST(CliDegenerate, ScanOfCollinearPoints) {
+  std::vector<std::array<float, 3>> line;
+  for (int i = 0; i < 2000; ++i) line.push_back({0.005f * i, 0.0f, 0.0f});
+  const std::string scene = WritePly("line.ply", line, [](std::size_t i) {
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 7), 40, static_cast<std::uint8_t>(255 - i)};
+  });
+  const Tour t = RunTour(scene, "5,0,0,180,0", 100);
+  EXPECT_GT(t.summary["steps"].get<int>(), 0);
+  // The eye stays within the (flat) box grown by box_margin of its diagonal (10 m).
+  for (const auto& e : t.eyes) {
+    EXPECT_LE(std::abs(e[1]), 0.05 * 10 + 1e-6);
+    EXPECT_LE(std::abs(e[2]), 0.05 * 10 + 1e-6);
+  }
+}
+
+// A plane x = 3 of one colour: zero image gradient, so no entropy direction; the camera stalls in
+// both phases and the tour stops with that reason instead of running on.
+std::string UniformWall() {
+  std::vector<std::array<float, 3>> wall;
+  for (int j = 0; j <= 300; ++j)
+    for (int k = 0; k <= 150; ++k) wall.push_back({3.0f, -3.0f + 0.02f * j, 0.02f * k});
+  return WritePly("wall.ply", wall, Grey);
+}
+
+TEST(CliDegenerate, UniformWallStallsAndStops) {
+  const Tour t = RunTour(UniformWall(), "2,0,1.5,0,0", 400);
+  EXPECT_EQ(t.summary["termination"], "stalled: the camera stopped moving in both phases");
+  EXPECT_LT(t.summary["steps"].get<int>(), 400);
+}
+
+TEST(CliDegenerate, ViewOfEmptySpaceTurnsBackToTheScan) {
+  // Looking away from the wall: an all-background view.
+  const Tour t = RunTour(UniformWall(), "2,0,1.5,180,0", 60);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("the view is (almost) empty"));
+  const tour_csv::Table d = tour_csv::Read(t.out + "/diagnostics.csv");
+  ASSERT_FALSE(d.rows.empty());
+  EXPECT_LT(std::strtod(d.rows.front().back().c_str(), nullptr), 0.01);  // coverage
+  EXPECT_GT(std::strtod(d.rows.back().back().c_str(), nullptr), 0.5);
+}
+
+TEST(CliDegenerate, StartOutsideTheScanIsClampedWithAWarning) {
+  const Tour t = RunTour(UniformWall(), "100,100,100,0,0", 30);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("outside the scan's bounding box"));
+  ASSERT_GE(t.eyes.size(), 2u);
+  // After the first step the eye is within the box grown by 5 % of its diagonal (6.7 m).
+  const double margin = 0.05 * std::sqrt(36.0 + 9.0) + 1e-4;
+  for (std::size_t i = 1; i < t.eyes.size(); ++i) {
+    EXPECT_LE(t.eyes[i][0], 3.0 + margin);
+    EXPECT_LE(t.eyes[i][1], 3.0 + margin);
+    EXPECT_LE(t.eyes[i][2], 3.0 + margin);
+  }
+}
+
+TEST(CliDegenerate, StartInsideDenseGeometry) {
+  // 10^5 points in a ball of radius 0.5 around the eye (all within the 1 m obstacle radius).
+  std::mt19937 rng(testing::kTestSeed);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<std::array<float, 3>> ball;
+  while (ball.size() < 100000) {
+    const std::array<float, 3> p = {u(rng), u(rng), u(rng)};
+    if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 0.25f) ball.push_back({p[0], p[1], 1.0f + p[2]});
+  }
+  const std::string scene = WritePly("ball.ply", ball, [](std::size_t i) {
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 13), static_cast<std::uint8_t>(i * 29),
+                                       static_cast<std::uint8_t>(i * 71)};
+  });
+  const Tour t = RunTour(scene, "0,0,1,0,0", 40);
+  EXPECT_EQ(t.summary["steps"], 40);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("inside the safety distance"));
+  const tour_csv::Table m = tour_csv::Read(t.out + "/metrics.csv");
+  EXPECT_EQ(m.rows.front()[4], "100000");  // obstacles
+}
+
+// Determinism: the same scan, options and seed give byte-identical trajectories with 1 and 2
+// threads (the renderer's threads write disjoint rows; nothing else depends on them).
+TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
+  const std::string room = testing::SourcePath("data/sample/room.ply");
+  const Tour one = RunTour(room, "1.0,2.5,1.6,0,0", 120, "--threads 1 --size 160x120");
+  const Tour two = RunTour(room, "1.0,2.5,1.6,0,0", 120, "--threads 2 --size 160x120");
+  ASSERT_EQ(one.summary["steps"], 120);
+  for (const char* f : {"trajectory.tum", "metrics.csv", "diagnostics.csv"}) {
+    const std::vector<std::string> a = Lines(one.out + "/" + f), b = Lines(two.out + "/" + f);
+    ASSERT_EQ(a.size(), b.size()) << f;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i], b[i]) << f << " line " << i + 1 << " differs between 1 and 2 threads";
+    }
+  }
 }
 
 }  // namespace

@@ -81,6 +81,8 @@ class PhaseMachine {
   }
   Phase phase() const { return phase_; }
   int switches() const { return switches_; }
+  // The stall window holds stall_window steps (it is cleared at each phase switch).
+  bool stall_window_full() const { return static_cast<int>(eyes_.size()) == o_.stall_window; }
 
   // Updates with the step just taken; returns true when a --mode max tour has converged.
   // Ends a minimisation phase early (the view is leaving the scene).
@@ -215,6 +217,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   }
   const Eigen::Vector3d box_lo = box.min.array() - options_.box_margin * diagonal;
   const Eigen::Vector3d box_hi = box.max.array() + options_.box_margin * diagonal;
+  bool warned_close = false;
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = state.next_step; k < options_.steps; ++k) {
     if (stop != nullptr && stop->load()) {
@@ -242,6 +245,13 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     in.flow_metric = FlowMetric(frame, scene_.intrinsics, J);
     in.objective = phases.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
     StepOutput out = ControlStep(in, controller_options, scene_.obstacles);
+    if (obstacle.points > 0 && obstacle.nearest < controller_options.safety_distance && !warned_close) {
+      // Inside dense geometry: the safety clamp keeps every step short until the eye is out.
+      spdlog::warn("step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} points "
+                   "within the obstacle radius): steps stay short until it is out",
+                   k, obstacle.nearest, controller_options.safety_distance, obstacle.points);
+      warned_close = true;
+    }
     const double coverage = frame.Coverage();
     const bool recovering = coverage < 0.01;
     if (recovering) {
@@ -259,8 +269,10 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       out.flow_mean = 0.0;
       out.step_length = 0.0;
     }
-    // Keep the eye near the scan.
+    // Keep the eye near the scan (the step length reports the step actually taken).
+    const Eigen::Vector3d unclamped = out.next.eye;
     out.next.eye = out.next.eye.cwiseMax(box_lo).cwiseMin(box_hi);
+    if (out.next.eye != unclamped) out.step_length = (out.next.eye - q.eye).norm();
 
     StepRecord record;
     record.step = k;
@@ -289,7 +301,14 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     if (coverage < options_.min_coverage) phases.LeaveMinimisation();
     const bool done = !recovering && phases.Update(er.entropy, out.flow_mean, q, &stalled);
     q = out.next;
-    stalls_in_a_row = stalled ? stalls_in_a_row + 1 : 0;
+    // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
+    // stall switches the phase and clears the window; only a full window that did not stall
+    // resets the count).
+    if (stalled) {
+      ++stalls_in_a_row;
+    } else if (phases.stall_window_full()) {
+      stalls_in_a_row = 0;
+    }
     if (recovering && recovering_steps == 0) {
       spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
                    100.0 * coverage);
@@ -313,7 +332,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       spdlog::warn("{} (after {} steps)", summary.termination, recovering_steps);
       break;
     }
-    if (stalls_in_a_row >= 3 * options_.stall_window) {
+    if (stalls_in_a_row >= (options_.mode == Mode::kAlternate ? 2 : 3 * options_.stall_window)) {
       summary.termination = "stalled: the camera stopped moving in both phases";
       break;
     }

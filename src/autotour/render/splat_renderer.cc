@@ -344,7 +344,12 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
       std::vector<std::uint64_t>& keys = keys_[t];
       keys.assign(npix + 1, kEmptyKey);  // + a sink entry for the vector kernel
       for (const PointSpan& s : spans) {
-        const std::size_t b = s.count * t / threads, e = s.count * (t + 1) / threads;
+        // Chunk boundaries on multiples of 8: the AVX2 kernel (FMA) and its scalar tail round
+        // differently, so a point must take the same path whatever the thread count (the
+        // trajectory is then byte-identical with 1 or 2 threads).
+        const std::size_t blocks = s.count / 8;
+        const std::size_t b = blocks * t / threads * 8;
+        const std::size_t e = t + 1 == static_cast<std::size_t>(threads) ? s.count : blocks * (t + 1) / threads * 8;
         const Point* base = points.data() + s.begin + b;
         const auto first = static_cast<std::uint32_t>(s.begin + b);
         if (options_.projection == Projection::kPinhole) {
