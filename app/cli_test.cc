@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -795,6 +796,33 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
       ASSERT_EQ(a[i], b[i]) << f << " line " << i + 1 << " differs between 1 and 2 threads";
     }
   }
+}
+
+
+// A scan that does not fit in memory is refused with its size before the point array is
+// allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
+// under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
+TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
+  constexpr int kPoints = 10000000;
+  char header[512];
+  std::snprintf(header, sizeof(header), kPlyHeader, kPoints);
+  const std::string scan = testing::WriteTempFile("big.ply", header);
+  fs::resize_file(scan, std::strlen(header) + std::uintmax_t{15} * kPoints);
+  const std::string dir = testing::MakeTempDir();
+  const std::string out = dir + "/tour";
+  for (const std::string& command :
+       {"info " + Quote(scan),
+        "explore " + Quote(scan) + " --start 0,0,1,0,0 --steps 3 --out " + Quote(out)}) {
+    const std::string cmd = "ulimit -v 307200 && " + std::string(AUTOTOUR_BINARY) + " " + command +
+                            " >" + dir + "/out 2>" + dir + "/err </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.err = ReadAll(dir + "/err");
+    ExpectInputError(r, scan, "points needs 191 MiB of memory, only");
+  }
+  EXPECT_FALSE(fs::exists(out));  // refused before the output directory was made
+  fs::remove(scan);
 }
 
 }  // namespace

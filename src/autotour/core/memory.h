@@ -3,6 +3,8 @@
 // Memory helpers for large point arrays.
 
 #include <cstddef>
+#include <cstdint>
+#include <string>
 
 namespace autotour {
 
@@ -12,5 +14,18 @@ namespace autotour {
 // point autzen LAS); 2 MiB pages make 512 times fewer faults. Only a hint: without THP nothing
 // changes.
 void AdviseHugePages(void* data, std::size_t bytes);
+
+// Bytes this process can still allocate without being refused or killed: the smaller of
+//  * MemAvailable + SwapFree (/proc/meminfo): beyond it the kernel's out-of-memory killer ends the
+//    process (memory is overcommitted: a too-large allocation succeeds, the kill comes when its
+//    pages are touched), and
+//  * the address-space limit (RLIMIT_AS, `ulimit -v`) minus the address space in use (VmSize).
+// UINT64_MAX when neither is known.
+std::uint64_t AllocatableBytes();
+
+// Throws InputError("<what> needs N MiB of memory, only M MiB are available (...)", where) when
+// `bytes` exceed AllocatableBytes(): a clear error before an allocation that would fail or bring
+// the out-of-memory killer.
+void CheckMemory(std::uint64_t bytes, const std::string& what, const std::string& where);
 
 }  // namespace autotour

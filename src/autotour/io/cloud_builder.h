@@ -15,6 +15,7 @@
 
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/core/error.h"
+#include "autotour/core/memory.h"
 #include "autotour/core/logging.h"
 #include "autotour/io/read_scan.h"
 
@@ -33,7 +34,17 @@ class CloudBuilder {
   CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false)
       : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return) {}
 
-  void Reserve(std::uint64_t n) { scan_->cloud.points.reserve(n); }
+  void Reserve(std::uint64_t n) {
+    CheckMemoryFor(n);
+    scan_->cloud.points.reserve(n);
+  }
+
+  // Refuses (InputError) a scan of n points whose point array (and intensities) would not fit in
+  // the memory left (core/memory.h), before allocating it.
+  void CheckMemoryFor(std::uint64_t n) const {
+    CheckMemory(n * (sizeof(Point) + sizeof(float)),
+                "reading the scan's " + std::to_string(n) + " points", scan_->info.path);
+  }
 
   // Adds one point from world (file) coordinates; returns false when it was dropped.
   // `index` is the point's index in the file, for the error message.

@@ -363,6 +363,7 @@ void ReadLas(const MappedFile& file, CloudBuilder* builder, std::vector<float>* 
   builder->set_origin(OriginFor(LoadLE<std::int32_t>(points) * h.scale[0] + h.offset[0],
                                 LoadLE<std::int32_t>(points + 4) * h.scale[1] + h.offset[1],
                                 LoadLE<std::int32_t>(points + 8) * h.scale[2] + h.offset[2]));
+  builder->CheckMemoryFor(n);
   PointVector& out = builder->scan().cloud.points;
   out.resize(n);
   AdviseHugePages(out.data(), n * sizeof(Point));

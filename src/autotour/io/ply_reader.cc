@@ -305,6 +305,7 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
               fz = static_cast<float>(origin.z());
   const bool exact_origin = origin.isZero();
 
+  builder->CheckMemoryFor(n);
   PointVector& out = builder->scan().cloud.points;
   out.resize(n);
   AdviseHugePages(out.data(), n * sizeof(Point));
