@@ -525,7 +525,7 @@ void ExpectSameTour(const std::string& a, const std::string& b) {
 // too), check every output file after each kill, resume, and compare with an uninterrupted run,
 // byte for byte (trajectory, metrics, diagnostics, frames) and in the summary's statistics.
 TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
-  constexpr int kSteps = 240;
+  constexpr int kSteps = 400;  // kills at <= 200: margin for a loaded machine
   const std::string root = testing::MakeTempDir();
   const std::string full = root + "/full", part = root + "/part";
   const Result r = RunAutotour(JoinQuoted(TourArgs(full, kSteps)));

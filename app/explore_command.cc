@@ -11,6 +11,10 @@
 // (130 for SIGINT, 143 for SIGTERM, the shell's convention), so that a script can tell an
 // interrupted tour from a finished one (exit 0). A second signal kills the process at once (the
 // files are still valid, summary.json then says "running").
+//
+// `explore --resume DIR` continues a stopped tour (Ctrl-C, SIGTERM or a kill) with the options
+// recorded in DIR/summary.json, from the checkpoint DIR/state.json that the recorder writes after
+// every step; the result is the uninterrupted tour, byte for byte (docs/outputs.md).
 
 #include <signal.h>
 #include <unistd.h>

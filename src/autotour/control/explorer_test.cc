@@ -150,3 +150,56 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
 
 }  // namespace
 }  // namespace autotour::control
+
+namespace autotour::control {
+namespace {
+
+// The state after step k (the checkpoint of --resume) continues the tour exactly: the same poses,
+// bit for bit, as the uninterrupted run, through phase switches (alternate mode).
+TEST(Explorer, RunFromASavedStateContinuesTheSameTour) {
+  synth::RoomOptions ro;
+  ro.spacing = 0.04;
+  const PointCloud room = synth::MakeRoom(ro);
+  const features::ObstacleField obstacles(room, features::ObstacleOptions{});
+  Scene scene;
+  scene.cloud = &room;
+  scene.spacing = EstimateSpacing(room).median;
+  scene.obstacles = &obstacles;
+  scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
+  scene.intrinsics = Intrinsics::FromFov(80, 60, 60);
+  ExplorerOptions o;
+  o.steps = 90;
+  o.window = 8;
+  o.max_min_steps = 20;
+  const Explorer explorer(scene, o);
+  Pose5 start;
+  start.eye = {1.0, 2.5, 1.6};
+  std::vector<StepRecord> full;
+  std::vector<ExplorerState> states;
+  Explorer(scene, o).Run(
+      explorer.InitialState(start), [&](const StepRecord& r, const render::Frame&) { full.push_back(r); },
+      nullptr, [&](const ExplorerState& s) { states.push_back(s); });
+  ASSERT_EQ(full.size(), 90u);
+  ASSERT_EQ(states.size(), 90u);
+  EXPECT_GE(states.back().phase_switches, 2);  // the windows were cleared and refilled
+  for (const int k : {0, 31, 62}) {
+    const ExplorerState& s = states[static_cast<std::size_t>(k)];
+    ASSERT_EQ(s.next_step, k + 1);
+    std::vector<StepRecord> rest;
+    const ExplorerSummary summary = Explorer(scene, o).Run(
+        s, [&](const StepRecord& r, const render::Frame&) { rest.push_back(r); }, nullptr, nullptr);
+    EXPECT_EQ(summary.steps, 90);
+    ASSERT_EQ(rest.size(), full.size() - (k + 1));
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+      const StepRecord& a = full[k + 1 + i];
+      const StepRecord& b = rest[i];
+      ASSERT_EQ(a.step, b.step);
+      ASSERT_EQ(a.pose.ToVector(), b.pose.ToVector()) << "step " << a.step;
+      ASSERT_EQ(a.phase, b.phase);
+      ASSERT_EQ(a.entropy, b.entropy);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace autotour::control

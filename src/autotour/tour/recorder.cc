@@ -100,6 +100,11 @@ TourRecorder::TourRecorder(const std::string& dir, const ResumeInput& resume,
     spdlog::info("resume: dropped {} line(s) of the step after the checkpoint (step {})", dropped,
                  steps);
   }
+  // The video and report of the stopped run describe a partial tour: Finish writes them again.
+  for (std::string_view name : {kVideoFile, kReportFile}) {
+    std::error_code ec;
+    fs::remove(Path(name), ec);
+  }
   trajectory_ = LineFile(Path(kTrajectoryFile), /*append=*/true);
   metrics_ = LineFile(Path(kMetricsFile), /*append=*/true);
   diagnostics_ = LineFile(Path(kDiagnosticsFile), /*append=*/true);
