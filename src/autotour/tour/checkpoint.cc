@@ -36,7 +36,8 @@ const nlohmann::json& Key(const nlohmann::json& j, const char* key, const std::s
 
 int Int(const nlohmann::json& j, const char* key, const std::string& where) {
   const nlohmann::json& v = Key(j, key, where);
-  if (!v.is_number_integer()) throw InputError(fmt::format("checkpoint: '{}' is not an integer", key), where);
+  if (!v.is_number_integer())
+    throw InputError(fmt::format("checkpoint: '{}' is not an integer", key), where);
   return v.get<int>();
 }
 
@@ -218,7 +219,8 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
 
 Checkpoint ReadCheckpoint(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw InputError("cannot open the checkpoint (was the tour started by this version?)", path);
+  if (!in)
+    throw InputError("cannot open the checkpoint (was the tour started by this version?)", path);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) throw InputError("the checkpoint is not valid JSON", path);
   return CheckpointFromJson(j, path);

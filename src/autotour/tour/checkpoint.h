@@ -28,14 +28,14 @@ struct RecentPose {
 };
 
 struct Checkpoint {
-  control::ExplorerState explorer;   // the state step explorer.next_step starts from
-  TourStatistics statistics;         // of steps 0 .. next_step - 1
-  std::vector<RecentPose> recent;    // the last kRecentPoses steps' poses, oldest first
-  double control_seconds = 0.0;      // loop time of the earlier sessions and this one so far
+  control::ExplorerState explorer;  // the state step explorer.next_step starts from
+  TourStatistics statistics;        // of steps 0 .. next_step - 1
+  std::vector<RecentPose> recent;   // the last kRecentPoses steps' poses, oldest first
+  double control_seconds = 0.0;     // loop time of the earlier sessions and this one so far
   double record_seconds = 0.0;
-  int sessions = 1;                  // 1 + the number of resumes
-  std::string options_hash;          // OptionsHash of summary.json's "options"
-  nlohmann::json scene;              // path, bytes, points: what the tour was started on
+  int sessions = 1;          // 1 + the number of resumes
+  std::string options_hash;  // OptionsHash of summary.json's "options"
+  nlohmann::json scene;      // path, bytes, points: what the tour was started on
 };
 
 // How many recent poses a checkpoint keeps: more than the frame writer's queue (8) plus the frame

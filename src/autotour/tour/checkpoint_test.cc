@@ -21,7 +21,13 @@ bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) =
 TEST(Checkpoint, HexDoublesRoundTripBitForBit) {
   std::mt19937_64 rng(autotour::testing::kTestSeed);
   std::uniform_real_distribution<double> u(-1e6, 1e6);
-  std::vector<double> values = {0.0, -0.0, 1.0 / 3.0, M_PI, 1e-300, -1e300, 5e-324,
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                1.0 / 3.0,
+                                M_PI,
+                                1e-300,
+                                -1e300,
+                                5e-324,
                                 std::numeric_limits<double>::max(),
                                 std::numeric_limits<double>::infinity(),
                                 -std::numeric_limits<double>::infinity()};
