@@ -574,11 +574,15 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   constexpr int kSteps = 150;
   const std::string root = testing::MakeTempDir();
   const std::string full = root + "/full", part = root + "/part";
+  const bool video = HaveProgram("ffmpeg");
+  if (!video) std::fprintf(stderr, "SKIPPED LOUDLY: ffmpeg absent, the resumed video not checked\n");
   std::vector<std::string> args = TourArgs(full, kSteps);
   args.push_back("--report");
+  if (video) args.push_back("--video");
   ASSERT_EQ(RunAutotour(JoinQuoted(args)).exit_code, 0);
   args = TourArgs(part, kSteps);
   args.push_back("--report");
+  if (video) args.push_back("--video");
   const pid_t pid = SpawnAutotour(args, root);
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", 40)) << ReadAll(root + "/err");
@@ -596,6 +600,12 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   ExpectSameTour(full, part);
   EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  if (video) {
+    const nlohmann::json summary = ReadJson(part + "/summary.json");
+    EXPECT_EQ(summary["files"]["video"], "tour.mp4");
+    EXPECT_EQ(summary["files"]["video_frames"], kSteps);
+    EXPECT_EQ(summary["resume"]["frames_rendered"], 0);  // all kept by the stopped run
+  }
 }
 
 TEST(CliResume, RefusesWhatItCannotContinue) {

@@ -165,7 +165,7 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
   // Frames the stopped run had queued but not written: rendered again, from the exact pose when
   // the checkpoint has it, else from trajectory.tum (6 decimals).
   std::vector<TumPose> tum;
-  int rendered = 0;
+  int rendered = 0, from_tum = 0;
   render::Frame frame;
   for (int k = 0; k < steps; ++k) {
     if (present[static_cast<std::size_t>(k)]) continue;
@@ -179,7 +179,7 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
       if (tum.empty()) tum = ReadTum(Path(kTrajectoryFile));
       AT_CHECK(k < static_cast<int>(tum.size()));
       cam_from_world = CamFromWorldFromTumPose(tum[static_cast<std::size_t>(k)]);
-      spdlog::warn("resume: frame {} rendered again from trajectory.tum (not the exact pose)", k);
+      ++from_tum;
     }
     resume.render(cam_from_world, &frame);
     frame_writer_->Push(
@@ -190,6 +190,10 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
   }
   frame_writer_->Flush();
   if (rendered > 0) spdlog::info("resume: rendered {} frame(s) the stopped run had not written", rendered);
+  if (from_tum > 0) {
+    spdlog::warn("resume: {} of them from trajectory.tum's poses (6 decimals), not the exact ones",
+                 from_tum);
+  }
   // written() counts the frames rendered here; the offset counts those found on disk.
   frames_written_offset_ = steps - frame_writer_->written();
   frames_queued_ = steps;
@@ -413,7 +417,8 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
         files["video_error"] = FormatInputError(e);
       }
     }
-    if (!options_.frames) {
+    // An interrupted tour keeps its scratch frames: --resume continues the video from them.
+    if (!options_.frames && !summary.interrupted) {
       std::error_code ec;
       fs::remove_all(frames_dir_, ec);
     }
