@@ -518,7 +518,8 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   cmd->add_flag("--force", args->force, "Replace the tour files of an existing output directory");
   cmd->add_option("--resume", args->resume,
                   "Continue the stopped (killed or interrupted) tour in DIR with its own options "
-                  "(only --threads may be given too)");
+                  "(only --threads may be given too)")
+      ->type_name("DIR");
   args->cmd = cmd;
   cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
 }
