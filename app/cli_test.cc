@@ -11,9 +11,13 @@
 
 #include <array>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -388,6 +392,447 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
   EXPECT_LE(std::abs(CountLines(out + "/trajectory.tum") - (CountLines(out + "/metrics.csv") - 1)),
             1);
   EXPECT_LE(summary["steps"].get<int>(), CountLines(out + "/trajectory.tum"));
+}
+
+
+// A comma-separated file with a header line (the project's own files need no quoting).
+namespace tour_csv {
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+};
+inline std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream in(line);
+  std::string x;
+  while (std::getline(in, x, ',')) f.push_back(x);
+  return f;
+}
+inline Table Read(const std::string& path) {
+  Table t;
+  std::ifstream in(path);
+  std::string line;
+  if (std::getline(in, line)) t.columns = Split(line);
+  while (std::getline(in, line)) t.rows.push_back(Split(line));
+  return t;
+}
+}  // namespace tour_csv
+
+// ---- kill, resume, degenerate inputs -------------------------------------------------------
+
+namespace fs = std::filesystem;
+
+// Waits (polling every 5 ms, up to 60 s) until `path` has at least `lines` lines.
+bool WaitForLinesFast(const std::string& path, int lines) {
+  for (int i = 0; i < 12000; ++i) {
+    if (CountLines(path) >= lines) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(line);
+  return lines;
+}
+
+// Every output file of a stopped (killed) tour is parseable and consistent with the others.
+// Returns the checkpoint's step count.
+int ExpectConsistentOutputs(const std::string& out) {
+  const nlohmann::json summary = ReadJson(out + "/summary.json");
+  EXPECT_TRUE(summary.is_object()) << "summary.json does not parse";
+  const nlohmann::json state = ReadJson(out + "/state.json");
+  EXPECT_TRUE(state.is_object()) << "state.json does not parse";
+  if (!summary.is_object() || !state.is_object()) return -1;
+  EXPECT_EQ(summary["finished"], false);
+  EXPECT_EQ(summary["interrupted"], true);
+  const std::string tum = ReadAll(out + "/trajectory.tum");
+  const std::string metrics = ReadAll(out + "/metrics.csv");
+  const std::string diagnostics = ReadAll(out + "/diagnostics.csv");
+  for (const std::string* s : {&tum, &metrics, &diagnostics}) {
+    if (!s->empty()) {
+      EXPECT_EQ(s->back(), '\n') << "a line file ends with a partial line";
+    }
+  }
+  const std::vector<std::string> tum_lines = Lines(out + "/trajectory.tum");
+  for (const std::string& line : tum_lines) {
+    std::istringstream fields(line);
+    double v[8];
+    int n = 0;
+    while (n < 8 && fields >> v[n]) ++n;
+    EXPECT_EQ(n, 8) << line;
+    for (int i = 0; i < n; ++i) EXPECT_TRUE(std::isfinite(v[i])) << line;
+  }
+  const int steps = static_cast<int>(tum_lines.size());
+  for (const std::string& name : {std::string("metrics.csv"), std::string("diagnostics.csv")}) {
+    const std::vector<std::string> lines = Lines(out + "/" + name);
+    EXPECT_FALSE(lines.empty()) << name << " has no header";
+    if (lines.empty()) continue;
+    const auto commas = std::count(lines[0].begin(), lines[0].end(), ',');
+    for (const std::string& l : lines) EXPECT_EQ(std::count(l.begin(), l.end(), ','), commas) << name;
+    // The trajectory line of a step is written first: at most one line ahead.
+    const int rows = static_cast<int>(lines.size()) - 1;
+    EXPECT_TRUE(rows == steps || rows == steps - 1) << name << ": " << rows << " vs " << steps;
+  }
+  const int checkpoint = state["next_step"].get<int>();
+  EXPECT_LE(checkpoint, steps);
+  EXPECT_GE(checkpoint, steps - 1);
+  EXPECT_LE(summary["steps"].get<int>(), steps);
+  // Frames: complete PNGs only (each appears by rename), one per step at most.
+  for (const auto& e : fs::directory_iterator(out + "/frames")) {
+    if (e.path().extension() != ".png") continue;
+    const std::string png = ReadAll(e.path().string());
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << e.path();
+    EXPECT_LT(std::stoi(e.path().stem().string()), steps) << e.path();
+  }
+  return checkpoint;
+}
+
+std::vector<std::string> TourArgs(const std::string& out, int steps) {
+  return {"explore", testing::SourcePath("data/sample/room.ply"), "--start", "1.0,2.5,1.6,0,0",
+          "--steps", std::to_string(steps), "--size", "80x60", "--out", out, "--frames"};
+}
+
+std::string JoinQuoted(const std::vector<std::string>& args) {
+  std::string s;
+  for (const std::string& a : args) s += Quote(a) + " ";
+  return s;
+}
+
+void ExpectSameTour(const std::string& a, const std::string& b) {
+  for (const char* f : {"trajectory.tum", "metrics.csv", "diagnostics.csv"}) {
+    EXPECT_EQ(ReadAll(a + "/" + f), ReadAll(b + "/" + f)) << f << " differs";
+  }
+  int frames = 0;
+  for (const auto& e : fs::directory_iterator(a + "/frames")) {
+    const std::string other = b + "/frames/" + e.path().filename().string();
+    EXPECT_EQ(ReadAll(e.path().string()), ReadAll(other)) << other;
+    ++frames;
+  }
+  EXPECT_EQ(frames, CountFiles(b + "/frames", ".png"));
+  const nlohmann::json sa = ReadJson(a + "/summary.json"), sb = ReadJson(b + "/summary.json");
+  EXPECT_EQ(sa["steps"], sb["steps"]);
+  EXPECT_EQ(sa["termination"], sb["termination"]);
+  EXPECT_EQ(sa["statistics"], sb["statistics"]);
+  EXPECT_EQ(sb["finished"], true);
+  EXPECT_EQ(sb["interrupted"], false);
+}
+
+// The test: SIGKILL a running tour at a random step (twice: the resumed run is killed
+// too), check every output file after each kill, resume, and compare with an uninterrupted run,
+// byte for byte (trajectory, metrics, diagnostics, frames) and in the summary's statistics.
+TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
+  constexpr int kSteps = 400;  // kills at <= 200: margin for a loaded machine
+  const std::string root = testing::MakeTempDir();
+  const std::string full = root + "/full", part = root + "/part";
+  const Result r = RunAutotour(JoinQuoted(TourArgs(full, kSteps)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(CountLines(full + "/trajectory.tum"), kSteps);
+  std::mt19937 rng(testing::kTestSeed);
+  const int kill1 = std::uniform_int_distribution<int>(2, 100)(rng);
+  const int kill2 = std::uniform_int_distribution<int>(kill1 + 20, 200)(rng);
+  int resumed_at = 0;
+  for (int round = 0; round < 2; ++round) {
+    const std::vector<std::string> args =
+        round == 0 ? TourArgs(part, kSteps) : std::vector<std::string>{"explore", "--resume", part};
+    const pid_t pid = SpawnAutotour(args, root);
+    ASSERT_GT(pid, 0);
+    ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", round == 0 ? kill1 : kill2))
+        << ReadAll(root + "/err");
+    ASSERT_EQ(::kill(pid, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the tour ended before the kill: " << ReadAll(root + "/err");
+    const int checkpoint = ExpectConsistentOutputs(part);
+    std::printf("kill %d at >= %d steps: checkpoint at step %d, %d trajectory lines\n", round + 1,
+                round == 0 ? kill1 : kill2, checkpoint, CountLines(part + "/trajectory.tum"));
+    EXPECT_GE(checkpoint, resumed_at);
+    resumed_at = checkpoint;
+  }
+  // A kill inside a step leaves lines beyond the checkpoint (here made certain: a whole line and
+  // a partial one); the resume drops them.
+  std::ofstream(part + "/metrics.csv", std::ios::app) << "999,max,1,2,3,4,5,6,7,8,9,10\n";
+  std::ofstream(part + "/trajectory.tum", std::ios::app) << "9.99 1 2";
+  const Result resumed = RunAutotour("explore --resume " + Quote(part));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_THAT(resumed.err, ::testing::HasSubstr("resuming the tour"));
+  EXPECT_THAT(resumed.err, ::testing::HasSubstr("dropped 1 line"));
+  ExpectSameTour(full, part);
+  const nlohmann::json summary = ReadJson(part + "/summary.json");
+  EXPECT_EQ(summary["resume"]["sessions"], 3);
+  EXPECT_EQ(summary["files"]["frames_written"], kSteps);
+  // A finished tour has nothing to resume.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(part)), part, "nothing to resume");
+}
+
+// SIGTERM stops like Ctrl-C (exit 143, summary "interrupted"), and the tour resumes to the same
+// trajectory as the uninterrupted one, with --video and --report.
+TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
+  constexpr int kSteps = 150;
+  const std::string root = testing::MakeTempDir();
+  const std::string full = root + "/full", part = root + "/part";
+  const bool video = HaveProgram("ffmpeg");
+  if (!video) std::fprintf(stderr, "SKIPPED LOUDLY: ffmpeg absent, the resumed video not checked\n");
+  std::vector<std::string> args = TourArgs(full, kSteps);
+  args.push_back("--report");
+  if (video) args.push_back("--video");
+  ASSERT_EQ(RunAutotour(JoinQuoted(args)).exit_code, 0);
+  args = TourArgs(part, kSteps);
+  args.push_back("--report");
+  if (video) args.push_back("--video");
+  const pid_t pid = SpawnAutotour(args, root);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", 40)) << ReadAll(root + "/err");
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  EXPECT_THAT(ReadAll(root + "/err"), ::testing::HasSubstr("--resume"));
+  const nlohmann::json stopped = ReadJson(part + "/summary.json");
+  EXPECT_EQ(stopped["termination"], "interrupted");
+  EXPECT_LT(stopped["steps"].get<int>(), kSteps);
+  EXPECT_EQ(ReadJson(part + "/state.json")["next_step"], stopped["steps"]);
+  const Result resumed = RunAutotour("explore --resume " + Quote(part));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  ExpectSameTour(full, part);
+  EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  if (video) {
+    const nlohmann::json summary = ReadJson(part + "/summary.json");
+    EXPECT_EQ(summary["files"]["video"], "tour.mp4");
+    EXPECT_EQ(summary["files"]["video_frames"], kSteps);
+    EXPECT_EQ(summary["resume"]["frames_rendered"], 0);  // all kept by the stopped run
+  }
+}
+
+TEST(CliResume, RefusesWhatItCannotContinue) {
+  const std::string root = testing::MakeTempDir();
+  // Not a tour directory.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root + "/none")), root + "/none",
+                   "no such tour directory");
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root)), root + "/summary.json");
+  // Other options are refused, not ignored.
+  ExpectInputError(RunAutotour("explore --resume " + Quote(root) + " --steps 5"), "--steps",
+                   "cannot be combined with --resume");
+  // A scan that changed since the tour started.
+  const std::string scene = root + "/room.ply";
+  fs::copy_file(testing::SourcePath("data/sample/room.ply"), scene);
+  const std::string out = root + "/tour";
+  std::vector<std::string> args = TourArgs(out, 100000);
+  args[1] = scene;
+  const pid_t pid = SpawnAutotour(args, root);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitForLinesFast(out + "/trajectory.tum", 5));
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  std::ofstream(scene, std::ios::app) << "x";
+  ExpectInputError(RunAutotour("explore --resume " + Quote(out)), scene, "not the one");
+  // summary.json and state.json of different tours.
+  nlohmann::json summary = ReadJson(out + "/summary.json");
+  summary["options"]["controller"]["flow"] = 2.0;
+  std::ofstream(out + "/summary.json") << summary.dump();
+  ExpectInputError(RunAutotour("explore --resume " + Quote(out)), out, "same tour");
+}
+
+
+// A binary PLY of `points` with per-point colours.
+std::string WritePly(const std::string& name, const std::vector<std::array<float, 3>>& points,
+                     const std::function<std::array<std::uint8_t, 3>(std::size_t)>& colour) {
+  char header[512];
+  std::snprintf(header, sizeof(header), kPlyHeader, static_cast<int>(points.size()));
+  std::string s = header;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    s.append(reinterpret_cast<const char*>(points[i].data()), 12);
+    const auto c = colour(i);
+    s.append(reinterpret_cast<const char*>(c.data()), 3);
+  }
+  return testing::WriteTempFile(name, s);
+}
+
+std::array<std::uint8_t, 3> Grey(std::size_t) { return {90, 90, 90}; }
+
+// Runs a tour of `steps` steps on `scene` from `start` into a fresh directory; expects exit 0, a
+// finished summary with a termination reason, and finite numbers in every line file.
+struct Tour {
+  Result result;
+  std::string out;
+  nlohmann::json summary;
+  std::vector<std::vector<double>> eyes;  // x, y, z of each step (metrics.csv)
+};
+
+Tour RunTour(const std::string& scene, const std::string& start, int steps,
+             const std::string& extra = "") {
+  Tour t;
+  t.out = testing::MakeTempDir() + "/tour";
+  t.result = RunAutotour("explore " + Quote(scene) + " --start " + start + " --steps " +
+                         std::to_string(steps) + " --out " + Quote(t.out) + " " +
+                         (extra.find("--size") == std::string::npos ? "--size 80x60 " : "") + extra);
+  EXPECT_EQ(t.result.exit_code, 0) << t.result.err;
+  t.summary = ReadJson(t.out + "/summary.json");
+  EXPECT_TRUE(t.summary.is_object());
+  if (!t.summary.is_object()) return t;
+  EXPECT_EQ(t.summary["finished"], true);
+  EXPECT_NE(t.summary["termination"], "running");
+  const int done = t.summary["steps"].get<int>();
+  EXPECT_EQ(CountLines(t.out + "/trajectory.tum"), done);
+  for (const std::string& line : Lines(t.out + "/trajectory.tum")) {
+    std::istringstream in(line);
+    double v = 0;
+    int n = 0;
+    while (in >> v) {
+      EXPECT_TRUE(std::isfinite(v)) << line;
+      ++n;
+    }
+    EXPECT_EQ(n, 8) << line;
+  }
+  const tour_csv::Table metrics = tour_csv::Read(t.out + "/metrics.csv");
+  for (const auto& row : metrics.rows) {
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (i == 1) continue;  // phase
+      EXPECT_TRUE(std::isfinite(std::strtod(row[i].c_str(), nullptr))) << row[i];
+    }
+    t.eyes.push_back({std::strtod(row[7].c_str(), nullptr), std::strtod(row[8].c_str(), nullptr),
+                      std::strtod(row[9].c_str(), nullptr)});
+  }
+  EXPECT_EQ(static_cast<int>(metrics.rows.size()), done);
+  return t;
+}
+
+TEST(CliDegenerate, StepsZeroWritesEmptyButCompleteOutputs) {
+  const Tour t = RunTour(testing::SourcePath("data/sample/room.ply"), "1.0,2.5,1.6,0,0", 0);
+  EXPECT_EQ(t.summary["steps"], 0);
+  EXPECT_EQ(t.summary["termination"], "steps");
+  EXPECT_EQ(CountLines(t.out + "/metrics.csv"), 1);  // the header
+  EXPECT_EQ(CountLines(t.out + "/diagnostics.csv"), 1);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("--steps 0"));
+  ExpectInputError(RunAutotour("explore --resume " + Quote(t.out)), t.out, "nothing to resume");
+}
+
+TEST(CliDegenerate, ScanOfOnePointEndsAsAnEmptyView) {
+  const std::string scene = WritePly("one.ply", {{1, 2, 3}}, Grey);
+  const Tour t = RunTour(scene, "1,2,1,0,0", 200);
+  EXPECT_THAT(t.summary["termination"].get<std::string>(), ::testing::StartsWith("empty view"));
+  EXPECT_LT(t.summary["steps"].get<int>(), 200);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("the view is (almost) empty"));
+}
+
+TEST(CliDegenerate, ScanOfCollinearPoints) {
+  std::vector<std::array<float, 3>> line;
+  for (int i = 0; i < 2000; ++i) line.push_back({0.005f * i, 0.0f, 0.0f});
+  const std::string scene = WritePly("line.ply", line, [](std::size_t i) {
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 7), 40, static_cast<std::uint8_t>(255 - i)};
+  });
+  const Tour t = RunTour(scene, "5,0,0,180,0", 100);
+  EXPECT_GT(t.summary["steps"].get<int>(), 0);
+  // The eye stays within the (flat) box grown by box_margin of its diagonal (10 m).
+  for (const auto& e : t.eyes) {
+    EXPECT_LE(std::abs(e[1]), 0.05 * 10 + 1e-6);
+    EXPECT_LE(std::abs(e[2]), 0.05 * 10 + 1e-6);
+  }
+}
+
+// A plane x = 3 of one colour: zero image gradient, so no entropy direction; the camera stalls in
+// both phases and the tour stops with that reason instead of running on.
+std::string UniformWall() {
+  std::vector<std::array<float, 3>> wall;
+  for (int j = 0; j <= 300; ++j)
+    for (int k = 0; k <= 150; ++k) wall.push_back({3.0f, -3.0f + 0.02f * j, 0.02f * k});
+  return WritePly("wall.ply", wall, Grey);
+}
+
+TEST(CliDegenerate, UniformWallStallsAndStops) {
+  const Tour t = RunTour(UniformWall(), "2,0,1.5,0,0", 400);
+  EXPECT_EQ(t.summary["termination"], "stalled: the camera stopped moving in both phases");
+  EXPECT_LT(t.summary["steps"].get<int>(), 400);
+}
+
+TEST(CliDegenerate, ViewOfEmptySpaceTurnsBackToTheScan) {
+  // Looking away from the wall: an all-background view.
+  const Tour t = RunTour(UniformWall(), "2,0,1.5,180,0", 60);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("the view is (almost) empty"));
+  const tour_csv::Table d = tour_csv::Read(t.out + "/diagnostics.csv");
+  ASSERT_FALSE(d.rows.empty());
+  EXPECT_LT(std::strtod(d.rows.front().back().c_str(), nullptr), 0.01);  // coverage
+  EXPECT_GT(std::strtod(d.rows.back().back().c_str(), nullptr), 0.5);
+}
+
+TEST(CliDegenerate, StartOutsideTheScanIsClampedWithAWarning) {
+  const Tour t = RunTour(UniformWall(), "100,100,100,0,0", 30);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("outside the scan's bounding box"));
+  ASSERT_GE(t.eyes.size(), 2u);
+  // After the first step the eye is within the box grown by 5 % of its diagonal (6.7 m).
+  const double margin = 0.05 * std::sqrt(36.0 + 9.0) + 1e-4;
+  for (std::size_t i = 1; i < t.eyes.size(); ++i) {
+    EXPECT_LE(t.eyes[i][0], 3.0 + margin);
+    EXPECT_LE(t.eyes[i][1], 3.0 + margin);
+    EXPECT_LE(t.eyes[i][2], 3.0 + margin);
+  }
+}
+
+TEST(CliDegenerate, StartInsideDenseGeometry) {
+  // 10^5 points in a ball of radius 0.5 around the eye (all within the 1 m obstacle radius).
+  std::mt19937 rng(testing::kTestSeed);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<std::array<float, 3>> ball;
+  while (ball.size() < 100000) {
+    const std::array<float, 3> p = {u(rng), u(rng), u(rng)};
+    if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 0.25f) ball.push_back({p[0], p[1], 1.0f + p[2]});
+  }
+  const std::string scene = WritePly("ball.ply", ball, [](std::size_t i) {
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 13), static_cast<std::uint8_t>(i * 29),
+                                       static_cast<std::uint8_t>(i * 71)};
+  });
+  const Tour t = RunTour(scene, "0,0,1,0,0", 40);
+  EXPECT_EQ(t.summary["steps"], 40);
+  EXPECT_THAT(t.result.err, ::testing::HasSubstr("inside the safety distance"));
+  const tour_csv::Table m = tour_csv::Read(t.out + "/metrics.csv");
+  EXPECT_EQ(m.rows.front()[4], "100000");  // obstacles
+}
+
+// Determinism: the same scan, options and seed give byte-identical trajectories with 1 and 2
+// threads (the renderer's threads write disjoint rows; nothing else depends on them).
+TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
+  const std::string room = testing::SourcePath("data/sample/room.ply");
+  const Tour one = RunTour(room, "1.0,2.5,1.6,0,0", 120, "--threads 1 --size 160x120");
+  const Tour two = RunTour(room, "1.0,2.5,1.6,0,0", 120, "--threads 2 --size 160x120");
+  ASSERT_EQ(one.summary["steps"], 120);
+  for (const char* f : {"trajectory.tum", "metrics.csv", "diagnostics.csv"}) {
+    const std::vector<std::string> a = Lines(one.out + "/" + f), b = Lines(two.out + "/" + f);
+    ASSERT_EQ(a.size(), b.size()) << f;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i], b[i]) << f << " line " << i + 1 << " differs between 1 and 2 threads";
+    }
+  }
+}
+
+
+// A scan that does not fit in memory is refused with its size before the point array is
+// allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
+// under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
+TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
+  constexpr int kPoints = 10000000;
+  char header[512];
+  std::snprintf(header, sizeof(header), kPlyHeader, kPoints);
+  const std::string scan = testing::WriteTempFile("big.ply", header);
+  fs::resize_file(scan, std::strlen(header) + std::uintmax_t{15} * kPoints);
+  const std::string dir = testing::MakeTempDir();
+  const std::string out = dir + "/tour";
+  for (const std::string& command :
+       {"info " + Quote(scan),
+        "explore " + Quote(scan) + " --start 0,0,1,0,0 --steps 3 --out " + Quote(out)}) {
+    const std::string cmd = "ulimit -v 307200 && " + std::string(AUTOTOUR_BINARY) + " " + command +
+                            " >" + dir + "/out 2>" + dir + "/err </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.err = ReadAll(dir + "/err");
+    ExpectInputError(r, scan, "points needs 191 MiB of memory, only");
+  }
+  EXPECT_FALSE(fs::exists(out));  // refused before the output directory was made
+  fs::remove(scan);
 }
 
 }  // namespace

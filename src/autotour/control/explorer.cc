@@ -62,8 +62,33 @@ class PhaseMachine {
   PhaseMachine(const ExplorerOptions& o) : o_(o) {
     phase_ = o.mode == Mode::kMinimise ? Phase::kMin : Phase::kMax;
   }
+  // The machine's part of ExplorerState.
+  void Save(ExplorerState* s) const {
+    s->phase = phase_;
+    s->phase_switches = switches_;
+    s->in_phase = in_phase_;
+    s->max_seen = max_seen_;
+    s->left_at = left_at_;
+    s->entropies.assign(history_.begin(), history_.end());
+    s->flows.assign(steps_.begin(), steps_.end());
+    s->eyes.assign(eyes_.begin(), eyes_.end());
+    s->angles.assign(angles_.begin(), angles_.end());
+  }
+  void Restore(const ExplorerState& s) {
+    phase_ = s.phase;
+    switches_ = s.phase_switches;
+    in_phase_ = s.in_phase;
+    max_seen_ = s.max_seen;
+    left_at_ = s.left_at;
+    history_.assign(s.entropies.begin(), s.entropies.end());
+    steps_.assign(s.flows.begin(), s.flows.end());
+    eyes_.assign(s.eyes.begin(), s.eyes.end());
+    angles_.assign(s.angles.begin(), s.angles.end());
+  }
   Phase phase() const { return phase_; }
   int switches() const { return switches_; }
+  // The stall window holds stall_window steps (it is cleared at each phase switch).
+  bool stall_window_full() const { return static_cast<int>(eyes_.size()) == o_.stall_window; }
 
   // Updates with the step just taken; returns true when a --mode max tour has converged.
   // Ends a minimisation phase early (the view is leaving the scene).
@@ -173,20 +198,48 @@ Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFra
 
 }  // namespace
 
+ExplorerState Explorer::InitialState(const Pose5& start) const {
+  ExplorerState state;
+  PhaseMachine(options_).Save(&state);
+  state.pose = ClampTilt(start);
+  return state;
+}
+
+void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) const {
+  render::SplatRenderer renderer(options_.render);
+  renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, frame);
+}
+
 ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, const std::atomic<bool>* stop) {
+  return Run(InitialState(start), observer, stop, nullptr);
+}
+
+ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& observer,
+                              const std::atomic<bool>* stop, const StateObserver& checkpoint) {
   ExplorerSummary summary;
   summary.termination = "steps";
+  summary.steps = state.next_step;
   render::SplatRenderer renderer(options_.render);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame frame;
   features::EntropyResult er;
   PhaseMachine phases(options_);
-  Pose5 q = ClampTilt(start);
-  std::deque<Pose5> switch_poses;  // the poses of the last phase switches (stall test)
+  phases.Restore(state);
+  Pose5 q = state.pose;
+  int stalls_in_a_row = state.stalls_in_a_row;
+  int recovering_steps = state.recovering_steps;
+  // Turning round to face the scan takes at most pi / max_turn steps; a view still (almost) empty
+  // after that (a scan too small or too far to cover 1 % of the view) ends the tour.
+  const int max_recovering_steps =
+      static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
+  // The poses at the last phase switches (stall test) and the eyes of the converged maxima
+  // (revisit repulsion).
+  std::deque<Pose5> switch_poses(state.switch_poses.begin(), state.switch_poses.end());
+  std::vector<Eigen::Vector3d> landmarks = state.landmarks;
+  summary.landmarks = state.landmarks_total;
   ControllerOptions controller_options = options_.controller;
   const BoundingBox box = ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
-  std::vector<Eigen::Vector3d> landmarks;  // eyes of the converged maxima
   const double revisit_radius = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
   const bool revisit = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius > 0;
   if (controller_options.max_step == 0.0) {
@@ -196,8 +249,9 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   }
   const Eigen::Vector3d box_lo = box.min.array() - options_.box_margin * diagonal;
   const Eigen::Vector3d box_hi = box.max.array() + options_.box_margin * diagonal;
+  bool warned_close = false;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < options_.steps; ++k) {
+  for (int k = state.next_step; k < options_.steps; ++k) {
     if (stop != nullptr && stop->load()) {
       summary.termination = "interrupted";
       summary.interrupted = true;
@@ -243,6 +297,13 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
       // step it produces would not raise the entropy (to first order), it is dropped.
       out = ControlStep(without_revisit, controller_options, scene_.obstacles);
     }
+    if (obstacle.points > 0 && obstacle.nearest < controller_options.safety_distance && !warned_close) {
+      // Inside dense geometry: the safety clamp keeps every step short until the eye is out.
+      spdlog::warn("step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} points "
+                   "within the obstacle radius): steps stay short until it is out",
+                   k, obstacle.nearest, controller_options.safety_distance, obstacle.points);
+      warned_close = true;
+    }
     const double coverage = frame.Coverage();
     const bool recovering = coverage < 0.01;
     if (recovering) {
@@ -251,8 +312,19 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
       out.step_length = 0.0;
       out.flow_mean = MeanReprojectionFlow(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame));
     }
-    // Keep the eye near the scan.
+    // Never a NaN pose: a step that is not finite (a degenerate view the safeguards missed) ends
+    // the tour at the last finite pose.
+    const bool finite = out.next.ToVector().allFinite() && std::isfinite(out.flow_mean) &&
+                        std::isfinite(out.step_length);
+    if (!finite) {
+      out.next = q;
+      out.flow_mean = 0.0;
+      out.step_length = 0.0;
+    }
+    // Keep the eye near the scan (the step length reports the step actually taken).
+    const Eigen::Vector3d unclamped = out.next.eye;
     out.next.eye = out.next.eye.cwiseMax(box_lo).cwiseMin(box_hi);
+    if (out.next.eye != unclamped) out.step_length = (out.next.eye - q.eye).norm();
 
     StepRecord record;
     record.step = k;
@@ -271,6 +343,12 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
     if (observer) observer(record, frame);
     summary.steps = k + 1;
 
+    if (!finite) {
+      summary.termination = "numerical failure: the control step was not finite";
+      spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
+                    summary.termination, er.entropy, obstacle.cost);
+      break;
+    }
     bool stalled = false;
     if (coverage < options_.min_coverage) phases.LeaveMinimisation();
     const Phase phase_before = phases.phase();
@@ -283,18 +361,50 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
       if (static_cast<int>(landmarks.size()) > options_.revisit_memory) landmarks.erase(landmarks.begin());
       ++summary.landmarks;
     }
+    if (phases.switches() != switches_before) {
+      switch_poses.push_back(q_before);
+      if (switch_poses.size() > 4) switch_poses.pop_front();
+    }
     q = out.next;
+    // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
+    // stall switches the phase and clears the window; only a full window that did not stall
+    // resets the count).
+    if (stalled) {
+      ++stalls_in_a_row;
+    } else if (phases.stall_window_full()) {
+      stalls_in_a_row = 0;
+    }
+    if (recovering && recovering_steps == 0) {
+      spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
+                   100.0 * coverage);
+    }
+    recovering_steps = recovering ? recovering_steps + 1 : 0;
+    if (checkpoint) {
+      ExplorerState next;
+      next.next_step = k + 1;
+      next.pose = q;
+      next.stalls_in_a_row = stalls_in_a_row;
+      next.recovering_steps = recovering_steps;
+      next.switch_poses.assign(switch_poses.begin(), switch_poses.end());
+      next.landmarks = landmarks;
+      next.landmarks_total = summary.landmarks;
+      phases.Save(&next);
+      checkpoint(next);
+    }
     if (done) {
       summary.termination = stalled ? "converged (stalled: the view stopped changing)" : "converged";
+      break;
+    }
+    if (recovering_steps >= max_recovering_steps) {
+      summary.termination = "empty view: the scan covers less than 1 % of the view even facing it";
+      spdlog::warn("{} (after {} steps)", summary.termination, recovering_steps);
       break;
     }
     // Stuck in place: in min mode a stall ends the tour; in alternate mode, the poses at the
     // last four phase switches (two max-min cycles) all within the stall distance and turn of
     // each other mean the alternation no longer moves the camera.
-    bool stuck = options_.mode == Mode::kMinimise && stalled;
+    bool stuck = options_.mode == Mode::kMinimise && stalls_in_a_row >= 3 * options_.stall_window;
     if (phases.switches() != switches_before) {
-      switch_poses.push_back(q_before);
-      if (switch_poses.size() > 4) switch_poses.pop_front();
       stuck = switch_poses.size() == 4;
       for (const Pose5& p : switch_poses) {
         stuck = stuck && (p.eye - switch_poses.front().eye).norm() < options_.stall_distance &&
