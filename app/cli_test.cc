@@ -756,7 +756,9 @@ TEST(CliDegenerate, ViewOfEmptySpaceTurnsBackToTheScan) {
   const tour_csv::Table d = tour_csv::Read(t.out + "/diagnostics.csv");
   ASSERT_FALSE(d.rows.empty());
   EXPECT_LT(std::strtod(d.rows.front().back().c_str(), nullptr), 0.01);  // coverage
-  EXPECT_GT(std::strtod(d.rows.back().back().c_str(), nullptr), 0.5);
+  // Back in view. (Not all of the view: on a uniform wall the entropy is highest with the wall's
+  // edge in view, about half wall, half background.)
+  EXPECT_GT(std::strtod(d.rows.back().back().c_str(), nullptr), 0.25);
 }
 
 TEST(CliDegenerate, StartOutsideTheScanIsClampedWithAWarning) {

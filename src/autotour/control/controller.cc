@@ -88,7 +88,24 @@ Vector5d DirectionStep(const StepInput& in, const ControllerOptions& o, StepDiag
   // The objective f of the phase: -E (maximise E) or +E (minimise E).
   const double s = in.objective == Objective::kMaximiseEntropy ? 1.0 : -1.0;
   const Vector5d g = s * in.grad_neg_entropy;
-  const Matrix5d H = s * in.hess_neg_entropy;
+  Matrix5d H = s * in.hess_neg_entropy;
+  double shift = 0.0;
+  if (o.convexify) {
+    // Modified Newton: where the Hessian of the phase objective is not positive definite (far
+    // from an optimum), the plain Newton step heads for a saddle point or a maximum of the local
+    // model. Shift it, in the image-motion metric M, until its smallest generalised eigenvalue is
+    // a fraction of its largest: H + mu M (a Levenberg-Marquardt shift chosen from the spectrum).
+    const Matrix5d M = RegularisedMetric(in.flow_metric);
+    const Eigen::GeneralizedSelfAdjointEigenSolver<Matrix5d> eig(0.5 * (H + H.transpose()), M);
+    if (eig.info() == Eigen::Success) {
+      const double lo = eig.eigenvalues()[0], hi = eig.eigenvalues()[4];
+      const double floor = 0.1 * std::max(std::abs(hi), std::abs(lo));
+      if (lo < floor) {
+        shift = floor - lo;
+        H += shift * M;
+      }
+    }
+  }
   const double w = o.obstacle_weight;
   // Eq. 17 in 5 DOF (Eq. 22): the entropy Newton system H dq = -g stacked with the obstacle
   // row grad_O dq = -O (the first-order Taylor expansion of O, Eq. 13, driven to zero).
@@ -102,9 +119,11 @@ Vector5d DirectionStep(const StepInput& in, const ControllerOptions& o, StepDiag
   const Vector5d merit_grad = g + w * in.grad_obstacle;
   auto descends = [&](const Vector5d& dq) { return merit_grad.dot(dq) < 0.0; };
   Vector5d dq = PseudoInverseSolve(A, b, o.svd_threshold);
-  diag->damped = false;
+  // A shifted Hessian is a Levenberg-Marquardt damping: its step has no natural length either, and
+  // step 2 regulates it (as the damped steps below).
+  diag->damped = shift > 0.0;
   diag->gradient_fallback = false;
-  diag->lambda = 0.0;
+  diag->lambda = shift;
   if (merit_grad.squaredNorm() == 0.0) return Vector5d::Zero();  // at a stationary point
   if (descends(dq) && dq.allFinite()) return dq;
   // Far from an optimum H is indefinite and the Newton direction can point uphill: damp

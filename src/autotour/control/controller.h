@@ -34,6 +34,9 @@ struct ControllerOptions {
   double max_turn = 0.1;
   // Step 1. Weight of the obstacle row in Eq. 17 (bits per unit of O), SVD relative threshold.
   double obstacle_weight = 1.0;
+  // Shift an indefinite entropy Hessian (in the image-motion metric) until it is positive
+  // definite before solving Eq. 17 (modified Newton).
+  bool convexify = true;
   double svd_threshold = 1e-6;
   // Safety distance: the eye stays at least this far from every point (scene units).
   double safety_distance = 0.3;

@@ -181,6 +181,10 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Real(
       "controller.obstacle_weight", "bits per unit of O", "weight of the obstacle row in Eq. 17",
       [](auto& c) -> auto& { return c.explorer.controller.obstacle_weight; }));
+  o.push_back(Boolean(
+      "controller.convexify",
+      "shift an indefinite entropy Hessian until positive definite before Eq. 17 (modified Newton)",
+      [](auto& c) -> auto& { return c.explorer.controller.convexify; }));
   o.push_back(Real(
       "controller.svd_threshold", "", "relative singular-value threshold of the pseudo-inverse",
       [](auto& c) -> auto& { return c.explorer.controller.svd_threshold; }));
