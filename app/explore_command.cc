@@ -21,10 +21,12 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "app/commands.h"
+#include "app/lod_scan.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/explorer.h"
 #include "autotour/core/error.h"
@@ -58,6 +60,7 @@ struct ExploreArgs {
   int threads = 0;
   double fps = 25.0;
   bool force = false;
+  LodArgs lod;
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
                     *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr;
@@ -219,19 +222,21 @@ int RunExplore(const ExploreArgs& args) {
         "--video");
   }
 
-  // Loading: the scan, its spacing and the obstacles' spatial index (load_seconds).
+  // Loading: the scan (or its LOD cache), its spacing and the obstacles' index (load_seconds).
   const Clock::time_point load_start = Clock::now();
-  io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
-  if (scan.cloud.empty()) throw InputError("the scan has no points", args.scan.path);
-  const double read_seconds = Since(load_start);
+  LodArgs lod = args.lod;
+  OpenedScan scan = OpenScan(args.scan, lod, config.spacing);
+  if (scan.size() == 0) throw InputError("the scan has no points", args.scan.path);
+  const double read_seconds = scan.read_seconds;
+  const SpacingEstimate spacing = scan.spacing;
+  const double spacing_seconds = scan.spacing_seconds;
   Clock::time_point t0 = Clock::now();
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud, config.spacing);
-  const double spacing_seconds = Since(t0);
-  t0 = Clock::now();
-  const features::ObstacleField obstacles(scan.cloud, config.obstacles);
+  const features::ObstacleField obstacles =
+      scan.octree ? features::ObstacleField(*scan.octree, config.obstacles)
+                  : features::ObstacleField(*scan.cloud, config.obstacles);
   const double obstacle_seconds = Since(t0);
   const double load_seconds = Since(load_start);
-  const BoundingBox box = ComputeBoundingBox(scan.cloud);
+  const BoundingBox box = scan.box;
   if (((camera.pose.eye - box.min).array() < 0).any() ||
       ((box.max - camera.pose.eye).array() < 0).any()) {
     spdlog::warn("the start eye ({}, {}, {}) is outside the scan's bounding box",
@@ -239,7 +244,8 @@ int RunExplore(const ExploreArgs& args) {
   }
 
   control::Scene scene;
-  scene.cloud = &scan.cloud;
+  scene.cloud = scan.cloud ? &*scan.cloud : nullptr;
+  scene.lod = scan.octree ? &*scan.octree : nullptr;
   scene.spacing = spacing.median;
   scene.obstacles = &obstacles;
   scene.frame = camera.frame;
@@ -274,7 +280,7 @@ int RunExplore(const ExploreArgs& args) {
                 {"dropped", scan.info.dropped},
                 {"bbox_min", Vec(box.min)},
                 {"bbox_max", Vec(box.max)},
-                {"origin", Vec(scan.cloud.origin)},
+                {"origin", Vec(scan.origin)},
                 {"spacing", spacing.median},
                 {"spacing_p90", spacing.p90},
                 {"has_color", scan.info.has_color},
@@ -282,14 +288,24 @@ int RunExplore(const ExploreArgs& args) {
                 {"read_seconds", read_seconds},
                 {"spacing_seconds", spacing_seconds},
                 {"obstacle_index_seconds", obstacle_seconds},
+                {"lod", scan.octree ? nlohmann::json{{"nodes", scan.octree->nodes().size()},
+                                                     {"levels", scan.octree->Stats().levels},
+                                                     {"cache", scan.cache_path},
+                                                     {"cache_bytes", scan.cache_bytes},
+                                                     {"cache_status", scan.cache_status},
+                                                     {"build_seconds", scan.build_seconds}}
+                                    : nlohmann::json(nullptr)},
                 {"warnings", scan.info.warnings}};
   info.load_seconds = load_seconds;
   info.planned_steps = config.explorer.steps;
   info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = &scan.cloud;
+  // The report's density map: the whole scan, or the octree's top levels (2 M points at most).
+  std::optional<PointCloud> coarse;
+  if (config.recording.report && scan.octree) coarse = scan.octree->CoarseCloud(2'000'000);
+  info.cloud = scan.cloud ? &*scan.cloud : coarse ? &*coarse : nullptr;
   info.frame = camera.frame;
   spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
-               scan.cloud.size(), load_seconds, spacing.median, config.explorer.steps, args.out);
+               scan.size(), load_seconds, spacing.median, config.explorer.steps, args.out);
 
   tour::TourRecorder recorder(args.out, args.force, config.recording, std::move(info));
   Progress progress(config.explorer.steps,
@@ -354,6 +370,7 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   args->fps_flag = cmd->add_option("--fps", args->fps,
                                    "Frames per second of trajectory time and video (default 25)");
   cmd->add_flag("--force", args->force, "Replace the tour files of an existing output directory");
+  AddLodOptions(cmd, &args->lod, /*render_options=*/false);
   cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
 }
 

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/lod_scan.h"
 #include "autotour/cloud/spacing.h"
 
 namespace autotour::app {
@@ -15,14 +16,31 @@ namespace {
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-int RunInfo(const InfoArgs& args) {
-  const io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
-  const BoundingBox box = ComputeBoundingBox(scan.cloud);
-  const auto t0 = std::chrono::steady_clock::now();
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud);
-  const double spacing_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+struct InfoCommandArgs {
+  InfoArgs base;
+  LodArgs lod;
+};
+
+int RunInfo(const InfoCommandArgs& all) {
+  const InfoArgs& args = all.base;
+  const OpenedScan scan = OpenScan(args.scan, all.lod);
+  const BoundingBox& box = scan.box;
+  const SpacingEstimate& spacing = scan.spacing;
+  const double spacing_seconds = scan.spacing_seconds;
   const io::ScanInfo& info = scan.info;
+  nlohmann::json lod = nullptr;
+  if (scan.octree) {
+    const OctreeStats stats = scan.octree->Stats();
+    lod = {{"levels", stats.levels},
+           {"nodes", stats.nodes},
+           {"leaves", stats.leaves},
+           {"points_per_level", stats.points_per_level},
+           {"cache", scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
+           {"cache_bytes", scan.cache_bytes},
+           {"cache_status", scan.cache_status},
+           {"build_seconds", scan.build_seconds},
+           {"open_seconds", scan.total_seconds}};
+  }
   if (args.json) {
     nlohmann::json j;
     j["path"] = info.path;
@@ -35,12 +53,13 @@ int RunInfo(const InfoArgs& args) {
     j["has_color"] = info.has_color;
     j["color_bits"] = info.color_bits;
     j["color_source"] = ToString(info.color_source);
-    j["origin"] = Vec(scan.cloud.origin);
+    j["origin"] = Vec(scan.origin);
     j["spacing"] = spacing.median;
     j["spacing_p90"] = spacing.p90;
     j["load_seconds"] = info.load_seconds;
     j["spacing_seconds"] = spacing_seconds;
     j["warnings"] = info.warnings;
+    j["lod"] = lod;
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -60,10 +79,26 @@ int RunInfo(const InfoArgs& args) {
   } else {
     std::printf("colour      no (fallback: %s)\n", ToString(info.color_source));
   }
-  std::printf("origin      %.3f %.3f %.3f\n", scan.cloud.origin.x(), scan.cloud.origin.y(), scan.cloud.origin.z());
+  std::printf("origin      %.3f %.3f %.3f\n", scan.origin.x(), scan.origin.y(), scan.origin.z());
   std::printf("spacing     %.6g median, %.6g p90 (nearest neighbour, %d samples)\n", spacing.median,
               spacing.p90, spacing.queries);
   std::printf("load time   %.3f s\n", info.load_seconds);
+  if (scan.octree) {
+    const OctreeStats stats = scan.octree->Stats();
+    std::printf("lod         %d levels, %zu nodes (%zu leaves), points per level", stats.levels, stats.nodes,
+                stats.leaves);
+    for (const std::size_t n : stats.points_per_level) std::printf(" %zu", n);
+    std::printf("\n");
+    if (!scan.cache_path.empty()) {
+      std::printf("lod cache   %s, %.1f MiB, %s\n", scan.cache_path.c_str(),
+                  static_cast<double>(scan.cache_bytes) / (1 << 20), scan.cache_status.c_str());
+    } else {
+      std::printf("lod cache   none: %s\n", scan.cache_status.c_str());
+    }
+    if (scan.build_seconds > 0) std::printf("lod build   %.3f s\n", scan.build_seconds);
+  } else {
+    std::printf("lod         off (--no-lod)\n");
+  }
   for (const auto& w : info.warnings) std::printf("warning     %s\n", w.c_str());
   return 0;
 }
@@ -71,10 +106,12 @@ int RunInfo(const InfoArgs& args) {
 }  // namespace
 
 void AddInfoCommand(CLI::App* app, Runner* runner) {
-  auto args = std::make_shared<InfoArgs>();
-  CLI::App* cmd = app->add_subcommand("info", "Describe a scan: format, points, bounds, colour, spacing");
-  AddScanOptions(cmd, &args->scan);
-  cmd->add_flag("--json", args->json, "Print one JSON object");
+  auto args = std::make_shared<InfoCommandArgs>();
+  CLI::App* cmd = app->add_subcommand(
+      "info", "Describe a scan: format, points, bounds, colour, spacing, level-of-detail octree");
+  AddScanOptions(cmd, &args->base.scan);
+  cmd->add_flag("--json", args->base.json, "Print one JSON object");
+  AddLodOptions(cmd, &args->lod, /*render_options=*/false);
   cmd->callback([args, runner] { *runner = [args] { return RunInfo(*args); }; });
 }
 

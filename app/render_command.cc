@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "app/commands.h"
+#include "app/lod_scan.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/local_spacing.h"
 #include "autotour/cloud/spacing.h"
@@ -23,27 +24,38 @@ struct RenderArgs {
   std::string output, depth_output, projection = "pinhole";
   render::RenderOptions render;
   bool local_spacing = false;
+  LodArgs lod;
 };
 
 int RunRender(const RenderArgs& args) {
-  io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
   const CameraSetup cam = ResolveCamera(args.camera);
   render::RenderOptions options = args.render;
   options.projection = args.projection == "equirect" ? render::Projection::kEquirectangular
                                                      : render::Projection::kPinhole;
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud);
-  if (args.local_spacing) AssignLocalSpacing(spacing.median, &scan.cloud);
-  render::SplatRenderer renderer(options);
+  LodArgs lod = args.lod;
+  lod.no_lod = lod.no_lod || args.local_spacing;  // per-point spacing codes: every point
+  OpenedScan scan = OpenScan(args.scan, lod);
+  const Rigid3 cam_from_world = CamFromWorld(cam.pose, cam.frame);
   render::Frame frame;
+  std::size_t drawn = 0;
   const auto t0 = std::chrono::steady_clock::now();
-  renderer.Render(scan.cloud, static_cast<float>(spacing.median), CamFromWorld(cam.pose, cam.frame),
-                  cam.intrinsics, &frame);
+  if (scan.octree) {
+    render::LodRenderer renderer(options, lod.Options());
+    renderer.Render(*scan.octree, cam_from_world, cam.intrinsics, &frame);
+    drawn = renderer.selection().points;
+  } else {
+    if (args.local_spacing) AssignLocalSpacing(scan.spacing.median, &*scan.cloud);
+    render::SplatRenderer renderer(options);
+    renderer.Render(*scan.cloud, static_cast<float>(scan.spacing.median), cam_from_world, cam.intrinsics, &frame);
+    drawn = scan.cloud->size();
+  }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   io::WritePng(args.output, frame.width, frame.height, 3, frame.rgb.data());
   if (!args.depth_output.empty()) {
     io::WritePfm(args.depth_output, frame.width, frame.height, frame.depth.data());
   }
-  spdlog::info("rendered {} points in {:.1f} ms, coverage {:.1f} % -> {}", scan.cloud.size(), ms,
+  spdlog::info("rendered {} of {} points in {:.1f} ms ({}), coverage {:.1f} % -> {}", drawn, scan.size(), ms,
+               scan.octree ? "LOD, cache " + scan.cache_status : std::string("every point"),
                100.0 * frame.Coverage(), args.output);
   return 0;
 }
@@ -66,7 +78,9 @@ void AddRenderCommand(CLI::App* app, Runner* runner) {
       ->capture_default_str();
   cmd->add_flag("--local-spacing", args->local_spacing,
                 "Splat size from a per-region density estimate instead of the global spacing "
-                "(helps clouds whose density varies, e.g. overlapping aerial strips)");
+                "(helps clouds whose density varies, e.g. overlapping aerial strips); renders every "
+                "point (implies --no-lod)");
+  AddLodOptions(cmd, &args->lod, /*render_options=*/true);
   cmd->add_option("--far", args->render.far, "Ignore points farther than this range (scene units)");
   cmd->add_option("--threads", args->render.threads, "Threads (0 = all)")->capture_default_str();
   cmd->callback([args, runner] { *runner = [args] { return RunRender(*args); }; });

@@ -37,13 +37,14 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (!controller.Check(&sub)) return fail(sub);
   if (!entropy.Check(&sub)) return fail(sub);
   if (!render.Check(&sub)) return fail(sub);
+  if (!lod.Check(&sub)) return fail(sub);
   return true;
 }
 
 Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(scene), options_(options) {
   std::string why;
   if (!options_.Check(&why)) throw InputError(why, "explore options");
-  AT_CHECK(scene_.cloud != nullptr);
+  AT_CHECK(scene_.cloud != nullptr || scene_.lod != nullptr);
   options_.render.threads = options_.threads;
 }
 
@@ -152,6 +153,7 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   ExplorerSummary summary;
   summary.termination = "steps";
   render::SplatRenderer renderer(options_.render);
+  render::LodRenderer lod_renderer(options_.render, options_.lod);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame frame;
   features::EntropyResult er;
@@ -159,7 +161,7 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   Pose5 q = ClampTilt(start);
   int stalls_in_a_row = 0;
   ControllerOptions controller_options = options_.controller;
-  const BoundingBox box = ComputeBoundingBox(*scene_.cloud);
+  const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
   if (controller_options.max_step == 0.0) {
     // Where the view is nearly empty a few far points must move C pixels: bound the step by 5 %
@@ -176,7 +178,11 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
       break;
     }
     const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &frame);
+    if (scene_.lod != nullptr) {
+      lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, &frame);
+    } else {
+      renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &frame);
+    }
     const Eigen::Matrix<double, 6, 5> J = CameraTwistFromQDot(q, scene_.frame);
     entropy.Evaluate(frame, scene_.intrinsics, J, &er);
     features::ObstacleCost obstacle;

@@ -19,6 +19,7 @@
 #include "autotour/camera/pose5.h"
 #include "autotour/control/controller.h"
 #include "autotour/render/frame.h"
+#include "autotour/render/lod_traversal.h"
 #include "autotour/render/splat_renderer.h"
 
 namespace autotour::control {
@@ -54,13 +55,15 @@ struct ExplorerOptions {
   int threads = 0;                 // rendering threads (0 = all)
   features::EntropyOptions entropy;
   render::RenderOptions render;
+  render::LodOptions lod;          // used when the scene has an octree (Scene::lod)
   bool Check(std::string* why) const;
 };
 
-// What the explorer explores: the scan and how to look at it. The cloud and the obstacle field
-// must outlive the explorer.
+// What the explorer explores: the scan and how to look at it. The cloud (or octree) and the
+// obstacle field must outlive the explorer.
 struct Scene {
-  const PointCloud* cloud = nullptr;
+  const PointCloud* cloud = nullptr;          // every point, rendered brute force (--no-lod), or
+  const Octree* lod = nullptr;                // the LOD octree (used when set)
   double spacing = 0.0;                       // median point spacing (EstimateSpacing)
   const features::ObstacleField* obstacles = nullptr;
   CameraFrame frame;                          // world up

@@ -205,6 +205,7 @@ struct ObstacleField::Impl {
   PointCloud voxels;                  // voxel centroids (empty when voxel = 0)
   SpatialGrid voxel_grid;             // over `voxels`
   double voxel = 0.0;                 // voxel side used (options.voxel unless enlarged)
+  const Octree* octree = nullptr;     // LOD mode: queries gather from the octree instead
 };
 
 ObstacleField::ObstacleField(const PointCloud& cloud, const ObstacleOptions& options)
@@ -221,6 +222,14 @@ ObstacleField::ObstacleField(const PointCloud& cloud, const ObstacleOptions& opt
   }
 }
 
+ObstacleField::ObstacleField(const Octree& octree, const ObstacleOptions& options)
+    : options_(options), impl_(std::make_unique<Impl>()) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError(why, "ObstacleOptions");
+  impl_->octree = &octree;
+  impl_->voxel = options.voxel;
+}
+
 ObstacleField::~ObstacleField() = default;
 ObstacleField::ObstacleField(ObstacleField&&) noexcept = default;
 ObstacleField& ObstacleField::operator=(ObstacleField&&) noexcept = default;
@@ -229,6 +238,7 @@ ObstacleCost ObstacleField::Evaluate(const Rigid3& cam_from_world) const {
   const Eigen::Matrix3d& R = cam_from_world.rotation;
   const Eigen::Vector3d eye = -R.transpose() * cam_from_world.translation;  // world
   AT_CHECK_MSG(eye.allFinite(), "ObstacleField::Evaluate: the camera pose is not finite");
+  if (impl_->octree != nullptr) return EvaluateOctree(*impl_->octree, eye, R);
   const double r = options_.radius;
   const bool voxelised = options_.voxel > 0.0;
   const PointCloud& obstacles = voxelised ? impl_->voxels : *impl_->cloud;
@@ -273,6 +283,111 @@ ObstacleCost ObstacleField::Evaluate(const Rigid3& cam_from_world) const {
     const auto nearest = impl_->raw.Nearest(eye, search);
     out.nearest = nearest ? nearest->distance : r;
   }
+  return out;
+}
+
+ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye,
+                                           const Eigen::Matrix3d& R) const {
+  const double r = options_.radius;
+  const double v = impl_->voxel;
+  const bool voxelised = v > 0.0;
+  const double d2_floor = (kMinDistance * r) * (kMinDistance * r);
+  // A voxel whose centroid is within r has all its points within r + v sqrt(3) (its diagonal);
+  // a voxel with a point beyond that lies wholly beyond r, so a partly gathered voxel is never
+  // summed.
+  const double reach = voxelised ? r + v * std::sqrt(3.0) : r;
+  const Eigen::Vector3d e = eye - octree.origin();  // cloud coordinates
+  const auto nodes = octree.nodes();
+  const auto points = octree.points();
+  struct Near {
+    float x, y, z;
+    float d2;
+  };
+  thread_local std::vector<Near> gathered;
+  thread_local std::vector<std::uint32_t> stack;
+  gathered.clear();
+  stack.clear();
+  if (!octree.empty()) stack.push_back(0);
+  const double reach2 = reach * reach;
+  while (!stack.empty()) {
+    const OctreeNode& n = nodes[stack.back()];
+    stack.pop_back();
+    const Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
+    const Eigen::Vector3d hi = lo.array() + static_cast<double>(n.side);
+    // Cube-sphere test, with a margin for the float rounding of the cubes' faces.
+    const double slack = 1e-6 * n.side;
+    if (((lo.array() - slack) - e.array()).max(e.array() - (hi.array() + slack)).max(0.0).matrix().squaredNorm() > reach2) {
+      continue;
+    }
+    for (std::uint64_t i = n.first; i < n.first + n.count; ++i) {
+      const Point& p = points[i];
+      const double dx = static_cast<double>(p.x) - e.x(), dy = static_cast<double>(p.y) - e.y(),
+                   dz = static_cast<double>(p.z) - e.z();
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      if (d2 <= reach2) gathered.push_back(Near{p.x, p.y, p.z, static_cast<float>(d2)});
+    }
+    for (int k = 0; k < n.child_count(); ++k) stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
+  }
+  ObstacleCost out;
+  double nearest2 = std::numeric_limits<double>::infinity();
+  std::int64_t raw = 0;
+  const double r2 = r * r;
+  for (const Near& g : gathered) {
+    const double dx = g.x - e.x(), dy = g.y - e.y(), dz = g.z - e.z();
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= r2) {
+      ++raw;
+      nearest2 = std::min(nearest2, d2);
+    }
+  }
+  double cost = 0.0;
+  Eigen::Vector3d grad_eye = Eigen::Vector3d::Zero();
+  std::int64_t summed = 0;
+  auto add = [&](const Eigen::Vector3d& to_obstacle) {
+    const double d2 = to_obstacle.squaredNorm();
+    if (d2 > r2) return;
+    const double inv_d2 = 1.0 / std::max(d2, d2_floor);
+    cost += 0.5 * inv_d2;
+    grad_eye += to_obstacle * (inv_d2 * inv_d2);
+    ++summed;
+  };
+  if (!voxelised) {
+    for (const Near& g : gathered) add(Eigen::Vector3d(g.x - e.x(), g.y - e.y(), g.z - e.z()));
+  } else {
+    // Voxel of each gathered point on the lattice of the cloud constructor, then one sum per
+    // voxel (sorted keys: deterministic order).
+    const OctreeNode& root = nodes[0];
+    const Eigen::Vector3d lattice(root.lo[0], root.lo[1], root.lo[2]);
+    const double inv_v = 1.0 / v;
+    thread_local std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
+    keys.clear();
+    keys.reserve(gathered.size());
+    for (std::uint32_t i = 0; i < gathered.size(); ++i) {
+      const Near& g = gathered[i];
+      auto cell = [&](float x, int a) {
+        return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) & 0x1fffff;
+      };
+      keys.emplace_back((cell(g.x, 0) << 42) | (cell(g.y, 1) << 21) | cell(g.z, 2), i);
+    }
+    std::sort(keys.begin(), keys.end());
+    for (std::size_t b = 0; b < keys.size();) {
+      std::size_t end = b;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      while (end < keys.size() && keys[end].first == keys[b].first) {
+        const Near& g = gathered[keys[end].second];
+        sum += Eigen::Vector3d(g.x, g.y, g.z);
+        ++end;
+      }
+      add(sum / static_cast<double>(end - b) - e);
+      b = end;
+    }
+  }
+  out.cost = cost;
+  out.grad_eye_in_world = grad_eye;
+  out.grad6.head<3>() = R * grad_eye;
+  out.voxels = summed;
+  out.points = raw;
+  out.nearest = raw > 0 ? std::sqrt(nearest2) : r;
   return out;
 }
 

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "autotour/camera/se3.h"
+#include "autotour/cloud/octree.h"
 #include "autotour/cloud/point_cloud.h"
 
 namespace autotour::features {
@@ -37,6 +38,12 @@ struct ObstacleCost {
 class ObstacleField {
  public:
   ObstacleField(const PointCloud& cloud, const ObstacleOptions& options);
+  // From the LOD octree, at full resolution and without any index or copy of the points: each
+  // query gathers the points within radius + voxel * sqrt(3) of the eye from the nodes whose
+  // cube meets that sphere (every level, each point is stored once) and voxelises them on the
+  // spot, on the lattice of the cloud constructor (aligned at the points' low corner), so both
+  // give the same cost, counts and nearest distance. The octree must outlive the field.
+  ObstacleField(const Octree& octree, const ObstacleOptions& options);
   ~ObstacleField();
   ObstacleField(ObstacleField&&) noexcept;
   ObstacleField& operator=(ObstacleField&&) noexcept;
@@ -46,6 +53,7 @@ class ObstacleField {
   const ObstacleOptions& options() const { return options_; }
 
  private:
+  ObstacleCost EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye, const Eigen::Matrix3d& R) const;
   struct Impl;
   ObstacleOptions options_;
   std::unique_ptr<Impl> impl_;

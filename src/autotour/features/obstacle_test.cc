@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <random>
 
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/spatial_grid.h"
@@ -546,6 +547,37 @@ TEST(ObstacleFieldCathedral, CostRisesTowardsAColumnAndTheDescentPointsAway) {
     previous = c;
   }
   ExpectGradientsMatchFiniteDiff(field, CameraAt(axis + 0.55 * away, {0.2, -0.3, 0.4}));
+}
+
+// The octree field gives what the cloud field gives (same lattice, full resolution), at poses
+// near the surfaces of a real scan, raw and voxelised.
+TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
+  AT_SHARED_DATA_OR_SKIP(path, "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply");
+  const io::Scan scan = io::ReadScan(path);
+  OctreeOptions tree_options;
+  tree_options.leaf_points = 5000;
+  const Octree tree = Octree::Build(scan.cloud, 0.01, tree_options);
+  std::mt19937_64 rng(testing::kTestSeed);
+  std::uniform_int_distribution<std::size_t> pick(0, scan.cloud.size() - 1);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  for (const double voxel : {0.05, 0.0}) {
+    ObstacleOptions options;
+    options.voxel = voxel;
+    const ObstacleField cloud_field(scan.cloud, options);
+    const ObstacleField tree_field(tree, options);
+    for (int k = 0; k < 20; ++k) {
+      // Near a scan point, so that the sphere holds thousands of points.
+      const Eigen::Vector3d eye = scan.cloud.WorldPosition(pick(rng)) + Eigen::Vector3d(u(rng), u(rng), u(rng));
+      const Rigid3 cam = CameraAt(eye, Eigen::Vector3d(0.1, -0.2, 0.3));
+      const ObstacleCost a = cloud_field.Evaluate(cam), b = tree_field.Evaluate(cam);
+      ASSERT_GT(a.points, 100);
+      EXPECT_NEAR(b.cost, a.cost, 1e-4 * a.cost) << "voxel " << voxel << " pose " << k;
+      EXPECT_THAT(b.grad6, EigenNear(a.grad6, 1e-3 * a.grad6.norm() + 1e-9));
+      EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points), 2.0);
+      EXPECT_NEAR(static_cast<double>(b.voxels), static_cast<double>(a.voxels), 2.0 + 0.002 * a.voxels);
+      EXPECT_NEAR(b.nearest, a.nearest, 1e-6);
+    }
+  }
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 autotour_module(render
-  SOURCES splat_renderer.cc
+  SOURCES splat_renderer.cc lod_traversal.cc
   DEPS autotour_camera autotour_cloud
-  TESTS splat_renderer_test.cc
+  TESTS splat_renderer_test.cc lod_traversal_test.cc
   TEST_DEPS autotour_io)

@@ -227,6 +227,13 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Real(
       "render.far", "scene units", "nor farther than this (\"inf\" = no limit)",
       [](auto& c) -> auto& { return c.explorer.render.far; }));
+  // render::LodOptions (the LOD octree; --no-lod renders every point instead).
+  o.push_back(Integer(
+      "lod.point_budget", "points", "most points drawn per frame from the LOD octree",
+      [](auto& c) -> auto& { return c.explorer.lod.point_budget; }));
+  o.push_back(Real(
+      "lod.min_spacing_px", "px", "refine an octree node while its spacing projects wider than this",
+      [](auto& c) -> auto& { return c.explorer.lod.min_spacing_px; }));
   // features::ObstacleOptions.
   o.push_back(Real(
       "obstacles.radius", "scene units", "points closer than this to the eye are obstacles",

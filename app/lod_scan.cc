@@ -1,0 +1,164 @@
+#include "app/lod_scan.h"
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "autotour/core/error.h"
+#include "autotour/core/logging.h"
+
+namespace autotour::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string Hex(std::uint64_t x) {
+  char b[17];
+  std::snprintf(b, sizeof(b), "%016llx", static_cast<unsigned long long>(x));
+  return b;
+}
+
+nlohmann::json InfoToJson(const io::ScanInfo& i, const SpacingEstimate& s) {
+  return {{"path", i.path},
+          {"format", i.format},
+          {"declared_points", i.declared_points},
+          {"points", i.points},
+          {"dropped", i.dropped},
+          {"has_color", i.has_color},
+          {"color_bits", i.color_bits},
+          {"color_source", static_cast<int>(i.color_source)},
+          {"warnings", i.warnings},
+          {"load_seconds", i.load_seconds},
+          {"spacing", s.median},
+          {"spacing_p90", s.p90},
+          {"spacing_queries", s.queries}};
+}
+
+void InfoFromJson(const nlohmann::json& j, io::ScanInfo* i, SpacingEstimate* s) {
+  i->path = j.at("path").get<std::string>();
+  i->format = j.at("format").get<std::string>();
+  i->declared_points = j.at("declared_points").get<std::uint64_t>();
+  i->points = j.at("points").get<std::uint64_t>();
+  i->dropped = j.at("dropped").get<std::uint64_t>();
+  i->has_color = j.at("has_color").get<bool>();
+  i->color_bits = j.at("color_bits").get<int>();
+  i->color_source = static_cast<ColorSource>(j.at("color_source").get<int>());
+  i->warnings = j.at("warnings").get<std::vector<std::string>>();
+  i->load_seconds = j.at("load_seconds").get<double>();
+  s->median = j.at("spacing").get<double>();
+  s->p90 = j.at("spacing_p90").get<double>();
+  s->queries = j.at("spacing_queries").get<int>();
+}
+
+bool WritableDir(const fs::path& dir) { return ::access(dir.c_str(), W_OK | X_OK) == 0; }
+
+}  // namespace
+
+void AddLodOptions(CLI::App* cmd, LodArgs* args, bool render_options) {
+  cmd->add_flag("--no-lod", args->no_lod,
+                "Render every point brute force instead of through the level-of-detail octree");
+  cmd->add_option("--cache", args->cache_dir,
+                  "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
+                  "when that is not writable)");
+  if (render_options) {
+    cmd->add_option("--point-budget", args->point_budget, "Most points drawn from the LOD octree")
+        ->capture_default_str();
+    cmd->add_option("--lod-spacing-px", args->min_spacing_px,
+                    "Refine an octree node while its point spacing projects wider than this (pixels)")
+        ->capture_default_str();
+  }
+}
+
+std::string CachePath(const std::string& scan_path, const std::string& cache_dir) {
+  const fs::path scan = fs::absolute(scan_path).lexically_normal();
+  auto in_dir = [&](const fs::path& dir) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    const std::string abs = scan.string();
+    return (dir / (scan.filename().string() + "-" + Hex(HashBytes(abs.data(), abs.size())).substr(0, 12) + ".atlod"))
+        .string();
+  };
+  if (!cache_dir.empty()) return in_dir(cache_dir);
+  if (WritableDir(scan.parent_path())) return scan.string() + ".atlod";
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  const char* home = std::getenv("HOME");
+  const fs::path base = xdg != nullptr && *xdg != '\0' ? fs::path(xdg)
+                        : home != nullptr && *home != '\0' ? fs::path(home) / ".cache"
+                                                           : fs::temp_directory_path();
+  return in_dir(base / "autotour");
+}
+
+OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptions& spacing_options) {
+  const Clock::time_point start = Clock::now();
+  OpenedScan out;
+  std::string why;
+  if (!lod.Options().Check(&why)) throw InputError(why, "--point-budget");
+  if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
+  OctreeCacheKey key;
+  if (!lod.no_lod) {
+    key.scan = FingerprintScan(args.path);  // InputError if unreadable
+    const std::uint64_t opts[4] = {args.read.drop_invalid, args.read.strict,
+                                   static_cast<std::uint64_t>(spacing_options.queries), spacing_options.seed};
+    key.options_hash = HashBytes(opts, sizeof(opts), 0xa7);
+    out.cache_path = CachePath(args.path, lod.cache_dir);
+    auto cached = LoadOctreeCache(out.cache_path, key, lod.octree, &why);
+    if (cached) {
+      try {
+        InfoFromJson(nlohmann::json::parse(cached->metadata), &out.info, &out.spacing);
+        out.info.path = args.path;
+        out.octree = std::move(cached->octree);
+        out.cache_bytes = cached->file_bytes;
+        out.cache_status = "loaded";
+      } catch (const std::exception& e) {
+        why = std::string("unreadable metadata: ") + e.what();
+      }
+    }
+    if (!out.octree) spdlog::info("LOD cache {}: {}; building it", out.cache_path, why);
+  }
+  if (!out.octree) {
+    Clock::time_point t0 = Clock::now();
+    io::Scan scan = io::ReadScan(args.path, args.read);
+    out.read_seconds = Since(t0);
+    out.info = scan.info;
+    t0 = Clock::now();
+    out.spacing = EstimateSpacing(scan.cloud, spacing_options);
+    out.spacing_seconds = Since(t0);
+    if (lod.no_lod) {
+      out.cloud = std::move(scan.cloud);
+      out.cache_status = "off";
+    } else {
+      t0 = Clock::now();
+      try {
+        CachedOctree c = WriteOctreeCache(out.cache_path, scan.cloud, out.spacing.median, key, lod.octree,
+                                          InfoToJson(scan.info, out.spacing).dump());
+        out.octree = std::move(c.octree);
+        out.cache_bytes = c.file_bytes;
+        out.cache_status = "built (" + why + ")";
+      } catch (const InputError& e) {
+        spdlog::warn("cannot write the LOD cache ({}); building the octree in memory", FormatInputError(e));
+        out.octree = Octree::Build(std::move(scan.cloud), out.spacing.median, lod.octree);
+        out.cache_path.clear();
+        out.cache_status = "in memory (" + e.message() + ")";
+      }
+      out.build_seconds = Since(t0);
+    }
+  }
+  if (out.octree) {
+    out.box = out.octree->box();
+    out.origin = out.octree->origin();
+  } else {
+    out.box = ComputeBoundingBox(*out.cloud);
+    out.origin = out.cloud->origin;
+  }
+  out.total_seconds = Since(start);
+  if (out.cache_status == "loaded") out.info.load_seconds = out.total_seconds;  // no read happened
+  return out;
+}
+
+}  // namespace autotour::app

@@ -1,0 +1,126 @@
+#pragma once
+
+// Level-of-detail octree in the manner of Potree 2 (Schuetz et al. 2020, "Fast out-of-core
+// octree generation for massive point clouds"): each point is stored exactly once, and every node
+// is one contiguous span of a single point array.
+//
+//  * The root is the bounding cube of the scan. A node at level L has the cube side
+//    side_L = side_0 / 2^L and the level spacing s_L = side_L / kGridCells (kGridCells = 128).
+//  * An inner node holds a spacing-based subsample of the points of its cube that no ancestor
+//    took: at most one point per cell of its 128^3 grid (the first point met in the array order,
+//    which is deterministic). Together with its ancestors it thus covers its cube at spacing ~s_L.
+//  * A node with at most `leaf_points` points left (or at `max_level`) is a leaf and keeps them
+//    all: the scan at full resolution.
+//  * The point array is in pre-order (a node's points, then its children's subtrees in octant
+//    order), so a subtree is contiguous as well. The node table is breadth-first: the children of
+//    a node are consecutive entries, child c at first_child + popcount(child_mask & ((1 << c) - 1)).
+//
+// Inner-node points get spacing_code 0 (the renderer then uses the span's spacing); leaf points
+// keep the code they came with (cloud/local_spacing.h), so a leaf renders like the full cloud.
+//
+// Build: the points are partitioned in place, top-down, one pass per level (a selection pass that
+// tags each point with "kept here" or its octant, then an in-place 9-way permutation). Only a tag
+// byte per point and a 256 KiB bit set per thread are allocated besides the array, so the array
+// can be the memory-mapped cache file itself (cloud/octree_cache.h): the build then needs no
+// anonymous memory for the points. Subtrees below the top levels are built in parallel.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "autotour/cloud/point_cloud.h"
+
+namespace autotour {
+
+inline constexpr int kGridCells = 128;  // subsampling grid of a node, cells per axis (Potree 2)
+
+// One node of the octree (40 bytes, stored as is in the cache file).
+struct OctreeNode {
+  float lo[3];               // cube's low corner, cloud coordinates (relative to origin)
+  float side;                // cube side, scene units
+  std::uint64_t first;       // first point of this node's own span
+  std::uint32_t count;       // points held by this node
+  std::uint32_t first_child; // index of the first child in the node table (0 for a leaf)
+  std::uint8_t child_mask;   // bit c set: octant c has a child
+  std::uint8_t level;        // 0 = root
+  std::uint16_t reserved;
+  float spacing;             // level spacing s_L = side / kGridCells
+  bool is_leaf() const { return child_mask == 0; }
+  int child_count() const { return __builtin_popcount(child_mask); }
+};
+static_assert(sizeof(OctreeNode) == 40);
+
+struct OctreeOptions {
+  std::uint32_t leaf_points = 20000;  // a node with at most this many points left is a leaf
+  int max_level = 20;                 // deeper nodes are leaves whatever their size (duplicates)
+  int threads = 0;                    // 0 = all hardware threads
+  bool Check(std::string* why) const;
+};
+
+struct OctreeStats {
+  int levels = 0;                     // deepest level + 1
+  std::size_t nodes = 0, leaves = 0;
+  std::vector<std::size_t> points_per_level;  // points held by the nodes of each level
+  std::vector<std::size_t> nodes_per_level;
+};
+
+// An octree over a point array it owns or maps (cloud/octree_cache.h). Immutable after build.
+class Octree {
+ public:
+  Octree() = default;
+
+  // Builds from a copy of the cloud's points (the cloud is not changed). `spacing` is the scan's
+  // median nearest-neighbour spacing (EstimateSpacing): the splat spacing of leaf points.
+  static Octree Build(const PointCloud& cloud, double spacing, const OctreeOptions& options = {});
+  // Same, taking the points (no copy).
+  static Octree Build(PointCloud&& cloud, double spacing, const OctreeOptions& options = {});
+
+  // Reorders `points` in place into node order and returns the node table (breadth-first).
+  // `cube_lo` and `cube_side` give the root cube, which must contain every point.
+  static std::vector<OctreeNode> BuildInPlace(std::span<Point> points, const Eigen::Vector3f& cube_lo,
+                                              float cube_side, const OctreeOptions& options);
+  // The root cube of a set of points: the bounding box's low corner and its longest side (a
+  // little enlarged so that no point lies on the high faces).
+  static void RootCube(std::span<const Point> points, Eigen::Vector3f* lo, float* side);
+
+  // Wraps storage built elsewhere (the cache): `keep_alive` owns the memory of both spans.
+  // `box` is the points' bounding box (world), stored with them so that loading reads no point.
+  static Octree FromStorage(std::span<const Point> points, std::span<const OctreeNode> nodes,
+                            const Eigen::Vector3d& origin, double spacing, const BoundingBox& box,
+                            std::shared_ptr<const void> keep_alive);
+
+  std::span<const Point> points() const { return points_; }
+  std::span<const OctreeNode> nodes() const { return nodes_; }
+  const OctreeNode& root() const { return nodes_[0]; }
+  const OctreeNode& child(const OctreeNode& node, int octant) const {
+    return nodes_[node.first_child + __builtin_popcount(node.child_mask & ((1u << octant) - 1u))];
+  }
+  const Eigen::Vector3d& origin() const { return origin_; }
+  double spacing() const { return spacing_; }  // the scan's median spacing (leaf splats)
+  std::size_t size() const { return points_.size(); }
+  bool empty() const { return points_.empty(); }
+  // Points of the subtree of node i (its own and all its descendants').
+  std::uint64_t SubtreeCount(std::size_t i) const { return subtree_[i]; }
+  // Bounding box of the points in world coordinates.
+  const BoundingBox& box() const { return box_; }
+  OctreeStats Stats() const;
+
+  // The points of the nodes up to `max_points` in breadth-first order (a coarse copy of the scan,
+  // e.g. for the report's density map).
+  PointCloud CoarseCloud(std::size_t max_points) const;
+
+ private:
+  void ComputeSubtreeCounts();
+  std::span<const Point> points_;
+  std::span<const OctreeNode> nodes_;
+  std::vector<std::uint64_t> subtree_;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  double spacing_ = 0.0;
+  BoundingBox box_;
+  std::shared_ptr<const void> storage_;
+};
+
+}  // namespace autotour

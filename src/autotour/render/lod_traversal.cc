@@ -1,0 +1,158 @@
+#include "autotour/render/lod_traversal.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <queue>
+
+#include "autotour/core/error.h"
+
+namespace autotour::render {
+
+bool LodOptions::Check(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why != nullptr) *why = m;
+    return false;
+  };
+  if (point_budget < 1) return fail("the LOD point budget must be >= 1");
+  if (!(std::isfinite(min_spacing_px) && min_spacing_px > 0)) {
+    return fail("the LOD min_spacing_px must be positive and finite");
+  }
+  return true;
+}
+
+namespace {
+
+struct Frustum {
+  bool pinhole = true;
+  Eigen::Matrix3d r;     // cam_from_cloud rotation
+  Eigen::Vector3d t;     // cam_from_cloud translation
+  Eigen::Vector3d eye;   // in cloud coordinates
+  double fx = 0, fy = 0, cx = 0, cy = 0, w = 0, h = 0, margin = 0, near = 0, far = 0;
+
+  // False if the cube is certainly outside the view.
+  bool Visible(const OctreeNode& n, double* distance) const {
+    const Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
+    const Eigen::Vector3d hi = lo.array() + static_cast<double>(n.side);
+    const Eigen::Vector3d d = (lo - eye).cwiseMax(eye - hi).cwiseMax(0.0);
+    *distance = d.norm();
+    if (*distance > far) return false;
+    if (!pinhole) return true;
+    // Out-codes of the eight corners against near, left, right, top, bottom.
+    unsigned all = 0x1f;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d x((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(), (c & 4) ? hi.z() : lo.z());
+      const Eigen::Vector3d p = r * x + t;
+      unsigned code = 0;
+      if (p.z() < near) code |= 1;
+      if (fx * p.x() + (cx + 0.5 + margin) * p.z() < 0) code |= 2;
+      if (-fx * p.x() + (w - 0.5 + margin - cx) * p.z() < 0) code |= 4;
+      if (fy * p.y() + (cy + 0.5 + margin) * p.z() < 0) code |= 8;
+      if (-fy * p.y() + (h - 0.5 + margin - cy) * p.z() < 0) code |= 16;
+      all &= code;
+      if (all == 0) return true;
+    }
+    return all == 0;
+  }
+};
+
+}  // namespace
+
+void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+                          const RenderOptions& render, const LodOptions& options, LodSelection* out) {
+  out->spans.clear();
+  out->points = 0;
+  out->nodes = 0;
+  out->budget_reached = false;
+  if (octree.empty()) return;
+  const auto nodes = octree.nodes();
+  if (state_.size() != nodes.size()) state_.assign(nodes.size(), 0);
+  Frustum f;
+  f.pinhole = render.projection == Projection::kPinhole;
+  f.r = cam_from_world.rotation;
+  f.t = cam_from_world.rotation * octree.origin() + cam_from_world.translation;
+  f.eye = -f.r.transpose() * f.t;
+  f.fx = intrinsics.fx;
+  f.fy = intrinsics.fy;
+  f.cx = intrinsics.cx;
+  f.cy = intrinsics.cy;
+  f.w = intrinsics.width;
+  f.h = intrinsics.height;
+  f.margin = 0.5 * render.max_splat_px;
+  f.near = std::max(render.near, 1e-9);
+  f.far = render.far;
+  const double focal = f.pinhole ? std::max(intrinsics.fx, intrinsics.fy)
+                                 : intrinsics.width / (2.0 * std::numbers::pi);
+  // Projected spacing at the nearest point of the cube (inside it: as if at the near distance).
+  auto projected = [&](const OctreeNode& n, double distance) {
+    return static_cast<double>(n.spacing) * focal / std::max(distance, f.near);
+  };
+  struct Item {
+    double px;
+    std::uint32_t node, parent_slot;  // parent_slot: index in drawn_ of the parent + 1 (0: root)
+    bool operator<(const Item& o) const { return px != o.px ? px < o.px : node > o.node; }
+  };
+  std::priority_queue<Item> queue;
+  drawn_.clear();
+  pending_.clear();
+  refined_.clear();
+  double root_distance = 0;
+  if (f.Visible(nodes[0], &root_distance)) queue.push({projected(nodes[0], root_distance), 0, 0});
+  while (!queue.empty()) {
+    const Item item = queue.top();
+    const OctreeNode& n = nodes[item.node];
+    if (!drawn_.empty() && out->points + n.count > options.point_budget) {
+      out->budget_reached = true;
+      break;
+    }
+    queue.pop();
+    drawn_.push_back(item.node);
+    pending_.push_back(0);
+    refined_.push_back(0);
+    const auto slot = static_cast<std::uint32_t>(drawn_.size());  // slot of this node + 1
+    state_[item.node] = static_cast<std::int32_t>(slot);
+    if (item.parent_slot != 0) --pending_[item.parent_slot - 1];
+    out->points += n.count;
+    if (n.is_leaf() || item.px <= options.min_spacing_px) continue;
+    refined_[slot - 1] = 1;
+    for (int k = 0; k < n.child_count(); ++k) {
+      const std::uint32_t c = n.first_child + static_cast<std::uint32_t>(k);
+      double distance = 0;
+      if (!f.Visible(nodes[c], &distance)) continue;
+      queue.push({projected(nodes[c], distance), c, slot});
+      ++pending_[slot - 1];
+    }
+  }
+  const auto scan_spacing = static_cast<float>(octree.spacing());
+  out->spans.reserve(drawn_.size());
+  for (std::size_t i = 0; i < drawn_.size(); ++i) {
+    const OctreeNode& n = nodes[drawn_[i]];
+    state_[drawn_[i]] = 0;
+    if (n.count == 0) continue;
+    float spacing = scan_spacing;
+    if (!n.is_leaf()) {
+      const float level = (refined_[i] != 0 && pending_[i] == 0) ? 0.5f * n.spacing : n.spacing;
+      spacing = std::max(level, scan_spacing);
+    }
+    out->spans.push_back(PointSpan{n.first, n.count, spacing});
+  }
+  out->nodes = drawn_.size();
+  std::sort(out->spans.begin(), out->spans.end(),
+            [](const PointSpan& a, const PointSpan& b) { return a.begin < b.begin; });
+}
+
+LodRenderer::LodRenderer(const RenderOptions& render, const LodOptions& lod) : renderer_(render), lod_(lod) {
+  std::string why;
+  if (!lod_.Check(&why)) throw InputError("invalid LOD options: " + why);
+}
+
+void LodRenderer::Render(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+                         Frame* frame) {
+  const auto t0 = std::chrono::steady_clock::now();
+  traversal_.Select(octree, cam_from_world, intrinsics, renderer_.options(), lod_, &selection_);
+  select_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  renderer_.Render(octree.points(), selection_.spans, octree.origin(), cam_from_world, intrinsics, frame);
+}
+
+}  // namespace autotour::render
