@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "autotour/core/error.h"
@@ -257,6 +258,33 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
     }
     table[i].child_mask = mask;
     table[i].first_child = mask != 0 ? first_child : 0;
+  }
+  // Tight boxes: each node's own points (in parallel), then bottom-up (children follow parents).
+  ParallelChunks(table.size(), threads, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) {
+      OctreeNode& n = table[i];
+      float mn[3] = {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(),
+                     std::numeric_limits<float>::infinity()};
+      float mx[3] = {-mn[0], -mn[1], -mn[2]};
+      for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+        const Point& p = points[k];
+        mn[0] = std::min(mn[0], p.x), mx[0] = std::max(mx[0], p.x);
+        mn[1] = std::min(mn[1], p.y), mx[1] = std::max(mx[1], p.y);
+        mn[2] = std::min(mn[2], p.z), mx[2] = std::max(mx[2], p.z);
+      }
+      std::copy(mn, mn + 3, n.box_min);
+      std::copy(mx, mx + 3, n.box_max);
+    }
+  });
+  for (std::size_t i = table.size(); i-- > 0;) {
+    OctreeNode& n = table[i];
+    for (int k = 0; k < n.child_count(); ++k) {
+      const OctreeNode& c = table[n.first_child + static_cast<std::size_t>(k)];
+      for (int a = 0; a < 3; ++a) {
+        n.box_min[a] = std::min(n.box_min[a], c.box_min[a]);
+        n.box_max[a] = std::max(n.box_max[a], c.box_max[a]);
+      }
+    }
   }
   return table;
 }

@@ -37,10 +37,12 @@ namespace autotour {
 
 inline constexpr int kGridCells = 128;  // subsampling grid of a node, cells per axis (Potree 2)
 
-// One node of the octree (40 bytes, stored as is in the cache file).
+// One node of the octree (64 bytes, stored as is in the cache file).
 struct OctreeNode {
   float lo[3];               // cube's low corner, cloud coordinates (relative to origin)
   float side;                // cube side, scene units
+  float box_min[3];          // tight bounds of the subtree's points (culling, queries); for an
+  float box_max[3];          // empty subtree box_min > box_max
   std::uint64_t first;       // first point of this node's own span
   std::uint32_t count;       // points held by this node
   std::uint32_t first_child; // index of the first child in the node table (0 for a leaf)
@@ -51,7 +53,7 @@ struct OctreeNode {
   bool is_leaf() const { return child_mask == 0; }
   int child_count() const { return __builtin_popcount(child_mask); }
 };
-static_assert(sizeof(OctreeNode) == 40);
+static_assert(sizeof(OctreeNode) == 64);
 
 struct OctreeOptions {
   std::uint32_t leaf_points = 20000;  // a node with at most this many points left is a leaf

@@ -312,13 +312,11 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
   while (!stack.empty()) {
     const OctreeNode& n = nodes[stack.back()];
     stack.pop_back();
-    const Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
-    const Eigen::Vector3d hi = lo.array() + static_cast<double>(n.side);
-    // Cube-sphere test, with a margin for the float rounding of the cubes' faces.
-    const double slack = 1e-6 * n.side;
-    if (((lo.array() - slack) - e.array()).max(e.array() - (hi.array() + slack)).max(0.0).matrix().squaredNorm() > reach2) {
-      continue;
-    }
+    // Box-sphere test on the subtree's tight box (exact: the box holds the points' floats).
+    const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
+    const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
+    if (!(lo.array() <= hi.array()).all()) continue;
+    if ((lo - e).cwiseMax(e - hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9)) continue;
     for (std::uint64_t i = n.first; i < n.first + n.count; ++i) {
       const Point& p = points[i];
       const double dx = static_cast<double>(p.x) - e.x(), dy = static_cast<double>(p.y) - e.y(),

@@ -33,8 +33,9 @@ struct Frustum {
 
   // False if the cube is certainly outside the view.
   bool Visible(const OctreeNode& n, double* distance) const {
-    const Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
-    const Eigen::Vector3d hi = lo.array() + static_cast<double>(n.side);
+    const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
+    const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
+    if (!(lo.array() <= hi.array()).all()) return false;  // no point below
     const Eigen::Vector3d d = (lo - eye).cwiseMax(eye - hi).cwiseMax(0.0);
     *distance = d.norm();
     if (*distance > far) return false;
@@ -84,7 +85,7 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
   f.far = render.far;
   const double focal = f.pinhole ? std::max(intrinsics.fx, intrinsics.fy)
                                  : intrinsics.width / (2.0 * std::numbers::pi);
-  // Projected spacing at the nearest point of the cube (inside it: as if at the near distance).
+  // Projected spacing at the nearest point of the node's box (inside it: as if at the near distance).
   auto projected = [&](const OctreeNode& n, double distance) {
     return static_cast<double>(n.spacing) * focal / std::max(distance, f.near);
   };

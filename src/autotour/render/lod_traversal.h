@@ -6,9 +6,9 @@
 // Traversal (as Potree's): nodes are visited in decreasing order of their projected spacing
 //     px(node) = s_L * f / max(distance from the eye to the node's cube, near)
 // (f = fx for the pinhole camera, width / 2 pi for the equirectangular one) from a priority queue.
-// A node outside the view frustum (all eight corners beyond one of the four side planes, widened
-// by half the largest splat, or behind the near plane) or beyond `far` is skipped with its
-// subtree. A visited node is drawn; its children are queued while px > min_spacing_px. The
+// A node whose subtree's tight box is outside the view frustum (all eight corners beyond one of
+// the four side planes, widened by half the largest splat, or behind the near plane) or beyond
+// `far` is skipped with its subtree; distances are to that box too. A visited node is drawn; its children are queued while px > min_spacing_px. The
 // traversal stops when the next node would exceed the point budget.
 //
 // Splat spacing of a drawn node (the image must stay closed at every level):

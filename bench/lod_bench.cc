@@ -1,0 +1,253 @@
+// LOD octree benchmark (issue 6). Modes, each measured side by side in one run:
+//   lod_bench quality SCAN [--up X,Y,Z] [--poses N] [--budget P] [--px S] [--dump DIR]
+//       LOD render vs full render over N random poses (coverage >= 0.5 in the full render):
+//       PSNR (RGB) and entropy difference (bits), points drawn, render times.
+//   lod_bench build SCAN [--cache DIR] [--threads T]
+//       read, spacing, octree build into the cache (throughput, peak RSS), then a reload.
+//   lod_bench steps SCAN --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T] [--no-lod]
+//       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
+//       explorer at 320x240: steps/s and per-step wall time.
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "autotour/camera/pose5.h"
+#include "autotour/cloud/octree_cache.h"
+#include "autotour/cloud/spacing.h"
+#include "autotour/control/explorer.h"
+#include "autotour/features/entropy.h"
+#include "autotour/features/obstacle.h"
+#include "autotour/io/image_io.h"
+#include "autotour/io/read_scan.h"
+#include "autotour/render/lod_traversal.h"
+
+namespace {
+
+using namespace autotour;
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double PeakRssMiB() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+double Psnr(const render::Frame& a, const render::Frame& b) {
+  double se = 0;
+  for (std::size_t i = 0; i < a.rgb.size(); ++i) {
+    const double d = static_cast<double>(a.rgb[i]) - b.rgb[i];
+    se += d * d;
+  }
+  const double mse = se / static_cast<double>(a.rgb.size());
+  return mse > 0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : 99.0;
+}
+
+Eigen::Vector3d ParseVec(const std::string& s) {
+  Eigen::Vector3d v;
+  if (std::sscanf(s.c_str(), "%lf,%lf,%lf", &v.x(), &v.y(), &v.z()) != 3) {
+    std::fprintf(stderr, "bad vector %s\n", s.c_str());
+    std::exit(2);
+  }
+  return v;
+}
+
+struct Args {
+  std::string mode, scan, up = "0,0,1", dump, cache, start;
+  int poses = 50, steps = 200, threads = 0;
+  std::size_t budget = render::LodOptions{}.point_budget;
+  double px = render::LodOptions{}.min_spacing_px;
+  bool no_lod = false;
+};
+
+int Quality(const Args& a) {
+  io::Scan scan = io::ReadScan(a.scan);
+  const double spacing = EstimateSpacing(scan.cloud).median;
+  auto t0 = Clock::now();
+  const Octree tree = Octree::Build(scan.cloud, spacing);
+  std::printf("%s: %zu points, spacing %.4g, octree %zu nodes, %d levels, built in %.2f s\n", a.scan.c_str(),
+              scan.cloud.size(), spacing, tree.nodes().size(), tree.Stats().levels, Seconds(t0));
+  const BoundingBox box = ComputeBoundingBox(scan.cloud);
+  const CameraFrame frame = CameraFrame::FromUp(ParseVec(a.up));
+  const Intrinsics K = Intrinsics::FromFov(320, 240, 60);
+  std::mt19937_64 rng(20261213u);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  render::RenderOptions ro;
+  ro.threads = a.threads;
+  render::LodRenderer lod(ro, render::LodOptions{a.budget, a.px});
+  render::SplatRenderer full(ro);
+  features::EntropyEvaluator entropy;
+  render::Frame fa, fb;
+  std::vector<double> psnr, dent, drawn, lod_ms, full_ms;
+  int tries = 0;
+  while (static_cast<int>(psnr.size()) < a.poses && tries < 100 * a.poses) {
+    ++tries;
+    Pose5 q;
+    q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng)));
+    q.pan = 2 * std::numbers::pi * u(rng);
+    q.tilt = 0.6 * (u(rng) - 0.5);
+    const Rigid3 cam = CamFromWorld(q, frame);
+    t0 = Clock::now();
+    full.Render(scan.cloud, static_cast<float>(spacing), cam, K, &fb);
+    const double tf = Seconds(t0);
+    if (fb.Coverage() < 0.5) continue;
+    t0 = Clock::now();
+    lod.Render(tree, cam, K, &fa);
+    const double tl = Seconds(t0);
+    psnr.push_back(Psnr(fa, fb));
+    dent.push_back(entropy.Entropy(fa) - entropy.Entropy(fb));
+    drawn.push_back(static_cast<double>(lod.selection().points));
+    lod_ms.push_back(1e3 * tl);
+    full_ms.push_back(1e3 * tf);
+    if (!a.dump.empty()) {
+      std::filesystem::create_directories(a.dump);
+      const std::string base = a.dump + "/" + std::to_string(psnr.size() - 1);
+      io::WritePng(base + "_lod.png", fa.width, fa.height, 3, fa.rgb.data());
+      io::WritePng(base + "_full.png", fb.width, fb.height, 3, fb.rgb.data());
+    }
+    std::printf("pose %2zu eye %.2f %.2f %.2f: PSNR %.2f dB, dE %+.4f bits, drawn %.0f (%zu nodes%s), cov %.3f/%.3f\n",
+                psnr.size() - 1, q.eye.x(), q.eye.y(), q.eye.z(), psnr.back(), dent.back(), drawn.back(),
+                lod.selection().nodes, lod.selection().budget_reached ? ", budget" : "", fa.Coverage(), fb.Coverage());
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+  };
+  std::vector<double> abs_dent;
+  for (double d : dent) abs_dent.push_back(std::abs(d));
+  std::printf("SUMMARY %zu poses: PSNR mean %.2f dB min %.2f dB; |dE| mean %.4f max %.4f bits; drawn mean %.0f of %zu; "
+              "render LOD %.1f ms, full %.1f ms (mean)\n",
+              psnr.size(), mean(psnr), *std::min_element(psnr.begin(), psnr.end()), mean(abs_dent),
+              *std::max_element(abs_dent.begin(), abs_dent.end()), mean(drawn), tree.size(), mean(lod_ms), mean(full_ms));
+  return 0;
+}
+
+int Build(const Args& a) {
+  auto t0 = Clock::now();
+  io::Scan scan = io::ReadScan(a.scan);
+  const double read_s = Seconds(t0);
+  t0 = Clock::now();
+  const SpacingEstimate spacing = EstimateSpacing(scan.cloud);
+  const double spacing_s = Seconds(t0);
+  const std::string dir = a.cache.empty() ? std::filesystem::temp_directory_path().string() : a.cache;
+  const std::string path = dir + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
+  OctreeCacheKey key{FingerprintScan(a.scan), 0};
+  OctreeOptions options;
+  options.threads = a.threads;
+  const double rss_before = PeakRssMiB();
+  t0 = Clock::now();
+  {
+    const CachedOctree c = WriteOctreeCache(path, scan.cloud, spacing.median, key, options, "");
+    const double build_s = Seconds(t0);
+    const OctreeStats s = c.octree.Stats();
+    std::printf("%s: %zu points; read %.2f s, spacing %.2f s; LOD build into the cache %.2f s = %.2f M points/s "
+                "(%zu nodes, %d levels, %.0f MiB); peak RSS %.0f MiB before the build, %.0f MiB after\n",
+                a.scan.c_str(), scan.cloud.size(), read_s, spacing_s, build_s, scan.cloud.size() / build_s / 1e6,
+                s.nodes, s.levels, static_cast<double>(c.file_bytes) / (1 << 20), rss_before, PeakRssMiB());
+  }
+  t0 = Clock::now();
+  std::string why;
+  const auto loaded = LoadOctreeCache(path, key, options, &why);
+  std::printf("reload (validate + map): %.3f s%s\n", Seconds(t0), loaded ? "" : (" FAILED: " + why).c_str());
+  std::filesystem::remove(path);
+  return 0;
+}
+
+int Steps(const Args& a) {
+  auto t0 = Clock::now();
+  io::Scan scan = io::ReadScan(a.scan);
+  const double spacing = EstimateSpacing(scan.cloud).median;
+  std::optional<Octree> tree;
+  if (!a.no_lod) tree = Octree::Build(std::move(scan.cloud), spacing);
+  const double load_s = Seconds(t0);
+  features::ObstacleOptions oo;
+  t0 = Clock::now();
+  const features::ObstacleField obstacles = tree ? features::ObstacleField(*tree, oo) : features::ObstacleField(scan.cloud, oo);
+  const double obstacle_s = Seconds(t0);
+  control::Scene scene;
+  scene.cloud = tree ? nullptr : &scan.cloud;
+  scene.lod = tree ? &*tree : nullptr;
+  scene.spacing = spacing;
+  scene.obstacles = &obstacles;
+  scene.frame = CameraFrame::FromUp(ParseVec(a.up));
+  scene.intrinsics = Intrinsics::FromFov(320, 240, 60);
+  control::ExplorerOptions eo;
+  eo.steps = a.steps;
+  eo.threads = a.threads;
+  eo.lod = render::LodOptions{a.budget, a.px};
+  control::Explorer explorer(scene, eo);
+  Pose5 start;
+  double pan = 0, tilt = 0;
+  if (std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &start.eye.x(), &start.eye.y(), &start.eye.z(), &pan, &tilt) != 5) {
+    std::fprintf(stderr, "bad --start\n");
+    return 2;
+  }
+  start.pan = pan * std::numbers::pi / 180;
+  start.tilt = tilt * std::numbers::pi / 180;
+  std::vector<double> step_ms;
+  auto last = Clock::now();
+  const control::ExplorerSummary s = explorer.Run(start, [&](const control::StepRecord&, const render::Frame&) {
+    const auto now = Clock::now();
+    step_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
+    last = now;
+  });
+  std::sort(step_ms.begin(), step_ms.end());
+  std::printf("%s (%s, %d threads): %zu points, load %.2f s, obstacle index %.2f s; %d steps in %.2f s = %.1f steps/s; "
+              "step median %.2f ms, p90 %.2f ms; termination %s\n",
+              a.scan.c_str(), tree ? "LOD" : "every point", a.threads, tree ? tree->size() : scan.cloud.size(), load_s,
+              obstacle_s, s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
+              step_ms[step_ms.size() * 9 / 10], s.termination.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: lod_bench quality|build|steps SCAN [options] (see the top of lod_bench.cc)\n");
+    return 2;
+  }
+  Args a;
+  a.mode = argv[1];
+  a.scan = argv[2];
+  for (int i = 3; i < argc; ++i) {
+    const std::string f = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", f.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (f == "--up") a.up = next();
+    else if (f == "--poses") a.poses = std::stoi(next());
+    else if (f == "--budget") a.budget = std::stoul(next());
+    else if (f == "--px") a.px = std::stod(next());
+    else if (f == "--dump") a.dump = next();
+    else if (f == "--cache") a.cache = next();
+    else if (f == "--threads") a.threads = std::stoi(next());
+    else if (f == "--start") a.start = next();
+    else if (f == "--steps") a.steps = std::stoi(next());
+    else if (f == "--no-lod") a.no_lod = true;
+    else {
+      std::fprintf(stderr, "unknown option %s\n", f.c_str());
+      return 2;
+    }
+  }
+  if (a.mode == "quality") return Quality(a);
+  if (a.mode == "build") return Build(a);
+  if (a.mode == "steps") return Steps(a);
+  std::fprintf(stderr, "unknown mode %s\n", a.mode.c_str());
+  return 2;
+}
