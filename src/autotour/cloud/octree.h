@@ -56,7 +56,7 @@ struct OctreeNode {
 static_assert(sizeof(OctreeNode) == 64);
 
 struct OctreeOptions {
-  std::uint32_t leaf_points = 20000;  // a node with at most this many points left is a leaf
+  std::uint32_t leaf_points = 10000;  // a node with at most this many points left is a leaf
   int max_level = 20;                 // deeper nodes are leaves whatever their size (duplicates)
   int threads = 0;                    // 0 = all hardware threads
   bool Check(std::string* why) const;

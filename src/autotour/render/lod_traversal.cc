@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <queue>
 
@@ -125,18 +126,30 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
       ++pending_[slot - 1];
     }
   }
+  // Splat spacing, bottom-up (children were drawn after their parents): see the top of the
+  // header.
   const auto scan_spacing = static_cast<float>(octree.spacing());
+  own_.assign(drawn_.size(), 0.0f);
+  for (std::size_t i = drawn_.size(); i-- > 0;) {
+    const OctreeNode& n = nodes[drawn_[i]];
+    float spacing = std::max(n.spacing, scan_spacing);
+    if (n.is_leaf()) {
+      spacing = scan_spacing;
+    } else if (refined_[i] != 0 && pending_[i] == 0) {
+      float finest = std::numeric_limits<float>::infinity();
+      for (int k = 0; k < n.child_count(); ++k) {
+        const std::int32_t slot = state_[n.first_child + static_cast<std::uint32_t>(k)];
+        if (slot != 0) finest = std::min(finest, own_[static_cast<std::size_t>(slot - 1)]);
+      }
+      if (std::isfinite(finest)) spacing = finest;
+    }
+    own_[i] = spacing;
+  }
   out->spans.reserve(drawn_.size());
   for (std::size_t i = 0; i < drawn_.size(); ++i) {
     const OctreeNode& n = nodes[drawn_[i]];
     state_[drawn_[i]] = 0;
-    if (n.count == 0) continue;
-    float spacing = scan_spacing;
-    if (!n.is_leaf()) {
-      const float level = (refined_[i] != 0 && pending_[i] == 0) ? 0.5f * n.spacing : n.spacing;
-      spacing = std::max(level, scan_spacing);
-    }
-    out->spans.push_back(PointSpan{n.first, n.count, spacing});
+    if (n.count > 0) out->spans.push_back(PointSpan{n.first, n.count, own_[i]});
   }
   out->nodes = drawn_.size();
   std::sort(out->spans.begin(), out->spans.end(),

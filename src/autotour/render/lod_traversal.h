@@ -11,12 +11,17 @@
 // `far` is skipped with its subtree; distances are to that box too. A visited node is drawn; its children are queued while px > min_spacing_px. The
 // traversal stops when the next node would exceed the point budget.
 //
-// Splat spacing of a drawn node (the image must stay closed at every level):
+// Splat spacing of a drawn node. Every level's own points cover every occupied cell of its grid
+// (a node keeps one point per cell among the points its ancestors left), so the deepest drawn
+// node of a region closes the surface there on its own; a point should be drawn with the spacing
+// of the deepest drawn node where it lies, since splats of one size let the nearest centre win
+// each pixel (splat_renderer.h) while a larger splat beats smaller ones around it. Hence:
 //   * a leaf holds the scan at full resolution: the scan's spacing (or the points' own codes);
-//   * an inner node whose queued children were all drawn: the children's level spacing s_{L+1}
-//     (its points are interleaved with theirs); otherwise its own s_L;
-//   never less than the scan's spacing. The paraboloid splats (splat_renderer.h) let the nearest
-//   centre win each pixel, so a coarse point's larger splat does not cover finer neighbours.
+//   * an inner node whose children were not drawn (or not all of the queued ones): its level
+//     spacing s_L (never below the scan's spacing);
+//   * an inner node whose queued children were all drawn: the finest spacing of its drawn
+//     children (in a coarser child's region that child's own points close the surface, and the
+//     ancestor's smaller splats only win the pixels nearest to their centres).
 
 #include <cstddef>
 #include <cstdint>
@@ -54,6 +59,7 @@ class LodTraversal {
   std::vector<std::uint32_t> pending_;  // per drawn node: children queued but not drawn
   std::vector<std::uint8_t> refined_;   // per drawn node: children were queued
   std::vector<std::uint32_t> drawn_;    // node indices drawn (to reset state_)
+  std::vector<float> own_;              // per drawn node: its splat spacing
 };
 
 // Traversal + SplatRenderer: renders an octree as the explorer sees it.

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <numbers>
 #include <random>
 
@@ -22,6 +24,18 @@ double Psnr(const Frame& a, const Frame& b) {
   }
   const double mse = se / static_cast<double>(a.rgb.size());
   return mse > 0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : 99.0;
+}
+
+// Shannon entropy (bits) of the 256-bin luminance histogram (features/ has the paper's smoothed
+// one; this plain one is enough to compare two renders).
+double LuminanceEntropy(const Frame& f) {
+  std::vector<double> h(256, 0.0);
+  for (const float y : f.luminance) h[std::clamp(static_cast<int>(y), 0, 255)] += 1.0;
+  double e = 0;
+  for (const double c : h) {
+    if (c > 0) e -= c / f.pixels() * std::log2(c / f.pixels());
+  }
+  return e;
 }
 
 // A dense jittered wall in the plane z = 0.
@@ -119,7 +133,7 @@ TEST(LodTraversal, RealScanLodMatchesTheFullRender) {
   LodRenderer lod;
   SplatRenderer full;
   Frame a, b;
-  double worst = 99, sum = 0;
+  double worst = 99, sum = 0, worst_entropy = 0;
   int n = 0;
   std::size_t drawn = 0;
   while (n < 50) {
@@ -132,13 +146,15 @@ TEST(LodTraversal, RealScanLodMatchesTheFullRender) {
     if (b.Coverage() < 0.5) continue;
     lod.Render(tree, cam, K, &a);
     const double p = Psnr(a, b);
+    worst_entropy = std::max(worst_entropy, std::abs(LuminanceEntropy(a) - LuminanceEntropy(b)));
     worst = std::min(worst, p);
     sum += p;
     drawn += lod.selection().points;
     ++n;
   }
-  std::printf("kitchen LOD vs full: PSNR mean %.2f dB, worst %.2f dB; %.0f points drawn of %zu\n", sum / n, worst,
-              static_cast<double>(drawn) / n, tree.size());
+  std::printf("kitchen LOD vs full: PSNR mean %.2f dB, worst %.2f dB, entropy within %.4f bits; %.0f points drawn of %zu\n",
+              sum / n, worst, worst_entropy, static_cast<double>(drawn) / n, tree.size());
+  EXPECT_LT(worst_entropy, 0.05);
   EXPECT_GT(sum / n, 30.0);
   EXPECT_GT(worst, 25.0);
 }
