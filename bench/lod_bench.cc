@@ -68,14 +68,38 @@ struct Args {
   std::size_t budget = render::LodOptions{}.point_budget;
   double px = render::LodOptions{}.min_spacing_px;
   bool no_lod = false;
+  int max_splat = 24;
 };
 
+// The octree of the scan from the cache in --cache DIR (built there if missing or stale), or
+// built in memory without --cache. Reads the scan only when `cloud` is non-null or it must build.
+Octree OpenTree(const Args& a, io::Scan* scan) {
+  const std::string path = a.cache.empty() ? "" : a.cache + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
+  const OctreeCacheKey key{FingerprintScan(a.scan), 0};
+  OctreeOptions options;
+  options.threads = a.threads;
+  std::string why;
+  if (!path.empty()) {
+    auto c = LoadOctreeCache(path, key, options, &why);
+    if (c) {
+      if (scan != nullptr) *scan = io::ReadScan(a.scan);
+      return std::move(c->octree);
+    }
+  }
+  io::Scan local = io::ReadScan(a.scan);
+  const double spacing = EstimateSpacing(local.cloud).median;
+  Octree tree = path.empty() ? Octree::Build(local.cloud, spacing, options)
+                             : WriteOctreeCache(path, local.cloud, spacing, key, options, "").octree;
+  if (scan != nullptr) *scan = std::move(local);
+  return tree;
+}
+
 int Quality(const Args& a) {
-  io::Scan scan = io::ReadScan(a.scan);
-  const double spacing = EstimateSpacing(scan.cloud).median;
+  io::Scan scan;
   auto t0 = Clock::now();
-  const Octree tree = Octree::Build(scan.cloud, spacing);
-  std::printf("%s: %zu points, spacing %.4g, octree %zu nodes, %d levels, built in %.2f s\n", a.scan.c_str(),
+  const Octree tree = OpenTree(a, &scan);
+  const double spacing = tree.spacing();
+  std::printf("%s: %zu points, spacing %.4g, octree %zu nodes, %d levels, opened in %.2f s\n", a.scan.c_str(),
               scan.cloud.size(), spacing, tree.nodes().size(), tree.Stats().levels, Seconds(t0));
   const BoundingBox box = ComputeBoundingBox(scan.cloud);
   const CameraFrame frame = CameraFrame::FromUp(ParseVec(a.up));
@@ -84,6 +108,7 @@ int Quality(const Args& a) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   render::RenderOptions ro;
   ro.threads = a.threads;
+  ro.max_splat_px = a.max_splat;
   render::LodRenderer lod(ro, render::LodOptions{a.budget, a.px});
   render::SplatRenderer full(ro);
   features::EntropyEvaluator entropy;
@@ -101,6 +126,7 @@ int Quality(const Args& a) {
     full.Render(scan.cloud, static_cast<float>(spacing), cam, K, &fb);
     const double tf = Seconds(t0);
     if (fb.Coverage() < 0.5) continue;
+    lod.Render(tree, cam, K, &fa);  // once to fault the pages in (as the tour's previous steps do)
     t0 = Clock::now();
     lod.Render(tree, cam, K, &fa);
     const double tl = Seconds(t0);
@@ -115,9 +141,12 @@ int Quality(const Args& a) {
       io::WritePng(base + "_lod.png", fa.width, fa.height, 3, fa.rgb.data());
       io::WritePng(base + "_full.png", fb.width, fb.height, 3, fb.rgb.data());
     }
-    std::printf("pose %2zu eye %.2f %.2f %.2f: PSNR %.2f dB, dE %+.4f bits, drawn %.0f (%zu nodes%s), cov %.3f/%.3f\n",
+    const render::RenderTimings& rt = lod.renderer().timings();
+    std::printf("pose %2zu eye %.2f %.2f %.2f: PSNR %.2f dB, dE %+.4f bits, drawn %.0f (%zu nodes%s), cov %.3f/%.3f; "
+                "LOD ms: select %.2f splat %.2f merge %.2f resolve %.2f fill %.2f\n",
                 psnr.size() - 1, q.eye.x(), q.eye.y(), q.eye.z(), psnr.back(), dent.back(), drawn.back(),
-                lod.selection().nodes, lod.selection().budget_reached ? ", budget" : "", fa.Coverage(), fb.Coverage());
+                lod.selection().nodes, lod.selection().budget_reached ? ", budget" : "", fa.Coverage(), fb.Coverage(),
+                lod.select_ms(), rt.splat_ms, rt.merge_ms, rt.resolve_ms, rt.fill_ms);
   }
   auto mean = [](const std::vector<double>& v) {
     double s = 0;
@@ -160,16 +189,21 @@ int Build(const Args& a) {
   std::string why;
   const auto loaded = LoadOctreeCache(path, key, options, &why);
   std::printf("reload (validate + map): %.3f s%s\n", Seconds(t0), loaded ? "" : (" FAILED: " + why).c_str());
-  std::filesystem::remove(path);
   return 0;
 }
 
 int Steps(const Args& a) {
   auto t0 = Clock::now();
-  io::Scan scan = io::ReadScan(a.scan);
-  const double spacing = EstimateSpacing(scan.cloud).median;
+  io::Scan scan;
   std::optional<Octree> tree;
-  if (!a.no_lod) tree = Octree::Build(std::move(scan.cloud), spacing);
+  double spacing = 0;
+  if (a.no_lod) {
+    scan = io::ReadScan(a.scan);
+    spacing = EstimateSpacing(scan.cloud).median;
+  } else {
+    tree = OpenTree(a, nullptr);
+    spacing = tree->spacing();
+  }
   const double load_s = Seconds(t0);
   features::ObstacleOptions oo;
   t0 = Clock::now();
@@ -240,6 +274,7 @@ int main(int argc, char** argv) {
     else if (f == "--start") a.start = next();
     else if (f == "--steps") a.steps = std::stoi(next());
     else if (f == "--no-lod") a.no_lod = true;
+    else if (f == "--max-splat") a.max_splat = std::stoi(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", f.c_str());
       return 2;

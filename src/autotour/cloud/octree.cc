@@ -259,6 +259,40 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
     table[i].child_mask = mask;
     table[i].first_child = mask != 0 ? first_child : 0;
   }
+  // Within each node, the points in Morton order of a 16^3 grid of its cube (counting sort): the
+  // splatting of a node then writes the z-buffer coherently instead of at random (the selection
+  // passes leave the points of a node scattered). The tree itself does not change.
+  {
+    std::atomic<std::size_t> next_node{0};
+    ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t, std::size_t, int) {
+      std::vector<Point> tmp;
+      std::vector<std::uint32_t> start(4097);
+      std::vector<std::uint16_t> key;
+      auto spread = [](std::uint32_t v) {  // 4 bits -> every third bit
+        return (v & 1u) | ((v & 2u) << 2) | ((v & 4u) << 4) | ((v & 8u) << 6);
+      };
+      for (std::size_t i = next_node++; i < table.size(); i = next_node++) {
+        const OctreeNode& n = table[i];
+        if (n.count < 64) continue;
+        Point* p = points.data() + n.first;
+        const float scale = 16.0f / n.side;
+        key.resize(n.count);
+        std::fill(start.begin(), start.end(), 0u);
+        for (std::uint32_t k = 0; k < n.count; ++k) {
+          const auto c = [&](float x, float low) {
+            return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15));
+          };
+          key[k] = static_cast<std::uint16_t>(spread(c(p[k].x, n.lo[0])) | (spread(c(p[k].y, n.lo[1])) << 1) |
+                                              (spread(c(p[k].z, n.lo[2])) << 2));
+          ++start[key[k] + 1u];
+        }
+        for (std::size_t b = 1; b < start.size(); ++b) start[b] += start[b - 1];
+        tmp.resize(n.count);
+        for (std::uint32_t k = 0; k < n.count; ++k) tmp[start[key[k]]++] = p[k];
+        std::copy(tmp.begin(), tmp.end(), p);
+      }
+    });
+  }
   // Tight boxes: each node's own points (in parallel), then bottom-up (children follow parents).
   ParallelChunks(table.size(), threads, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t i = b; i < e; ++i) {

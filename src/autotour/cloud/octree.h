@@ -22,7 +22,9 @@
 // tags each point with "kept here" or its octant, then an in-place 9-way permutation). Only a tag
 // byte per point and a 256 KiB bit set per thread are allocated besides the array, so the array
 // can be the memory-mapped cache file itself (cloud/octree_cache.h): the build then needs no
-// anonymous memory for the points. Subtrees below the top levels are built in parallel.
+// anonymous memory for the points. Subtrees below the top levels are built in parallel. Last,
+// the points of each node are put in Morton order of a 16^3 grid of its cube (spatially coherent
+// splatting; the subsampling itself does not depend on it).
 
 #include <Eigen/Core>
 #include <cstdint>

@@ -31,7 +31,7 @@
 
 namespace autotour {
 
-inline constexpr std::uint32_t kOctreeCacheVersion = 1;
+inline constexpr std::uint32_t kOctreeCacheVersion = 2;  // 2: points of a node in Morton order
 
 // What identifies the scan file a cache was built from.
 struct ScanFingerprint {

@@ -352,32 +352,58 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
   if (!voxelised) {
     for (const Near& g : gathered) add(Eigen::Vector3d(g.x - e.x(), g.y - e.y(), g.z - e.z()));
   } else {
-    // Voxel of each gathered point on the lattice of the cloud constructor, then one sum per
-    // voxel (sorted keys: deterministic order).
+    // Voxel of each gathered point on the lattice of the cloud constructor, summed in an
+    // open-addressing hash table (gathered order and slot order: deterministic).
     const OctreeNode& root = nodes[0];
     const Eigen::Vector3d lattice(root.lo[0], root.lo[1], root.lo[2]);
     const double inv_v = 1.0 / v;
-    thread_local std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
-    keys.clear();
-    keys.reserve(gathered.size());
-    for (std::uint32_t i = 0; i < gathered.size(); ++i) {
-      const Near& g = gathered[i];
+    struct Slot {
+      std::uint64_t key;  // 0 = empty (keys are stored + 1)
+      double x, y, z;
+      std::uint32_t count;
+    };
+    thread_local std::vector<Slot> table;
+    std::size_t bits = 12;
+    while ((std::size_t{1} << bits) < 2 * gathered.size() / 8 + 64) ++bits;  // ~8 points a voxel
+    auto reset = [&](std::size_t b) {
+      table.assign(std::size_t{1} << b, Slot{0, 0, 0, 0, 0});
+    };
+    reset(bits);
+    std::size_t used = 0;
+    auto insert = [&](std::uint64_t key, double x, double y, double z, std::uint32_t count) {
+      const std::size_t mask = table.size() - 1;
+      std::size_t i = static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> (64 - bits));
+      while (table[i].key != 0 && table[i].key != key) i = (i + 1) & mask;
+      Slot& slot = table[i];
+      if (slot.key == 0) {
+        slot.key = key;
+        ++used;
+      }
+      slot.x += x;
+      slot.y += y;
+      slot.z += z;
+      slot.count += count;
+    };
+    for (const Near& g : gathered) {
+      if (2 * used > table.size()) {  // grow: rehash the sums
+        std::vector<Slot> old;
+        old.swap(table);
+        ++bits;
+        reset(bits);
+        used = 0;
+        for (const Slot& o : old) {
+          if (o.key != 0) insert(o.key, o.x, o.y, o.z, o.count);
+        }
+      }
       auto cell = [&](float x, int a) {
         return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) & 0x1fffff;
       };
-      keys.emplace_back((cell(g.x, 0) << 42) | (cell(g.y, 1) << 21) | cell(g.z, 2), i);
+      const std::uint64_t key = ((cell(g.x, 0) << 42) | (cell(g.y, 1) << 21) | cell(g.z, 2)) + 1;
+      insert(key, g.x, g.y, g.z, 1);
     }
-    std::sort(keys.begin(), keys.end());
-    for (std::size_t b = 0; b < keys.size();) {
-      std::size_t end = b;
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      while (end < keys.size() && keys[end].first == keys[b].first) {
-        const Near& g = gathered[keys[end].second];
-        sum += Eigen::Vector3d(g.x, g.y, g.z);
-        ++end;
-      }
-      add(sum / static_cast<double>(end - b) - e);
-      b = end;
+    for (const Slot& slot : table) {
+      if (slot.key == 0) continue;
+      add(Eigen::Vector3d(slot.x, slot.y, slot.z) / static_cast<double>(slot.count) - e);
     }
   }
   out.cost = cost;
