@@ -153,6 +153,51 @@ TEST(Cli, InfoJsonOnTheSampleScene) {
   EXPECT_NEAR(j["spacing"].get<double>(), 0.0138, 0.002);
 }
 
+// The LOD cache: built on the first run into --cache DIR, loaded on the second, rebuilt when
+// corrupt; --no-lod reads every point and writes no cache; render draws from it.
+TEST(Cli, LodCacheIsBuiltLoadedAndRebuilt) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string scene = Quote(testing::SourcePath("data/sample/room.ply"));
+  const std::string cache = " --cache " + Quote(dir + "/cache");
+  Result r = RunAutotour("info --json " + scene + cache);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j["lod"].is_object());
+  EXPECT_EQ(j["lod"]["cache_status"].get<std::string>().rfind("built", 0), 0u) << j["lod"];
+  EXPECT_GE(j["lod"]["levels"].get<int>(), 2);
+  EXPECT_GT(j["lod"]["nodes"].get<int>(), 8);
+  const std::string file = j["lod"]["cache"].get<std::string>();
+  EXPECT_EQ(file.rfind(dir + "/cache/room.ply-", 0), 0u) << file;
+  EXPECT_GT(j["lod"]["cache_bytes"].get<double>(), 284665.0 * 16);
+  EXPECT_EQ(j["points"], 284665);
+  r = RunAutotour("info --json " + scene + cache);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["lod"]["cache_status"], "loaded");
+  EXPECT_EQ(j["points"], 284665);
+  EXPECT_NEAR(j["spacing"].get<double>(), 0.0138, 0.002);
+  {
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(5000);
+    f.put('\x7f');
+  }
+  r = RunAutotour("info --json " + scene + cache);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_NE(j["lod"]["cache_status"].get<std::string>().find("corrupt"), std::string::npos) << j["lod"];
+  r = RunAutotour("info --json --no-lod " + scene);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["lod"].is_null());
+  // render: the LOD view and the every-point view of the sample room.
+  const std::string pose = " --pose 1.0,2.5,1.6,0,0 ";
+  r = RunAutotour("render " + scene + pose + "-o " + Quote(dir + "/lod.png") + cache);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunAutotour("render " + scene + pose + "-o " + Quote(dir + "/all.png") + " --no-lod");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_GT(std::filesystem::file_size(dir + "/lod.png"), 1000u);
+  EXPECT_GT(std::filesystem::file_size(dir + "/all.png"), 1000u);
+}
+
 // Every file of the peer corpus (PDAL's test data) either loads or fails with the one-line
 // contract; never a crash. Which ones must load is asserted per reader in io's tests.
 TEST(Cli, PeerCorpusNeverCrashes) {

@@ -229,6 +229,37 @@ int Steps(const Args& a) {
   }
   start.pan = pan * std::numbers::pi / 180;
   start.tilt = tilt * std::numbers::pi / 180;
+  // Breakdown at the start pose: render, entropy with derivatives, one obstacle query (medians of 20).
+  {
+    const Rigid3 cam = CamFromWorld(start, scene.frame);
+    const auto J = CameraTwistFromQDot(start, scene.frame);
+    render::RenderOptions ro;
+    ro.threads = a.threads;
+    render::LodRenderer lr(ro, eo.lod);
+    render::SplatRenderer sr(ro);
+    features::EntropyEvaluator ev(eo.entropy);
+    features::EntropyResult er;
+    render::Frame fr;
+    std::vector<double> r_ms, e_ms, o_ms;
+    std::int64_t near_points = 0;
+    for (int k = 0; k < 20; ++k) {
+      auto t = Clock::now();
+      if (tree) lr.Render(*tree, cam, scene.intrinsics, &fr); else sr.Render(scan.cloud, static_cast<float>(spacing), cam, scene.intrinsics, &fr);
+      r_ms.push_back(1e3 * Seconds(t));
+      t = Clock::now();
+      ev.Evaluate(fr, scene.intrinsics, J, &er);
+      e_ms.push_back(1e3 * Seconds(t));
+      t = Clock::now();
+      near_points = obstacles.Evaluate(cam).points;
+      o_ms.push_back(1e3 * Seconds(t));
+    }
+    std::sort(r_ms.begin(), r_ms.end());
+    std::sort(e_ms.begin(), e_ms.end());
+    std::sort(o_ms.begin(), o_ms.end());
+    std::printf("at the start pose: render %.2f ms (%zu points drawn), entropy+derivatives %.2f ms, obstacle query %.2f ms "
+                "(%lld points within the radius)\n",
+                r_ms[10], tree ? lr.selection().points : scan.cloud.size(), e_ms[10], o_ms[10], static_cast<long long>(near_points));
+  }
   std::vector<double> step_ms;
   auto last = Clock::now();
   const control::ExplorerSummary s = explorer.Run(start, [&](const control::StepRecord&, const render::Frame&) {

@@ -91,7 +91,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <optional>
+#include <queue>
 #include <vector>
 
 #include "autotour/cloud/spatial_grid.h"
@@ -180,6 +183,59 @@ PointCloud VoxelCentroids(const PointCloud& cloud, const SpatialGrid& grid, doub
   return centroids;
 }
 
+// Voxel sums keyed by packed lattice coordinates (+1, so that 0 marks an empty slot), in an
+// open-addressing hash table; iteration in slot order (deterministic).
+struct VoxelSum {
+  std::uint64_t key = 0;
+  double x = 0, y = 0, z = 0;
+  std::uint32_t count = 0;
+};
+
+class VoxelTable {
+ public:
+  void Reset(std::size_t expected) {
+    bits_ = 6;
+    while ((std::size_t{1} << bits_) < 2 * expected + 64) ++bits_;
+    slots_.assign(std::size_t{1} << bits_, VoxelSum{});
+    used_ = 0;
+  }
+  void Add(std::uint64_t key, double x, double y, double z, std::uint32_t count) {
+    if (2 * (used_ + 1) > slots_.size()) Grow();
+    const std::size_t mask = slots_.size() - 1;
+    std::size_t i = static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> (64 - bits_));
+    while (slots_[i].key != 0 && slots_[i].key != key) i = (i + 1) & mask;
+    VoxelSum& s = slots_[i];
+    if (s.key == 0) {
+      s.key = key;
+      ++used_;
+    }
+    s.x += x;
+    s.y += y;
+    s.z += z;
+    s.count += count;
+  }
+  template <typename Fn>
+  void ForEach(Fn&& fn) const {
+    for (const VoxelSum& s : slots_) {
+      if (s.key != 0) fn(s);
+    }
+  }
+
+ private:
+  void Grow() {
+    std::vector<VoxelSum> old;
+    old.swap(slots_);
+    ++bits_;
+    slots_.assign(std::size_t{1} << bits_, VoxelSum{});
+    used_ = 0;
+    for (const VoxelSum& s : old) {
+      if (s.key != 0) Add(s.key, s.x, s.y, s.z, s.count);
+    }
+  }
+  std::vector<VoxelSum> slots_;
+  std::size_t bits_ = 6, used_ = 0;
+};
+
 }  // namespace
 
 bool ObstacleOptions::Check(std::string* why) const {
@@ -206,6 +262,12 @@ struct ObstacleField::Impl {
   SpatialGrid voxel_grid;             // over `voxels`
   double voxel = 0.0;                 // voxel side used (options.voxel unless enlarged)
   const Octree* octree = nullptr;     // LOD mode: queries gather from the octree instead
+  // LOD mode, voxelised: per node, the voxel sums of its own points, computed when a query
+  // first reaches the node and kept (dropped all at once past kMaxCachedVoxels).
+  std::mutex mutex;
+  std::vector<std::shared_ptr<const std::vector<VoxelSum>>> node_voxels;
+  std::size_t cached_voxels = 0;
+  static constexpr std::size_t kMaxCachedVoxels = 20'000'000;
 };
 
 ObstacleField::ObstacleField(const PointCloud& cloud, const ObstacleOptions& options)
@@ -296,122 +358,146 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
   // a voxel with a point beyond that lies wholly beyond r, so a partly gathered voxel is never
   // summed.
   const double reach = voxelised ? r + v * std::sqrt(3.0) : r;
+  const double reach2 = reach * reach, r2 = r * r;
   const Eigen::Vector3d e = eye - octree.origin();  // cloud coordinates
   const auto nodes = octree.nodes();
   const auto points = octree.points();
-  struct Near {
-    float x, y, z;
-    float d2;
-  };
-  thread_local std::vector<Near> gathered;
-  thread_local std::vector<std::uint32_t> stack;
-  gathered.clear();
-  stack.clear();
-  if (!octree.empty()) stack.push_back(0);
-  const double reach2 = reach * reach;
-  while (!stack.empty()) {
-    const OctreeNode& n = nodes[stack.back()];
-    stack.pop_back();
-    // Box-sphere test on the subtree's tight box (exact: the box holds the points' floats).
+  auto box_distance2 = [&](const OctreeNode& n) {
     const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
     const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
-    if (!(lo.array() <= hi.array()).all()) continue;
-    if ((lo - e).cwiseMax(e - hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9)) continue;
-    for (std::uint64_t i = n.first; i < n.first + n.count; ++i) {
-      const Point& p = points[i];
-      const double dx = static_cast<double>(p.x) - e.x(), dy = static_cast<double>(p.y) - e.y(),
-                   dz = static_cast<double>(p.z) - e.z();
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      if (d2 <= reach2) gathered.push_back(Near{p.x, p.y, p.z, static_cast<float>(d2)});
+    if (!(lo.array() <= hi.array()).all()) return std::numeric_limits<double>::infinity();  // empty
+    return (lo - e).cwiseMax(e - hi).cwiseMax(0.0).squaredNorm();
+  };
+  // Nodes whose tight box meets the reach sphere, nearest first (the nearest point is then found
+  // in the first few).
+  thread_local std::vector<std::uint32_t> visit;
+  visit.clear();
+  {
+    thread_local std::vector<std::uint32_t> stack;
+    stack.clear();
+    if (!octree.empty()) stack.push_back(0);
+    while (!stack.empty()) {
+      const std::uint32_t i = stack.back();
+      stack.pop_back();
+      const OctreeNode& n = nodes[i];
+      if (box_distance2(n) > reach2 * (1.0 + 1e-9)) continue;
+      visit.push_back(i);
+      for (int k = 0; k < n.child_count(); ++k) stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
     }
-    for (int k = 0; k < n.child_count(); ++k) stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
   }
   ObstacleCost out;
-  double nearest2 = std::numeric_limits<double>::infinity();
-  std::int64_t raw = 0;
-  const double r2 = r * r;
-  for (const Near& g : gathered) {
-    const double dx = g.x - e.x(), dy = g.y - e.y(), dz = g.z - e.z();
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 <= r2) {
-      ++raw;
-      nearest2 = std::min(nearest2, d2);
-    }
-  }
   double cost = 0.0;
   Eigen::Vector3d grad_eye = Eigen::Vector3d::Zero();
-  std::int64_t summed = 0;
-  auto add = [&](const Eigen::Vector3d& to_obstacle) {
+  std::int64_t summed = 0, raw = 0;
+  double nearest2 = std::numeric_limits<double>::infinity();
+  auto add = [&](const Eigen::Vector3d& to_obstacle, std::uint32_t count) {
     const double d2 = to_obstacle.squaredNorm();
     if (d2 > r2) return;
     const double inv_d2 = 1.0 / std::max(d2, d2_floor);
     cost += 0.5 * inv_d2;
     grad_eye += to_obstacle * (inv_d2 * inv_d2);
     ++summed;
+    if (voxelised) raw += count;
+  };
+  auto scan_nearest = [&](const OctreeNode& n, bool count_raw) {
+    for (std::uint64_t i = n.first; i < n.first + n.count; ++i) {
+      const Point& p = points[i];
+      const double dx = static_cast<double>(p.x) - e.x(), dy = static_cast<double>(p.y) - e.y(),
+                   dz = static_cast<double>(p.z) - e.z();
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      if (d2 <= r2) {
+        nearest2 = std::min(nearest2, d2);
+        if (count_raw) {
+          ++raw;
+          add(Eigen::Vector3d(dx, dy, dz), 1);
+        }
+      }
+    }
   };
   if (!voxelised) {
-    for (const Near& g : gathered) add(Eigen::Vector3d(g.x - e.x(), g.y - e.y(), g.z - e.z()));
+    for (const std::uint32_t i : visit) scan_nearest(nodes[i], true);
   } else {
-    // Voxel of each gathered point on the lattice of the cloud constructor, summed in an
-    // open-addressing hash table (gathered order and slot order: deterministic).
+    // The nearest point: nodes by increasing box distance, while they can beat the best so far.
+    std::sort(visit.begin(), visit.end(), [&](std::uint32_t a, std::uint32_t b) {
+      const double da = box_distance2(nodes[a]), db = box_distance2(nodes[b]);
+      return da != db ? da < db : a < b;
+    });
+    for (const std::uint32_t i : visit) {
+      if (box_distance2(nodes[i]) > std::min(nearest2, r2)) break;
+      scan_nearest(nodes[i], false);
+    }
+    // Voxel sums: each visited node's (cached), merged by voxel.
     const OctreeNode& root = nodes[0];
     const Eigen::Vector3d lattice(root.lo[0], root.lo[1], root.lo[2]);
     const double inv_v = 1.0 / v;
-    struct Slot {
-      std::uint64_t key;  // 0 = empty (keys are stored + 1)
-      double x, y, z;
-      std::uint32_t count;
-    };
-    thread_local std::vector<Slot> table;
-    std::size_t bits = 12;
-    while ((std::size_t{1} << bits) < 2 * gathered.size() / 8 + 64) ++bits;  // ~8 points a voxel
-    auto reset = [&](std::size_t b) {
-      table.assign(std::size_t{1} << b, Slot{0, 0, 0, 0, 0});
-    };
-    reset(bits);
-    std::size_t used = 0;
-    auto insert = [&](std::uint64_t key, double x, double y, double z, std::uint32_t count) {
-      const std::size_t mask = table.size() - 1;
-      std::size_t i = static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> (64 - bits));
-      while (table[i].key != 0 && table[i].key != key) i = (i + 1) & mask;
-      Slot& slot = table[i];
-      if (slot.key == 0) {
-        slot.key = key;
-        ++used;
-      }
-      slot.x += x;
-      slot.y += y;
-      slot.z += z;
-      slot.count += count;
-    };
-    for (const Near& g : gathered) {
-      if (2 * used > table.size()) {  // grow: rehash the sums
-        std::vector<Slot> old;
-        old.swap(table);
-        ++bits;
-        reset(bits);
-        used = 0;
-        for (const Slot& o : old) {
-          if (o.key != 0) insert(o.key, o.x, o.y, o.z, o.count);
-        }
-      }
+    auto key_of = [&](const Point& p) {
       auto cell = [&](float x, int a) {
-        return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) & 0x1fffff;
+        return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) &
+               0x1fffff;
       };
-      const std::uint64_t key = ((cell(g.x, 0) << 42) | (cell(g.y, 1) << 21) | cell(g.z, 2)) + 1;
-      insert(key, g.x, g.y, g.z, 1);
+      return ((cell(p.x, 0) << 42) | (cell(p.y, 1) << 21) | cell(p.z, 2)) + 1;
+    };
+    auto centre_distance2 = [&](std::uint64_t key) {
+      const std::uint64_t k = key - 1;
+      const double c[3] = {lattice[0] + (static_cast<double>(k >> 42) + 0.5) * v,
+                           lattice[1] + (static_cast<double>((k >> 21) & 0x1fffff) + 0.5) * v,
+                           lattice[2] + (static_cast<double>(k & 0x1fffff) + 0.5) * v};
+      return (Eigen::Vector3d(c[0], c[1], c[2]) - e).squaredNorm();
+    };
+    // A voxel with a point within reach has its centre within reach + half its diagonal.
+    const double keep = reach + 0.5 * v * std::sqrt(3.0) + 1e-9 * (1.0 + reach);
+    const double keep2 = keep * keep;
+    thread_local VoxelTable table;
+    table.Reset(4096);
+    for (const std::uint32_t i : visit) {
+      std::shared_ptr<const std::vector<VoxelSum>> sums;
+      {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        if (impl_->node_voxels.size() != nodes.size()) impl_->node_voxels.assign(nodes.size(), nullptr);
+        sums = impl_->node_voxels[i];
+      }
+      if (sums == nullptr) {
+        const OctreeNode& n = nodes[i];
+        thread_local VoxelTable local;
+        local.Reset(n.count / 4 + 16);
+        for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+          const Point& p = points[k];
+          local.Add(key_of(p), p.x, p.y, p.z, 1);
+        }
+        auto built = std::make_shared<std::vector<VoxelSum>>();
+        local.ForEach([&](const VoxelSum& s) { built->push_back(s); });
+        std::sort(built->begin(), built->end(), [](const VoxelSum& a, const VoxelSum& b) { return a.key < b.key; });
+        sums = built;
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        if (impl_->cached_voxels + built->size() > Impl::kMaxCachedVoxels) {
+          std::fill(impl_->node_voxels.begin(), impl_->node_voxels.end(), nullptr);
+          impl_->cached_voxels = 0;
+        }
+        impl_->node_voxels[i] = sums;
+        impl_->cached_voxels += built->size();
+      }
+      const bool inside = [&] {  // the whole box within `keep - diagonal`: no filter needed
+        const OctreeNode& n = nodes[i];
+        const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
+        const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
+        const Eigen::Vector3d far = (lo - e).cwiseAbs().cwiseMax((hi - e).cwiseAbs());
+        return far.norm() + v * std::sqrt(3.0) < reach;
+      }();
+      for (const VoxelSum& s : *sums) {
+        if (!inside && centre_distance2(s.key) > keep2) continue;
+        table.Add(s.key, s.x, s.y, s.z, s.count);
+      }
     }
-    for (const Slot& slot : table) {
-      if (slot.key == 0) continue;
-      add(Eigen::Vector3d(slot.x, slot.y, slot.z) / static_cast<double>(slot.count) - e);
-    }
+    table.ForEach([&](const VoxelSum& s) {
+      add(Eigen::Vector3d(s.x, s.y, s.z) / static_cast<double>(s.count) - e, s.count);
+    });
   }
   out.cost = cost;
   out.grad_eye_in_world = grad_eye;
   out.grad6.head<3>() = R * grad_eye;
   out.voxels = summed;
   out.points = raw;
-  out.nearest = raw > 0 ? std::sqrt(nearest2) : r;
+  out.nearest = nearest2 <= r2 ? std::sqrt(nearest2) : r;
   return out;
 }
 

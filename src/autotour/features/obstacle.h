@@ -39,10 +39,15 @@ class ObstacleField {
  public:
   ObstacleField(const PointCloud& cloud, const ObstacleOptions& options);
   // From the LOD octree, at full resolution and without any index or copy of the points: each
-  // query gathers the points within radius + voxel * sqrt(3) of the eye from the nodes whose
-  // cube meets that sphere (every level, each point is stored once) and voxelises them on the
-  // spot, on the lattice of the cloud constructor (aligned at the points' low corner), so both
-  // give the same cost, counts and nearest distance. The octree must outlive the field.
+  // query visits the nodes (every level: each point is stored once) whose tight box meets the
+  // sphere of radius + voxel * sqrt(3) around the eye, and sums their points per voxel on the
+  // lattice of the cloud constructor (aligned at the points' low corner); a node's voxel sums are
+  // computed the first time a query reaches it and kept. A voxel whose centroid is within the
+  // radius has all its points in that sphere, so the cost and its gradient equal the cloud
+  // field's, and so does `nearest` (searched in the nearest nodes' points). `points` is, when
+  // voxelised, the number of points of the summed voxels (it differs from the raw count by the
+  // points of the voxels that the sphere cuts); raw (voxel = 0) it is exact. The octree must
+  // outlive the field.
   ObstacleField(const Octree& octree, const ObstacleOptions& options);
   ~ObstacleField();
   ObstacleField(ObstacleField&&) noexcept;

@@ -565,7 +565,8 @@ TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
     options.voxel = voxel;
     const ObstacleField cloud_field(scan.cloud, options);
     const ObstacleField tree_field(tree, options);
-    for (int k = 0; k < 20; ++k) {
+    for (int k = 0; k < 40; ++k) {  // 20 poses, each twice: the second from the voxel cache
+      if (k == 20) rng.seed(testing::kTestSeed);
       // Near a scan point, so that the sphere holds thousands of points.
       const Eigen::Vector3d eye = scan.cloud.WorldPosition(pick(rng)) + Eigen::Vector3d(u(rng), u(rng), u(rng));
       const Rigid3 cam = CameraAt(eye, Eigen::Vector3d(0.1, -0.2, 0.3));
@@ -573,7 +574,9 @@ TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
       ASSERT_GT(a.points, 100);
       EXPECT_NEAR(b.cost, a.cost, 1e-4 * a.cost) << "voxel " << voxel << " pose " << k;
       EXPECT_THAT(b.grad6, EigenNear(a.grad6, 1e-3 * a.grad6.norm() + 1e-9));
-      EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points), 2.0);
+      // Raw: the exact count. Voxelised: the points of the summed voxels (documented), which
+      // differ from it by the points of the voxels the sphere cuts.
+      EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points), voxel > 0 ? 0.1 * a.points : 2.0);
       EXPECT_NEAR(static_cast<double>(b.voxels), static_cast<double>(a.voxels), 2.0 + 0.002 * a.voxels);
       EXPECT_NEAR(b.nearest, a.nearest, 1e-6);
     }
