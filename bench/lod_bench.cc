@@ -53,6 +53,39 @@ double Psnr(const render::Frame& a, const render::Frame& b) {
   return mse > 0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : 99.0;
 }
 
+// PSNR of the luminance after a Gaussian blur of sigma 2 px (the entropy's pre-blur: what the
+// controller sees), background included.
+double BlurredLuminancePsnr(const render::Frame& a, const render::Frame& b) {
+  const int w = a.width, h = a.height, r = 6;
+  std::vector<float> k(2 * r + 1);
+  float sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[i + r] = std::exp(-0.5f * i * i / 4.0f);
+  for (float& x : k) x /= sum;
+  auto blur = [&](const std::vector<float>& in) {
+    std::vector<float> tmp(in.size()), out(in.size());
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        float acc = 0;
+        for (int i = -r; i <= r; ++i) acc += k[i + r] * in[y * w + std::clamp(x + i, 0, w - 1)];
+        tmp[y * w + x] = acc;
+      }
+    }
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        float acc = 0;
+        for (int i = -r; i <= r; ++i) acc += k[i + r] * tmp[std::clamp(y + i, 0, h - 1) * w + x];
+        out[y * w + x] = acc;
+      }
+    }
+    return out;
+  };
+  const std::vector<float> ba = blur(a.luminance), bb = blur(b.luminance);
+  double se = 0;
+  for (std::size_t i = 0; i < ba.size(); ++i) se += (ba[i] - bb[i]) * (ba[i] - bb[i]);
+  const double mse = se / static_cast<double>(ba.size());
+  return mse > 0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : 99.0;
+}
+
 Eigen::Vector3d ParseVec(const std::string& s) {
   Eigen::Vector3d v;
   if (std::sscanf(s.c_str(), "%lf,%lf,%lf", &v.x(), &v.y(), &v.z()) != 3) {
@@ -113,7 +146,7 @@ int Quality(const Args& a) {
   render::SplatRenderer full(ro);
   features::EntropyEvaluator entropy;
   render::Frame fa, fb;
-  std::vector<double> psnr, dent, drawn, lod_ms, full_ms;
+  std::vector<double> psnr, dent, drawn, lod_ms, full_ms, blurred;
   int tries = 0;
   while (static_cast<int>(psnr.size()) < a.poses && tries < 100 * a.poses) {
     ++tries;
@@ -131,6 +164,7 @@ int Quality(const Args& a) {
     lod.Render(tree, cam, K, &fa);
     const double tl = Seconds(t0);
     psnr.push_back(Psnr(fa, fb));
+    blurred.push_back(BlurredLuminancePsnr(fa, fb));
     dent.push_back(entropy.Entropy(fa) - entropy.Entropy(fb));
     drawn.push_back(static_cast<double>(lod.selection().points));
     lod_ms.push_back(1e3 * tl);
@@ -153,8 +187,20 @@ int Quality(const Args& a) {
     for (double x : v) s += x;
     return v.empty() ? 0.0 : s / static_cast<double>(v.size());
   };
-  std::vector<double> abs_dent;
+  std::vector<double> abs_dent, mse;
   for (double d : dent) abs_dent.push_back(std::abs(d));
+  for (double p : psnr) mse.push_back(255.0 * 255.0 / std::pow(10.0, p / 10.0));
+  std::vector<double> sorted = psnr;
+  std::sort(sorted.begin(), sorted.end());
+  std::printf("PSNR of the mean MSE over the poses %.2f dB; PSNR 10th percentile %.2f dB, median %.2f dB; poses >= 30 dB: %zu of %zu\n",
+              10.0 * std::log10(255.0 * 255.0 / mean(mse)), sorted[sorted.size() / 10], sorted[sorted.size() / 2],
+              static_cast<std::size_t>(std::count_if(psnr.begin(), psnr.end(), [](double p) { return p >= 30.0; })), psnr.size());
+  std::vector<double> sb = blurred;
+  std::sort(sb.begin(), sb.end());
+  std::printf("luminance PSNR after the entropy's 2 px blur: mean %.2f dB, min %.2f dB, median %.2f dB; poses >= 30 dB: %zu of %zu\n",
+              mean(blurred), sb.front(), sb[sb.size() / 2],
+              static_cast<std::size_t>(std::count_if(blurred.begin(), blurred.end(), [](double p) { return p >= 30.0; })),
+              blurred.size());
   std::printf("SUMMARY %zu poses: PSNR mean %.2f dB min %.2f dB; |dE| mean %.4f max %.4f bits; drawn mean %.0f of %zu; "
               "render LOD %.1f ms, full %.1f ms (mean)\n",
               psnr.size(), mean(psnr), *std::min_element(psnr.begin(), psnr.end()), mean(abs_dent),

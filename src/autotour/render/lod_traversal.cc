@@ -5,7 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <array>
 #include <queue>
+#include <span>
 
 #include "autotour/core/error.h"
 
@@ -32,10 +34,12 @@ struct Frustum {
   Eigen::Vector3d eye;   // in cloud coordinates
   double fx = 0, fy = 0, cx = 0, cy = 0, w = 0, h = 0, margin = 0, near = 0, far = 0;
 
-  // False if the cube is certainly outside the view.
+  // False if the node's tight box is certainly outside the view.
   bool Visible(const OctreeNode& n, double* distance) const {
-    const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
-    const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
+    return Visible(Eigen::Vector3d(n.box_min[0], n.box_min[1], n.box_min[2]),
+                   Eigen::Vector3d(n.box_max[0], n.box_max[1], n.box_max[2]), distance);
+  }
+  bool Visible(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double* distance) const {
     if (!(lo.array() <= hi.array()).all()) return false;  // no point below
     const Eigen::Vector3d d = (lo - eye).cwiseMax(eye - hi).cwiseMax(0.0);
     *distance = d.norm();
@@ -58,6 +62,31 @@ struct Frustum {
     return all == 0;
   }
 };
+
+// The points of a node are in Morton order of a 16^3 grid of its cube (octree.cc), so the points
+// of each octant are a contiguous run: splits [first, first + count) at the octant boundaries
+// (binary search with the same arithmetic as the sort). bounds[c]..bounds[c + 1] is octant c.
+void OctantBounds(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[9]) {
+  const float scale = 16.0f / n.side;
+  auto octant = [&](const Point& p) {
+    auto c = [&](float x, float low) { return std::clamp(static_cast<int>((x - low) * scale), 0, 15) >> 3; };
+    return c(p.x, n.lo[0]) | (c(p.y, n.lo[1]) << 1) | (c(p.z, n.lo[2]) << 2);
+  };
+  bounds[0] = n.first;
+  bounds[8] = n.first + n.count;
+  if (n.count < 64) {  // not sorted (octree.cc): one run, reported as octant 0
+    for (int c = 1; c < 8; ++c) bounds[c] = bounds[8];
+    return;
+  }
+  for (int c = 1; c < 8; ++c) {
+    std::uint64_t lo = bounds[c - 1], hi = bounds[8];
+    while (lo < hi) {
+      const std::uint64_t mid = lo + (hi - lo) / 2;
+      if (octant(points[mid]) < c) lo = mid + 1; else hi = mid;
+    }
+    bounds[c] = lo;
+  }
+}
 
 }  // namespace
 
@@ -101,21 +130,52 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
   refined_.clear();
   double root_distance = 0;
   if (f.Visible(nodes[0], &root_distance)) queue.push({projected(nodes[0], root_distance), 0, 0});
+  // Per drawn node: its octant runs, and which of them are in view (pinhole: the octant's cube
+  // clipped to the tight box).
+  thread_local std::vector<std::array<std::uint64_t, 9>> runs;
+  thread_local std::vector<std::uint8_t> runs_visible;
+  runs.clear();
+  runs_visible.clear();
+  const auto points = octree.points();
   while (!queue.empty()) {
     const Item item = queue.top();
     const OctreeNode& n = nodes[item.node];
-    if (!drawn_.empty() && out->points + n.count > options.point_budget) {
+    std::array<std::uint64_t, 9> b{};
+    OctantBounds(n, points, b.data());
+    std::uint8_t visible = 0xff;
+    std::uint64_t count = 0;
+    for (int c = 0; c < 8; ++c) {
+      if (b[c + 1] == b[c]) continue;
+      if (f.pinhole && n.count >= 64) {
+        const double half = 0.5 * n.side;
+        Eigen::Vector3d lo(n.lo[0] + ((c & 1) ? half : 0.0), n.lo[1] + ((c & 2) ? half : 0.0), n.lo[2] + ((c & 4) ? half : 0.0));
+        Eigen::Vector3d hi = lo.array() + half;
+        lo = lo.cwiseMax(Eigen::Vector3d(n.box_min[0], n.box_min[1], n.box_min[2]));
+        hi = hi.cwiseMin(Eigen::Vector3d(n.box_max[0], n.box_max[1], n.box_max[2]));
+        // Widened a little: the sort's cell arithmetic may put a boundary point in a neighbour.
+        const Eigen::Vector3d pad = Eigen::Vector3d::Constant(1e-5 * n.side);
+        double unused = 0;
+        if (!f.Visible(lo - pad, hi + pad, &unused)) {
+          visible &= static_cast<std::uint8_t>(~(1u << c));
+          continue;
+        }
+      }
+      count += b[c + 1] - b[c];
+    }
+    if (!drawn_.empty() && out->points + count > options.point_budget) {
       out->budget_reached = true;
       break;
     }
     queue.pop();
+    runs.push_back(b);
+    runs_visible.push_back(visible);
     drawn_.push_back(item.node);
     pending_.push_back(0);
     refined_.push_back(0);
     const auto slot = static_cast<std::uint32_t>(drawn_.size());  // slot of this node + 1
     state_[item.node] = static_cast<std::int32_t>(slot);
     if (item.parent_slot != 0) --pending_[item.parent_slot - 1];
-    out->points += n.count;
+    out->points += count;
     if (n.is_leaf() || item.px <= options.min_spacing_px) continue;
     refined_[slot - 1] = 1;
     for (int k = 0; k < n.child_count(); ++k) {
@@ -145,12 +205,34 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
     }
     own_[i] = spacing;
   }
-  out->spans.reserve(drawn_.size());
+  // Spans: the visible octant runs; in a refined node, the run of octant c takes the spacing of
+  // child c when that child was drawn (its region's finest), else the node's level spacing.
+  out->spans.reserve(2 * drawn_.size());
   for (std::size_t i = 0; i < drawn_.size(); ++i) {
     const OctreeNode& n = nodes[drawn_[i]];
-    state_[drawn_[i]] = 0;
-    if (n.count > 0) out->spans.push_back(PointSpan{n.first, n.count, own_[i]});
+    const auto& b = runs[i];
+    const bool refined = !n.is_leaf() && refined_[i] != 0;
+    for (int c = 0; c < 8; ++c) {
+      if (b[c + 1] == b[c] || !(runs_visible[i] & (1u << c))) continue;
+      float spacing = own_[i];
+      if (refined) {
+        spacing = std::max(n.spacing, scan_spacing);
+        if (n.child_mask & (1u << c)) {
+          const std::uint32_t child = n.first_child + static_cast<std::uint32_t>(__builtin_popcount(n.child_mask & ((1u << c) - 1u)));
+          const std::int32_t slot = state_[child];
+          if (slot != 0) spacing = own_[static_cast<std::size_t>(slot - 1)];
+        }
+      }
+      PointSpan span{b[c], b[c + 1] - b[c], spacing};
+      if (!out->spans.empty() && out->spans.back().begin + out->spans.back().count == span.begin &&
+          out->spans.back().spacing == span.spacing) {
+        out->spans.back().count += span.count;  // merge adjacent runs of one spacing
+      } else {
+        out->spans.push_back(span);
+      }
+    }
   }
+  for (const std::uint32_t node : drawn_) state_[node] = 0;
   out->nodes = drawn_.size();
   std::sort(out->spans.begin(), out->spans.end(),
             [](const PointSpan& a, const PointSpan& b) { return a.begin < b.begin; });

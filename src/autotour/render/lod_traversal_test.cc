@@ -98,7 +98,12 @@ TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
   LodTraversal traversal;
   LodSelection s;
   LodOptions lod;
-  lod.point_budget = 100000;
+  lod.point_budget = 100'000'000;
+  traversal.Select(tree, cam, K, RenderOptions{}, lod, &s);
+  EXPECT_FALSE(s.budget_reached);
+  const std::size_t unconstrained = s.points;
+  ASSERT_GT(unconstrained, 2000u);
+  lod.point_budget = unconstrained / 2;
   traversal.Select(tree, cam, K, RenderOptions{}, lod, &s);
   EXPECT_LE(s.points, lod.point_budget);
   EXPECT_TRUE(s.budget_reached);
