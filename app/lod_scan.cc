@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "autotour/core/error.h"
+#include "autotour/core/mapped_file.h"
 #include "autotour/core/logging.h"
 
 namespace autotour::app {
@@ -102,6 +103,7 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
   if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
   OctreeCacheKey key;
   if (!lod.no_lod) {
+    CheckReadableFile(args.path);           // the readers' error for a missing file or a directory
     key.scan = FingerprintScan(args.path);  // InputError if unreadable
     const std::uint64_t opts[4] = {args.read.drop_invalid, args.read.strict,
                                    static_cast<std::uint64_t>(spacing_options.queries), spacing_options.seed};
@@ -119,12 +121,19 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
         why = std::string("unreadable metadata: ") + e.what();
       }
     }
-    if (!out.octree) spdlog::info("LOD cache {}: {}; building it", out.cache_path, why);
   }
   if (!out.octree) {
     Clock::time_point t0 = Clock::now();
     io::Scan scan = io::ReadScan(args.path, args.read);
     out.read_seconds = Since(t0);
+    // Only now (a bad scan's error stays the one line on stderr).
+    if (!lod.no_lod) {
+      if (why == "no cache yet") {
+        spdlog::debug("LOD cache {}: {}; building it", out.cache_path, why);
+      } else {
+        spdlog::info("LOD cache {}: {}; building it", out.cache_path, why);
+      }
+    }
     out.info = scan.info;
     t0 = Clock::now();
     out.spacing = EstimateSpacing(scan.cloud, spacing_options);
