@@ -4,24 +4,26 @@
 // spans: the cost of a frame follows the image, not the scan.
 //
 // Traversal (as Potree's): nodes are visited in decreasing order of their projected spacing
-//     px(node) = s_L * f / max(distance from the eye to the node's cube, near)
+//     px(node) = s_L * f / max(distance from the eye to the node's tight box, near)
 // (f = fx for the pinhole camera, width / 2 pi for the equirectangular one) from a priority queue.
 // A node whose subtree's tight box is outside the view frustum (all eight corners beyond one of
 // the four side planes, widened by half the largest splat, or behind the near plane) or beyond
-// `far` is skipped with its subtree; distances are to that box too. A visited node is drawn; its children are queued while px > min_spacing_px. The
-// traversal stops when the next node would exceed the point budget.
+// `far` is skipped with its subtree. A visited node is drawn as its octant runs (its points are
+// Morton-ordered, octree.cc), each culled on its own; its children are queued while
+// px > min_spacing_px. The traversal stops when the next node's visible runs would exceed the
+// point budget.
 //
-// Splat spacing of a drawn node. Every level's own points cover every occupied cell of its grid
-// (a node keeps one point per cell among the points its ancestors left), so the deepest drawn
-// node of a region closes the surface there on its own; a point should be drawn with the spacing
-// of the deepest drawn node where it lies, since splats of one size let the nearest centre win
-// each pixel (splat_renderer.h) while a larger splat beats smaller ones around it. Hence:
+// Splat spacing. Every level's own points cover every occupied cell of its grid (a node keeps one
+// point per cell among the points its ancestors left), so the deepest drawn node of a region
+// closes the surface there on its own; a point should be drawn with the spacing of the deepest
+// drawn node where it lies, since splats of one size let the nearest centre win each pixel
+// (splat_renderer.h) while a larger splat beats smaller ones around it. Hence, per octant run:
 //   * a leaf holds the scan at full resolution: the scan's spacing (or the points' own codes);
-//   * an inner node whose children were not drawn (or not all of the queued ones): its level
-//     spacing s_L (never below the scan's spacing);
-//   * an inner node whose queued children were all drawn: the finest spacing of its drawn
-//     children (in a coarser child's region that child's own points close the surface, and the
-//     ancestor's smaller splats only win the pixels nearest to their centres).
+//   * a node not refined (children not queued): its level spacing s_L (never below the scan's);
+//   * in a refined node, the run of octant c: the region spacing of child c if that child was
+//     drawn, else s_L; the region spacing of a node is the scan's for a leaf, s_L if it was not
+//     refined or a queued child was not drawn, else the finest region spacing of its drawn
+//     children.
 
 #include <cstddef>
 #include <cstdint>
