@@ -47,6 +47,45 @@ TEST(Explorer, MaximisationBringsThePostersIntoView) {
   }
 }
 
+// The same tour through the LOD octree (no PointCloud in the scene, obstacles from the octree):
+// it behaves like the tour over every point (the renders and the obstacle cost are the same up to
+// the LOD's subsampling far away).
+TEST(Explorer, TheLodOctreeGivesTheSameTour) {
+  synth::RoomOptions ro;
+  ro.furniture = false;
+  ro.spacing = 0.03;
+  const PointCloud room = synth::MakeRoom(ro);
+  const double spacing = EstimateSpacing(room).median;
+  OctreeOptions too;
+  too.leaf_points = 2000;
+  const Octree tree = Octree::Build(room, spacing, too);
+  features::ObstacleOptions oo;
+  const features::ObstacleField cloud_obstacles(room, oo), tree_obstacles(tree, oo);
+  ExplorerOptions o;
+  o.mode = Mode::kMaximise;
+  o.steps = 40;
+  Pose5 start;
+  start.eye = {3.5, 1.2, 1.4};
+  start.pan = -M_PI / 2 + 0.35;
+  std::vector<StepRecord> a, b;
+  for (const bool lod : {false, true}) {
+    Scene scene;
+    scene.cloud = lod ? nullptr : &room;
+    scene.lod = lod ? &tree : nullptr;
+    scene.spacing = spacing;
+    scene.obstacles = lod ? &tree_obstacles : &cloud_obstacles;
+    scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
+    scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
+    std::vector<StepRecord>& records = lod ? b : a;
+    Explorer(scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  }
+  ASSERT_GT(a.size(), 5u);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_NEAR(a.front().entropy, b.front().entropy, 0.05);
+  EXPECT_NEAR(a.front().obstacle_cost, b.front().obstacle_cost, 1e-6 * (1 + a.front().obstacle_cost));
+  EXPECT_GT(b.back().entropy, b.front().entropy + 0.1);  // the LOD tour finds the posters too
+}
+
 }  // namespace
 }  // namespace autotour::control
 
