@@ -1,5 +1,6 @@
 #include "app/lod_scan.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -57,7 +58,14 @@ void InfoFromJson(const nlohmann::json& j, io::ScanInfo* i, SpacingEstimate* s) 
   s->queries = j.at("spacing_queries").get<int>();
 }
 
-bool WritableDir(const fs::path& dir) { return ::access(dir.c_str(), W_OK | X_OK) == 0; }
+// Writable by its permission bits, not only by access(): root passes access() on every
+// directory, and a shared read-only data folder must not receive caches.
+bool WritableDir(const fs::path& dir) {
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return false;
+  if (::geteuid() == 0 && (st.st_mode & (S_IWUSR | S_IWGRP | S_IWOTH)) == 0) return false;
+  return ::access(dir.c_str(), W_OK | X_OK) == 0;
+}
 
 }  // namespace
 

@@ -4,7 +4,7 @@
 // cache is valid, otherwise read, built and cached; or every point in file order (--no-lod).
 //
 // Cache location: --cache DIR, else beside the scan ("<scan>.atlod") when its directory is
-// writable, else $XDG_CACHE_HOME/autotour (or ~/.cache/autotour); in a cache directory the name
+// writable by its permission bits (also for root), else $XDG_CACHE_HOME/autotour (or ~/.cache/autotour); in a cache directory the name
 // is "<scan file name>-<hash of its absolute path>.atlod". If the cache cannot be written the
 // octree is built in memory (a warning says why) and the run goes on.
 
