@@ -26,10 +26,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "app/commands.h"
+#include "app/lod_scan.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/explorer.h"
 #include "autotour/core/error.h"
@@ -66,6 +68,7 @@ struct ExploreArgs {
   bool force = false;
   std::string resume;           // --resume DIR
   const CLI::App* cmd = nullptr;  // the subcommand (which flags were given)
+  LodArgs lod;
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
                     *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr;
@@ -205,30 +208,32 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   return config;
 }
 
-// The scan and what the loop needs of it, with the loading times (load_seconds).
+// The scan (its LOD octree, or every point with --no-lod) and what the loop needs of it, with the
+// loading times (load_seconds).
 struct LoadedScene {
-  io::Scan scan;
-  SpacingEstimate spacing;
+  OpenedScan scan;
   std::unique_ptr<features::ObstacleField> obstacles;
-  BoundingBox box;
-  double read_seconds = 0, spacing_seconds = 0, obstacle_seconds = 0, load_seconds = 0;
+  std::optional<PointCloud> coarse;  // the report's density map when the scan is an octree
+  double obstacle_seconds = 0, load_seconds = 0;
 };
 
-LoadedScene LoadScene(const ScanArgs& scan_args, const tour::TourConfig& config) {
+LoadedScene LoadScene(const ScanArgs& scan_args, const LodArgs& lod, const tour::TourConfig& config) {
   LoadedScene s;
   const Clock::time_point load_start = Clock::now();
-  s.scan = io::ReadScan(scan_args.path, scan_args.read);
-  if (s.scan.cloud.empty()) throw InputError("the scan has no points", scan_args.path);
-  s.read_seconds = Since(load_start);
-  Clock::time_point t0 = Clock::now();
-  s.spacing = EstimateSpacing(s.scan.cloud, config.spacing);
-  s.spacing_seconds = Since(t0);
-  t0 = Clock::now();
-  s.obstacles = std::make_unique<features::ObstacleField>(s.scan.cloud, config.obstacles);
+  s.scan = OpenScan(scan_args, lod, config.spacing);
+  if (s.scan.size() == 0) throw InputError("the scan has no points", scan_args.path);
+  const Clock::time_point t0 = Clock::now();
+  s.obstacles = s.scan.octree ? std::make_unique<features::ObstacleField>(*s.scan.octree, config.obstacles)
+                              : std::make_unique<features::ObstacleField>(*s.scan.cloud, config.obstacles);
   s.obstacle_seconds = Since(t0);
   s.load_seconds = Since(load_start);
-  s.box = ComputeBoundingBox(s.scan.cloud);
+  // The report's density map: the whole scan, or the octree's top levels (2 M points at most).
+  if (config.recording.report && s.scan.octree) s.coarse = s.scan.octree->CoarseCloud(2'000'000);
   return s;
+}
+
+const PointCloud* ReportCloud(const LoadedScene& s) {
+  return s.scan.cloud ? &*s.scan.cloud : s.coarse ? &*s.coarse : nullptr;
 }
 
 // Size of the scene file in bytes (part of the tour's identity for --resume), -1 if unknown.
@@ -239,29 +244,38 @@ std::int64_t FileBytes(const std::string& path) {
 }
 
 nlohmann::json SceneJson(const LoadedScene& s, const std::string& path) {
-  const io::ScanInfo& i = s.scan.info;
+  const OpenedScan& scan = s.scan;
+  const io::ScanInfo& i = scan.info;
   return {{"path", i.path},
           {"bytes", FileBytes(path)},
           {"format", i.format},
           {"points", i.points},
           {"dropped", i.dropped},
-          {"bbox_min", Vec(s.box.min)},
-          {"bbox_max", Vec(s.box.max)},
-          {"origin", Vec(s.scan.cloud.origin)},
-          {"spacing", s.spacing.median},
-          {"spacing_p90", s.spacing.p90},
+          {"bbox_min", Vec(scan.box.min)},
+          {"bbox_max", Vec(scan.box.max)},
+          {"origin", Vec(scan.origin)},
+          {"spacing", scan.spacing.median},
+          {"spacing_p90", scan.spacing.p90},
           {"has_color", i.has_color},
           {"color_source", ToString(i.color_source)},
-          {"read_seconds", s.read_seconds},
-          {"spacing_seconds", s.spacing_seconds},
+          {"read_seconds", scan.read_seconds},
+          {"spacing_seconds", scan.spacing_seconds},
           {"obstacle_index_seconds", s.obstacle_seconds},
+          {"lod", scan.octree ? nlohmann::json{{"nodes", scan.octree->nodes().size()},
+                                               {"levels", scan.octree->Stats().levels},
+                                               {"cache", scan.cache_path},
+                                               {"cache_bytes", scan.cache_bytes},
+                                               {"cache_status", scan.cache_status},
+                                               {"build_seconds", scan.build_seconds}}
+                              : nlohmann::json(nullptr)},
           {"warnings", i.warnings}};
 }
 
 control::Scene MakeScene(const LoadedScene& s, const CameraSetup& camera) {
   control::Scene scene;
-  scene.cloud = &s.scan.cloud;
-  scene.spacing = s.spacing.median;
+  scene.cloud = s.scan.cloud ? &*s.scan.cloud : nullptr;
+  scene.lod = s.scan.octree ? &*s.scan.octree : nullptr;
+  scene.spacing = s.scan.spacing.median;
   scene.obstacles = s.obstacles.get();
   scene.frame = camera.frame;
   scene.intrinsics = camera.intrinsics;
@@ -360,11 +374,14 @@ int RunResume(const ExploreArgs& args) {
   }
   if (!camera.intrinsics.Check(&why)) throw InputError(why, summary_path);
   ScanArgs scan_args;
+  LodArgs lod;
   try {
     const nlohmann::json& command = options.at("command");
     scan_args.path = command.at("scene").get<std::string>();
     scan_args.read.drop_invalid = command.at("drop_invalid").get<bool>();
     scan_args.read.strict = command.at("strict").get<bool>();
+    lod.no_lod = command.value("no_lod", false);
+    lod.cache_dir = command.value("cache", std::string());
   } catch (const nlohmann::json::exception& e) {
     throw InputError(std::string("options.command is incomplete: ") + e.what(), summary_path);
   }
@@ -377,7 +394,7 @@ int RunResume(const ExploreArgs& args) {
   if (config.recording.video && !tour::FindProgram("ffmpeg")) {
     throw InputError("ffmpeg not found on PATH, needed for the video", "--video");
   }
-  LoadedScene loaded = LoadScene(scan_args, config);
+  LoadedScene loaded = LoadScene(scan_args, lod, config);
   const nlohmann::json scene_json = SceneJson(loaded, scan_args.path);
   for (const char* key : {"points", "bbox_min", "bbox_max"}) {
     if (id.contains(key) && id[key] != scene_json[key]) {
@@ -396,7 +413,7 @@ int RunResume(const ExploreArgs& args) {
   info.load_seconds = loaded.load_seconds;
   info.planned_steps = config.explorer.steps;
   info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = &loaded.scan.cloud;
+  info.cloud = ReportCloud(loaded);
   info.frame = camera.frame;
   tour::ResumeInput resume;
   resume.checkpoint = checkpoint;
@@ -433,9 +450,9 @@ int RunExplore(const ExploreArgs& args) {
         "--video");
   }
 
-  // Loading: the scan, its spacing and the obstacles' spatial index (load_seconds).
-  LoadedScene loaded = LoadScene(args.scan, config);
-  const BoundingBox& box = loaded.box;
+  // Loading: the scan (or its LOD cache), its spacing and the obstacles' index (load_seconds).
+  LoadedScene loaded = LoadScene(args.scan, args.lod, config);
+  const BoundingBox& box = loaded.scan.box;
   if (((camera.pose.eye - box.min).array() < 0).any() ||
       ((box.max - camera.pose.eye).array() < 0).any()) {
     spdlog::warn(
@@ -467,15 +484,17 @@ int RunExplore(const ExploreArgs& args) {
        args.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.config_file)},
       {"force", args.force},
       {"drop_invalid", args.scan.read.drop_invalid},
-      {"strict", args.scan.read.strict}};
+      {"strict", args.scan.read.strict},
+      {"no_lod", args.lod.no_lod},
+      {"cache", args.lod.cache_dir}};
   info.scene = SceneJson(loaded, args.scan.path);
   info.load_seconds = loaded.load_seconds;
   info.planned_steps = config.explorer.steps;
   info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = &loaded.scan.cloud;
+  info.cloud = ReportCloud(loaded);
   info.frame = camera.frame;
   spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
-               loaded.scan.cloud.size(), loaded.load_seconds, loaded.spacing.median,
+               loaded.scan.size(), loaded.load_seconds, loaded.scan.spacing.median,
                config.explorer.steps, args.out);
   if (config.explorer.steps == 0) spdlog::info("--steps 0: the outputs hold no step");
 
@@ -521,6 +540,7 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                   "(only --threads may be given too)")
       ->type_name("DIR");
   args->cmd = cmd;
+  AddLodOptions(cmd, &args->lod, /*render_options=*/false);
   cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
 }
 

@@ -41,13 +41,14 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (!controller.Check(&sub)) return fail(sub);
   if (!entropy.Check(&sub)) return fail(sub);
   if (!render.Check(&sub)) return fail(sub);
+  if (!lod.Check(&sub)) return fail(sub);
   return true;
 }
 
 Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(scene), options_(options) {
   std::string why;
   if (!options_.Check(&why)) throw InputError(why, "explore options");
-  AT_CHECK(scene_.cloud != nullptr);
+  AT_CHECK(scene_.cloud != nullptr || scene_.lod != nullptr);
   options_.render.threads = options_.threads;
 }
 
@@ -206,8 +207,14 @@ ExplorerState Explorer::InitialState(const Pose5& start) const {
 }
 
 void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) const {
-  render::SplatRenderer renderer(options_.render);
-  renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, frame);
+  // Exactly as the loop renders (the same renderer and options, hence the same bytes).
+  if (scene_.lod != nullptr) {
+    render::LodRenderer lod_renderer(options_.render, options_.lod);
+    lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, frame);
+  } else {
+    render::SplatRenderer renderer(options_.render);
+    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, frame);
+  }
 }
 
 ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, const std::atomic<bool>* stop) {
@@ -220,6 +227,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   summary.termination = "steps";
   summary.steps = state.next_step;
   render::SplatRenderer renderer(options_.render);
+  render::LodRenderer lod_renderer(options_.render, options_.lod);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame frame;
   features::EntropyResult er;
@@ -238,7 +246,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   std::vector<Eigen::Vector3d> landmarks = state.landmarks;
   summary.landmarks = state.landmarks_total;
   ControllerOptions controller_options = options_.controller;
-  const BoundingBox box = ComputeBoundingBox(*scene_.cloud);
+  const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
   const double revisit_radius = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
   const bool revisit = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius > 0;
@@ -258,7 +266,11 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       break;
     }
     const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &frame);
+    if (scene_.lod != nullptr) {
+      lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, &frame);
+    } else {
+      renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &frame);
+    }
     const Eigen::Matrix<double, 6, 5> J = CameraTwistFromQDot(q, scene_.frame);
     entropy.Evaluate(frame, scene_.intrinsics, J, &er);
     features::ObstacleCost obstacle;
