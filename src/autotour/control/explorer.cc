@@ -88,6 +88,7 @@ class PhaseMachine {
   }
   Phase phase() const { return phase_; }
   int switches() const { return switches_; }
+  int in_phase() const { return in_phase_; }
   // The stall window holds stall_window steps (it is cleared at each phase switch).
   bool stall_window_full() const { return static_cast<int>(eyes_.size()) == o_.stall_window; }
 
@@ -304,9 +305,10 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       }
     }
     StepOutput out = ControlStep(in, controller_options, scene_.obstacles);
-    if (revisiting && out.delta.dot(in.grad_neg_entropy) >= 0.0) {
-      // The revisit term is a preference among the ways up, never a reason to go down: when the
-      // step it produces would not raise the entropy (to first order), it is dropped.
+    if (revisiting && phases.in_phase() >= options_.window && out.delta.dot(in.grad_neg_entropy) >= 0.0) {
+      // For the first window of a maximisation phase the revisit term pushes the camera out of the
+      // old maximum's basin; after that it is a preference among the ways up, never a reason to go
+      // down: when the step it produces would not raise the entropy (to first order), it is dropped.
       out = ControlStep(without_revisit, controller_options, scene_.obstacles);
     }
     if (obstacle.points > 0 && obstacle.nearest < controller_options.safety_distance && !warned_close) {
