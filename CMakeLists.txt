@@ -15,6 +15,7 @@ option(AUTOTOUR_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(AUTOTOUR_BUILD_TESTS "Build the unit tests" ON)
 option(AUTOTOUR_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native)" ON)
+option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scripts/fuzz.sh)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -44,6 +45,18 @@ if(AUTOTOUR_NATIVE)
   add_compile_options(-march=native)
 endif()
 
+if(AUTOTOUR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "AUTOTOUR_FUZZ needs clang (libFuzzer): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++ (scripts/fuzz.sh does)")
+  endif()
+  # Every library is instrumented for coverage and checked by ASan and UBSan; the fuzz targets
+  # link libFuzzer's main (fuzz/CMakeLists.txt). UBSan findings abort instead of printing on.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 include(cmake/autotour_module.cmake)
 
 if(AUTOTOUR_BUILD_TESTS)
@@ -63,6 +76,9 @@ add_subdirectory(src/autotour/control)
 add_subdirectory(src/autotour/tour)
 add_subdirectory(app)
 add_subdirectory(tools)
+if(AUTOTOUR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(AUTOTOUR_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -36,7 +36,7 @@ InputError::InputError(std::string what, std::string where)
 std::string FormatInputError(const InputError& error) { return error.what(); }
 
 void FailCheck(const char* condition, const std::string& message,
-               const std::source_location& location) {
+               const SourceLocation& location) {
   throw InternalError(fmt::format("check failed: {}{}{} at {}:{}", condition,
                                   message.empty() ? "" : ": ", message, location.file_name(),
                                   location.line()));

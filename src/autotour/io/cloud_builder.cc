@@ -2,26 +2,35 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 
 namespace autotour::io {
 
 void ColorizeFromIntensity(const std::vector<float>& intensity, PointCloud* cloud) {
   AT_CHECK(intensity.size() == cloud->size());
   if (intensity.empty()) return;
-  // Robust range: 1st and 99th percentiles, so a few hot returns do not darken everything.
-  std::vector<float> sorted = intensity;
-  const std::size_t lo_i = sorted.size() / 100;
-  const std::size_t hi_i = sorted.size() - 1 - sorted.size() / 100;
-  std::nth_element(sorted.begin(), sorted.begin() + lo_i, sorted.end());
-  const float lo = sorted[lo_i];
-  std::nth_element(sorted.begin(), sorted.begin() + hi_i, sorted.end());
-  const float hi = sorted[hi_i];
-  const float scale = hi > lo ? 255.0f / (hi - lo) : 0.0f;
+  // Robust range: 1st and 99th percentiles of the finite values, so a few hot returns do not
+  // darken everything (NaN would break nth_element's ordering; +-Inf would make the range Inf).
+  std::vector<float> sorted;
+  sorted.reserve(intensity.size());
+  for (const float v : intensity) {
+    if (std::isfinite(v)) sorted.push_back(v);
+  }
+  double lo = 0, hi = 0;
+  if (!sorted.empty()) {
+    const std::size_t lo_i = sorted.size() / 100;
+    const std::size_t hi_i = sorted.size() - 1 - sorted.size() / 100;
+    std::nth_element(sorted.begin(), sorted.begin() + lo_i, sorted.end());
+    lo = sorted[lo_i];
+    std::nth_element(sorted.begin(), sorted.begin() + hi_i, sorted.end());
+    hi = sorted[hi_i];
+  }
+  // In double, hi - lo of two finite floats is finite; +-Inf values clamp to 255 / 0, NaN is 0.
+  const double scale = hi > lo ? 255.0 / (hi - lo) : 0.0;
   for (std::size_t i = 0; i < cloud->size(); ++i) {
-    const float v = hi > lo ? (intensity[i] - lo) * scale : 128.0f;
-    const auto g = static_cast<std::uint8_t>(std::clamp(v, 0.0f, 255.0f) + 0.5f > 255.0f
-                                                 ? 255.0f
-                                                 : std::clamp(v, 0.0f, 255.0f) + 0.5f);
+    const float x = intensity[i];
+    const double v = std::isnan(x) ? 0.0 : hi > lo ? (x - lo) * scale : 128.0;
+    const auto g = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);
     Point& p = cloud->points[i];
     p.r = p.g = p.b = g;
   }
@@ -46,9 +55,12 @@ void ColorizeByHeight(PointCloud* cloud) {
     lo = std::min(lo, p.z);
     hi = std::max(hi, p.z);
   }
-  const float inv = hi > lo ? 1.0f / (hi - lo) : 0.0f;
+  // In double: the z range of finite floats is finite and its inverse too (a float range of a
+  // few ulps near 0 is denormal and its float inverse infinite, which made t NaN).
+  const double range = static_cast<double>(hi) - lo;
+  const double to_t = range > 0 ? (kViridis.size() - 1) / range : 0.0;
   for (Point& p : cloud->points) {
-    const float t = (p.z - lo) * inv * (kViridis.size() - 1);
+    const auto t = static_cast<float>((static_cast<double>(p.z) - lo) * to_t);  // in [0, 7]
     const int i = std::clamp(static_cast<int>(t), 0, static_cast<int>(kViridis.size()) - 2);
     const float w = std::clamp(t - static_cast<float>(i), 0.0f, 1.0f);
     auto mix = [&](int c) {

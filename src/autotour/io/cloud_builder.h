@@ -20,6 +20,12 @@
 
 namespace autotour::io {
 
+// Coordinates beyond +-kMaxCoordinate scene units are invalid like NaN/Inf: the float offsets from
+// the origin of two valid points then differ by at most 2e30, far inside float range (3.4e38),
+// whereas a point at 1e300 next to one at 0 would store an infinite offset.
+inline constexpr double kMaxCoordinate = 1e30;
+inline bool ValidCoordinate(double v) { return std::abs(v) <= kMaxCoordinate; }  // false for NaN
+
 inline double OriginComponentFor(double v) {
   return std::abs(v) > 1024.0 ? std::round(v / 1024.0) * 1024.0 : 0.0;
 }
@@ -39,8 +45,8 @@ class CloudBuilder {
   // `index` is the point's index in the file, for the error message.
   bool Add(double x, double y, double z, std::uint8_t r, std::uint8_t g, std::uint8_t b,
            std::uint64_t index) {
-    if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z))) {
-      HandleNonFinite(x, y, z, index);
+    if (!(ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z))) {
+      HandleInvalid(x, y, z, index);
       return false;
     }
     if (!has_origin_) {
@@ -53,16 +59,20 @@ class CloudBuilder {
     return true;
   }
 
-  // Called by readers that write points directly (fast paths) and need the same rules.
-  void HandleNonFinite(double x, double y, double z, std::uint64_t index) {
+  // Applies the rules for a point with a NaN, Inf or out-of-range coordinate (drop and count, or
+  // throw); called by Add and by the readers that write points directly (fast paths).
+  void HandleInvalid(double x, double y, double z, std::uint64_t index) {
     const bool is_nan = std::isnan(x) || std::isnan(y) || std::isnan(z);
     if ((is_nan && nan_is_missing_return_) || options_.drop_invalid) {
       ++scan_->info.dropped;
       return;
     }
-    throw InputError("point " + std::to_string(index) + " has a non-finite coordinate (" +
-                         (is_nan ? "nan" : "inf") +
-                         "); pass --drop-invalid to drop such points",
+    const bool finite = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
+    throw InputError("point " + std::to_string(index) +
+                         (finite ? " has a coordinate beyond +-1e30"
+                                 : std::string(" has a non-finite coordinate (") +
+                                       (is_nan ? "nan" : "inf") + ")") +
+                         "; pass --drop-invalid to drop such points",
                      scan_->info.path);
   }
 

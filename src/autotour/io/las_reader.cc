@@ -41,9 +41,6 @@ constexpr std::size_t kMinHeaderSize = 227;
 constexpr std::size_t kHeader14Size = 375;
 // Size in bytes of a VLR's own header (reserved, user id, record id, length, description).
 constexpr std::size_t kVlrHeaderSize = 54;
-// Largest |coordinate| (scene units) a header may imply: beyond this the positions, even relative
-// to the origin, would not fit a float (3.4e38) with room to spare. Real data is below 1e8.
-constexpr double kMaxCoordinate = 1e30;
 // Below this many points a second thread costs more than it saves.
 constexpr std::uint64_t kParallelMinPoints = 1 << 16;
 // Threads for the decode: it is memory-bound, so more threads gain little (and the target
@@ -94,7 +91,7 @@ struct Header {
   std::array<double, 3> bbox_max{};
 };
 
-Header ParseHeader(const MappedFile& file, CloudBuilder* builder) {
+Header ParseHeader(const InputBytes& file, CloudBuilder* builder) {
   const std::string& path = file.path();
   const std::uint8_t* d = file.bytes().data();
   const std::size_t size = file.size();
@@ -197,7 +194,8 @@ Header ParseHeader(const MappedFile& file, CloudBuilder* builder) {
                        path);
     }
     // The extreme int32 values times the scale plus the offset bound every coordinate: checking
-    // it once here means the decode loop cannot produce a non-finite or float-overflowing value.
+    // it once here against kMaxCoordinate (cloud_builder.h, the limit of every reader; real data
+    // is below 1e8) means the decode loop cannot produce an invalid or float-overflowing value.
     const double bound = std::abs(h.scale[a]) * 2147483648.0 + std::abs(h.offset[a]);
     if (!(bound <= kMaxCoordinate)) {
       throw InputError(fmt::format("malformed LAS header: {} scale {} and offset {} allow "
@@ -226,7 +224,7 @@ Header ParseHeader(const MappedFile& file, CloudBuilder* builder) {
 // Checks that the declared points fit in the file, before anything is allocated for them.
 // Extended VLRs (1.4) follow the points, so when their offset is plausible the points must end
 // before it; bytes beyond the points (padding, EVLRs, waveforms) are fine.
-void CheckPointsFit(const Header& h, const MappedFile& file) {
+void CheckPointsFit(const Header& h, const InputBytes& file) {
   std::size_t end = file.size();
   const bool evlrs_bound =
       h.evlr_count > 0 && h.evlr_start >= h.offset_to_points && h.evlr_start <= file.size();
@@ -245,7 +243,7 @@ void CheckPointsFit(const Header& h, const MappedFile& file) {
 
 // Walks the VLRs only to check their count: each one must fit between the header and the point
 // data. The loop is bounded by those bytes (each step moves >= 54 bytes), never by the count alone.
-void WalkVlrs(const Header& h, const MappedFile& file, CloudBuilder* builder) {
+void WalkVlrs(const Header& h, const InputBytes& file, CloudBuilder* builder) {
   const std::uint8_t* d = file.bytes().data();
   std::size_t pos = h.header_size;
   const std::size_t end = h.offset_to_points;
@@ -330,7 +328,7 @@ bool DecodePoints(const Header& h, const std::uint8_t* points, std::uint64_t n,
 
 }  // namespace
 
-void ReadLas(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadLas(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
   const Header h = ParseHeader(file, builder);
   CheckPointsFit(h, file);
   WalkVlrs(h, file, builder);

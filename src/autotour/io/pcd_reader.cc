@@ -74,7 +74,7 @@ bool IsKeyword(std::string_view k) {
 // Beyond any real scan (10^12 points would be 16 TB of Point); guards the multiplications below.
 constexpr std::uint64_t kMaxPoints = 1'000'000'000'000ull;
 
-Header ParseHeader(const MappedFile& file) {
+Header ParseHeader(const InputBytes& file) {
   const std::string_view text(file.chars(), file.size());
   const std::string& path = file.path();
   Header h;
@@ -439,7 +439,7 @@ void ReadBinaryPoints(const std::uint8_t* base, const Header& h, const Layout& l
   if (separate) separate->Finish(&points, first, &info);
 }
 
-void ReadAscii(const MappedFile& file, const Header& h, const Layout& l, CloudBuilder* builder,
+void ReadAscii(const InputBytes& file, const Header& h, const Layout& l, CloudBuilder* builder,
                std::vector<float>* intensity) {
   const std::string& path = file.path();
   const std::string_view text(file.chars(), file.size());
@@ -548,7 +548,7 @@ void ReadAscii(const MappedFile& file, const Header& h, const Layout& l, CloudBu
 
 }  // namespace
 
-void ReadPcd(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadPcd(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
   const std::string& path = file.path();
   const Header h = ParseHeader(file);
   const Layout l = FindLayout(h, path);

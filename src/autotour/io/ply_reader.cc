@@ -81,7 +81,7 @@ struct Header {
 };
 
 
-Header ParseHeader(const MappedFile& file) {
+Header ParseHeader(const InputBytes& file) {
   const std::string_view text(file.chars(), file.size());
   Header header;
   std::size_t pos = 0;
@@ -290,12 +290,12 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
                     ob = color ? offset[l.b] : 0;
   const std::uint64_t n = vertex.count;
 
-  // Origin from the first finite point (same policy as CloudBuilder::Add).
+  // Origin from the first valid point (same policy as CloudBuilder::Add).
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (std::uint64_t i = 0; i < n; ++i) {
     const std::uint8_t* p = body + i * stride;
     const double x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
-    if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) {
+    if (ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z)) {
       origin = OriginFor(x, y, z);
       break;
     }
@@ -309,14 +309,17 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
   out.resize(n);
   AdviseHugePages(out.data(), n * sizeof(Point));
   std::array<std::uint64_t, 64> non_finite{};
-  const int threads = std::min(DefaultThreadCount(), 64);
+  // Below 2^16 vertices a thread costs more than it saves (and small files are the common case
+  // of tests and of the fuzz targets, where a thread per read dominated the time).
+  const int threads = n >= (1u << 16) ? std::min(DefaultThreadCount(), 64) : 1;
   ParallelChunks(n, threads, [&](std::size_t begin, std::size_t end, int chunk) {
     std::uint64_t bad = 0;
     Point* dst = out.data();
     for (std::size_t i = begin; i < end; ++i) {
       const std::uint8_t* p = body + i * stride;
       float x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
-      bad += !(std::isfinite(x) && std::isfinite(y) && std::isfinite(z));
+      const bool valid = ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z);
+      bad += !valid;
       if (!exact_origin) {
         x = static_cast<float>(static_cast<double>(x) - fx);
         y = static_cast<float>(static_cast<double>(y) - fy);
@@ -341,14 +344,16 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
   std::uint64_t bad = 0;
   for (auto c : non_finite) bad += c;
   if (bad > 0) {
-    // Rare: compact, applying the builder's rules (drop or reject) point by point.
+    // Rare: compact, applying the builder's rules (drop or reject) point by point to the file's
+    // own coordinates (the stored offsets of an invalid point mean nothing).
     std::size_t w = 0;
     for (std::size_t i = 0; i < out.size(); ++i) {
-      const Point& q = out[i];
-      if (std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z)) {
-        out[w++] = q;
+      const std::uint8_t* p = body + i * stride;
+      const float x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
+      if (ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z)) {
+        out[w++] = out[i];
       } else {
-        builder->HandleNonFinite(q.x, q.y, q.z, i);
+        builder->HandleInvalid(x, y, z, i);
       }
     }
     out.resize(w);
@@ -446,7 +451,7 @@ class LineCursor {
   std::size_t line_ = 0;
 };
 
-void ReadAscii(const MappedFile& file, const Header& header, std::size_t vertex_index,
+void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_index,
                const VertexLayout& l, CloudBuilder* builder, std::vector<float>* intensity) {
   const std::string_view text(file.chars(), file.size());
   LineCursor cursor(text, header.body_offset);
@@ -514,7 +519,7 @@ void ReadAscii(const MappedFile& file, const Header& header, std::size_t vertex_
 
 }  // namespace
 
-void ReadPly(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadPly(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
   const Header header = ParseHeader(file);
   const std::string& path = file.path();
   std::size_t vertex_index = header.elements.size();

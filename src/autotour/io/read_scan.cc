@@ -19,12 +19,12 @@ std::string LowerExtension(const std::string& path) {
   return ext;
 }
 
-bool StartsWith(const MappedFile& f, const char* magic) {
+bool StartsWith(const InputBytes& f, const char* magic) {
   const std::size_t n = std::strlen(magic);
   return f.size() >= n && std::memcmp(f.chars(), magic, n) == 0;
 }
 
-Format Detect(const MappedFile& f) {
+Format Detect(const InputBytes& f) {
   const std::string ext = LowerExtension(f.path());
   if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply ")) return Format::kPly;
   if (StartsWith(f, "LASF")) return Format::kLas;
@@ -52,28 +52,33 @@ Format Detect(const MappedFile& f) {
 
 Scan ReadScan(const std::string& path, const ReadOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  Scan scan;
-  scan.info.path = path;
-  MappedFile file(path);
-  if (file.size() == 0) throw InputError("empty file", path);
+  const MappedFile file(path);
+  Scan scan = ReadScanFromBytes(file.bytes(), path, options);
+  scan.info.load_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return scan;
+}
 
-  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/false);
+Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& name,
+                       const ReadOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  Scan scan;
+  scan.info.path = name;
+  const InputBytes input(bytes, name);
+  if (input.size() == 0) throw InputError("empty file", name);
+
+  // PCD marks the missing returns of organised clouds with NaN (see ReadOptions::drop_invalid).
+  const Format format = Detect(input);
+  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd);
   std::vector<float> intensity;
-  switch (Detect(file)) {
-    case Format::kPly: ReadPly(file, &builder, &intensity); break;
-    case Format::kLas: ReadLas(file, &builder, &intensity); break;
-    case Format::kText: ReadText(file, &builder, &intensity); break;
-    case Format::kPcd: {
-      CloudBuilder pcd_builder(&scan, options, /*nan_is_missing_return=*/true);
-      ReadPcd(file, &pcd_builder, &intensity);
-      FinishScan(&pcd_builder, intensity);
-      scan.info.load_seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      return scan;
-    }
+  switch (format) {
+    case Format::kPly: ReadPly(input, &builder, &intensity); break;
+    case Format::kLas: ReadLas(input, &builder, &intensity); break;
+    case Format::kText: ReadText(input, &builder, &intensity); break;
+    case Format::kPcd: ReadPcd(input, &builder, &intensity); break;
     case Format::kUnknown:
       throw InputError(
-          "unknown point-cloud format (expected PLY, PCD, LAS, or text .xyz/.txt/.pts/.csv)", path);
+          "unknown point-cloud format (expected PLY, PCD, LAS, or text .xyz/.txt/.pts/.csv)", name);
   }
   FinishScan(&builder, intensity);
   scan.info.load_seconds =

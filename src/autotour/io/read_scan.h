@@ -8,6 +8,7 @@
 // allocated from a header's counts before they are checked against the file size.
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -50,5 +51,11 @@ struct Scan {
 
 // Reads a scan. Throws InputError on any unreadable, malformed or unsupported input.
 Scan ReadScan(const std::string& path, const ReadOptions& options = {});
+
+// Reads a scan held in memory (the same dispatch and readers as ReadScan). `name` stands for the
+// path: the text formats are recognised by its extension, and it is the `where` of errors. Used by
+// the fuzz targets (fuzz/) and by tests that build inputs in memory.
+Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& name,
+                       const ReadOptions& options = {});
 
 }  // namespace autotour::io

@@ -1,22 +1,43 @@
 #pragma once
 
-// The per-format readers behind ReadScan() (internal to io). Each one parses the whole mapped
-// file into builder->scan(): points, and info.format / declared_points / has_color / color_bits /
+// The per-format readers behind ReadScan() and ReadScanFromBytes() (internal to io; the fuzz
+// targets in fuzz/ call them directly). Each one parses the whole input into builder->scan(): points, and info.format / declared_points / has_color / color_bits /
 // color_source. When the file has no colour, a reader that finds an intensity puts one value per
 // *kept* point into `intensity` (for the grey fallback); otherwise it leaves it empty and the
 // height ramp is used. Errors are InputError with the path as `where`.
 
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <utility>
 #include <vector>
 
-#include "autotour/core/mapped_file.h"
 #include "autotour/io/cloud_builder.h"
 
 namespace autotour::io {
 
-void ReadPly(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadPcd(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadLas(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadText(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity);
+// The whole input of a reader: its bytes (a mapped file or a buffer in memory, not owned) and the
+// name it is reported under (the path, or a label for in-memory input). Readers never read past
+// size() and never assume a terminating NUL.
+class InputBytes {
+ public:
+  InputBytes(std::span<const std::uint8_t> bytes, std::string path)
+      : bytes_(bytes), path_(std::move(path)) {}
+  std::span<const std::uint8_t> bytes() const { return bytes_; }
+  const char* chars() const { return reinterpret_cast<const char*>(bytes_.data()); }
+  std::size_t size() const { return bytes_.size(); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::span<const std::uint8_t> bytes_;
+  std::string path_;
+};
+
+void ReadPly(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
+void ReadPcd(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
+void ReadLas(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
+void ReadText(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
 
 // Helpers shared by the readers.
 // 16-bit colour channels hold either 8-bit values (max <= 255, common in LAS) or full 16-bit

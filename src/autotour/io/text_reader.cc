@@ -182,7 +182,7 @@ std::string LowerExtension(const std::string& path) {
 
 }  // namespace
 
-void ReadText(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadText(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
   const std::string& path = file.path();
   std::string_view text(file.chars(), file.size());
   if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);

@@ -338,19 +338,26 @@ void ApplyConfigJson(const nlohmann::json& j, TourConfig* config, const std::str
   Apply(j, "", config, where);
 }
 
-nlohmann::json ReadConfigJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open the config file", path);
+nlohmann::json ParseConfigJson(std::string_view text, const std::string& where) {
   json j;
   try {
-    j = json::parse(in, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+    j = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
     std::string what = e.what();
     if (const std::size_t p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    throw InputError("config is not valid JSON: " + what, path);
+    throw InputError("config is not valid JSON: " + what, where);
   }
-  if (!j.is_object()) throw InputError("a config must be a JSON object", path);
+  if (!j.is_object()) throw InputError("a config must be a JSON object", where);
   return j;
+}
+
+nlohmann::json ReadConfigJson(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot open the config file", path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError("cannot read the config file", path);
+  return ParseConfigJson(text.str(), path);
 }
 
 void ReadConfigFile(const std::string& path, TourConfig* config) {

@@ -18,6 +18,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "autotour/cloud/spacing.h"
@@ -57,6 +58,11 @@ nlohmann::json ConfigToJson(const TourConfig& config);
 // Applies the options present in `json` (an object, nested or dotted keys) to *config. Throws
 // InputError("unknown option '<key>'", where) for a key that is no option.
 void ApplyConfigJson(const nlohmann::json& json, TourConfig* config, const std::string& where);
+
+// Parses the text of a JSON config (comments allowed); `where` names it in errors. Throws
+// InputError(what, where) when it is not JSON or not a JSON object. Used by ReadConfigJson and by
+// the fuzz target fuzz/config_fuzz.cc.
+nlohmann::json ParseConfigJson(std::string_view text, const std::string& where);
 
 // Reads a JSON config file (comments allowed). Throws InputError(what, path) when the file is
 // unreadable or not a JSON object.

@@ -1,0 +1,18 @@
+# libFuzzer targets (configured only with -DAUTOTOUR_FUZZ=ON and clang; see scripts/fuzz.sh).
+# One target per reader, one for ReadScan's dispatch, one for the config parser. The whole project
+# is compiled with -fsanitize=fuzzer-no-link,address,undefined by the top-level CMakeLists.txt, so
+# the readers themselves are instrumented; only these executables link the libFuzzer main.
+function(autotour_fuzz_target NAME)
+  cmake_parse_arguments(F "" "" "DEPS" ${ARGN})
+  add_executable(${NAME} ${NAME}.cc)
+  target_include_directories(${NAME} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${NAME} PRIVATE ${F_DEPS} autotour_warnings)
+  target_link_options(${NAME} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+autotour_fuzz_target(ply_fuzz DEPS autotour_io)
+autotour_fuzz_target(pcd_fuzz DEPS autotour_io)
+autotour_fuzz_target(las_fuzz DEPS autotour_io)
+autotour_fuzz_target(text_fuzz DEPS autotour_io)
+autotour_fuzz_target(read_scan_fuzz DEPS autotour_io)
+autotour_fuzz_target(config_fuzz DEPS autotour_tour)
