@@ -26,10 +26,10 @@ void ColorizeFromIntensity(const std::vector<float>& intensity, PointCloud* clou
     hi = sorted[hi_i];
   }
   // In double, hi - lo of two finite floats is finite; +-Inf values clamp to 255 / 0, NaN is 0.
-  const double scale = hi > lo ? 255.0 / (hi - lo) : 0.0;
+  // Multiplied before dividing, the midpoint is exactly 127.5 (and rounds to 128).
   for (std::size_t i = 0; i < cloud->size(); ++i) {
     const float x = intensity[i];
-    const double v = std::isnan(x) ? 0.0 : hi > lo ? (x - lo) * scale : 128.0;
+    const double v = std::isnan(x) ? 0.0 : hi > lo ? (x - lo) * 255.0 / (hi - lo) : 128.0;
     const auto g = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);
     Point& p = cloud->points[i];
     p.r = p.g = p.b = g;

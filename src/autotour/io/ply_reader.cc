@@ -225,17 +225,27 @@ inline std::uint8_t ToByte(double v, Type t, int shift16, double float_scale) {
 // Byte-walker over one binary element record, for elements with lists.
 std::size_t RecordSize(const Element& e, const std::uint8_t* p, const std::uint8_t* end,
                        bool big_endian, const std::string& path) {
+  // Sizes are checked against the bytes left before they are added, so that no count from the
+  // file can overflow them (a double count of 1e300 was cast to size_t: UB, and could wrap).
+  const std::size_t room = static_cast<std::size_t>(end - p);
   std::size_t size = 0;
   for (const Property& prop : e.properties) {
     if (!prop.is_list) {
       size += SizeOf(prop.type);
+      if (size > room) throw InputError("truncated PLY body", path);
       continue;
     }
     const std::size_t cs = SizeOf(prop.count_type);
-    if (p + size + cs > end) throw InputError("truncated PLY body (list count)", path);
+    if (cs > room - size) throw InputError("truncated PLY body (list count)", path);
     const double n = LoadValue(p + size, prop.count_type, big_endian);
-    if (n < 0) throw InputError("negative PLY list count", path);
-    size += cs + static_cast<std::size_t>(n) * SizeOf(prop.type);
+    if (!(n >= 0) || n != std::floor(n)) {  // also NaN (float count types)
+      throw InputError("bad PLY list count " + std::to_string(n), path);
+    }
+    size += cs;
+    if (n > static_cast<double>((room - size) / SizeOf(prop.type))) {
+      throw InputError("truncated PLY body (a list of " + std::to_string(n) + " values)", path);
+    }
+    size += static_cast<std::size_t>(n) * SizeOf(prop.type);
   }
   if (p + size > end) throw InputError("truncated PLY body", path);
   return size;
@@ -374,8 +384,9 @@ void ReadBinaryGeneric(const std::uint8_t* body, const std::uint8_t* end, const 
     for (std::size_t i = 0; i < props.size(); ++i) {
       offset[i] = o;
       if (props[i].is_list) {
+        // RecordSize has checked this count (an integer >= 0 that fits the bytes left).
         const double cnt = LoadValue(p + o, props[i].count_type, big_endian);
-        o += SizeOf(props[i].count_type) + static_cast<std::size_t>(std::max(0.0, cnt)) * SizeOf(props[i].type);
+        o += SizeOf(props[i].count_type) + static_cast<std::size_t>(cnt) * SizeOf(props[i].type);
       } else {
         o += SizeOf(props[i].type);
       }
@@ -486,8 +497,13 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
       if (!v) throw InputError("PLY vertex " + std::to_string(i) + ": not a number '" + std::string(words[w - 1]) + "'", path);
       values[k] = *v;
       if (props[k].is_list) {
-        w += static_cast<std::size_t>(std::max(0.0, *v));
-        if (w > words.size()) throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
+        // The count is a number from the file: compared as a double before any cast (a count of
+        // 1e58 does not fit size_t; NaN and negatives count as 0).
+        const double count = std::max(0.0, *v);
+        if (count > static_cast<double>(words.size() - w)) {
+          throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
+        }
+        w += static_cast<std::size_t>(count);
       }
     }
     xyz.push_back({values[l.x], values[l.y], values[l.z]});

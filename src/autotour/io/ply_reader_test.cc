@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "autotour/io/ply_writer.h"
 #include "autotour/io/read_scan.h"
@@ -172,6 +174,104 @@ TEST(PlyRealScans, CountsColoursAndFirstPoint) {
     EXPECT_LT(mean, 240.0) << r.path;
     EXPECT_GT(distinct_r, 64u) << r.path;
   }
+}
+
+// Regression tests for inputs found by fuzz/ply_fuzz (docs/reliability.md). They read from memory
+// through ReadScanFromBytes, the entry point the fuzz targets use.
+Scan ReadPlyBytes(const std::string& bytes, const ReadOptions& options = {}) {
+  return ReadScanFromBytes({reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()},
+                           "fuzz.ply", options);
+}
+
+void ExpectPlyError(const std::string& bytes, const std::string& needle) {
+  try {
+    ReadPlyBytes(bytes);
+    ADD_FAILURE() << "no InputError (expected '" << needle << "')";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.message().find(needle), std::string::npos) << e.message();
+    EXPECT_EQ(e.where(), "fuzz.ply");
+  }
+}
+
+TEST(PlyReader, CoordinateBeyondFloatRangeIsInvalid) {
+  // A first point at x = 1e233 put the origin there; the next point's offset, -1e233, became an
+  // infinite float. Coordinates beyond 1e30 are now invalid like NaN (generic and fast paths).
+  const std::string doubles = "property double x\nproperty double y\nproperty double z\n";
+  const std::string generic = BinaryPly(
+      true, doubles, Bytes(1e233, true) + Bytes(2.0, true) + Bytes(3.0, true) +
+                         Bytes(4.0, true) + Bytes(5.0, true) + Bytes(6.0, true), 2);
+  ExpectPlyError(generic, "point 0 has a coordinate beyond +-1e30");
+  const std::string floats = "property float x\nproperty float y\nproperty float z\n";
+  const std::string fast = BinaryPly(false, floats,
+                                     Bytes(1.f) + Bytes(2.f) + Bytes(3.f) + Bytes(4.f) +
+                                         Bytes(-3e38f) + Bytes(6.f), 2);
+  ExpectPlyError(fast, "point 1 has a coordinate beyond +-1e30");
+
+  ReadOptions drop;
+  drop.drop_invalid = true;
+  for (const std::string& bytes : {generic, fast}) {
+    const Scan s = ReadPlyBytes(bytes, drop);
+    ASSERT_EQ(s.cloud.size(), 1u);
+    EXPECT_EQ(s.info.dropped, 1u);
+    EXPECT_TRUE(s.cloud.WorldPosition(0).allFinite());
+  }
+  EXPECT_EQ(ReadPlyBytes(fast, drop).cloud.points[0].y, 2.f);
+  EXPECT_EQ(ReadPlyBytes(generic, drop).cloud.points[0].z, 6.f);
+}
+
+TEST(PlyReader, HeightRampOverAFewUlps) {
+  // z from 0 to the smallest denormal: 1 / (hi - lo) in float was infinite and t = 0 * inf NaN.
+  const std::string floats = "property float x\nproperty float y\nproperty float z\n";
+  const float tiny = std::numeric_limits<float>::denorm_min();
+  const Scan s = ReadPlyBytes(BinaryPly(false, floats,
+                                        Bytes(1.f) + Bytes(2.f) + Bytes(0.f) + Bytes(4.f) +
+                                            Bytes(5.f) + Bytes(tiny), 2));
+  ASSERT_EQ(s.cloud.size(), 2u);
+  EXPECT_EQ(s.info.color_source, ColorSource::kHeightRamp);
+  // The two ends of the viridis ramp (cloud_builder.cc).
+  EXPECT_EQ(s.cloud.points[0].r, 68);
+  EXPECT_EQ(s.cloud.points[0].b, 84);
+  EXPECT_EQ(s.cloud.points[1].r, 253);
+  EXPECT_EQ(s.cloud.points[1].g, 231);
+}
+
+TEST(PlyReader, NonFiniteIntensitiesBecomeBlackOrWhite) {
+  // Intensity as grey used the NaN and Inf values in its percentiles (NaN breaks nth_element's
+  // ordering) and cast NaN to uint8 (UB). Now: percentiles of the finite values, NaN and -Inf
+  // black, +Inf white.
+  const std::string props =
+      "property float x\nproperty float y\nproperty float z\nproperty float intensity\n";
+  const float values[5] = {1.f, 2.f, std::numeric_limits<float>::quiet_NaN(),
+                           std::numeric_limits<float>::infinity(),
+                           -std::numeric_limits<float>::infinity()};
+  std::string body;
+  for (int i = 0; i < 5; ++i) body += Bytes<float>(i) + Bytes(0.f) + Bytes(0.f) + Bytes(values[i]);
+  const Scan s = ReadPlyBytes(BinaryPly(false, props, body, 5));
+  ASSERT_EQ(s.cloud.size(), 5u);
+  EXPECT_EQ(s.info.color_source, ColorSource::kIntensity);
+  const std::array<int, 5> grey = {0, 255, 0, 255, 0};
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(s.cloud.points[i].g, grey[i]) << "point " << i;
+}
+
+TEST(PlyReader, HugeListCountsAreErrors) {
+  // ascii: a list count of 5.5e58 was cast to size_t (UB) before being compared with the words.
+  const std::string ascii_header =
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+      "property float z\nproperty list uchar int vertex_indices\nend_header\n";
+  ExpectPlyError(ascii_header + "0 0 0 " + std::string(59, '5') + " 1 2\n", "too few values");
+  ExpectPlyError(ascii_header + "0 0 0 3 1 2\n", "too few values");
+  EXPECT_EQ(ReadPlyBytes(ascii_header + "0 0 7 2 1 2\n").cloud.points[0].z, 7.f);
+  // binary: counts are checked against the bytes left before any size arithmetic.
+  const std::string props = "property float x\nproperty float y\nproperty float z\n"
+                            "property list int int indices\n";
+  const std::string xyz = Bytes(1.f) + Bytes(2.f) + Bytes(3.f);
+  ExpectPlyError(BinaryPly(false, props, xyz + Bytes<int>(0x7fffffff) + Bytes<int>(0), 1),
+                 "truncated PLY body (a list of");
+  ExpectPlyError(BinaryPly(false, props, xyz + Bytes<int>(-1) + Bytes<int>(0), 1),
+                 "bad PLY list count");
+  const Scan s = ReadPlyBytes(BinaryPly(false, props, xyz + Bytes<int>(1) + Bytes<int>(9), 1));
+  ASSERT_EQ(s.cloud.size(), 1u);
+  EXPECT_EQ(s.cloud.points[0].z, 3.f);
 }
 
 TEST(PlyRealScans, SibenikBoundingBoxMatchesSources) {
