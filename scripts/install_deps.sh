@@ -4,7 +4,7 @@
 set -euo pipefail
 packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libcli11-dev
           nlohmann-json3-dev libspdlog-dev libfmt-dev libpng-dev googletest libgtest-dev
-          libgmock-dev ffmpeg)
+          libgmock-dev ffmpeg clang libclang-rt-14-dev)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libopen3d-dev libbenchmark-dev)
 fi
