@@ -116,6 +116,23 @@ TEST(Config, FileErrorsAreOneLine) {
   EXPECT_THROW(ReadConfigFile("/nonexistent/c.json", &c), InputError);
 }
 
+TEST(Config, ParseConfigJsonFromText) {
+  // The in-memory entry point of ReadConfigJson (used by fuzz/config_fuzz.cc).
+  const json j = ParseConfigJson("// comment\n{\"steps\": 7 /* c */}", "mem");
+  TourConfig c;
+  ApplyConfigJson(j, &c, "mem");
+  EXPECT_EQ(c.explorer.steps, 7);
+  for (const std::string text : {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3)}) {
+    try {
+      ParseConfigJson(text, "mem");
+      ADD_FAILURE() << "accepted '" << text << "'";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where(), "mem");
+      EXPECT_EQ(e.message().find('\n'), std::string::npos);
+    }
+  }
+}
+
 TEST(Config, CheckReportsTheSection) {
   TourConfig c;
   c.recording.fps = -1;
