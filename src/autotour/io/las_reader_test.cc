@@ -228,10 +228,12 @@ std::string BuildLas(const SyntheticLas& las) {
   if (out.size() < offset) out.resize(offset, '\0');  // pad to the declared point offset
   const int rgb = kRgbOffset.at(las.pdrf);
   for (std::size_t i = 0; i < las.xyz.size(); ++i) {
-    std::string rec(stride, '\0');
-    for (int a = 0; a < 3; ++a) Put<std::int32_t>(&rec, 4 * a, las.xyz[i][a]);
-    if (i < las.intensity.size()) Put<std::uint16_t>(&rec, 12, las.intensity[i]);
-    if (rgb >= 0 && i < las.rgb.size()) {
+    // A test may declare a record shorter than its PDRF: only the fields that fit are written
+    // (AddressSanitizer caught this helper writing the colour past a 28-byte record).
+    std::string rec(std::max(stride, 0), '\0');
+    for (int a = 0; a < 3 && 4 * a + 4 <= stride; ++a) Put<std::int32_t>(&rec, 4 * a, las.xyz[i][a]);
+    if (i < las.intensity.size() && stride >= 14) Put<std::uint16_t>(&rec, 12, las.intensity[i]);
+    if (rgb >= 0 && i < las.rgb.size() && rgb + 6 <= stride) {
       for (int c = 0; c < 3; ++c) Put<std::uint16_t>(&rec, rgb + 2 * c, las.rgb[i][c]);
     }
     // Extra bytes (none when a test declares a record shorter than the PDRF's).

@@ -342,7 +342,9 @@ nlohmann::json ParseConfigJson(std::string_view text, const std::string& where) 
   json j;
   try {
     j = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error, and also out_of_range for a number beyond double ("1e400"), found by
+    // fuzz/config_fuzz: catching only parse_error let it escape as an unknown exception.
     std::string what = e.what();
     if (const std::size_t p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
     throw InputError("config is not valid JSON: " + what, where);

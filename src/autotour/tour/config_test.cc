@@ -122,7 +122,10 @@ TEST(Config, ParseConfigJsonFromText) {
   TourConfig c;
   ApplyConfigJson(j, &c, "mem");
   EXPECT_EQ(c.explorer.steps, 7);
-  for (const std::string text : {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3)}) {
+  // {"steps": 1e4073709551615} is out_of_range in nlohmann (number overflow), not a parse_error:
+  // found by fuzz/config_fuzz, it escaped as an unknown exception.
+  for (const std::string text : {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3),
+                                 "{\"steps\": 1844674e4073709551615}", "{\"render.far\": -1e400}"}) {
     try {
       ParseConfigJson(text, "mem");
       ADD_FAILURE() << "accepted '" << text << "'";
