@@ -37,6 +37,11 @@ target_compile_options(autotour_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 # wherever Eigen vectorises (GCC bug 105593, fixed in 13).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   target_compile_options(autotour_warnings INTERFACE -Wno-maybe-uninitialized)
+  # With -fsanitize=address the same headers also trip -Wuninitialized ("__m512d __Y = __Y",
+  # 113 times in scripts/sanitize.sh's build); it must come after -Wall, hence here.
+  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[a-z,-]*address" AND AUTOTOUR_NATIVE)
+    target_compile_options(autotour_warnings INTERFACE -Wno-uninitialized)
+  endif()
 endif()
 if(AUTOTOUR_WERROR)
   target_compile_options(autotour_warnings INTERFACE -Werror)
