@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <string>
+#include <vector>
 
 #include "autotour/core/error.h"
 #include "tests/test_utils.h"
@@ -124,8 +126,10 @@ TEST(Config, ParseConfigJsonFromText) {
   EXPECT_EQ(c.explorer.steps, 7);
   // {"steps": 1e4073709551615} is out_of_range in nlohmann (number overflow), not a parse_error:
   // found by fuzz/config_fuzz, it escaped as an unknown exception.
-  for (const std::string text : {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3),
-                                 "{\"steps\": 1844674e4073709551615}", "{\"render.far\": -1e400}"}) {
+  const std::vector<std::string> bad = {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3),
+                                        "{\"steps\": 1844674e4073709551615}",
+                                        "{\"render.far\": -1e400}"};
+  for (const std::string& text : bad) {
     try {
       ParseConfigJson(text, "mem");
       ADD_FAILURE() << "accepted '" << text << "'";
