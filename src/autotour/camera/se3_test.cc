@@ -187,12 +187,12 @@ TEST(Rigid3, Inverse) {
   const Rigid3 b_from_a = RandomRigid();
   const Eigen::Vector3d x_in_a = RandomVector(4.0);
   EXPECT_THAT(b_from_a.Inverse() * (b_from_a * x_in_a), EigenNear(x_in_a, kTol));
-  EXPECT_THAT((b_from_a * b_from_a.Inverse()).ToMatrix(),
-              EigenNear(Eigen::Matrix4d::Identity(), kTol));
-  // The general 4x4 inverse rounds differently with the optimisation level and vector width (it
-  // missed kTol by 20% under -O1 -fsanitize=address): the translation, up to 5 * sqrt(3) units
-  // here, carries an error proportional to its size.
+  // Composed and inverted translations carry an error proportional to their size (up to
+  // 5 * sqrt(3) units here): an absolute kTol was missed by 20% under -O1 -fsanitize=address,
+  // where the rounding differs from -O3.
   const double translation_tol = kTol * (1.0 + b_from_a.translation.norm());
+  EXPECT_THAT((b_from_a * b_from_a.Inverse()).ToMatrix(),
+              EigenNear(Eigen::Matrix4d::Identity(), translation_tol));
   EXPECT_THAT(b_from_a.Inverse().ToMatrix(),
               EigenNear(b_from_a.ToMatrix().inverse(), translation_tol));
   EXPECT_THAT(Rigid3::Identity().ToMatrix(), EigenNear(Eigen::Matrix4d::Identity(), 0.0));
