@@ -81,7 +81,7 @@ struct Header {
 };
 
 
-Header ParseHeader(const MappedFile& file) {
+Header ParseHeader(const InputBytes& file) {
   const std::string_view text(file.chars(), file.size());
   Header header;
   std::size_t pos = 0;
@@ -225,17 +225,27 @@ inline std::uint8_t ToByte(double v, Type t, int shift16, double float_scale) {
 // Byte-walker over one binary element record, for elements with lists.
 std::size_t RecordSize(const Element& e, const std::uint8_t* p, const std::uint8_t* end,
                        bool big_endian, const std::string& path) {
+  // Sizes are checked against the bytes left before they are added, so that no count from the
+  // file can overflow them (a double count of 1e300 was cast to size_t: UB, and could wrap).
+  const std::size_t room = static_cast<std::size_t>(end - p);
   std::size_t size = 0;
   for (const Property& prop : e.properties) {
     if (!prop.is_list) {
       size += SizeOf(prop.type);
+      if (size > room) throw InputError("truncated PLY body", path);
       continue;
     }
     const std::size_t cs = SizeOf(prop.count_type);
-    if (p + size + cs > end) throw InputError("truncated PLY body (list count)", path);
+    if (cs > room - size) throw InputError("truncated PLY body (list count)", path);
     const double n = LoadValue(p + size, prop.count_type, big_endian);
-    if (n < 0) throw InputError("negative PLY list count", path);
-    size += cs + static_cast<std::size_t>(n) * SizeOf(prop.type);
+    if (!(n >= 0) || n != std::floor(n)) {  // also NaN (float count types)
+      throw InputError("bad PLY list count " + std::to_string(n), path);
+    }
+    size += cs;
+    if (n > static_cast<double>((room - size) / SizeOf(prop.type))) {
+      throw InputError("truncated PLY body (a list of " + std::to_string(n) + " values)", path);
+    }
+    size += static_cast<std::size_t>(n) * SizeOf(prop.type);
   }
   if (p + size > end) throw InputError("truncated PLY body", path);
   return size;
@@ -290,12 +300,12 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
                     ob = color ? offset[l.b] : 0;
   const std::uint64_t n = vertex.count;
 
-  // Origin from the first finite point (same policy as CloudBuilder::Add).
+  // Origin from the first valid point (same policy as CloudBuilder::Add).
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (std::uint64_t i = 0; i < n; ++i) {
     const std::uint8_t* p = body + i * stride;
     const double x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
-    if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) {
+    if (ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z)) {
       origin = OriginFor(x, y, z);
       break;
     }
@@ -310,14 +320,17 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
   out.resize(n);
   AdviseHugePages(out.data(), n * sizeof(Point));
   std::array<std::uint64_t, 64> non_finite{};
-  const int threads = std::min(DefaultThreadCount(), 64);
+  // Below 2^16 vertices a thread costs more than it saves (and small files are the common case
+  // of tests and of the fuzz targets, where a thread per read dominated the time).
+  const int threads = n >= (1u << 16) ? std::min(DefaultThreadCount(), 64) : 1;
   ParallelChunks(n, threads, [&](std::size_t begin, std::size_t end, int chunk) {
     std::uint64_t bad = 0;
     Point* dst = out.data();
     for (std::size_t i = begin; i < end; ++i) {
       const std::uint8_t* p = body + i * stride;
       float x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
-      bad += !(std::isfinite(x) && std::isfinite(y) && std::isfinite(z));
+      const bool valid = ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z);
+      bad += !valid;
       if (!exact_origin) {
         x = static_cast<float>(static_cast<double>(x) - fx);
         y = static_cast<float>(static_cast<double>(y) - fy);
@@ -342,14 +355,16 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
   std::uint64_t bad = 0;
   for (auto c : non_finite) bad += c;
   if (bad > 0) {
-    // Rare: compact, applying the builder's rules (drop or reject) point by point.
+    // Rare: compact, applying the builder's rules (drop or reject) point by point to the file's
+    // own coordinates (the stored offsets of an invalid point mean nothing).
     std::size_t w = 0;
     for (std::size_t i = 0; i < out.size(); ++i) {
-      const Point& q = out[i];
-      if (std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z)) {
-        out[w++] = q;
+      const std::uint8_t* p = body + i * stride;
+      const float x = LoadLE<float>(p + ox), y = LoadLE<float>(p + oy), z = LoadLE<float>(p + oz);
+      if (ValidCoordinate(x) && ValidCoordinate(y) && ValidCoordinate(z)) {
+        out[w++] = out[i];
       } else {
-        builder->HandleNonFinite(q.x, q.y, q.z, i);
+        builder->HandleInvalid(x, y, z, i);
       }
     }
     out.resize(w);
@@ -370,8 +385,9 @@ void ReadBinaryGeneric(const std::uint8_t* body, const std::uint8_t* end, const 
     for (std::size_t i = 0; i < props.size(); ++i) {
       offset[i] = o;
       if (props[i].is_list) {
+        // RecordSize has checked this count (an integer >= 0 that fits the bytes left).
         const double cnt = LoadValue(p + o, props[i].count_type, big_endian);
-        o += SizeOf(props[i].count_type) + static_cast<std::size_t>(std::max(0.0, cnt)) * SizeOf(props[i].type);
+        o += SizeOf(props[i].count_type) + static_cast<std::size_t>(cnt) * SizeOf(props[i].type);
       } else {
         o += SizeOf(props[i].type);
       }
@@ -447,7 +463,7 @@ class LineCursor {
   std::size_t line_ = 0;
 };
 
-void ReadAscii(const MappedFile& file, const Header& header, std::size_t vertex_index,
+void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_index,
                const VertexLayout& l, CloudBuilder* builder, std::vector<float>* intensity) {
   const std::string_view text(file.chars(), file.size());
   LineCursor cursor(text, header.body_offset);
@@ -482,8 +498,13 @@ void ReadAscii(const MappedFile& file, const Header& header, std::size_t vertex_
       if (!v) throw InputError("PLY vertex " + std::to_string(i) + ": not a number '" + std::string(words[w - 1]) + "'", path);
       values[k] = *v;
       if (props[k].is_list) {
-        w += static_cast<std::size_t>(std::max(0.0, *v));
-        if (w > words.size()) throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
+        // The count is a number from the file: compared as a double before any cast (a count of
+        // 1e58 does not fit size_t; NaN and negatives count as 0).
+        const double count = std::max(0.0, *v);
+        if (count > static_cast<double>(words.size() - w)) {
+          throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
+        }
+        w += static_cast<std::size_t>(count);
       }
     }
     xyz.push_back({values[l.x], values[l.y], values[l.z]});
@@ -515,7 +536,7 @@ void ReadAscii(const MappedFile& file, const Header& header, std::size_t vertex_
 
 }  // namespace
 
-void ReadPly(const MappedFile& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadPly(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
   const Header header = ParseHeader(file);
   const std::string& path = file.path();
   std::size_t vertex_index = header.elements.size();

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <string>
+#include <vector>
 
 #include "autotour/core/error.h"
 #include "tests/test_utils.h"
@@ -114,6 +116,28 @@ TEST(Config, FileErrorsAreOneLine) {
     EXPECT_EQ(e.message().find('\n'), std::string::npos);
   }
   EXPECT_THROW(ReadConfigFile("/nonexistent/c.json", &c), InputError);
+}
+
+TEST(Config, ParseConfigJsonFromText) {
+  // The in-memory entry point of ReadConfigJson (used by fuzz/config_fuzz.cc).
+  const json j = ParseConfigJson("// comment\n{\"steps\": 7 /* c */}", "mem");
+  TourConfig c;
+  ApplyConfigJson(j, &c, "mem");
+  EXPECT_EQ(c.explorer.steps, 7);
+  // {"steps": 1e4073709551615} is out_of_range in nlohmann (number overflow), not a parse_error:
+  // found by fuzz/config_fuzz, it escaped as an unknown exception.
+  const std::vector<std::string> bad = {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3),
+                                        "{\"steps\": 1844674e4073709551615}",
+                                        "{\"render.far\": -1e400}"};
+  for (const std::string& text : bad) {
+    try {
+      ParseConfigJson(text, "mem");
+      ADD_FAILURE() << "accepted '" << text << "'";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where(), "mem");
+      EXPECT_EQ(e.message().find('\n'), std::string::npos);
+    }
+  }
 }
 
 TEST(Config, CheckReportsTheSection) {
