@@ -22,5 +22,5 @@ if(AUTOTOUR_BUILD_TESTS)
   target_compile_definitions(real_tour_tests PRIVATE AUTOTOUR_BINARY="$<TARGET_FILE:autotour>")
   add_dependencies(real_tour_tests autotour)
   gtest_discover_tests(real_tour_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}" LABELS real_scans)
+                       PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}" LABELS "real_scans;no_asan")
 endif()
