@@ -386,26 +386,16 @@ void ReduceCopies(std::size_t size, double* copies) {
 
 // The first bin and the s-derivatives of the weights of every pixel of the row.
 template <class Kernel>
-[[gnu::noinline]] void RowWeights(int n, int nc, const double* __restrict s, double* __restrict first,
-                                  double* __restrict dw0, double* __restrict dw1,
-                                  double* __restrict dw2, double* __restrict dw3,
-                                  double* __restrict d2w0, double* __restrict d2w1,
-                                  double* __restrict d2w2, double* __restrict d2w3) {
-  // One restrict pointer per weight (not a strided array): with a stride that differs from n
-  // GCC no longer vectorised this loop (measured: +0.25 ms per frame).
+[[gnu::noinline]] void RowWeights(int n, int stride, int nc, const double* __restrict s,
+                                  double* __restrict first, double* __restrict dw_out,
+                                  double* __restrict d2w_out) {
   const double top = nc - 1;
   for (int i = 0; i < n; ++i) {
-    double w[4], dw[4] = {0, 0, 0, 0}, d2w[4] = {0, 0, 0, 0};
+    double w[4], dw[4], d2w[4];
     first[i] = Kernel::WeightsD(s[i], top, w, dw, d2w) + 1.0;
-    dw0[i] = dw[0];
-    dw1[i] = dw[1];
-    dw2[i] = dw[2];
-    d2w0[i] = d2w[0];
-    d2w1[i] = d2w[1];
-    d2w2[i] = d2w[2];
-    if constexpr (Kernel::kCount == 4) {
-      dw3[i] = dw[3];
-      d2w3[i] = d2w[3];
+    for (int b = 0; b < Kernel::kCount; ++b) {
+      dw_out[b * stride + i] = dw[b];
+      d2w_out[b * stride + i] = d2w[b];
     }
   }
 }
@@ -500,8 +490,7 @@ void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins
                               LU + 5 * m, LV + m, LV + 2 * m, LV + 3 * m, LV + 4 * m, LV + 5 * m);
       RowValues(n, B, gu, gv, a, top, S, GU, GV);
       for (int k = 0; k < 6; ++k) RowJacobian(n, a, GU, GV, LU + k * m, LV + k * m, JJ + k * m);
-      RowWeights<Kernel>(n, in.nc, S, F, DW, DW + m, DW + 2 * m, DW + 3 * m, D2W, D2W + m,
-                         D2W + 2 * m, D2W + 3 * m);
+      RowWeights<Kernel>(n, m, in.nc, S, F, DW, D2W);
       // (B) Per-bin sums of w_i' J (pixel i into copy i % kCopies) and c1, c2: a scattered loop;
       // each bin's 8 doubles (J padded with two zeros) are added as one vector.
       for (int i = 0; i < n; ++i) {
