@@ -14,7 +14,8 @@ if(AUTOTOUR_BUILD_TESTS)
                        PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}")
 endif()
 
-# Tours of the real scans in ../shared/data (slow: minutes; skipped loudly without the data).
+# Tours of the real scans in ../shared/data (a minute; skipped loudly without the data; label
+# no_asan: not run under the sanitizers, where they take ten times longer).
 if(AUTOTOUR_BUILD_TESTS)
   add_executable(real_tour_tests real_tour_test.cc)
   target_link_libraries(real_tour_tests PRIVATE autotour_test_main nlohmann_json::nlohmann_json Eigen3::Eigen
@@ -22,5 +23,5 @@ if(AUTOTOUR_BUILD_TESTS)
   target_compile_definitions(real_tour_tests PRIVATE AUTOTOUR_BINARY="$<TARGET_FILE:autotour>")
   add_dependencies(real_tour_tests autotour)
   gtest_discover_tests(real_tour_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}" LABELS "real_scans;no_asan")
+                       PROPERTIES ENVIRONMENT "AUTOTOUR_SHARED_DATA=${AUTOTOUR_SHARED_DATA}" LABELS no_asan)
 endif()

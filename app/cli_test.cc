@@ -604,7 +604,9 @@ TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
   const Result resumed = RunAutotour("explore --resume " + Quote(part));
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_THAT(resumed.err, ::testing::HasSubstr("resuming the tour"));
-  EXPECT_THAT(resumed.err, ::testing::HasSubstr("dropped 1 line"));
+  // The appended line, plus the step after the checkpoint when the kill fell between a step's
+  // lines and its checkpoint (both happen).
+  EXPECT_THAT(resumed.err, ::testing::ContainsRegex("dropped [12] line"));
   ExpectSameTour(full, part);
   const nlohmann::json summary = ReadJson(part + "/summary.json");
   EXPECT_EQ(summary["resume"]["sessions"], 3);
@@ -860,6 +862,10 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
 // allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
 // under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
 TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "SKIPPED LOUDLY: AddressSanitizer reserves terabytes of virtual memory, so "
+                  "ulimit -v cannot model a small machine under it";
+#endif
   constexpr int kPoints = 10000000;
   char header[512];
   std::snprintf(header, sizeof(header), kPlyHeader, kPoints);
