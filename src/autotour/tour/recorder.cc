@@ -47,18 +47,27 @@ bool RecordingOptions::Check(std::string* why) const {
   return true;
 }
 
-TourRecorder::TourRecorder(const std::string& dir, bool force, const RecordingOptions& options,
-                           RunInfo info)
-    : dir_(dir), options_(options), info_(std::move(info)) {
+namespace {
+
+// The options, and ffmpeg when there will be a video: before anything is written, since a tour
+// that cannot make its video should not run for an hour.
+void CheckOptions(const RecordingOptions& options) {
   std::string why;
-  if (!options_.Check(&why)) throw InputError(why, "recording options");
-  // Before anything is written: a tour that cannot make its video should not run for an hour.
-  if (options_.video && !FindProgram("ffmpeg")) {
+  if (!options.Check(&why)) throw InputError(why, "recording options");
+  if (options.video && !FindProgram("ffmpeg")) {
     throw InputError(
         "ffmpeg not found on PATH, needed for the video (install the Debian package "
         "ffmpeg: scripts/install_deps.sh)",
         "--video");
   }
+}
+
+}  // namespace
+
+TourRecorder::TourRecorder(const std::string& dir, bool force, const RecordingOptions& options,
+                           RunInfo info)
+    : dir_(dir), options_(options), info_(std::move(info)) {
+  CheckOptions(options_);
   PrepareOutputDir(dir_, force);
   trajectory_ = LineFile(Path(kTrajectoryFile));
   metrics_ = LineFile(Path(kMetricsFile));
@@ -82,14 +91,7 @@ TourRecorder::TourRecorder(const std::string& dir, bool force, const RecordingOp
 TourRecorder::TourRecorder(const std::string& dir, const ResumeInput& resume,
                            const RecordingOptions& options, RunInfo info)
     : dir_(dir), options_(options), info_(std::move(info)) {
-  std::string why;
-  if (!options_.Check(&why)) throw InputError(why, "recording options");
-  if (options_.video && !FindProgram("ffmpeg")) {
-    throw InputError(
-        "ffmpeg not found on PATH, needed for the video (install the Debian package "
-        "ffmpeg: scripts/install_deps.sh)",
-        "--video");
-  }
+  CheckOptions(options_);
   const Checkpoint& c = resume.checkpoint;
   const int steps = c.explorer.next_step;
   // Lines beyond the checkpoint come from a step whose state was not saved: drop them.
