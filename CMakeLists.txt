@@ -15,6 +15,7 @@ option(AUTOTOUR_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(AUTOTOUR_BUILD_TESTS "Build the unit tests" ON)
 option(AUTOTOUR_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native)" ON)
+option(AUTOTOUR_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
 option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scripts/fuzz.sh)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -39,7 +40,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   target_compile_options(autotour_warnings INTERFACE -Wno-maybe-uninitialized)
   # With -fsanitize=address the same headers also trip -Wuninitialized ("__m512d __Y = __Y",
   # 113 times in scripts/sanitize.sh's build); it must come after -Wall, hence here.
-  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[a-z,-]*address" AND AUTOTOUR_NATIVE)
+  if(AUTOTOUR_SANITIZE AND AUTOTOUR_NATIVE)
     target_compile_options(autotour_warnings INTERFACE -Wno-uninitialized)
   endif()
 endif()
@@ -50,16 +51,30 @@ if(AUTOTOUR_NATIVE)
   add_compile_options(-march=native)
 endif()
 
+# AUTOTOUR_SANITIZE: every target under AddressSanitizer + UndefinedBehaviorSanitizer (any report
+# aborts). AUTOTOUR_FUZZ implies it and adds the libFuzzer targets; one tree then serves both the
+# sanitizer test suite and the fuzzers (scripts/sanitize.sh), so CI compiles the project under ASan
+# once. The readers and the config parser, which the fuzzers drive, are also instrumented for
+# coverage (fuzzer-no-link, in fuzz/CMakeLists.txt); the test executables resolve those hooks to the
+# sanitizer runtime's no-op defaults.
 if(AUTOTOUR_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "AUTOTOUR_FUZZ needs clang (libFuzzer): configure with "
-                        "-DCMAKE_CXX_COMPILER=clang++ (scripts/fuzz.sh does)")
+                        "-DCMAKE_CXX_COMPILER=clang++ (scripts/sanitize.sh does)")
   endif()
-  # Every library is instrumented for coverage and checked by ASan and UBSan; the fuzz targets
-  # link libFuzzer's main (fuzz/CMakeLists.txt). UBSan findings abort instead of printing on.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
-                      -fno-omit-frame-pointer -g)
-  add_link_options(-fsanitize=address,undefined)
+  set(AUTOTOUR_SANITIZE ON)
+endif()
+if(AUTOTOUR_SANITIZE)
+  # GCC leaves float-cast-overflow out of -fsanitize=undefined (clang includes it); the readers cast
+  # file values to integers. Line tables are enough for the reports' stack traces and compile fast.
+  set(_autotour_ub undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    set(_autotour_ub undefined,float-cast-overflow)
+  endif()
+  add_compile_options(-fsanitize=address,${_autotour_ub} -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer
+                      $<IF:$<CXX_COMPILER_ID:Clang>,-gline-tables-only,-g1>)
+  add_link_options(-fsanitize=address,${_autotour_ub})
 endif()
 
 include(cmake/autotour_module.cmake)

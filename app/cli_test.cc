@@ -862,10 +862,10 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
 // allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
 // under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
 TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
-#if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "SKIPPED LOUDLY: AddressSanitizer reserves terabytes of virtual memory, so "
-                  "ulimit -v cannot model a small machine under it";
-#endif
+  if (testing::kUnderAddressSanitizer) {
+    GTEST_SKIP() << "SKIPPED LOUDLY: AddressSanitizer reserves terabytes of virtual memory, so "
+                    "ulimit -v cannot model a small machine under it";
+  }
   constexpr int kPoints = 10000000;
   char header[512];
   std::snprintf(header, sizeof(header), kPlyHeader, kPoints);

@@ -1,7 +1,11 @@
 # libFuzzer targets (configured only with -DAUTOTOUR_FUZZ=ON and clang; see scripts/fuzz.sh).
 # One target per reader, one for ReadScan's dispatch, one for the config parser. The whole project
-# is compiled with -fsanitize=fuzzer-no-link,address,undefined by the top-level CMakeLists.txt, so
-# the readers themselves are instrumented; only these executables link the libFuzzer main.
+# is compiled with -fsanitize=address,undefined by the top-level CMakeLists.txt; the libraries the
+# fuzzers drive (core, io, tour's config parser) are also instrumented for coverage here, and only
+# these executables link the libFuzzer main.
+foreach(lib autotour_core autotour_cloud autotour_io autotour_tour)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
+endforeach()
 function(autotour_fuzz_target NAME)
   cmake_parse_arguments(F "" "" "DEPS" ${ARGN})
   add_executable(${NAME} ${NAME}.cc)

@@ -18,6 +18,20 @@
 namespace autotour::testing {
 
 inline constexpr unsigned kTestSeed = 20261213u;
+
+// True in a build under AddressSanitizer (GCC defines __SANITIZE_ADDRESS__, clang reports the
+// feature), where a test that limits the address space cannot run: ASan reserves terabytes.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kUnderAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr bool kUnderAddressSanitizer = true;
+#else
+inline constexpr bool kUnderAddressSanitizer = false;
+#endif
+#else
+inline constexpr bool kUnderAddressSanitizer = false;
+#endif
 std::mt19937_64& TestRng();
 
 // Root of ../shared/data (env AUTOTOUR_SHARED_DATA overrides), or nullopt when it is absent.

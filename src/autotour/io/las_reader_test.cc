@@ -28,6 +28,7 @@ namespace autotour::io {
 namespace {
 
 using testing::WriteTempFile;
+using testing::SourcePath;
 
 static_assert(std::endian::native == std::endian::little,
               "the synthetic files are written with memcpy, i.e. in host (little) endian order");
@@ -548,6 +549,32 @@ TEST(LasSynthetic, EveryPdrfDecodesPositionsAndColour) {
       ExpectRgb(s, 0, 0, 0, 0);
       ExpectRgb(s, 1, 255, 255, 255);
       ExpectRgb(s, 2, 128, 128, 128);
+    }
+  }
+}
+
+// The committed LAS fuzz seeds (fuzz/seeds/make_las_seeds.py writes them) are valid files of
+// three known points, so the fuzzer starts from inputs that reach the point decoding.
+TEST(LasSynthetic, FuzzSeedsReadBackAsTheirThreePoints) {
+  const std::vector<std::pair<std::string, std::string>> seeds = {
+      {"las12_pdrf0.las", "las 1.2 pdrf 0"}, {"las12_pdrf1.las", "las 1.2 pdrf 1"},
+      {"las12_pdrf2.las", "las 1.2 pdrf 2"}, {"las12_pdrf3.las", "las 1.2 pdrf 3"},
+      {"las14_pdrf6.las", "las 1.4 pdrf 6"}, {"las14_pdrf7.las", "las 1.4 pdrf 7"},
+      {"las14_pdrf8.las", "las 1.4 pdrf 8"}, {"las12_pdrf2_vlr_extra.las", "las 1.2 pdrf 2"}};
+  for (const auto& [name, format] : seeds) {
+    SCOPED_TRACE(name);
+    const Scan s = ReadScan(SourcePath("fuzz/seeds/las/" + name));
+    ASSERT_EQ(s.cloud.size(), 3u);
+    EXPECT_EQ(s.info.format, format);
+    ExpectWorldNear(s, 0, 100 * 0.01 + 1000, -200 * 0.01 + 2000, 300 * 0.01 + 10);
+    ExpectWorldNear(s, 1, -123456 * 0.01 + 1000, 654321 * 0.01 + 2000, 7 * 0.01 + 10);
+    ExpectWorldNear(s, 2, 0 + 1000, 1 * 0.01 + 2000, -2 * 0.01 + 10);
+    if (format.ends_with("pdrf 2") || format.ends_with("pdrf 3") || format.ends_with("pdrf 7") ||
+        format.ends_with("pdrf 8")) {
+      EXPECT_TRUE(s.info.warnings.empty());
+      ExpectRgb(s, 1, 255, 0, 128);
+    } else {  // no colour: grey from the intensity, said once
+      EXPECT_TRUE(HasWarning(s, "intensit"));
     }
   }
 }
