@@ -20,7 +20,11 @@ option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scri
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  # Paths under the source tree are hashed relative to it (CCACHE_BASEDIR) and the working
+  # directory is left out of the hash of line-table builds (CCACHE_NOHASHDIR), so that a clean
+  # clone at another path (CI) hits the cache of an earlier build.
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+      CCACHE_NOHASHDIR=1 ${CCACHE_PROGRAM})
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
