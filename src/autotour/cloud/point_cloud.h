@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "autotour/core/file_arena.h"
+
 namespace autotour {
 
 struct Point {
@@ -25,27 +27,12 @@ struct Point {
 };
 static_assert(sizeof(Point) == 16);
 
-// std::allocator that leaves trivially constructible elements uninitialised on resize(), so the
-// readers do not pay for zero-filling memory they are about to overwrite.
-template <typename T>
-struct DefaultInitAllocator : std::allocator<T> {
-  template <typename U>
-  struct rebind {
-    using other = DefaultInitAllocator<U>;
-  };
-  using std::allocator<T>::allocator;
-  template <typename U>
-  void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) {
-    ::new (static_cast<void*>(p)) U;
-  }
-  template <typename U, typename... Args>
-  void construct(U* p, Args&&... args) {
-    std::allocator_traits<std::allocator<T>>::construct(static_cast<std::allocator<T>&>(*this), p,
-                                                        std::forward<Args>(args)...);
-  }
-};
-
-using PointVector = std::vector<Point, DefaultInitAllocator<Point>>;
+// The point array: on the heap by default; in file-backed memory when built with
+// PointAllocator(arena) (core/file_arena.h: what a scan read for its LOD octree uses). Elements
+// are left uninitialised on resize(), so the readers do not pay for zero-filling memory they are
+// about to overwrite. Copies of a PointVector are on the heap.
+using PointAllocator = FileArenaAllocator<Point>;
+using PointVector = std::vector<Point, PointAllocator>;
 
 // Where the colours came from, so users and `info` can tell a real RGB scan from a fallback.
 enum class ColorSource {
