@@ -3,6 +3,7 @@
 #include <sys/mman.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -36,32 +37,54 @@ long long ProcKilobytes(const char* path, const char* key) {
   return -1;
 }
 
-}  // namespace
-
-std::uint64_t AllocatableBytes() {
-  std::uint64_t bytes = std::numeric_limits<std::uint64_t>::max();
-  const long long available = ProcKilobytes("/proc/meminfo", "MemAvailable:");
-  const long long swap = ProcKilobytes("/proc/meminfo", "SwapFree:");
-  if (available >= 0) bytes = static_cast<std::uint64_t>(available + std::max(swap, 0LL)) * 1024;
+// What is left under a resource limit, given the usage in kB of a /proc/self/status key.
+std::uint64_t LeftUnder(int resource, const char* usage_key) {
   rlimit limit{};
-  if (::getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
-    const long long used = std::max(ProcKilobytes("/proc/self/status", "VmSize:"), 0LL) * 1024;
-    const std::uint64_t cap = static_cast<std::uint64_t>(limit.rlim_cur);
-    const std::uint64_t left = cap > static_cast<std::uint64_t>(used) ? cap - used : 0;
-    bytes = std::min(bytes, left);
+  if (::getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
+    return std::numeric_limits<std::uint64_t>::max();
   }
-  return bytes;
+  const long long used = std::max(ProcKilobytes("/proc/self/status", usage_key), 0LL) * 1024;
+  const std::uint64_t cap = static_cast<std::uint64_t>(limit.rlim_cur);
+  return cap > static_cast<std::uint64_t>(used) ? cap - used : 0;
 }
 
-void CheckMemory(std::uint64_t bytes, const std::string& what, const std::string& where) {
-  const std::uint64_t can = AllocatableBytes();
-  if (bytes <= can) return;
+std::uint64_t FreeMemoryAndSwap() {
+  const long long available = ProcKilobytes("/proc/meminfo", "MemAvailable:");
+  const long long swap = ProcKilobytes("/proc/meminfo", "SwapFree:");
+  if (available < 0) return std::numeric_limits<std::uint64_t>::max();
+  return static_cast<std::uint64_t>(available + std::max(swap, 0LL)) * 1024;
+}
+
+}  // namespace
+
+std::uint64_t AddressSpaceLeft() { return LeftUnder(RLIMIT_AS, "VmSize:"); }
+
+std::uint64_t AllocatableBytes() {
+  // Linux counts private writable, non-stack mappings against RLIMIT_DATA; VmData is that sum.
+  return std::min({FreeMemoryAndSwap(), AddressSpaceLeft(), LeftUnder(RLIMIT_DATA, "VmData:")});
+}
+
+void CheckMemory(std::uint64_t bytes, const std::string& what, const std::string& where,
+                 std::uint64_t mapped_bytes) {
+  const std::uint64_t free = FreeMemoryAndSwap(), as = AddressSpaceLeft(),
+                      data = LeftUnder(RLIMIT_DATA, "VmData:");
+  const std::uint64_t need_as = bytes + mapped_bytes;
+  if (bytes <= std::min({free, as, data}) && need_as <= as) return;
+  // Name the limit that refuses.
+  std::uint64_t need = bytes, can = free;
+  const char* which = "free memory and swap";
+  if (need_as > as) {
+    need = need_as;
+    can = as;
+    which = "the address-space limit of ulimit -v";
+  } else if (data < free) {
+    can = data;
+    which = "the data limit of ulimit -d";
+  }
   constexpr double kMiB = 1024.0 * 1024.0;
-  char message[256];
-  std::snprintf(message, sizeof(message),
-                "%s needs %.0f MiB of memory, only %.0f MiB are available (free memory and swap, "
-                "or the address-space limit of ulimit -v)",
-                what.c_str(), static_cast<double>(bytes) / kMiB, static_cast<double>(can) / kMiB);
+  char message[320];
+  std::snprintf(message, sizeof(message), "%s needs %.0f MiB of memory, only %.0f MiB are available (%s)",
+                what.c_str(), static_cast<double>(need) / kMiB, static_cast<double>(can) / kMiB, which);
   throw InputError(message, where);
 }
 
