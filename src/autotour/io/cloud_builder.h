@@ -38,7 +38,9 @@ class CloudBuilder {
  public:
   // `scan` receives points and info; `drop_nan_silently` is the PCD convention.
   CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false)
-      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return) {}
+      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return) {
+    if (options_.point_storage) scan_->cloud.points = PointVector(PointAllocator(options_.point_storage));
+  }
 
   void Reserve(std::uint64_t n) {
     CheckMemoryFor(n);
@@ -46,10 +48,25 @@ class CloudBuilder {
   }
 
   // Refuses (InputError) a scan of n points whose point array (and intensities) would not fit in
-  // the memory left (core/memory.h), before allocating it.
-  void CheckMemoryFor(std::uint64_t n) const {
-    CheckMemory(n * (sizeof(Point) + sizeof(float)),
-                "reading the scan's " + std::to_string(n) + " points", scan_->info.path);
+  // the memory left (core/memory.h), before allocating it. With ReadOptions::point_storage the
+  // point array is file-backed: it needs disk space in the arena's directory, and memory only for
+  // what stays on the heap (intensities); when the disk lacks the room, the points go to the heap.
+  void CheckMemoryFor(std::uint64_t n) {
+    const std::string what = "reading the scan's " + std::to_string(n) + " points";
+    const std::uint64_t points_bytes = n * sizeof(Point), heap_bytes = n * sizeof(float);
+    const std::shared_ptr<FileArena> arena = scan_->cloud.points.get_allocator().arena();
+    if (arena && arena->Takes(points_bytes)) {
+      const std::uint64_t free = arena->FreeBytes();
+      if (points_bytes <= free) {
+        CheckMemory(heap_bytes, what, scan_->info.path, points_bytes);
+        return;
+      }
+      spdlog::warn("{} MiB of disk space needed for the points in {}, {} MiB free: reading them into memory",
+                   points_bytes >> 20, arena->directory(), free >> 20);
+      PointVector heap(scan_->cloud.points.begin(), scan_->cloud.points.end());
+      scan_->cloud.points = std::move(heap);  // the allocator goes with it (the heap)
+    }
+    CheckMemory(points_bytes + heap_bytes, what, scan_->info.path);
   }
 
   // Adds one point from world (file) coordinates; returns false when it was dropped.

@@ -8,6 +8,7 @@
 // allocated from a header's counts before they are checked against the file size.
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -24,6 +25,11 @@ struct ReadOptions {
   // Anomalies that are normally warnings (a LAS header point count that disagrees with the file,
   // a VLR count that overruns the point data) become errors.
   bool strict = false;
+  // Where the point array goes; null: the heap. With an arena (core/file_arena.h) the points of a
+  // big scan live in file-backed memory that the kernel can write back and drop (the LOD build
+  // reads so, into the cache's directory). If that directory's disk lacks the room, the points go
+  // to the heap instead (with a warning).
+  std::shared_ptr<FileArena> point_storage = nullptr;
 
   bool Check(std::string* why) const { return true; }
 };
