@@ -16,6 +16,7 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <cmath>
 #include <random>
 #include <sstream>
 #include <string>
@@ -886,6 +887,68 @@ TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
   }
   EXPECT_FALSE(fs::exists(out));  // refused before the output directory was made
   fs::remove(scan);
+}
+
+
+// Out of core: the LOD build keeps the point array in file-backed memory beside the cache
+// (core/file_arena.h), which `ulimit -d` (private writable memory) does not count. A PLY of 10 M
+// distinct points (143 MiB; its point array 153 MiB, with the intensities' reserve 191 MiB) opens
+// through the LOD under a 128 MiB data limit, while --no-lod, which needs the array on the heap,
+// is refused under the same limit with the one-line memory error.
+TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
+  if (testing::kUnderAddressSanitizer) {
+    GTEST_SKIP() << "SKIPPED LOUDLY: AddressSanitizer reserves terabytes of private memory, so "
+                    "ulimit -d cannot model a small machine under it";
+  }
+  constexpr int kPoints = 10000000, kWidth = 4000;  // a 4000 x 2500 jittered grid on a wavy surface
+  const std::string dir = testing::MakeTempDir();
+  const std::string scan = dir + "/big.ply";
+  {
+    char header[512];
+    std::snprintf(header, sizeof(header), kPlyHeader, kPoints);
+    std::ofstream out(scan, std::ios::binary);
+    out << header;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> jitter(-0.3f, 0.3f);
+    std::vector<char> chunk;
+    chunk.reserve(15 * kWidth);
+    for (int j = 0; j < kPoints / kWidth; ++j) {
+      chunk.clear();
+      for (int i = 0; i < kWidth; ++i) {
+        const float p[3] = {(i + jitter(rng)) * 0.01f, (j + jitter(rng)) * 0.01f,
+                            0.1f * std::sin(0.01f * i) * std::cos(0.013f * j)};
+        const char* b = reinterpret_cast<const char*>(p);
+        chunk.insert(chunk.end(), b, b + 12);
+        const char rgb[3] = {static_cast<char>(i), static_cast<char>(j), 64};
+        chunk.insert(chunk.end(), rgb, rgb + 3);
+      }
+      out.write(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    }
+    ASSERT_TRUE(out.good());
+  }
+  auto run = [&](const std::string& args) {
+    const std::string cmd = "ulimit -d 131072 && " + std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir +
+                            "/out 2>" + dir + "/err </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = ReadAll(dir + "/out");
+    r.err = ReadAll(dir + "/err");
+    return r;
+  };
+  const Result lod = run("info --json " + Quote(scan) + " --cache " + Quote(dir + "/cache"));
+  ASSERT_EQ(lod.exit_code, 0) << lod.err;
+  const auto j = nlohmann::json::parse(lod.out);
+  EXPECT_EQ(j["points"], kPoints);
+  ASSERT_TRUE(j["lod"].is_object());
+  EXPECT_EQ(j["lod"]["cache_status"].get<std::string>().rfind("built", 0), 0u) << j["lod"];
+  EXPECT_GT(j["lod"]["cache_bytes"].get<double>(), 16.0 * kPoints);
+  EXPECT_NEAR(j["spacing"].get<double>(), 0.01, 0.004);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/cache"), fs::directory_iterator()), 1)
+      << "the cache only (the points' temporary files have no name)";
+  ExpectInputError(run("info --no-lod " + Quote(scan)), scan, "points needs 191 MiB of memory, only");
+  EXPECT_THAT(ReadAll(dir + "/err"), ::testing::HasSubstr("ulimit -d"));
+  fs::remove_all(dir);
 }
 
 }  // namespace

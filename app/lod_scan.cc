@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "autotour/core/error.h"
+#include "autotour/core/file_arena.h"
 #include "autotour/core/mapped_file.h"
 #include "autotour/core/logging.h"
 
@@ -132,7 +133,20 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
   }
   if (!out.octree) {
     Clock::time_point t0 = Clock::now();
-    io::Scan scan = io::ReadScan(args.path, args.read);
+    io::ReadOptions read = args.read;
+    if (!lod.no_lod) {
+      // The points of a scan read for the LOD live in file-backed memory beside the cache (its
+      // disk, never /tmp, which may be RAM): the kernel writes them back and drops them under
+      // memory pressure, so a scan larger than the RAM still builds (docs/lod.md, "Memory").
+      auto arena = std::make_shared<FileArena>(fs::absolute(out.cache_path).parent_path().string());
+      std::string arena_why;
+      if (arena->Usable(&arena_why)) {
+        read.point_storage = std::move(arena);
+      } else {
+        spdlog::info("points read into memory: {}", arena_why);
+      }
+    }
+    io::Scan scan = io::ReadScan(args.path, read);
     out.read_seconds = Since(t0);
     // Only now (a bad scan's error stays the one line on stderr).
     if (!lod.no_lod) {
@@ -144,7 +158,9 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
     }
     out.info = scan.info;
     t0 = Clock::now();
-    out.spacing = EstimateSpacing(scan.cloud, spacing_options);
+    SpacingOptions so = spacing_options;
+    if (so.threads == 0) so.threads = lod.octree.threads;
+    out.spacing = EstimateSpacing(scan.cloud, so);
     out.spacing_seconds = Since(t0);
     if (lod.no_lod) {
       out.cloud = std::move(scan.cloud);
