@@ -2,8 +2,10 @@
 //   lod_bench quality SCAN [--up X,Y,Z] [--poses N] [--budget P] [--px S] [--dump DIR]
 //       LOD render vs full render over N random poses (coverage >= 0.5 in the full render):
 //       PSNR (RGB) and entropy difference (bits), points drawn, render times.
-//   lod_bench build SCAN [--cache DIR] [--threads T]
-//       read, spacing, octree build into the cache (throughput, peak RSS), then a reload.
+//   lod_bench build SCAN [--cache DIR] [--threads T] [--heap]
+//       read, spacing, octree build into the cache (throughput, peak RSS), then a reload. The
+//       points are read into a FileArena in the cache's directory as `autotour` does for the LOD
+//       (--heap: into anonymous memory); a thread samples RssAnon every 20 ms for its peak.
 //   lod_bench steps SCAN --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T] [--no-lod]
 //       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
 //       explorer at 320x240: steps/s and per-step wall time.
@@ -11,14 +13,17 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <numbers>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "autotour/camera/pose5.h"
@@ -36,6 +41,45 @@ namespace {
 using namespace autotour;
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// A /proc/self/status value in MiB ("RssAnon:", "VmHWM:"), or -1.
+double StatusMiB(const char* key) {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return -1;
+  char line[256];
+  double v = -1;
+  const std::size_t n = std::strlen(key);
+  while (std::fgets(line, sizeof(line), f) != nullptr) {
+    if (std::strncmp(line, key, n) == 0) v = std::atof(line + n) / 1024.0;
+  }
+  std::fclose(f);
+  return v;
+}
+
+// Samples RssAnon (anonymous resident memory: the heap, not the page cache of mapped files)
+// every 20 ms while it lives; peak() is the largest sample.
+class AnonSampler {
+ public:
+  AnonSampler() : thread_([this] {
+      while (!stop_) {
+        double v = StatusMiB("RssAnon:");
+        double p = peak_.load();
+        while (v > p && !peak_.compare_exchange_weak(p, v)) {
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    }) {}
+  ~AnonSampler() {
+    stop_ = true;
+    thread_.join();
+  }
+  double peak() const { return peak_.load(); }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::atomic<double> peak_{0};
+  std::thread thread_;
+};
 
 double PeakRssMiB() {
   rusage u{};
@@ -101,6 +145,7 @@ struct Args {
   std::size_t budget = render::LodOptions{}.point_budget;
   double px = render::LodOptions{}.min_spacing_px;
   bool no_lod = false;
+  bool heap = false;
   int max_splat = 24;
 };
 
@@ -209,13 +254,19 @@ int Quality(const Args& a) {
 }
 
 int Build(const Args& a) {
-  auto t0 = Clock::now();
-  io::Scan scan = io::ReadScan(a.scan);
-  const double read_s = Seconds(t0);
-  t0 = Clock::now();
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud);
-  const double spacing_s = Seconds(t0);
+  const AnonSampler anon;
   const std::string dir = a.cache.empty() ? std::filesystem::temp_directory_path().string() : a.cache;
+  io::ReadOptions read;
+  if (!a.heap) read.point_storage = std::make_shared<FileArena>(std::filesystem::absolute(dir).string());
+  auto t0 = Clock::now();
+  io::Scan scan = io::ReadScan(a.scan, read);
+  const double read_s = Seconds(t0);
+  const double anon_read = anon.peak();
+  t0 = Clock::now();
+  SpacingOptions so;
+  so.threads = a.threads;
+  const SpacingEstimate spacing = EstimateSpacing(scan.cloud, so);
+  const double spacing_s = Seconds(t0);
   const std::string path = dir + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
   OctreeCacheKey key{FingerprintScan(a.scan), 0};
   OctreeOptions options;
@@ -226,10 +277,13 @@ int Build(const Args& a) {
     const CachedOctree c = WriteOctreeCache(path, scan.cloud, spacing.median, key, options, "");
     const double build_s = Seconds(t0);
     const OctreeStats s = c.octree.Stats();
-    std::printf("%s: %zu points; read %.2f s, spacing %.2f s; LOD build into the cache %.2f s = %.2f M points/s "
-                "(%zu nodes, %d levels, %.0f MiB); peak RSS %.0f MiB before the build, %.0f MiB after\n",
-                a.scan.c_str(), scan.cloud.size(), read_s, spacing_s, build_s, scan.cloud.size() / build_s / 1e6,
-                s.nodes, s.levels, static_cast<double>(c.file_bytes) / (1 << 20), rss_before, PeakRssMiB());
+    std::printf("%s: %zu points (%s); read %.2f s, spacing %.2f s (median %.9g, p90 %.9g); LOD build into the cache "
+                "%.2f s = %.2f M points/s (%zu nodes, %d levels, %.0f MiB); peak RSS %.0f MiB before the build, "
+                "%.0f MiB after; peak RssAnon %.1f MiB after the read, %.0f MiB at the end (point array %.0f MiB)\n",
+                a.scan.c_str(), scan.cloud.size(), a.heap ? "heap" : "file arena", read_s, spacing_s, spacing.median,
+                spacing.p90, build_s, scan.cloud.size() / build_s / 1e6, s.nodes, s.levels,
+                static_cast<double>(c.file_bytes) / (1 << 20), rss_before, PeakRssMiB(), anon_read, anon.peak(),
+                static_cast<double>(scan.cloud.size() * sizeof(Point)) / (1 << 20));
   }
   t0 = Clock::now();
   std::string why;
@@ -351,6 +405,7 @@ int main(int argc, char** argv) {
     else if (f == "--start") a.start = next();
     else if (f == "--steps") a.steps = std::stoi(next());
     else if (f == "--no-lod") a.no_lod = true;
+    else if (f == "--heap") a.heap = true;
     else if (f == "--max-splat") a.max_splat = std::stoi(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", f.c_str());

@@ -11,12 +11,43 @@ UP=0.025,-0.881,-0.473
 START=0.5,-0.4,2.4,0,0
 D=bench/data
 mkdir -p $D/cache
+
+# Runs a command, sampling its /proc status every 0.1 s: wall time, peak RssAnon (anonymous
+# memory: heap and private mappings) and peak RSS (VmHWM, which counts the page cache of mapped
+# files too: the scan's mapping, the LOD cache and the points' file arena).
+peak_anon() {
+  t0=$(date +%s.%N)
+  "$@" >"${PEAK_OUT:-/dev/null}" &
+  pid=$!
+  peak=0
+  hwm=0
+  while kill -0 $pid 2>/dev/null; do
+    a=$(awk '/^RssAnon:/ {print $2}' /proc/$pid/status 2>/dev/null || true)
+    h=$(awk '/^VmHWM:/ {print $2}' /proc/$pid/status 2>/dev/null || true)
+    if [ -n "$a" ] && [ "$a" -gt "$peak" ]; then peak=$a; fi
+    if [ -n "$h" ]; then hwm=$h; fi
+    sleep 0.1
+  done
+  wait $pid || echo "exit status $?"
+  echo "$(awk "BEGIN {printf \"%.1f\", $(date +%s.%N) - $t0}") s wall; peak RssAnon $((peak / 1024)) MiB; peak RSS $((hwm / 1024)) MiB"
+}
 [ -f $D/kitchen_1m.ply ]   || $B/bench/make_big_scan $K $D/kitchen_1m.ply --points 1000000
 [ -f $D/kitchen_10m.ply ]  || $B/bench/make_big_scan $K $D/kitchen_10m.ply --points 10000000 --tiles 2,2 --densify 2
 [ -f $D/kitchen_100m.ply ] || $B/bench/make_big_scan $K $D/kitchen_100m.ply --points 100000000 --tiles 4,4 --densify 4
 
 echo "== LOD build (read, spacing, build into the cache, reload)"
 for s in 1m 10m 100m; do $B/bench/lod_bench build $D/kitchen_$s.ply --cache $D/cache --threads 2; done
+$B/bench/lod_bench build $D/kitchen_100m.ply --cache $D/cache --threads 2 --heap
+
+echo "== memory of a first start (autotour info: read, spacing, LOD build); OLD=path/to/an/older/autotour adds it"
+for bin in ${OLD:-} $B/autotour; do
+  rm -f $D/cache/kitchen_100m.ply-*.atlod
+  echo "$bin:"
+  peak_anon nice -n 10 $bin info --json $D/kitchen_100m.ply --cache $D/cache
+done
+echo "under ulimit -d 1 GiB (the point array alone is 1.5 GiB):"
+rm -f $D/cache/kitchen_100m.ply-*.atlod
+(ulimit -d 1048576; peak_anon $B/autotour info $D/kitchen_100m.ply --cache $D/cache)
 
 echo "== quality: LOD vs every point, 50 poses"
 $B/bench/lod_bench quality $K --up $UP --poses 50 --threads 2 | tail -1
