@@ -20,7 +20,7 @@
 
 namespace autotour::fuzz {
 
-using Reader = void (*)(const io::InputBytes&, io::CloudBuilder*, std::vector<float>*);
+using Reader = void (*)(const io::InputBytes&, io::CloudBuilder*, io::IntensityVector*);
 
 inline void Require(bool ok) {
   if (!ok) std::abort();  // libFuzzer reports the abort with the input that caused it
@@ -42,7 +42,7 @@ inline int RunReader(Reader reader, const char* name, bool nan_is_missing_return
   scan.info.path = name;
   const io::InputBytes input(std::span<const std::uint8_t>(data, size), name);
   io::CloudBuilder builder(&scan, options, nan_is_missing_return);
-  std::vector<float> intensity;
+  io::IntensityVector intensity;
   try {
     reader(input, &builder, &intensity);
     io::FinishScan(&builder, intensity);

@@ -3,4 +3,4 @@ autotour_module(io
           las_reader.cc text_reader.cc image_io.cc
   DEPS autotour_cloud PNG::PNG
   TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc text_reader_test.cc
-        read_scan_test.cc)
+        read_scan_test.cc cloud_builder_test.cc)

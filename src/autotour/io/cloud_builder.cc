@@ -2,28 +2,74 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <vector>
 
 namespace autotour::io {
 
-void ColorizeFromIntensity(const std::vector<float>& intensity, PointCloud* cloud) {
+namespace {
+
+// A key of a finite float whose unsigned order is the floats' order (-0 just below +0).
+std::uint32_t OrderedKey(float v) {
+  const auto b = std::bit_cast<std::uint32_t>(v);
+  return (b & 0x80000000u) != 0 ? ~b : b | 0x80000000u;
+}
+float FromOrderedKey(std::uint32_t k) {
+  return std::bit_cast<float>((k & 0x80000000u) != 0 ? k & 0x7fffffffu : ~k);
+}
+
+// The elements of rank ranks[0] and ranks[1] (0-based, ascending) among the finite values: what
+// nth_element on a copy of the finite values would put there (a zero may come out with the other
+// sign, which no use below can tell). Two passes over the values, each with 2^16-bin histograms:
+// the high 16 bits of the key, then the low 16 within the bin found.
+std::array<float, 2> SelectFinite(std::span<const float> values, const std::array<std::uint64_t, 2>& ranks) {
+  constexpr std::size_t kBins = std::size_t{1} << 16;
+  std::vector<std::uint64_t> high(kBins, 0);
+  for (const float v : values) {
+    if (std::isfinite(v)) ++high[OrderedKey(v) >> 16];
+  }
+  std::array<std::uint32_t, 2> bin{};
+  std::array<std::uint64_t, 2> rest{};
+  for (int r = 0; r < 2; ++r) {
+    std::uint64_t below = 0;
+    std::uint32_t b = 0;
+    while (below + high[b] <= ranks[r]) below += high[b++];
+    bin[r] = b;
+    rest[r] = ranks[r] - below;
+  }
+  std::vector<std::uint64_t> low0(kBins, 0), low1(kBins, 0);
+  for (const float v : values) {
+    if (!std::isfinite(v)) continue;
+    const std::uint32_t k = OrderedKey(v);
+    if ((k >> 16) == bin[0]) ++low0[k & 0xffffu];
+    if ((k >> 16) == bin[1]) ++low1[k & 0xffffu];
+  }
+  std::array<float, 2> out{};
+  for (int r = 0; r < 2; ++r) {
+    const std::vector<std::uint64_t>& low = r == 0 ? low0 : low1;
+    std::uint64_t below = 0;
+    std::uint32_t b = 0;
+    while (below + low[b] <= rest[r]) below += low[b++];
+    out[r] = FromOrderedKey((bin[r] << 16) | b);
+  }
+  return out;
+}
+
+}  // namespace
+
+void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud) {
   AT_CHECK(intensity.size() == cloud->size());
   if (intensity.empty()) return;
   // Robust range: 1st and 99th percentiles of the finite values, so a few hot returns do not
-  // darken everything (NaN would break nth_element's ordering; +-Inf would make the range Inf).
-  std::vector<float> sorted;
-  sorted.reserve(intensity.size());
-  for (const float v : intensity) {
-    if (std::isfinite(v)) sorted.push_back(v);
-  }
+  // darken everything (NaN has no rank; +-Inf would make the range Inf).
+  std::uint64_t finite = 0;
+  for (const float v : intensity) finite += std::isfinite(v) ? 1 : 0;
   double lo = 0, hi = 0;
-  if (!sorted.empty()) {
-    const std::size_t lo_i = sorted.size() / 100;
-    const std::size_t hi_i = sorted.size() - 1 - sorted.size() / 100;
-    std::nth_element(sorted.begin(), sorted.begin() + lo_i, sorted.end());
-    lo = sorted[lo_i];
-    std::nth_element(sorted.begin(), sorted.begin() + hi_i, sorted.end());
-    hi = sorted[hi_i];
+  if (finite > 0) {
+    const std::array<float, 2> r = SelectFinite(intensity, {finite / 100, finite - 1 - finite / 100});
+    lo = r[0];
+    hi = r[1];
   }
   // In double, hi - lo of two finite floats is finite; +-Inf values clamp to 255 / 0, NaN is 0.
   // Multiplied before dividing, the midpoint is exactly 127.5 (and rounds to 128).
@@ -72,7 +118,7 @@ void ColorizeByHeight(PointCloud* cloud) {
   }
 }
 
-void FinishScan(CloudBuilder* builder, const std::vector<float>& intensity) {
+void FinishScan(CloudBuilder* builder, const IntensityVector& intensity) {
   Scan& scan = builder->scan();
   scan.info.points = scan.cloud.size();
   if (scan.cloud.empty()) {

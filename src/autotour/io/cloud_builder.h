@@ -11,7 +11,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/core/error.h"
@@ -34,11 +36,18 @@ inline Eigen::Vector3d OriginFor(double x, double y, double z) {
   return {OriginComponentFor(x), OriginComponentFor(y), OriginComponentFor(z)};
 }
 
+// The intensities of a scan without colour (for the grey fallback), in the same storage as the
+// points (ReadOptions::point_storage).
+using IntensityVector = std::vector<float, FileArenaAllocator<float>>;
+
 class CloudBuilder {
  public:
-  // `scan` receives points and info; `drop_nan_silently` is the PCD convention.
-  CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false)
-      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return) {
+  // `scan` receives points and info; `nan_is_missing_return` is the PCD convention; `intensity`
+  // (may be null) is the readers' intensity array, moved to the heap with the points when the
+  // storage's disk lacks the room (CheckMemoryFor).
+  CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false,
+               IntensityVector* intensity = nullptr)
+      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return), intensity_(intensity) {
     if (options_.point_storage) scan_->cloud.points = PointVector(PointAllocator(options_.point_storage));
   }
 
@@ -49,24 +58,30 @@ class CloudBuilder {
 
   // Refuses (InputError) a scan of n points whose point array (and intensities) would not fit in
   // the memory left (core/memory.h), before allocating it. With ReadOptions::point_storage the
-  // point array is file-backed: it needs disk space in the arena's directory, and memory only for
-  // what stays on the heap (intensities); when the disk lacks the room, the points go to the heap.
+  // point array (and the intensities, when as big as the arena's min_bytes) is file-backed: it
+  // needs disk space in the arena's directory, and memory only for what stays on the heap; when
+  // the disk lacks the room, the points and intensities go to the heap.
   void CheckMemoryFor(std::uint64_t n) {
     const std::string what = "reading the scan's " + std::to_string(n) + " points";
-    const std::uint64_t points_bytes = n * sizeof(Point), heap_bytes = n * sizeof(float);
+    const std::uint64_t points_bytes = n * sizeof(Point), intensity_bytes = n * sizeof(float);
     const std::shared_ptr<FileArena> arena = scan_->cloud.points.get_allocator().arena();
     if (arena && arena->Takes(points_bytes)) {
+      const std::uint64_t on_disk = points_bytes + (arena->Takes(intensity_bytes) ? intensity_bytes : 0);
       const std::uint64_t free = arena->FreeBytes();
-      if (points_bytes <= free) {
-        CheckMemory(heap_bytes, what, scan_->info.path, points_bytes);
+      if (on_disk <= free) {
+        CheckMemory(points_bytes + intensity_bytes - on_disk, what, scan_->info.path, on_disk);
         return;
       }
       spdlog::warn("{} MiB of disk space needed for the points in {}, {} MiB free: reading them into memory",
-                   points_bytes >> 20, arena->directory(), free >> 20);
+                   on_disk >> 20, arena->directory(), free >> 20);
       PointVector heap(scan_->cloud.points.begin(), scan_->cloud.points.end());
       scan_->cloud.points = std::move(heap);  // the allocator goes with it (the heap)
+      if (intensity_ != nullptr) {
+        IntensityVector heap_intensity(intensity_->begin(), intensity_->end());
+        *intensity_ = std::move(heap_intensity);
+      }
     }
-    CheckMemory(points_bytes + heap_bytes, what, scan_->info.path);
+    CheckMemory(points_bytes + intensity_bytes, what, scan_->info.path);
   }
 
   // Adds one point from world (file) coordinates; returns false when it was dropped.
@@ -122,6 +137,7 @@ class CloudBuilder {
   Scan* scan_;
   ReadOptions options_;
   bool nan_is_missing_return_;
+  IntensityVector* intensity_;
   bool has_origin_ = false;
 };
 
@@ -129,11 +145,13 @@ class CloudBuilder {
 // docs/formats.md and announced by a warning.
 //  * intensity as grey: values mapped linearly from [p1, p99] percentile to [0, 255];
 //  * otherwise a height ramp: a perceptual colour map (viridis-like) over world z, min..max.
-void ColorizeFromIntensity(const std::vector<float>& intensity, PointCloud* cloud);
+// The percentiles are selected in two passes of 2^16-bin histograms over the values' bits, with no
+// copy of them (the scan may be larger than the RAM): the same values as sorting would give.
+void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud);
 void ColorizeByHeight(PointCloud* cloud);
 
 // Finishes a read: fills points count, checks that something was read, applies the colour
 // fallback when the file had none (intensity may be empty).
-void FinishScan(CloudBuilder* builder, const std::vector<float>& intensity);
+void FinishScan(CloudBuilder* builder, const IntensityVector& intensity);
 
 }  // namespace autotour::io

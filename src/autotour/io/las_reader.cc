@@ -328,7 +328,7 @@ bool DecodePoints(const Header& h, const std::uint8_t* points, std::uint64_t n,
 
 }  // namespace
 
-void ReadLas(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity) {
   const Header h = ParseHeader(file, builder);
   CheckPointsFit(h, file);
   WalkVlrs(h, file, builder);

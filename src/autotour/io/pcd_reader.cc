@@ -384,7 +384,7 @@ void FinishPackedInfo(ScanInfo* info) {
 // Binary data, row-major or field by field: field f of point i starts at
 // base + start[f] + i * step[f].
 void ReadBinaryPoints(const std::uint8_t* base, const Header& h, const Layout& l, bool by_field,
-                      CloudBuilder* builder, std::vector<float>* intensity) {
+                      CloudBuilder* builder, IntensityVector* intensity) {
   const std::size_t nf = h.fields.size();
   std::vector<std::size_t> start(nf), step(nf);
   std::size_t soa_offset = 0;
@@ -403,10 +403,10 @@ void ReadBinaryPoints(const std::uint8_t* base, const Header& h, const Layout& l
   std::optional<SeparateColor> separate;
   if (l.separate()) separate.emplace(h.fields[l.r], h.points);
   const bool want_intensity = !l.has_color() && l.intensity >= 0;
-  if (want_intensity) intensity->reserve(h.points);
   PointVector& points = builder->scan().cloud.points;
   const std::size_t first = points.size();
   builder->Reserve(first + h.points);
+  if (want_intensity) intensity->reserve(h.points);
   for (std::uint64_t i = 0; i < h.points; ++i) {
     const double x = LoadValue(at(l.x, i), fx), y = LoadValue(at(l.y, i), fy),
                  z = LoadValue(at(l.z, i), fz);
@@ -440,7 +440,7 @@ void ReadBinaryPoints(const std::uint8_t* base, const Header& h, const Layout& l
 }
 
 void ReadAscii(const InputBytes& file, const Header& h, const Layout& l, CloudBuilder* builder,
-               std::vector<float>* intensity) {
+               IntensityVector* intensity) {
   const std::string& path = file.path();
   const std::string_view text(file.chars(), file.size());
   const std::size_t body_size = text.size() - h.body_offset;
@@ -548,7 +548,7 @@ void ReadAscii(const InputBytes& file, const Header& h, const Layout& l, CloudBu
 
 }  // namespace
 
-void ReadPcd(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadPcd(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity) {
   const std::string& path = file.path();
   const Header h = ParseHeader(file);
   const Layout l = FindLayout(h, path);

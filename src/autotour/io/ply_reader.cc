@@ -374,7 +374,7 @@ bool ReadBinaryFast(const std::uint8_t* body, const Element& vertex, const Verte
 
 void ReadBinaryGeneric(const std::uint8_t* body, const std::uint8_t* end, const Element& vertex,
                        const VertexLayout& l, bool big_endian, CloudBuilder* builder,
-                       std::vector<float>* intensity) {
+                       IntensityVector* intensity) {
   const auto& props = vertex.properties;
   const std::string& path = builder->scan().info.path;
   const bool fixed = !vertex.HasList();
@@ -464,7 +464,7 @@ class LineCursor {
 };
 
 void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_index,
-               const VertexLayout& l, CloudBuilder* builder, std::vector<float>* intensity) {
+               const VertexLayout& l, CloudBuilder* builder, IntensityVector* intensity) {
   const std::string_view text(file.chars(), file.size());
   LineCursor cursor(text, header.body_offset);
   const std::string& path = file.path();
@@ -536,7 +536,7 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
 
 }  // namespace
 
-void ReadPly(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity) {
   const Header header = ParseHeader(file);
   const std::string& path = file.path();
   std::size_t vertex_index = header.elements.size();

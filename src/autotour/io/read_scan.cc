@@ -69,8 +69,8 @@ Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& n
 
   // PCD marks the missing returns of organised clouds with NaN (see ReadOptions::drop_invalid).
   const Format format = Detect(input);
-  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd);
-  std::vector<float> intensity;
+  IntensityVector intensity{FileArenaAllocator<float>(options.point_storage)};
+  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd, &intensity);
   switch (format) {
     case Format::kPly: ReadPly(input, &builder, &intensity); break;
     case Format::kLas: ReadLas(input, &builder, &intensity); break;

@@ -26,9 +26,9 @@ struct ReadOptions {
   // a VLR count that overruns the point data) become errors.
   bool strict = false;
   // Where the point array goes; null: the heap. With an arena (core/file_arena.h) the points of a
-  // big scan live in file-backed memory that the kernel can write back and drop (the LOD build
-  // reads so, into the cache's directory). If that directory's disk lacks the room, the points go
-  // to the heap instead (with a warning).
+  // big scan (and the intensities of one without colour) live in file-backed memory that the
+  // kernel can write back and drop (the LOD build reads so, into the cache's directory). If that
+  // directory's disk lacks the room, they go to the heap instead (with a warning).
   std::shared_ptr<FileArena> point_storage = nullptr;
 
   bool Check(std::string* why) const { return true; }

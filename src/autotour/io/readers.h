@@ -34,10 +34,10 @@ class InputBytes {
   std::string path_;
 };
 
-void ReadPly(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadPcd(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadLas(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
-void ReadText(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity);
+void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
+void ReadPcd(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
+void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
+void ReadText(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 
 // Helpers shared by the readers.
 // 16-bit colour channels hold either 8-bit values (max <= 255, common in LAS) or full 16-bit

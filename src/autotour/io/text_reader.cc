@@ -182,7 +182,7 @@ std::string LowerExtension(const std::string& path) {
 
 }  // namespace
 
-void ReadText(const InputBytes& file, CloudBuilder* builder, std::vector<float>* intensity) {
+void ReadText(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity) {
   const std::string& path = file.path();
   std::string_view text(file.chars(), file.size());
   if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
@@ -309,7 +309,7 @@ void ReadText(const InputBytes& file, CloudBuilder* builder, std::vector<float>*
   builder->Reserve(first + estimate);
   std::vector<float> raw_color;  // r g b of each kept point, mapped to 8 bits at the end
   if (cols.has_color()) raw_color.reserve(3 * estimate);
-  std::vector<float> inten;  // intensity of each kept point, used if there is no colour
+  IntensityVector inten(intensity->get_allocator());  // of each kept point, used without colour
   if (cols.intensity >= 0) inten.reserve(estimate);
   float color_min = 0, color_max = 0;
 
