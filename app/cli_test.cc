@@ -656,6 +656,59 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   }
 }
 
+// A kill while the video is encoded (the loop has ended) leaves a summary that says so
+// (finished: false, termination: steps, interrupted: false), never one that looks complete without
+// its video; --resume then writes the video and the report again without stepping. The encoder is
+// a stand-in `ffmpeg` on PATH that records its pid and sleeps, so the kill falls inside it.
+TEST(CliResume, KillDuringVideoEncodingIsFinishedByResume) {
+  if (!HaveProgram("ffmpeg")) {
+    GTEST_SKIP() << "SKIPPED LOUDLY: ffmpeg absent, the resumed video cannot be checked";
+  }
+  constexpr int kSteps = 30;
+  const std::string root = testing::MakeTempDir();
+  const std::string full = root + "/full", part = root + "/part", bin = root + "/bin";
+  std::vector<std::string> args = TourArgs(full, kSteps);
+  args.insert(args.end(), {"--video", "--report"});
+  ASSERT_EQ(RunAutotour(JoinQuoted(args)).exit_code, 0);
+  fs::create_directories(bin);
+  const std::string started = root + "/encoder.pid";
+  std::ofstream(bin + "/ffmpeg") << "#!/bin/sh\necho $$ > " << Quote(started) << "\nexec sleep 60\n";
+  fs::permissions(bin + "/ffmpeg", fs::perms::owner_all);
+  const std::string path = std::getenv("PATH") != nullptr ? std::getenv("PATH") : "/usr/bin:/bin";
+  ::setenv("PATH", (bin + ":" + path).c_str(), 1);
+  args = TourArgs(part, kSteps);
+  args.insert(args.end(), {"--video", "--report"});
+  const pid_t pid = SpawnAutotour(args, root);
+  ::setenv("PATH", path.c_str(), 1);
+  ASSERT_GT(pid, 0);
+  bool encoding = false;
+  for (int i = 0; i < 600 && !encoding; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    encoding = !ReadAll(started).empty();
+  }
+  ASSERT_TRUE(encoding) << "the stand-in encoder never started: " << ReadAll(root + "/err");
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ::kill(std::stoi(ReadAll(started)), SIGKILL);  // the orphaned stand-in
+  const nlohmann::json stopped = ReadJson(part + "/summary.json");
+  EXPECT_EQ(stopped["finished"], false);
+  EXPECT_EQ(stopped["interrupted"], false);
+  EXPECT_EQ(stopped["termination"], "steps");
+  EXPECT_EQ(stopped["steps"], kSteps);
+  EXPECT_FALSE(fs::exists(part + "/report.html"));
+  const Result resumed = RunAutotour("explore --resume " + Quote(part));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_THAT(resumed.err, ::testing::HasSubstr("finishing its outputs"));
+  ExpectSameTour(full, part);
+  const nlohmann::json summary = ReadJson(part + "/summary.json");
+  EXPECT_EQ(summary["files"]["video"], "tour.mp4");
+  EXPECT_EQ(summary["files"]["video_frames"], kSteps);
+  EXPECT_GT(fs::file_size(part + "/tour.mp4"), 1000u);
+  EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  ExpectInputError(RunAutotour("explore --resume " + Quote(part)), part, "nothing to resume");
+}
+
 TEST(CliResume, RefusesWhatItCannotContinue) {
   const std::string root = testing::MakeTempDir();
   // Not a tour directory.

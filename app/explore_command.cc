@@ -424,6 +424,20 @@ int RunResume(const ExploreArgs& args) {
   spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir,
                checkpoint.explorer.next_step, config.explorer.steps, checkpoint.sessions + 1);
   tour::TourRecorder recorder(dir, resume, config.recording, std::move(info));
+  if (!previous.value("interrupted", true) && !previous.value("finished", false)) {
+    // The loop had ended (its termination is final) and the run was stopped while it wrote the
+    // video or the report: write them again without stepping (the same tour, complete outputs).
+    spdlog::info("resume: the tour had ended ({}); finishing its outputs",
+                 previous.value("termination", std::string("?")));
+    control::ExplorerSummary ended;
+    ended.steps = previous.value("steps", checkpoint.explorer.next_step);
+    ended.termination = previous.value("termination", std::string("steps"));
+    ended.phase_switches = previous.value("phase_switches", 0);
+    ended.landmarks = checkpoint.explorer.landmarks_total;
+    recorder.StartLoop();
+    recorder.Finish(ended);
+    return 0;
+  }
   return RunLoop(explorer, checkpoint.explorer, recorder, config.explorer.steps, dir);
 }
 

@@ -399,7 +399,13 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   state.phase_switches = summary.phase_switches;
   finished_ = true;  // from here on the destructor leaves summary.json alone
   if (frame_writer_) frame_writer_->Flush();  // every frame on disk (throws a write error)
+  // While the video and the report are written the summary says finished: false with the loop's
+  // termination and interrupted as they will stay: a kill now leaves a tour that `--resume`
+  // finishes (it writes the outputs again without stepping), never one that looks complete
+  // without its video or report. The scratch frames stay until the last summary is written.
+  state.finished = false;
   WriteSummary(state);
+  state.finished = true;
   nlohmann::json files = summary_["files"];
 
   std::optional<InputError> video_error;
@@ -418,11 +424,6 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
         video_error = e;
         files["video_error"] = FormatInputError(e);
       }
-    }
-    // An interrupted tour keeps its scratch frames: --resume continues the video from them.
-    if (!options_.frames && !summary.interrupted) {
-      std::error_code ec;
-      fs::remove_all(frames_dir_, ec);
     }
   }
   if (options_.report) {
@@ -444,6 +445,11 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   }
   state.files = files;
   WriteSummary(state);
+  // An interrupted tour keeps its scratch frames: --resume continues the video from them.
+  if (options_.video && !options_.frames && !summary.interrupted) {
+    std::error_code ec;
+    fs::remove_all(frames_dir_, ec);
+  }
   if (video_error) throw *video_error;
 }
 
