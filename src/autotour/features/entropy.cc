@@ -342,29 +342,6 @@ void ReduceCopies(std::size_t size, double* copies) {
 // buffer) do not overlap, which it forgets once they are inlined into the row loop. (One call
 // per row: the call costs nothing next to the ~300 pixels of work.)
 
-// The non-zero entries of l_u = fx [-1/Z, 0, x/Z, x y, -(1 + x^2), y] and l_v = fy [0, -1/Z,
-// y/Z, 1 + y^2, -x y, -x] (rows of L_u = diag(fx, fy) L_x, pose5.h, Eq. 9-10).
-[[gnu::noinline]] void RowsOfInteractionMatrix(
-    int n, const double* __restrict x_of_u, const float* __restrict inv_z, double y, double fx,
-    double fy, double* __restrict lu0, double* __restrict lu2, double* __restrict lu3,
-    double* __restrict lu4, double* __restrict lu5, double* __restrict lv1, double* __restrict lv2,
-    double* __restrict lv3, double* __restrict lv4, double* __restrict lv5) {
-  const double one_y2 = 1.0 + y * y;
-  for (int i = 0; i < n; ++i) {
-    const double x = x_of_u[i], z = inv_z[i];
-    lu0[i] = -fx * z;
-    lu2[i] = fx * x * z;
-    lu3[i] = fx * x * y;
-    lu4[i] = -fx * (1.0 + x * x);
-    lu5[i] = fx * y;
-    lv1[i] = -fy * z;
-    lv2[i] = fy * y * z;
-    lv3[i] = fy * one_y2;
-    lv4[i] = -fy * x * y;
-    lv5[i] = -fy * x;
-  }
-}
-
 // s = clamp(a B, 0, Nc - 1) and the gradient, in double.
 [[gnu::noinline]] void RowValues(int n, const float* __restrict b, const float* __restrict du,
                                  const float* __restrict dv, double a, double top,
@@ -377,11 +354,26 @@ void ReduceCopies(std::size_t size, double* copies) {
   }
 }
 
-// One component of J = -a (B_u l_u + B_v l_v).
-[[gnu::noinline]] void RowJacobian(int n, double a, const double* __restrict gu,
-                                   const double* __restrict gv, const double* __restrict lu,
-                                   const double* __restrict lv, double* __restrict j) {
-  for (int i = 0; i < n; ++i) j[i] = -a * (gu[i] * lu[i] + gv[i] * lv[i]);
+// J = ds/dxi = -a (B_u l_u + B_v l_v) with the rows of L_u = diag(fx, fy) L_x (pose5.h, Eq. 9-10)
+// written out, l_u = fx [-z, 0, x z, x y, -(1 + x^2), y], l_v = fy [0, -z, y z, 1 + y^2, -x y,
+// -x] (z = 1/Z), so that no row of L_u is stored: one array per component of J.
+[[gnu::noinline]] void RowJacobian(int n, double a, double fx, double fy, double y,
+                                   const double* __restrict x_of_u, const float* __restrict inv_z,
+                                   const double* __restrict gu, const double* __restrict gv,
+                                   double* __restrict j0, double* __restrict j1,
+                                   double* __restrict j2, double* __restrict j3,
+                                   double* __restrict j4, double* __restrict j5) {
+  const double one_y2 = 1.0 + y * y;
+  for (int i = 0; i < n; ++i) {
+    const double x = x_of_u[i], z = inv_z[i];
+    const double bu = a * fx * gu[i], bv = a * fy * gv[i];  // a B_u fx, a B_v fy
+    j0[i] = bu * z;
+    j1[i] = bv * z;
+    j2[i] = -(bu * x + bv * y) * z;
+    j3[i] = -(bu * x * y + bv * one_y2);
+    j4[i] = bu * (1.0 + x * x) + bv * x * y;
+    j5[i] = -(bu * y - bv * x);
+  }
 }
 
 // The first bin and the s-derivatives of the weights of every pixel of the row.
@@ -423,40 +415,97 @@ template <bool kSecond>
   }
 }
 
-// One component of m = alpha l_u + beta l_v and n = beta l_u + gamma l_v.
-[[gnu::noinline]] void RowMN(int n, const double* __restrict alpha, const double* __restrict beta,
-                             const double* __restrict gamma, const double* __restrict lu,
-                             const double* __restrict lv, double* __restrict m,
-                             double* __restrict nn) {
-  for (int i = 0; i < n; ++i) {
-    m[i] = alpha[i] * lu[i] + beta[i] * lv[i];
-    nn[i] = beta[i] * lu[i] + gamma[i] * lv[i];
+// The Hessian sum of a row, sum_u alpha l_u^T l_u + beta (l_u^T l_v + l_v^T l_u) + gamma l_v^T
+// l_v, by moments. Within a row y is constant and every entry of l_u, l_v is a combination of
+// the five monomials mu = [1, x, x^2, z, x z] of the pixel (z = 1/Z): l_u = fx Cu mu,
+// l_v = fy Cv mu with 6 x 5 coefficient matrices that depend on y only (RowHessian below). So the
+// row's sum is fx^2 Cu A Cu^T + fx fy (Cu B Cv^T + Cv B Cu^T) + fy^2 Cv G Cv^T, where A, B, G are
+// the symmetric 5 x 5 moments sum_u {alpha, beta, gamma} mu mu^T: 45 sums per pixel instead of the
+// 21-entry outer products of 6-vectors.
+constexpr int kMonomialPairs = 15;  // upper triangle of mu mu^T, row by row
+
+// Adds the moments of n pixels to m[0..45): m[w * 15 + p] += weight_w(u) * (mu mu^T)_p(u) for the
+// weights w = alpha, beta, gamma. Eight pixels at a time in vector registers (the arrays hold a
+// multiple of 8 entries; the weights of the padding are 0).
+[[gnu::noinline]] void RowMoments(int n, const double* __restrict x_of_u,
+                                  const double* __restrict inv_z, const double* __restrict alpha,
+                                  const double* __restrict beta, const double* __restrict gamma,
+                                  double* __restrict m) {
+  typedef double V __attribute__((vector_size(64)));
+  for (int w = 0; w < 3; ++w) {
+    const double* weight = w == 0 ? alpha : w == 1 ? beta : gamma;
+    V acc[kMonomialPairs];
+    for (V& v : acc) v = V{};
+    for (int i = 0; i < n; i += 8) {
+      V x, z, c;
+      std::memcpy(&x, x_of_u + i, sizeof x);
+      std::memcpy(&z, inv_z + i, sizeof z);
+      std::memcpy(&c, weight + i, sizeof c);
+      const V x2 = x * x, xz = x * z;
+      const V mu[5] = {V{} + 1.0, x, x2, z, xz};
+      int p = 0;
+      for (int r = 0; r < 5; ++r) {
+        const V cr = c * mu[r];
+        for (int k = r; k < 5; ++k) acc[p++] += cr * mu[k];
+      }
+    }
+    for (int p = 0; p < kMonomialPairs; ++p) {
+      double sum = 0.0;
+      for (int k = 0; k < 8; ++k) sum += acc[p][k];
+      m[w * kMonomialPairs + p] += sum;
+    }
   }
 }
 
+// Adds a row's moments (RowMoments) to the upper triangle of *h: the matrices Cu, Cv of
+// l_u = fx Cu mu, l_v = fy Cv mu for mu = [1, x, x^2, z, x z] at this row's y.
+void RowHessian(const double* m, double y, double fx, double fy, Matrix6d* h) {
+  using Matrix65 = Eigen::Matrix<double, 6, 5>;
+  using Matrix5 = Eigen::Matrix<double, 5, 5>;
+  Matrix65 cu = Matrix65::Zero(), cv = Matrix65::Zero();
+  cu(0, 3) = -1.0;                   // -z
+  cu(2, 4) = 1.0;                    // x z
+  cu(3, 1) = y;                      // x y
+  cu(4, 0) = -1.0, cu(4, 2) = -1.0;  // -(1 + x^2)
+  cu(5, 0) = y;                      // y
+  cv(1, 3) = -1.0;                   // -z
+  cv(2, 3) = y;                      // y z
+  cv(3, 0) = 1.0 + y * y;            // 1 + y^2
+  cv(4, 1) = -y;                     // -x y
+  cv(5, 1) = -1.0;                   // -x
+  Matrix5 mom[3];
+  for (int w = 0; w < 3; ++w) {
+    int p = 0;
+    for (int r = 0; r < 5; ++r) {
+      for (int k = r; k < 5; ++k, ++p) {
+        mom[w](r, k) = mom[w](k, r) = m[w * kMonomialPairs + p];
+      }
+    }
+  }
+  const Matrix65 ua = fx * cu, vb = fy * cv;
+  const Matrix6d cross = ua * mom[1] * vb.transpose();
+  *h += ua * mom[0] * ua.transpose() + cross + cross.transpose() + vb * mom[2] * vb.transpose();
+}
+
 // Pass 2 over the interior, one row at a time in structure-of-arrays form so that the per-pixel
-// algebra vectorises along the row: (A) l_u, l_v and J per pixel; (B) the bin weights, the per-bin
-// sums of w_i' J and the scalars c1, c2 (scalar: scattered into bins); (C) alpha, beta, gamma and
-// m = alpha l_u + beta l_v, n = beta l_u + gamma l_v; (D) the Hessian sum of the row, sum_u l_u m^T
-// + l_v n^T, as dot products along the row (upper triangle of *hsum). `bins` holds kCopies
-// copies.
+// algebra vectorises along the row: (A) J per pixel; (B) the bin weights, the per-bin sums of
+// w_i' J and the scalars c1, c2 (scalar: scattered into bins); (C) alpha, beta, gamma; (D) their
+// moments (RowMoments), turned into the row's Hessian sum at the end of the row (RowHessian).
+// `bins` holds kCopies copies.
 template <class Kernel, HessianTerms kTerms>
 void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins, Matrix6d* hsum) {
-  // A row is processed in chunks of at most kChunk pixels so that the ~50 row arrays (47 doubles
-  // a pixel) stay in the L1 cache: m is their stride, n the pixel count of the chunk.
+  // A row is processed in chunks of at most kChunk pixels so that the row arrays stay in the L1
+  // cache: m is their stride (a multiple of 8: RowMoments reads 8 at a time), n the pixel count
+  // of the chunk.
   constexpr int kChunk = 64;
   const int row_n = in.width - 2 * in.border;
-  const int m = std::min(kChunk, row_n);
+  const int m = std::min(kChunk, (row_n + 7) / 8 * 8);
   const std::size_t copy_size = static_cast<std::size_t>(in.nc + 2) * kStride;
-  // Row arrays, column-major m x 6 blocks: LU, LV, J, M, N, then s, c1, c2, gu, gv, alpha,
-  // beta, gamma, the first bin and the kCount weights w' and w''.
-  scratch->resize(static_cast<std::size_t>(m) * (5 * 6 + 9 + 2 * Kernel::kCount));
-  double* const LU = scratch->data();
-  double* const LV = LU + 6 * m;
-  double* const JJ = LV + 6 * m;
-  double* const MM = JJ + 6 * m;
-  double* const NN = MM + 6 * m;
-  double* const S = NN + 6 * m;
+  // Row arrays: J (m x 6, column-major), then s, c1, c2, gu, gv, alpha, beta, gamma, the first
+  // bin, the kCount weights w' and w'', and x and 1/Z padded to a multiple of 8.
+  scratch->resize(static_cast<std::size_t>(m) * (6 + 11 + 2 * Kernel::kCount));
+  double* const JJ = scratch->data();
+  double* const S = JJ + 6 * m;
   double* const C1 = S + m;
   double* const C2 = C1 + m;
   double* const GU = C2 + m;
@@ -465,14 +514,17 @@ void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins
   double* const BE = AL + m;
   double* const GA = BE + m;
   double* const F = GA + m;
-  double* const DW = F + m;
+  double* const XS = F + m;
+  double* const IZ = XS + m;
+  double* const DW = IZ + m;
   double* const D2W = DW + Kernel::kCount * m;
   Matrix6d h = Matrix6d::Zero();
   const double a = in.a, top = static_cast<double>(in.nc - 1), fx = in.fx, fy = in.fy;
   const double* xs0 = in.x_of_u + in.border;
-  std::fill(LU + m, LU + 2 * m, 0.0);  // l_u,1 = 0 and l_v,0 = 0 (Eq. 9)
-  std::fill(LV, LV + m, 0.0);
+  double moments[3 * kMonomialPairs];
   for (int v = in.border; v < in.height - in.border; ++v) {
+    const double y = in.y_of_v[v];
+    std::fill(moments, moments + 3 * kMonomialPairs, 0.0);
     for (int c0 = 0; c0 < row_n; c0 += m) {
       const int n = std::min(m, row_n - c0);
       const std::size_t row = static_cast<std::size_t>(v) * in.width + in.border + c0;
@@ -480,16 +532,11 @@ void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins
       const float* gu = in.du + row;
       const float* gv = in.dv + row;
       const float* iz = in.inv_depth + row;
-      const double y = in.y_of_v[v];
       const double* xs = xs0 + c0;
-      // (A) Rows of L_u = diag(fx, fy) L_x(x, y, Z) (pose5.h, Eq. 9-10), l_u = fx [-1/Z, 0, x/Z,
-      // x y, -(1 + x^2), y], l_v = fy [0, -1/Z, y/Z, 1 + y^2, -x y, -x], one array per entry so
-      // that each loop vectorises along the row; then J = ds/dxi = -a (B_u l_u + B_v l_v) (the
-      // sign: entropy.h).
-      RowsOfInteractionMatrix(n, xs, iz, y, fx, fy, LU, LU + 2 * m, LU + 3 * m, LU + 4 * m,
-                              LU + 5 * m, LV + m, LV + 2 * m, LV + 3 * m, LV + 4 * m, LV + 5 * m);
+      // (A) J = ds/dxi = -a (B_u l_u + B_v l_v) (the sign: entropy.h).
       RowValues(n, B, gu, gv, a, top, S, GU, GV);
-      for (int k = 0; k < 6; ++k) RowJacobian(n, a, GU, GV, LU + k * m, LV + k * m, JJ + k * m);
+      RowJacobian(n, a, fx, fy, y, xs, iz, GU, GV, JJ, JJ + m, JJ + 2 * m, JJ + 3 * m, JJ + 4 * m,
+                  JJ + 5 * m);
       RowWeights<Kernel>(n, m, in.nc, S, F, DW, D2W);
       // (B) Per-bin sums of w_i' J (pixel i into copy i % kCopies) and c1, c2: a scattered loop;
       // each bin's 8 doubles (J padded with two zeros) are added as one vector.
@@ -512,26 +559,23 @@ void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins
         C2[i] = s2;
       }
       if constexpr (kTerms != HessianTerms::kProbability) {
-        // (C) The coefficients of l_u^T l_u, l_u^T l_v + l_v^T l_u, l_v^T l_v, and m, n.
+        // (C) The coefficients of l_u^T l_u, l_u^T l_v + l_v^T l_u, l_v^T l_v.
         constexpr bool kSecond = kTerms == HessianTerms::kSecondOrderImage;
         RowCoefficients<kSecond>(n, a, GU, GV, C1, C2, kSecond ? in.duu + row : nullptr,
                                  kSecond ? in.duv + row : nullptr, kSecond ? in.dvv + row : nullptr,
                                  AL, BE, GA);
-        for (int k = 0; k < 6; ++k)
-          RowMN(n, AL, BE, GA, LU + k * m, LV + k * m, MM + k * m, NN + k * m);
-        // (D) sum over the row of l_u m^T + l_v n^T: the upper triangle as dot products along the
-        // row (l_u,1 = 0 and l_v,0 = 0 skipped).
-        using Row = Eigen::Map<const Eigen::VectorXd>;
-        for (int r = 0; r < 6; ++r) {
-          for (int k = r; k < 6; ++k) {
-            double sum = 0.0;
-            if (r != 1) sum += Row(LU + r * m, n).dot(Row(MM + k * m, n));
-            if (r != 0) sum += Row(LV + r * m, n).dot(Row(NN + k * m, n));
-            h(r, k) += sum;
-          }
+        // (D) Their moments; the padding up to a multiple of 8 has zero weights.
+        const int n8 = (n + 7) / 8 * 8;
+        std::copy(xs, xs + n, XS);
+        std::copy(iz, iz + n, IZ);
+        for (int i = n; i < n8; ++i) {
+          XS[i] = IZ[i] = 0.0;
+          AL[i] = BE[i] = GA[i] = 0.0;
         }
+        RowMoments(n8, XS, IZ, AL, BE, GA, moments);
       }
     }
+    if constexpr (kTerms != HessianTerms::kProbability) RowHessian(moments, y, fx, fy, &h);
   }
   ReduceCopies(copy_size, bins);
   *hsum = h;
