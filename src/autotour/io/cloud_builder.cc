@@ -25,6 +25,22 @@ float FromOrderedKey(std::uint32_t k) {
 // the high 16 bits of the key, then the low 16 within the bin found.
 std::array<float, 2> SelectFinite(std::span<const float> values, const std::array<std::uint64_t, 2>& ranks) {
   constexpr std::size_t kBins = std::size_t{1} << 16;
+  if (values.size() <= kBins) {
+    // Small inputs: nth_element on a copy costs less than clearing the histograms (1.5 MB; the
+    // fuzzers' many tiny scans ran 20 times slower with them).
+    std::vector<float> finite;
+    finite.reserve(values.size());
+    for (const float v : values) {
+      if (std::isfinite(v)) finite.push_back(v);
+    }
+    std::array<float, 2> out{};
+    for (int r = 0; r < 2; ++r) {
+      std::nth_element(finite.begin(), finite.begin() + static_cast<std::ptrdiff_t>(ranks[r]),
+                       finite.end());
+      out[r] = finite[ranks[r]];
+    }
+    return out;
+  }
   std::vector<std::uint64_t> high(kBins, 0);
   for (const float v : values) {
     if (std::isfinite(v)) ++high[OrderedKey(v) >> 16];
