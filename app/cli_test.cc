@@ -40,10 +40,12 @@ std::string ReadAll(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// Runs the autotour binary (AUTOTOUR_BINARY, set by CMake) with a shell-quoted argument string.
-Result RunAutotour(const std::string& args) {
+// Runs the autotour binary (AUTOTOUR_BINARY, set by CMake) with a shell-quoted argument string,
+// after the shell command `prefix` when given (e.g. "ulimit -d 131072 && ").
+Result RunAutotour(const std::string& args, const std::string& prefix = "") {
   const std::string dir = testing::MakeTempDir();
-  const std::string cmd = std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir + "/out 2>" + dir + "/err </dev/null";
+  const std::string cmd = prefix + std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir +
+                          "/out 2>" + dir + "/err </dev/null";
   const int status = std::system(cmd.c_str());
   Result r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -930,13 +932,8 @@ TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
   for (const std::string& command :
        {"info " + Quote(scan),
         "explore " + Quote(scan) + " --start 0,0,1,0,0 --steps 3 --out " + Quote(out)}) {
-    const std::string cmd = "ulimit -v 307200 && " + std::string(AUTOTOUR_BINARY) + " " + command +
-                            " >" + dir + "/out 2>" + dir + "/err </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.err = ReadAll(dir + "/err");
-    ExpectInputError(r, scan, "points needs 191 MiB of memory, only");
+    ExpectInputError(RunAutotour(command, "ulimit -v 307200 && "), scan,
+                     "points needs 191 MiB of memory, only");
   }
   EXPECT_FALSE(fs::exists(out));  // refused before the output directory was made
   fs::remove(scan);
@@ -979,16 +976,7 @@ TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
     }
     ASSERT_TRUE(out.good());
   }
-  auto run = [&](const std::string& args) {
-    const std::string cmd = "ulimit -d 131072 && " + std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir +
-                            "/out 2>" + dir + "/err </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.out = ReadAll(dir + "/out");
-    r.err = ReadAll(dir + "/err");
-    return r;
-  };
+  auto run = [](const std::string& args) { return RunAutotour(args, "ulimit -d 131072 && "); };
   const Result lod = run("info --json " + Quote(scan) + " --cache " + Quote(dir + "/cache"));
   ASSERT_EQ(lod.exit_code, 0) << lod.err;
   const auto j = nlohmann::json::parse(lod.out);
@@ -999,8 +987,9 @@ TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
   EXPECT_NEAR(j["spacing"].get<double>(), 0.01, 0.004);
   EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/cache"), fs::directory_iterator()), 1)
       << "the cache only (the points' temporary files have no name)";
-  ExpectInputError(run("info --no-lod " + Quote(scan)), scan, "points needs 191 MiB of memory, only");
-  EXPECT_THAT(ReadAll(dir + "/err"), ::testing::HasSubstr("ulimit -d"));
+  const Result heap = run("info --no-lod " + Quote(scan));
+  ExpectInputError(heap, scan, "points needs 191 MiB of memory, only");
+  EXPECT_THAT(heap.err, ::testing::HasSubstr("ulimit -d"));
   fs::remove_all(dir);
 }
 
