@@ -34,6 +34,8 @@ peak_anon() {
 [ -f $D/kitchen_1m.ply ]   || $B/bench/make_big_scan $K $D/kitchen_1m.ply --points 1000000
 [ -f $D/kitchen_10m.ply ]  || $B/bench/make_big_scan $K $D/kitchen_10m.ply --points 10000000 --tiles 2,2 --densify 2
 [ -f $D/kitchen_100m.ply ] || $B/bench/make_big_scan $K $D/kitchen_100m.ply --points 100000000 --tiles 4,4 --densify 4
+# The 100 M scan's scene (16 tiles) at 1 M points: the step-cost ratio on one scene.
+[ -f $D/kitchen16_1m.ply ] || $B/bench/make_big_scan $K $D/kitchen16_1m.ply --points 1000000 --tiles 4,4 --densify 1
 
 echo "== LOD build (read, spacing, build into the cache, reload)"
 for s in 1m 10m 100m; do $B/bench/lod_bench build $D/kitchen_$s.ply --cache $D/cache --threads 2; done
@@ -54,7 +56,9 @@ $B/bench/lod_bench quality $K --up $UP --poses 50 --threads 2 | tail -1
 $B/bench/lod_bench quality $D/kitchen_100m.ply --up $UP --poses 50 --threads 2 | tail -1
 
 echo "== control steps at 320x240, 2 threads"
-for s in 1m 10m 100m; do $B/bench/lod_bench steps $D/kitchen_$s.ply --up $UP --start $START --steps 300 --threads 2; done
+for f in kitchen_1m kitchen_10m kitchen_100m kitchen16_1m; do
+  $B/bench/lod_bench steps $D/$f.ply --up $UP --start $START --steps 300 --threads 2
+done
 $B/bench/lod_bench steps $D/kitchen_1m.ply --up $UP --start $START --steps 300 --threads 2 --no-lod
 
 echo "== explore: first start (builds the cache), second start (maps it)"
