@@ -63,97 +63,55 @@ ImageGradientFilter::ImageGradientFilter(GradientOptions options) : options_(opt
   }
 }
 
-namespace {
+void ImageGradientFilter::HorizontalPass(const float* image, int width, int height,
+                                         const std::vector<float>& kernel, float* out) const {
+  const int radius = static_cast<int>(kernel.size() / 2);
+  const float* k = kernel.data() + radius;  // k[j], j in [-radius, radius]
+  // The kernels are symmetric (Gaussian, its second derivative) or antisymmetric (its first
+  // derivative): pair the taps j and -j.
+  const bool odd = radius > 0 && k[radius] == -k[-radius];
+  const float sign = odd ? -1.0f : 1.0f;
+  const int lo = std::min(radius, width), hi = std::max(lo, width - radius);
+  for (int v = 0; v < height; ++v) {
+    const float* row = image + static_cast<std::size_t>(v) * width;
+    float* dst = out + static_cast<std::size_t>(v) * width;
+    auto clamped = [&](int u) {
+      float s = 0.0f;
+      for (int j = -radius; j <= radius; ++j) s += k[j] * row[std::clamp(u + j, 0, width - 1)];
+      return s;
+    };
+    for (int u = 0; u < lo; ++u) dst[u] = clamped(u);
+    // Interior: tap by tap over the whole run (vectorises along u), no clamping.
+    for (int u = lo; u < hi; ++u) dst[u] = k[0] * row[u];
+    for (int j = 1; j <= radius; ++j) {
+      const float kj = k[j];
+      for (int u = lo; u < hi; ++u) dst[u] += kj * (row[u + j] + sign * row[u - j]);
+    }
+    for (int u = hi; u < width; ++u) dst[u] = clamped(u);
+  }
+}
 
-// One kernel of a fused pass: its centre weight pointer (k[j], j in [-radius, radius]), its parity
-// (the kernels are symmetric, like the Gaussian and its second derivative, or antisymmetric, like
-// its first derivative: the taps j and -j are paired) and its output.
-struct Tap {
-  const float* k;
-  float sign;
-  float* out;
-};
-
-Tap MakeTap(const std::vector<float>& kernel, float* out) {
+void ImageGradientFilter::VerticalPass(const float* in, int width, int height,
+                                       const std::vector<float>& kernel, float* out) const {
   const int radius = static_cast<int>(kernel.size() / 2);
   const float* k = kernel.data() + radius;
   const bool odd = radius > 0 && k[radius] == -k[-radius];
-  return {k, odd ? -1.0f : 1.0f, out};
-}
-
-// dst_n[i] (+)= k_n[j] (a[i] + sign_n b[i]) for the N (1..3) kernels of a fused pass over a run of
-// n pixels: the input taps a, b are loaded once for all kernels. Out of line with restrict
-// pointers so that the loop vectorises. `first` writes instead of adding (the centre tap, b = a).
-template <int N, bool kFirst>
-[[gnu::noinline]] void RunTaps(int n, const float* __restrict a, const float* __restrict b,
-                               const Tap* taps, int j, float* __restrict d0,
-                               float* __restrict d1, float* __restrict d2) {
-  const float k0 = taps[0].k[j], s0 = taps[0].sign;
-  const float k1 = N > 1 ? taps[1].k[j] : 0.0f, s1 = N > 1 ? taps[1].sign : 0.0f;
-  const float k2 = N > 2 ? taps[2].k[j] : 0.0f, s2 = N > 2 ? taps[2].sign : 0.0f;
-  for (int i = 0; i < n; ++i) {
-    if constexpr (kFirst) {
-      d0[i] = k0 * a[i];
-      if constexpr (N > 1) d1[i] = k1 * a[i];
-      if constexpr (N > 2) d2[i] = k2 * a[i];
-    } else {
-      d0[i] += k0 * (a[i] + s0 * b[i]);
-      if constexpr (N > 1) d1[i] += k1 * (a[i] + s1 * b[i]);
-      if constexpr (N > 2) d2[i] += k2 * (a[i] + s2 * b[i]);
-    }
-  }
-}
-
-// out_n[u] = sum_j k_n[j] row[clamp(u + j)] along each row, for N kernels of the same radius at
-// once. The interior goes tap by tap over the whole run (vectorises along u), without clamping;
-// each output gets exactly the operations, in the same order, of a pass of its own.
-template <int N>
-void HorizontalPasses(const float* image, int width, int height, int radius, const Tap (&taps)[N]) {
-  const int lo = std::min(radius, width), hi = std::max(lo, width - radius);
-  for (int v = 0; v < height; ++v) {
-    const std::size_t at = static_cast<std::size_t>(v) * width;
-    const float* row = image + at;
-    float* dst[3] = {taps[0].out + at, N > 1 ? taps[N > 1 ? 1 : 0].out + at : nullptr,
-                     N > 2 ? taps[N > 2 ? 2 : 0].out + at : nullptr};
-    for (int t = 0; t < N; ++t) {
-      const float* k = taps[t].k;
-      auto clamped = [&](int u) {
-        float s = 0.0f;
-        for (int j = -radius; j <= radius; ++j) s += k[j] * row[std::clamp(u + j, 0, width - 1)];
-        return s;
-      };
-      for (int u = 0; u < lo; ++u) dst[t][u] = clamped(u);
-      for (int u = hi; u < width; ++u) dst[t][u] = clamped(u);
-    }
-    const int n = hi - lo;
-    if (n <= 0) continue;
-    RunTaps<N, true>(n, row + lo, row + lo, taps, 0, dst[0] + lo, N > 1 ? dst[1] + lo : nullptr,
-                     N > 2 ? dst[2] + lo : nullptr);
-    for (int j = 1; j <= radius; ++j) {
-      RunTaps<N, false>(n, row + lo + j, row + lo - j, taps, j, dst[0] + lo,
-                        N > 1 ? dst[1] + lo : nullptr, N > 2 ? dst[2] + lo : nullptr);
-    }
-  }
-}
-
-// out_n[v] = sum_j k_n[j] in[clamp(v + j)] along each column, whole rows at a time, for N kernels
-// of the same radius at once (each input row is loaded once per tap for all of them).
-template <int N>
-void VerticalPasses(const float* in, int width, int height, int radius, const Tap (&taps)[N]) {
+  const float sign = odd ? -1.0f : 1.0f;
   auto row = [&](int v) {
     return in + static_cast<std::size_t>(std::clamp(v, 0, height - 1)) * width;
   };
   for (int v = 0; v < height; ++v) {
-    const std::size_t at = static_cast<std::size_t>(v) * width;
-    float* d0 = taps[0].out + at;
-    float* d1 = N > 1 ? taps[N > 1 ? 1 : 0].out + at : nullptr;
-    float* d2 = N > 2 ? taps[N > 2 ? 2 : 0].out + at : nullptr;
-    RunTaps<N, true>(width, row(v), row(v), taps, 0, d0, d1, d2);
-    for (int j = 1; j <= radius; ++j) RunTaps<N, false>(width, row(v + j), row(v - j), taps, j, d0, d1, d2);
+    float* dst = out + static_cast<std::size_t>(v) * width;
+    const float* mid = row(v);
+    for (int u = 0; u < width; ++u) dst[u] = k[0] * mid[u];
+    for (int j = 1; j <= radius; ++j) {
+      const float* down = row(v + j);
+      const float* up = row(v - j);
+      const float kj = k[j];
+      for (int u = 0; u < width; ++u) dst[u] += kj * (down[u] + sign * up[u]);
+    }
   }
 }
-
-}  // namespace
 
 void ImageGradientFilter::Blur(const float* image, int width, int height,
                                std::vector<float>* smoothed) {
@@ -167,8 +125,8 @@ void ImageGradientFilter::Blur(const float* image, int width, int height,
     return;
   }
   tmp_.resize(n);
-  HorizontalPasses<1>(image, width, height, radius, {MakeTap(kernel_, tmp_.data())});
-  VerticalPasses<1>(tmp_.data(), width, height, radius, {MakeTap(kernel_, out)});
+  HorizontalPass(image, width, height, kernel_, tmp_.data());
+  VerticalPass(tmp_.data(), width, height, kernel_, out);
 }
 
 namespace {
@@ -206,6 +164,7 @@ void SecondDifferences(const float* b, int width, int height, ImageGradients* ou
 }  // namespace
 
 void ImageGradientFilter::Compute(const float* image, int width, int height, ImageGradients* out) {
+  Blur(image, width, height, &out->smoothed);  // leaves G_sigma along u of the image in tmp_
   out->width = width;
   out->height = height;
   const std::size_t n = static_cast<std::size_t>(width) * height;
@@ -222,38 +181,20 @@ void ImageGradientFilter::Compute(const float* image, int width, int height, Ima
     out->dvv.clear();
   }
   if (options_.filter == GradientFilter::kGaussianDerivative && !derivative_kernel_.empty()) {
-    // B = G_v (G_u I), dB/du = G_v (D_u I), dB/dv = D_v (G_u I): the derivatives of the Gaussian
-    // interpolant; with second derivatives also (D2_u G_v, D_u D_v, G_u D2_v) I. The passes that
-    // read the same input run fused (RunTaps): three horizontal passes over the image, then one
-    // vertical pass per horizontal result.
-    AT_CHECK(width >= 1 && height >= 1);
-    const int radius = static_cast<int>(kernel_.size() / 2);
-    out->smoothed.resize(n);
-    tmp_.resize(n);
+    // dB/du = G_v (D_u I), dB/dv = D_v (G_u I): derivative of the Gaussian interpolant.
     tmp2_.resize(n);
-    const Tap g_u = MakeTap(kernel_, tmp_.data()), d_u = MakeTap(derivative_kernel_, tmp2_.data());
+    HorizontalPass(image, width, height, derivative_kernel_, tmp2_.data());
+    VerticalPass(tmp2_.data(), width, height, kernel_, out->du.data());
+    VerticalPass(tmp_.data(), width, height, derivative_kernel_, out->dv.data());
     if (second) {
       tmp3_.resize(n);
-      HorizontalPasses<3>(image, width, height, radius,
-                          {g_u, d_u, MakeTap(second_kernel_, tmp3_.data())});
-      VerticalPasses<3>(tmp_.data(), width, height, radius,
-                        {MakeTap(kernel_, out->smoothed.data()),
-                         MakeTap(derivative_kernel_, out->dv.data()),
-                         MakeTap(second_kernel_, out->dvv.data())});
-      VerticalPasses<2>(tmp2_.data(), width, height, radius,
-                        {MakeTap(kernel_, out->du.data()),
-                         MakeTap(derivative_kernel_, out->duv.data())});
-      VerticalPasses<1>(tmp3_.data(), width, height, radius, {MakeTap(kernel_, out->duu.data())});
-    } else {
-      HorizontalPasses<2>(image, width, height, radius, {g_u, d_u});
-      VerticalPasses<2>(tmp_.data(), width, height, radius,
-                        {MakeTap(kernel_, out->smoothed.data()),
-                         MakeTap(derivative_kernel_, out->dv.data())});
-      VerticalPasses<1>(tmp2_.data(), width, height, radius, {MakeTap(kernel_, out->du.data())});
+      HorizontalPass(image, width, height, second_kernel_, tmp3_.data());
+      VerticalPass(tmp3_.data(), width, height, kernel_, out->duu.data());
+      VerticalPass(tmp2_.data(), width, height, derivative_kernel_, out->duv.data());
+      VerticalPass(tmp_.data(), width, height, second_kernel_, out->dvv.data());
     }
     return;
   }
-  Blur(image, width, height, &out->smoothed);
   if (second) SecondDifferences(out->smoothed.data(), width, height, out);
   const float* b = out->smoothed.data();
   float* du = out->du.data();

@@ -107,6 +107,13 @@ class ImageGradientFilter {
   const std::vector<float>& second_derivative_kernel() const { return second_kernel_; }
 
  private:
+  // out[u] = sum_j k[j] row[clamp(u + j - r)] along each row (r = kernel radius).
+  void HorizontalPass(const float* image, int width, int height, const std::vector<float>& k,
+                      float* out) const;
+  // out[v] = sum_j k[j] in[clamp(v + j - r)] along each column, whole rows at a time.
+  void VerticalPass(const float* in, int width, int height, const std::vector<float>& k,
+                    float* out) const;
+
   GradientOptions options_;
   std::vector<float> kernel_;
   std::vector<float> derivative_kernel_;
