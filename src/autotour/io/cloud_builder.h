@@ -145,8 +145,9 @@ class CloudBuilder {
 // docs/formats.md and announced by a warning.
 //  * intensity as grey: values mapped linearly from [p1, p99] percentile to [0, 255];
 //  * otherwise a height ramp: a perceptual colour map (viridis-like) over world z, min..max.
-// The percentiles are selected in two passes of 2^16-bin histograms over the values' bits, with no
-// copy of them (the scan may be larger than the RAM): the same values as sorting would give.
+// The percentiles are those nth_element gives on a copy of the finite values; up to 2^16 values
+// it does just that, beyond it two passes of 2^16-bin histograms over the values' bits select
+// them without a copy (the scan may be larger than the RAM).
 void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud);
 void ColorizeByHeight(PointCloud* cloud);
 
