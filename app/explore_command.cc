@@ -403,7 +403,10 @@ int RunResume(const ExploreArgs& args) {
                        scan_args.path);
     }
   }
-  if (checkpoint.explorer.next_step >= config.explorer.steps) {
+  // The loop had ended (its termination is final) and the run was stopped while it wrote the
+  // video or the report.
+  const bool ended = !previous.value("interrupted", true) && !previous.value("finished", false);
+  if (!ended && checkpoint.explorer.next_step >= config.explorer.steps) {
     spdlog::info("resume: the checkpoint is at the last step; finishing the outputs");
   }
   control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
@@ -424,18 +427,17 @@ int RunResume(const ExploreArgs& args) {
   spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir,
                checkpoint.explorer.next_step, config.explorer.steps, checkpoint.sessions + 1);
   tour::TourRecorder recorder(dir, resume, config.recording, std::move(info));
-  if (!previous.value("interrupted", true) && !previous.value("finished", false)) {
-    // The loop had ended (its termination is final) and the run was stopped while it wrote the
-    // video or the report: write them again without stepping (the same tour, complete outputs).
+  if (ended) {
+    // Write the video and the report again without stepping (the same tour, complete outputs).
     spdlog::info("resume: the tour had ended ({}); finishing its outputs",
                  previous.value("termination", std::string("?")));
-    control::ExplorerSummary ended;
-    ended.steps = previous.value("steps", checkpoint.explorer.next_step);
-    ended.termination = previous.value("termination", std::string("steps"));
-    ended.phase_switches = previous.value("phase_switches", 0);
-    ended.landmarks = checkpoint.explorer.landmarks_total;
+    control::ExplorerSummary summary;
+    summary.steps = previous.value("steps", checkpoint.explorer.next_step);
+    summary.termination = previous.value("termination", std::string("steps"));
+    summary.phase_switches = previous.value("phase_switches", 0);
+    summary.landmarks = checkpoint.explorer.landmarks_total;
     recorder.StartLoop();
-    recorder.Finish(ended);
+    recorder.Finish(summary);
     return 0;
   }
   return RunLoop(explorer, checkpoint.explorer, recorder, config.explorer.steps, dir);
