@@ -75,6 +75,17 @@ inline void DepthTest(std::uint64_t* keys, std::size_t pixel, std::uint64_t key)
   if (key < keys[pixel]) keys[pixel] = key;
 }
 
+// z + z_per_px2 (dx^2 + dy^2), the depth tested at (dx, dy) pixels from a splat's centre. With FMA
+// the two fused operations are spelled out (as GCC contracts the expression), so that the vector
+// forms (side 2 in SplatPinholeAvx2, DrawSplat3) give the same bits.
+inline float ParaboloidDepth(float dx, float dy, float z, float z_per_px2) {
+#if defined(__FMA__)
+  return std::fma(std::fma(dx, dx, dy * dy), z_per_px2, z);
+#else
+  return z + z_per_px2 * (dx * dx + dy * dy);
+#endif
+}
+
 // Draws a side x side square around pixel (ui, vi), clipped to the image, as a paraboloid splat:
 // the depth tested at a pixel grows with its squared distance d^2 (pixels) from the projected
 // centre (u, v), key depth = z + z_per_px2 * d^2. On a surface, each pixel is thus won by the
@@ -109,12 +120,48 @@ inline void DrawSplat(std::uint64_t* keys, int width, int height, float u, float
 #endif
     for (; x <= x1; ++x) {
       const float dx = static_cast<float>(x) - u;
-      const float depth = z + z_per_px2 * (dx * dx + dy * dy);
+      const float depth = ParaboloidDepth(dx, dy, z, z_per_px2);
       const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
       if (key < row[x]) row[x] = key;
     }
   }
 }
+
+#if defined(__AVX2__) && defined(__FMA__)
+// DrawSplat for a splat of side 3 wholly inside the image: one 4-pixel vector per row, the fourth
+// lane keeping its key. Same arithmetic (ParaboloidDepth) as DrawSplat's scalar loop, which draws
+// such splats (its 4-wide loop needs rows of 4), so the keys are the same. (Splats of side 2 are
+// drawn in SplatPinholeAvx2 itself.) Without AVX-512 it reads and writes back (unchanged) one key
+// past the row's end: the z-buffer has slack.
+inline void DrawSplat3(std::uint64_t* keys, int width, float u, float v, int ui, int vi, float z, float z_per_px2,
+                       std::uint32_t id) {
+  const int x0 = ui - 1, y0 = vi - 1;
+  const __m128 dx = _mm_sub_ps(_mm_add_ps(_mm_set1_ps(static_cast<float>(x0)), _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f)),
+                               _mm_set1_ps(u));
+  const __m128 zv = _mm_set1_ps(z), kv = _mm_set1_ps(z_per_px2);
+  const __m256i idv = _mm256_set1_epi64x(id);
+#if !defined(__AVX512VL__)
+  // The fourth lane takes the empty key, so it never wins.
+  const __m256i fourth = _mm256_setr_epi64x(0, 0, 0, -1);
+  const __m256i empty = _mm256_set1_epi64x(static_cast<long long>(kEmptyKey));
+#endif
+  for (int r = 0; r < 3; ++r) {
+    std::uint64_t* row = keys + static_cast<std::size_t>(y0 + r) * width + x0;
+    const float dy = static_cast<float>(y0 + r) - v;
+    // ParaboloidDepth, four pixels at once.
+    const __m128 depth = _mm_fmadd_ps(_mm_fmadd_ps(dx, dx, _mm_set1_ps(dy * dy)), kv, zv);
+    const __m256i key = _mm256_or_si256(_mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
+#if defined(__AVX512VL__)
+    _mm256_mask_storeu_epi64(row, 0x7, _mm256_min_epu64(_mm256_maskz_loadu_epi64(0x7, row), key));
+#else
+    const __m256i old_keys = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row));
+    const __m256i masked = _mm256_blendv_epi8(key, empty, fourth);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(row),
+                        _mm256_blendv_epi8(old_keys, masked, _mm256_cmpgt_epi64(old_keys, masked)));
+#endif
+  }
+}
+#endif
 
 struct PinholeParams {
   float fx, fy, cx, cy, inv_fx;
@@ -207,9 +254,12 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
   const __m256i bias_i = _mm256_set1_epi32(static_cast<int>(kBias));
   const __m256i width_i = _mm256_set1_epi32(p.width), height_i = _mm256_set1_epi32(p.height);
   const __m256i sink_i = _mm256_set1_epi32(sink), one_i = _mm256_set1_epi32(1), zero_i = _mm256_setzero_si256();
+  const __m256 inv_fx = _mm256_set1_ps(p.inv_fx), depth_band = _mm256_set1_ps(p.depth_band);
   alignas(32) std::int32_t pix[8], ui[8], vi[8], side[8];
   alignas(32) std::uint32_t zbits[8];
-  alignas(32) float uf[8], vf[8], zf[8];
+  alignas(32) float uf[8], vf[8], zf[8], zpp[8], quad[32];
+  const __m256i two_i = _mm256_set1_epi32(2), minus_one_i = _mm256_set1_epi32(-1);
+  const __m256i width_1_i = _mm256_set1_epi32(p.width - 1), height_1_i = _mm256_set1_epi32(p.height - 1);
   for (std::size_t b = 0; b < n8; b += 8) {
     const float* f = reinterpret_cast<const float*>(pts + b);
     const __m256 a = _mm256_loadu_ps(f), bb = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16), d = _mm256_loadu_ps(f + 24);
@@ -243,27 +293,82 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
     const __m256i single = _mm256_cmpeq_epi32(side_i, one_i);
     const __m256i draw1 = _mm256_and_si256(_mm256_and_si256(inside, single), _mm256_castps_si256(valid));
     const __m256i index = _mm256_add_epi32(_mm256_mullo_epi32(vix, width_i), uix);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_blendv_epi8(sink_i, index, draw1));
-    _mm256_store_si256(reinterpret_cast<__m256i*>(zbits), _mm256_castps_si256(zc));
-    for (int j = 0; j < 8; ++j) {
-      const std::uint64_t key = (static_cast<std::uint64_t>(zbits[j]) << 32) | (first_id + b + kLane[j]);
-      std::uint64_t& slot = keys[pix[j]];
-      slot = key < slot ? key : slot;
+    if (!_mm256_testz_si256(draw1, draw1)) {  // some one-pixel splats (none when all are larger)
+      _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_blendv_epi8(sink_i, index, draw1));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(zbits), _mm256_castps_si256(zc));
+      for (int j = 0; j < 8; ++j) {
+        const std::uint64_t key = (static_cast<std::uint64_t>(zbits[j]) << 32) | (first_id + b + kLane[j]);
+        std::uint64_t& slot = keys[pix[j]];
+        slot = key < slot ? key : slot;
+      }
     }
-    const int big_bits = valid_bits & ~_mm256_movemask_ps(_mm256_castsi256_ps(single));
+    int big_bits = valid_bits & ~_mm256_movemask_ps(_mm256_castsi256_ps(single));
     if (big_bits != 0) {
+      // z_per_px2 of the eight lanes at once, with the scalar kernel's operations in its order.
+      const __m256 radius = _mm256_mul_ps(half, _mm256_cvtepi32_ps(side_i));
+      const __m256 zpp_v = _mm256_div_ps(_mm256_mul_ps(zc, _mm256_max_ps(_mm256_mul_ps(inv_fx, radius), depth_band)),
+                                         _mm256_mul_ps(radius, radius));
+      // Splats of side 2 wholly inside the image (most of a dense scan's LOD render): the depths
+      // of their four pixels for all lanes at once (ParaboloidDepth), then four key updates a
+      // point. Pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1), x0 = ui - 1.
+      const __m256i x0v = _mm256_sub_epi32(uix, one_i), y0v = _mm256_sub_epi32(vix, one_i);
+      const __m256i two_by_two = _mm256_and_si256(
+          _mm256_and_si256(_mm256_cmpeq_epi32(side_i, two_i), _mm256_and_si256(_mm256_cmpgt_epi32(x0v, minus_one_i),
+                                                                             _mm256_cmpgt_epi32(width_1_i, x0v))),
+          _mm256_and_si256(_mm256_cmpgt_epi32(y0v, minus_one_i), _mm256_cmpgt_epi32(height_1_i, y0v)));
+      const int small_bits = big_bits & _mm256_movemask_ps(_mm256_castsi256_ps(two_by_two));
+      if (small_bits != 0) {
+        const __m256 x0f = _mm256_cvtepi32_ps(x0v), y0f = _mm256_cvtepi32_ps(y0v);
+        const __m256 dx0 = _mm256_sub_ps(x0f, u), dx1 = _mm256_sub_ps(_mm256_add_ps(x0f, one), u);
+        const __m256 dy0 = _mm256_sub_ps(y0f, v), dy1 = _mm256_sub_ps(_mm256_add_ps(y0f, one), v);
+        const __m256 dy0s = _mm256_mul_ps(dy0, dy0), dy1s = _mm256_mul_ps(dy1, dy1);
+        const __m256 d00 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx0, dx0, dy0s), zpp_v, zc);
+        const __m256 d10 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy0s), zpp_v, zc);
+        const __m256 d01 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx0, dx0, dy1s), zpp_v, zc);
+        const __m256 d11 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy1s), zpp_v, zc);
+        // Transpose: quad[4 j .. 4 j + 3] = the four depths of lane j (register lane order).
+        const __m256 a0 = _mm256_unpacklo_ps(d00, d10), a1 = _mm256_unpacklo_ps(d01, d11);
+        const __m256 c0 = _mm256_unpackhi_ps(d00, d10), c1 = _mm256_unpackhi_ps(d01, d11);
+        const __m256 l04 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(1, 0, 1, 0)), l15 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(3, 2, 3, 2));
+        const __m256 l26 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(1, 0, 1, 0)), l37 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(3, 2, 3, 2));
+        _mm256_store_ps(quad, _mm256_permute2f128_ps(l04, l15, 0x20));       // lanes 0, 1
+        _mm256_store_ps(quad + 8, _mm256_permute2f128_ps(l26, l37, 0x20));   // lanes 2, 3
+        _mm256_store_ps(quad + 16, _mm256_permute2f128_ps(l04, l15, 0x31));  // lanes 4, 5
+        _mm256_store_ps(quad + 24, _mm256_permute2f128_ps(l26, l37, 0x31));  // lanes 6, 7
+        _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_add_epi32(_mm256_mullo_epi32(y0v, width_i), x0v));
+        for (int bits = small_bits; bits != 0; bits &= bits - 1) {
+          const int j = __builtin_ctz(static_cast<unsigned>(bits));
+          std::uint64_t* row0 = keys + pix[j];
+          std::uint64_t* row1 = row0 + p.width;
+          const std::uint64_t id = first_id + b + kLane[j];
+          const std::uint32_t* q = reinterpret_cast<const std::uint32_t*>(quad + 4 * j);
+          // Scalar 8-byte updates: neighbouring splats overlap, and a load that spans part of an
+          // earlier vector store cannot be forwarded from it.
+          auto update = [](std::uint64_t& slot, std::uint64_t key) { slot = key < slot ? key : slot; };
+          update(row0[0], (static_cast<std::uint64_t>(q[0]) << 32) | id);
+          update(row0[1], (static_cast<std::uint64_t>(q[1]) << 32) | id);
+          update(row1[0], (static_cast<std::uint64_t>(q[2]) << 32) | id);
+          update(row1[1], (static_cast<std::uint64_t>(q[3]) << 32) | id);
+        }
+        big_bits &= ~small_bits;
+        if (big_bits == 0) continue;
+      }
       _mm256_store_ps(uf, u);
       _mm256_store_ps(vf, v);
       _mm256_store_ps(zf, zc);
       _mm256_store_si256(reinterpret_cast<__m256i*>(ui), uix);
       _mm256_store_si256(reinterpret_cast<__m256i*>(vi), vix);
       _mm256_store_si256(reinterpret_cast<__m256i*>(side), side_i);
-      for (int j = 0; j < 8; ++j) {
-        if (!(big_bits & (1 << j))) continue;
-        const float radius_px = 0.5f * static_cast<float>(side[j]);
-        const float z_per_px2 = zf[j] * std::max(p.inv_fx * radius_px, p.depth_band) / (radius_px * radius_px);
-        DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], side[j], zf[j], z_per_px2,
-                  static_cast<std::uint32_t>(first_id + b + kLane[j]));
+      _mm256_store_ps(zpp, zpp_v);
+      for (int bits = big_bits; bits != 0; bits &= bits - 1) {
+        const int j = __builtin_ctz(static_cast<unsigned>(bits));
+        const auto id = static_cast<std::uint32_t>(first_id + b + kLane[j]);
+        const int sd = side[j], x0 = ui[j] - sd / 2, y0 = vi[j] - sd / 2;
+        if (sd == 3 && x0 >= 0 && x0 + 3 <= p.width && y0 >= 0 && y0 + 3 <= p.height) {
+          DrawSplat3(keys, p.width, uf[j], vf[j], ui[j], vi[j], zf[j], zpp[j], id);
+        } else {
+          DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], sd, zf[j], zpp[j], id);
+        }
       }
     }
   }
@@ -360,7 +465,8 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
   ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t thread_begin, std::size_t thread_end, int) {
     for (std::size_t t = thread_begin; t < thread_end; ++t) {
       std::vector<std::uint64_t>& keys = keys_[t];
-      keys.assign(npix + 1, kEmptyKey);  // + a sink entry for the vector kernel
+      // + a sink entry for the vector kernel, and slack for DrawSplat3's rows of 4 keys.
+      keys.assign(npix + 4, kEmptyKey);
       for (const PointSpan& s : spans) {
         // Chunk boundaries on multiples of 8: the AVX2 kernel (FMA) and its scalar tail round
         // differently, so a point must take the same path whatever the thread count (the

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <random>
 
 #include "autotour/camera/pose5.h"
 #include "autotour/io/lzf.h"
@@ -102,6 +104,79 @@ TEST(SplatRenderer, SameBytesForAnyThreadCount) {
   EXPECT_EQ(one.rgb, two.rgb);
   EXPECT_EQ(one.point_id, two.point_id);
   EXPECT_EQ(std::memcmp(one.depth.data(), two.depth.data(), one.pixels() * sizeof(float)), 0);
+}
+
+// The z-buffer of small splats (sides 2 and 3, most of a dense scan's LOD render: the kernel's
+// fast paths) against a plain per-point reference of the documented arithmetic: the projection of
+// the AVX2 kernel (identity pose, so its FMAs are exact products), side = max(1, int(min(k / z +
+// 1/2, max side))), the paraboloid depth z + k2 (dx^2 + dy^2) evaluated as fma(fma(dx, dx, dy^2),
+// k2, z) (as DrawSplat's scalar loop), and the smallest key (depth bits, index) per pixel.
+// Splats cut by the border (DrawSplat) are included.
+TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
+  Intrinsics K;
+  K.width = 96;
+  K.height = 64;
+  K.fx = K.fy = 128.0;
+  K.cx = 47.5;
+  K.cy = 31.5;
+  PointCloud cloud;
+  std::mt19937_64 rng(testing::kTestSeed);
+  std::uniform_real_distribution<float> uu(-4.0f, 100.0f), vv(-4.0f, 68.0f), dz(0.0f, 0.02f);
+  const std::size_t n = 8 * 1500;  // a multiple of 8: every point goes through the vector kernel
+  for (std::size_t i = 0; i < n; ++i) {
+    // Two layers, each within the depth band: within a layer the paraboloids decide the winners.
+    const float z = (i % 3 == 0 ? 1.5f : 2.5f) + dz(rng);
+    const float u = uu(rng), v = vv(rng);
+    cloud.points.push_back(Point{static_cast<float>((u - K.cx) * z / K.fx), static_cast<float>((v - K.cy) * z / K.fy), z,
+                                 static_cast<std::uint8_t>(i), 0, 0, 0});
+  }
+  RenderOptions o;
+  o.fill_levels = 0;
+  o.see_through_band = 0;
+  const float spacing = 0.025f;  // k = 1.5 * 0.025 * 128 = 4.8: side 3 on the near layer, 2 on the far one
+  for (const int threads : {1, 2}) {
+    o.threads = threads;
+    Frame f;
+    SplatRenderer(o).Render(cloud, spacing, Identity(), K, &f);
+    // The reference.
+    const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy), cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+    const float size_k = static_cast<float>(o.splat_scale * spacing * K.fx), inv_fx = static_cast<float>(1.0 / K.fx);
+    const float margin = 0.5f * static_cast<float>(o.max_splat_px), band = static_cast<float>(o.depth_band);
+    std::vector<std::uint64_t> ref(f.pixels(), ~std::uint64_t{0});
+    int sides[4] = {0, 0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point& p = cloud.points[i];
+      const float inv = 1.0f / p.z;
+      const float u = std::fma(fx * p.x, inv, cx), v = std::fma(fy * p.y, inv, cy);
+      if (!(u >= -0.5f - margin && u < K.width - 0.5f + margin && v >= -0.5f - margin && v < K.height - 0.5f + margin)) continue;
+      const int side = std::max(1, static_cast<int>(std::min(std::fma(size_k, inv, 0.5f), static_cast<float>(o.max_splat_px))));
+      ASSERT_LE(side, 3);
+      ++sides[side];
+      // The kernel rounds as trunc(u + 1/2 + 4096) - 4096 in float (kBias in the kernel).
+      const int ui = static_cast<int>(u + 4096.5f) - 4096, vi = static_cast<int>(v + 4096.5f) - 4096;
+      const float radius = 0.5f * static_cast<float>(side);
+      const float k2 = p.z * std::max(inv_fx * radius, band) / (radius * radius);
+      for (int y = vi - side / 2; y < vi - side / 2 + side; ++y) {
+        for (int x = ui - side / 2; x < ui - side / 2 + side; ++x) {
+          if (x < 0 || y < 0 || x >= K.width || y >= K.height) continue;
+          const float dx = static_cast<float>(x) - u, dy = static_cast<float>(y) - v;
+          const float depth = side == 1 ? p.z : std::fma(std::fma(dx, dx, dy * dy), k2, p.z);
+          const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | i;
+          std::uint64_t& r = ref[static_cast<std::size_t>(y) * K.width + x];
+          r = std::min(r, key);
+        }
+      }
+    }
+    EXPECT_GT(sides[2], 1000);
+    EXPECT_GT(sides[3], 1000);
+    std::size_t covered = 0;
+    for (std::size_t i = 0; i < f.pixels(); ++i) {
+      const std::uint32_t expected = ref[i] == ~std::uint64_t{0} ? kNoPoint : static_cast<std::uint32_t>(ref[i] & 0xffffffffu);
+      ASSERT_EQ(f.point_id[i], expected) << "pixel " << i << ", " << threads << " threads";
+      covered += expected != kNoPoint;
+    }
+    EXPECT_GT(covered, f.pixels() * 9 / 10);
+  }
 }
 
 TEST(FillHoles, ClosesSamplingGapsButNotUnscannedRegions) {
