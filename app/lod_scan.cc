@@ -77,7 +77,7 @@ void AddLodOptions(CLI::App* cmd, LodArgs* args, bool render_options) {
                   "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
                   "when that is not writable)");
   if (render_options) {
-    cmd->add_option("--point-budget", args->point_budget, "Most points drawn from the LOD octree")
+    cmd->add_option("--point-budget", args->point_budget, "Most points drawn from the LOD octree (0: 16 per image pixel)")
         ->capture_default_str();
     cmd->add_option("--lod-spacing-px", args->min_spacing_px,
                     "Refine an octree node while its point spacing projects wider than this (pixels)")

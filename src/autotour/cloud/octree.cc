@@ -360,6 +360,8 @@ Octree Octree::FromStorage(std::span<const Point> points, std::span<const Octree
   t.spacing_ = spacing;
   t.box_ = box;
   t.storage_ = std::move(keep_alive);
+  static std::atomic<std::uint64_t> next_uid{1};
+  t.uid_ = next_uid++;
   t.ComputeSubtreeCounts();
   return t;
 }

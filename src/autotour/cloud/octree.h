@@ -110,6 +110,9 @@ class Octree {
   std::uint64_t SubtreeCount(std::size_t i) const { return subtree_[i]; }
   // Bounding box of the points in world coordinates.
   const BoundingBox& box() const { return box_; }
+  // Distinct for every tree built or loaded in this process (copies share it): a key for caches
+  // of data derived from the tree (render/lod_traversal.h).
+  std::uint64_t uid() const { return uid_; }
   OctreeStats Stats() const;
 
   // The points of the nodes up to `max_points` in breadth-first order (a coarse copy of the scan,
@@ -124,6 +127,7 @@ class Octree {
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   double spacing_ = 0.0;
   BoundingBox box_;
+  std::uint64_t uid_ = 0;
   std::shared_ptr<const void> storage_;
 };
 

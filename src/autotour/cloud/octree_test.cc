@@ -176,6 +176,15 @@ TEST(Octree, SmallAndDegenerateClouds) {
   EXPECT_LE(t1.Stats().levels, 7);
 }
 
+TEST(Octree, EveryTreeHasItsOwnUid) {
+  const PointCloud cloud = Scene(2000, 3);
+  const Octree a = Octree::Build(cloud, 0.01), b = Octree::Build(cloud, 0.01);
+  const Octree copy = a;
+  EXPECT_NE(a.uid(), 0u);
+  EXPECT_NE(a.uid(), b.uid());  // same content, another tree: caches keyed on the uid must not mix them
+  EXPECT_EQ(copy.uid(), a.uid());
+}
+
 TEST(Octree, CoarseCloudTakesTheTopLevels) {
   const PointCloud cloud = Scene(100000, 11);
   OctreeOptions options;

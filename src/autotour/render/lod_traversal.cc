@@ -18,7 +18,6 @@ bool LodOptions::Check(std::string* why) const {
     if (why != nullptr) *why = m;
     return false;
   };
-  if (point_budget < 1) return fail("the LOD point budget must be >= 1");
   if (!(std::isfinite(min_spacing_px) && min_spacing_px > 0)) {
     return fail("the LOD min_spacing_px must be positive and finite");
   }
@@ -40,13 +39,21 @@ struct Frustum {
                    Eigen::Vector3d(n.box_max[0], n.box_max[1], n.box_max[2]), distance);
   }
   bool Visible(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double* distance) const {
-    if (!(lo.array() <= hi.array()).all()) return false;  // no point below
+    return Classify(lo, hi, distance) != kOutside;
+  }
+  // kOutside: certainly outside the view; kInside: wholly inside (every corner within the four
+  // widened side planes and in front of the near plane, the farthest corner nearer than `far`);
+  // kPartial otherwise.
+  enum Class { kOutside, kPartial, kInside };
+  Class Classify(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double* distance) const {
+    if (!(lo.array() <= hi.array()).all()) return kOutside;  // no point below
     const Eigen::Vector3d d = (lo - eye).cwiseMax(eye - hi).cwiseMax(0.0);
     *distance = d.norm();
-    if (*distance > far) return false;
-    if (!pinhole) return true;
+    if (*distance > far) return kOutside;
+    const bool within_far = std::isinf(far) || ((lo - eye).cwiseAbs().cwiseMax((hi - eye).cwiseAbs())).norm() < far;
+    if (!pinhole) return within_far ? kInside : kPartial;
     // Out-codes of the eight corners against near, left, right, top, bottom.
-    unsigned all = 0x1f;
+    unsigned all = 0x1f, any = 0;
     for (int c = 0; c < 8; ++c) {
       const Eigen::Vector3d x((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(), (c & 4) ? hi.z() : lo.z());
       const Eigen::Vector3d p = r * x + t;
@@ -57,34 +64,39 @@ struct Frustum {
       if (fy * p.y() + (cy + 0.5 + margin) * p.z() < 0) code |= 8;
       if (-fy * p.y() + (h - 0.5 + margin - cy) * p.z() < 0) code |= 16;
       all &= code;
-      if (all == 0) return true;
+      any |= code;
+      if (all == 0 && any != 0) return kPartial;
     }
-    return all == 0;
+    if (all != 0) return kOutside;
+    return within_far ? kInside : kPartial;
   }
 };
 
 // The points of a node are in Morton order of a 16^3 grid of its cube (octree.cc), so the points
-// of each octant are a contiguous run: splits [first, first + count) at the octant boundaries
-// (binary search with the same arithmetic as the sort). bounds[c]..bounds[c + 1] is octant c.
-void OctantBounds(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[9]) {
+// of each cell of its 2^L grid (L = 1: octants, L = 2: the 64 cells of the 4^3 grid) are a
+// contiguous run, in the Morton order of those cells. Splits [lo, hi) (the points of Morton
+// cells [cell_lo, cell_lo + 8) of the 2^level grid) at the cell boundaries by binary search
+// with the same arithmetic as the sort: bounds[k]..bounds[k + 1] holds cell cell_lo + k.
+void CellBounds(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t cell_lo,
+                std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]) {
   const float scale = 16.0f / n.side;
-  auto octant = [&](const Point& p) {
-    auto c = [&](float x, float low) { return std::clamp(static_cast<int>((x - low) * scale), 0, 15) >> 3; };
-    return c(p.x, n.lo[0]) | (c(p.y, n.lo[1]) << 1) | (c(p.z, n.lo[2]) << 2);
+  const int drop = 4 - level;  // bits of the 16^3 cell index below the 2^level grid
+  auto spread = [](std::uint32_t v) { return (v & 1u) | ((v & 2u) << 2); };  // 2 bits -> every third
+  auto cell = [&](const Point& p) {
+    auto c = [&](float x, float low) {
+      return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15)) >> drop;
+    };
+    return spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
   };
-  bounds[0] = n.first;
-  bounds[8] = n.first + n.count;
-  if (n.count < 64) {  // not sorted (octree.cc): one run, reported as octant 0
-    for (int c = 1; c < 8; ++c) bounds[c] = bounds[8];
-    return;
-  }
-  for (int c = 1; c < 8; ++c) {
-    std::uint64_t lo = bounds[c - 1], hi = bounds[8];
-    while (lo < hi) {
-      const std::uint64_t mid = lo + (hi - lo) / 2;
-      if (octant(points[mid]) < c) lo = mid + 1; else hi = mid;
+  bounds[0] = lo;
+  bounds[8] = hi;
+  for (int k = 1; k < 8; ++k) {
+    std::uint64_t a = bounds[k - 1], b = hi;
+    while (a < b) {
+      const std::uint64_t mid = a + (b - a) / 2;
+      if (cell(points[mid]) < cell_lo + static_cast<std::uint32_t>(k)) a = mid + 1; else b = mid;
     }
-    bounds[c] = lo;
+    bounds[k] = a;
   }
 }
 
@@ -97,8 +109,13 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
   out->nodes = 0;
   out->budget_reached = false;
   if (octree.empty()) return;
+  const std::size_t budget = options.BudgetFor(intrinsics);
   const auto nodes = octree.nodes();
   if (state_.size() != nodes.size()) state_.assign(nodes.size(), 0);
+  if (cells_tree_ != octree.uid()) {
+    cells_.assign(65 * nodes.size(), kUnknownCells);
+    cells_tree_ = octree.uid();
+  }
   Frustum f;
   f.pinhole = render.projection == Projection::kPinhole;
   f.r = cam_from_world.rotation;
@@ -130,45 +147,85 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
   refined_.clear();
   double root_distance = 0;
   if (f.Visible(nodes[0], &root_distance)) queue.push({projected(nodes[0], root_distance), 0, 0});
-  // Per drawn node: its octant runs, and which of them are in view (pinhole: the octant's cube
-  // clipped to the tight box).
-  thread_local std::vector<std::array<std::uint64_t, 9>> runs;
-  thread_local std::vector<std::uint8_t> runs_visible;
+  // Per drawn node, its runs in view: the points of its octants, and of the 4^3 grid's cells in
+  // an octant the frustum cuts (pinhole: each cell's cube clipped to the node's tight box). Octants
+  // and cells wholly outside are skipped, so the budget pays for points in view.
+  struct Run {
+    std::uint64_t begin, end;
+    std::uint8_t octant;
+  };
+  thread_local std::vector<Run> runs;          // of all drawn nodes, node after node
+  thread_local std::vector<std::uint32_t> runs_first;  // per drawn node: its first run; + 1 end
+  thread_local std::vector<Run> node_runs;
   runs.clear();
-  runs_visible.clear();
+  runs_first.assign(1, 0);
   const auto points = octree.points();
   while (!queue.empty()) {
     const Item item = queue.top();
     const OctreeNode& n = nodes[item.node];
-    std::array<std::uint64_t, 9> b{};
-    OctantBounds(n, points, b.data());
-    std::uint8_t visible = 0xff;
+    node_runs.clear();
     std::uint64_t count = 0;
-    for (int c = 0; c < 8; ++c) {
-      if (b[c + 1] == b[c]) continue;
-      if (f.pinhole && n.count >= 64) {
-        const double half = 0.5 * n.side;
-        Eigen::Vector3d lo(n.lo[0] + ((c & 1) ? half : 0.0), n.lo[1] + ((c & 2) ? half : 0.0), n.lo[2] + ((c & 4) ? half : 0.0));
-        Eigen::Vector3d hi = lo.array() + half;
-        lo = lo.cwiseMax(Eigen::Vector3d(n.box_min[0], n.box_min[1], n.box_min[2]));
-        hi = hi.cwiseMin(Eigen::Vector3d(n.box_max[0], n.box_max[1], n.box_max[2]));
-        // Widened a little: the sort's cell arithmetic may put a boundary point in a neighbour.
-        const Eigen::Vector3d pad = Eigen::Vector3d::Constant(1e-5 * n.side);
+    if (n.count < 64) {  // fewer than 64 points are not sorted (octree.cc): one run
+      node_runs.push_back({n.first, n.first + n.count, 0});
+      count = n.count;
+    } else {
+      const Eigen::Vector3d box_lo(n.box_min[0], n.box_min[1], n.box_min[2]);
+      const Eigen::Vector3d box_hi(n.box_max[0], n.box_max[1], n.box_max[2]);
+      // Widened a little: the sort's cell arithmetic may put a boundary point in a neighbour.
+      const Eigen::Vector3d pad = Eigen::Vector3d::Constant(1e-5 * n.side);
+      auto classify = [&](int level, std::uint32_t morton) {
+        const double side = n.side / static_cast<double>(1 << level);
+        Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
+        for (int bit = 0; bit < level; ++bit) {  // Morton digits, coarsest first
+          const std::uint32_t digit = (morton >> (3 * (level - 1 - bit))) & 7u;
+          const double step = n.side / static_cast<double>(2 << bit);
+          lo += Eigen::Vector3d((digit & 1) ? step : 0.0, (digit & 2) ? step : 0.0, (digit & 4) ? step : 0.0);
+        }
+        const Eigen::Vector3d hi = (lo.array() + side).matrix().cwiseMin(box_hi);
         double unused = 0;
-        if (!f.Visible(lo - pad, hi + pad, &unused)) {
-          visible &= static_cast<std::uint8_t>(~(1u << c));
+        return f.Classify(lo.cwiseMax(box_lo) - pad, hi + pad, &unused);
+      };
+      std::uint32_t* cells = &cells_[65 * static_cast<std::size_t>(item.node)];
+      if (cells[0] == kUnknownCells) {
+        std::uint64_t ob[9], cb[9];
+        CellBounds(n, points, 1, 0, n.first, n.first + n.count, ob);
+        for (std::uint32_t c = 0; c < 8; ++c) {
+          CellBounds(n, points, 2, 8 * c, ob[c], ob[c + 1], cb);
+          for (std::uint32_t k = 0; k < 8; ++k) cells[8 * c + k] = static_cast<std::uint32_t>(cb[k] - n.first);
+        }
+        cells[64] = n.count;
+      }
+      std::uint64_t ob[9];
+      for (std::uint32_t c = 0; c <= 8; ++c) ob[c] = n.first + cells[8 * c];
+      for (std::uint32_t c = 0; c < 8; ++c) {
+        if (ob[c + 1] == ob[c]) continue;
+        const auto octant_class = f.pinhole ? classify(1, c) : Frustum::kInside;
+        if (octant_class == Frustum::kOutside) continue;
+        if (octant_class == Frustum::kInside) {
+          node_runs.push_back({ob[c], ob[c + 1], static_cast<std::uint8_t>(c)});
+          count += ob[c + 1] - ob[c];
           continue;
         }
+        std::uint64_t cb[9];
+        for (std::uint32_t k = 0; k <= 8; ++k) cb[k] = n.first + cells[8 * c + k];
+        for (std::uint32_t k = 0; k < 8; ++k) {
+          if (cb[k + 1] == cb[k] || classify(2, 8 * c + k) == Frustum::kOutside) continue;
+          if (!node_runs.empty() && node_runs.back().end == cb[k] && node_runs.back().octant == c) {
+            node_runs.back().end = cb[k + 1];  // adjacent cells of one octant: one run
+          } else {
+            node_runs.push_back({cb[k], cb[k + 1], static_cast<std::uint8_t>(c)});
+          }
+          count += cb[k + 1] - cb[k];
+        }
       }
-      count += b[c + 1] - b[c];
     }
-    if (!drawn_.empty() && out->points + count > options.point_budget) {
+    if (!drawn_.empty() && out->points + count > budget) {
       out->budget_reached = true;
       break;
     }
     queue.pop();
-    runs.push_back(b);
-    runs_visible.push_back(visible);
+    runs.insert(runs.end(), node_runs.begin(), node_runs.end());
+    runs_first.push_back(static_cast<std::uint32_t>(runs.size()));
     drawn_.push_back(item.node);
     pending_.push_back(0);
     refined_.push_back(0);
@@ -205,15 +262,15 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
     }
     own_[i] = spacing;
   }
-  // Spans: the visible octant runs; in a refined node, the run of octant c takes the spacing of
-  // child c when that child was drawn (its region's finest), else the node's level spacing.
-  out->spans.reserve(2 * drawn_.size());
+  // Spans: the runs in view; in a refined node, a run of octant c takes the spacing of child c
+  // when that child was drawn (its region's finest), else the node's level spacing.
+  out->spans.reserve(runs.size());
   for (std::size_t i = 0; i < drawn_.size(); ++i) {
     const OctreeNode& n = nodes[drawn_[i]];
-    const auto& b = runs[i];
     const bool refined = !n.is_leaf() && refined_[i] != 0;
-    for (int c = 0; c < 8; ++c) {
-      if (b[c + 1] == b[c] || !(runs_visible[i] & (1u << c))) continue;
+    for (std::uint32_t r = runs_first[i]; r < runs_first[i + 1]; ++r) {
+      const Run& run = runs[r];
+      const int c = run.octant;
       float spacing = own_[i];
       if (refined) {
         spacing = std::max(n.spacing, scan_spacing);
@@ -223,7 +280,7 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
           if (slot != 0) spacing = own_[static_cast<std::size_t>(slot - 1)];
         }
       }
-      PointSpan span{b[c], b[c + 1] - b[c], spacing};
+      PointSpan span{run.begin, run.end - run.begin, spacing};
       if (!out->spans.empty() && out->spans.back().begin + out->spans.back().count == span.begin &&
           out->spans.back().spacing == span.spacing) {
         out->spans.back().count += span.count;  // merge adjacent runs of one spacing

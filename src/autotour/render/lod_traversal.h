@@ -8,10 +8,13 @@
 // (f = fx for the pinhole camera, width / 2 pi for the equirectangular one) from a priority queue.
 // A node whose subtree's tight box is outside the view frustum (all eight corners beyond one of
 // the four side planes, widened by half the largest splat, or behind the near plane) or beyond
-// `far` is skipped with its subtree. A visited node is drawn as its octant runs (its points are
-// Morton-ordered, octree.cc), each culled on its own; its children are queued while
-// px > min_spacing_px. The traversal stops when the next node's visible runs would exceed the
-// point budget.
+// `far` is skipped with its subtree. A visited node is drawn as the runs of its points in view
+// (its points are Morton-ordered, octree.cc, so each octant, and each cell of its 4^3 grid, is a
+// contiguous run): an octant wholly in view as one run, an octant the frustum cuts as its cells
+// that may be in view, an octant or cell wholly outside not at all (the run bounds are found
+// by binary search once per node and kept). Its children are queued while px > min_spacing_px.
+// The traversal stops when the next node's runs in view would exceed the point budget (by
+// default 16 points per pixel: LodOptions::kPointsPerPixel).
 //
 // Splat spacing. Every level's own points cover every occupied cell of its grid (a node keeps one
 // point per cell among the points its ancestors left), so the deepest drawn node of a region
@@ -38,8 +41,18 @@
 namespace autotour::render {
 
 struct LodOptions {
-  std::size_t point_budget = 1'500'000;  // most points drawn per frame
+  // Most points drawn per frame; 0: kPointsPerPixel per pixel of the image (1,228,800 at 320x240),
+  // so that the cost of a frame follows its size.
+  std::size_t point_budget = 0;
   double min_spacing_px = 1.0;           // refine a node while its spacing projects wider (pixels)
+  // The automatic budget: the smallest whole number of points per pixel at which the LOD views of
+  // the real 7-Scenes kitchen (50 poses, bench/RESULTS.md) are those of a 1.5 M budget; at 14 a
+  // pose falls below 30 dB against the full render.
+  static constexpr std::size_t kPointsPerPixel = 16;
+  std::size_t BudgetFor(const Intrinsics& intrinsics) const {
+    return point_budget != 0 ? point_budget
+                             : kPointsPerPixel * static_cast<std::size_t>(intrinsics.width) * static_cast<std::size_t>(intrinsics.height);
+  }
   bool Check(std::string* why) const;
 };
 
@@ -62,6 +75,12 @@ class LodTraversal {
   std::vector<std::uint8_t> refined_;   // per drawn node: children were queued
   std::vector<std::uint32_t> drawn_;    // node indices drawn (to reset state_)
   std::vector<float> own_;              // per drawn node: its splat spacing
+  // Per node, computed when first drawn: the offsets (from its first point) of the runs of the 64
+  // cells of its 4^3 grid, cells_[65 i + k] .. cells_[65 i + k + 1] for cell k (Morton order);
+  // kUnknownCells until then. Of the tree with uid cells_tree_.
+  static constexpr std::uint32_t kUnknownCells = 0xffffffffu;
+  std::uint64_t cells_tree_ = 0;
+  std::vector<std::uint32_t> cells_;
 };
 
 // Traversal + SplatRenderer: renders an octree as the explorer sees it.

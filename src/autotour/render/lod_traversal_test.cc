@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -103,11 +105,12 @@ TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
   EXPECT_FALSE(s.budget_reached);
   const std::size_t unconstrained = s.points;
   ASSERT_GT(unconstrained, 2000u);
+  EXPECT_EQ(LodOptions{}.BudgetFor(K), 16u * 160u * 120u);  // the automatic budget follows the image
   lod.point_budget = unconstrained / 2;
   traversal.Select(tree, cam, K, RenderOptions{}, lod, &s);
   EXPECT_LE(s.points, lod.point_budget);
   EXPECT_TRUE(s.budget_reached);
-  // Every drawn span is a node's span, in position order, not overlapping.
+  // The drawn spans (runs of the nodes' cells in view) are in position order, not overlapping.
   for (std::size_t i = 1; i < s.spans.size(); ++i) {
     EXPECT_LE(s.spans[i - 1].begin + s.spans[i - 1].count, s.spans[i].begin);
   }
@@ -122,6 +125,50 @@ TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
   equirect.projection = Projection::kEquirectangular;
   traversal.Select(tree, away, K, equirect, LodOptions{}, &s);
   EXPECT_GT(s.points, 0u);
+}
+
+// A drawn node is drawn as the runs of its 4^3 grid's cells that may be in view: every point of a
+// drawn node that is left out projects outside the view widened by half the largest splat (or
+// lies behind the near plane), and the cells do leave points out when the view cuts the nodes.
+TEST(LodTraversal, CellsLeftOutOfADrawnNodeAreOutOfView) {
+  const PointCloud wall = Wall(0.004, 2.0);
+  OctreeOptions options;
+  options.leaf_points = 5000;
+  const Octree tree = Octree::Build(wall, 0.004, options);
+  const Intrinsics K = Intrinsics::FromFov(160, 120, 60);
+  const RenderOptions render;
+  LodTraversal traversal;
+  LodSelection s;
+  LodOptions lod;
+  lod.point_budget = 100'000'000;
+  const auto points = tree.points();
+  std::size_t left_out = 0;
+  for (const double tilt : {0.0, 0.6, 1.1}) {  // facing the wall, then more and more oblique
+    Rigid3 cam;
+    cam.rotation = Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                   (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
+    cam.translation = -cam.rotation * Eigen::Vector3d(0.2, -0.1, 0.5);
+    traversal.Select(tree, cam, K, render, lod, &s);
+    ASSERT_GT(s.points, 1000u);
+    std::vector<char> drawn(tree.size(), 0);
+    for (const PointSpan& span : s.spans) std::fill(drawn.begin() + span.begin, drawn.begin() + span.begin + span.count, 1);
+    const Eigen::Matrix3d R = cam.rotation;
+    const Eigen::Vector3d t = cam.rotation * tree.origin() + cam.translation;
+    const double margin = 0.5 * render.max_splat_px;
+    for (const OctreeNode& n : tree.nodes()) {
+      if (std::find(drawn.begin() + n.first, drawn.begin() + n.first + n.count, 1) == drawn.begin() + n.first + n.count) continue;
+      for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+        if (drawn[k]) continue;
+        ++left_out;
+        const Eigen::Vector3d p = R * Eigen::Vector3d(points[k].x, points[k].y, points[k].z) + t;
+        if (p.z() < render.near) continue;
+        const double u = K.fx * p.x() / p.z() + K.cx, v = K.fy * p.y() / p.z() + K.cy;
+        ASSERT_FALSE(u > -0.5 - margin && u < K.width - 0.5 + margin && v > -0.5 - margin && v < K.height - 0.5 + margin)
+            << "tilt " << tilt << ": point " << k << " of a drawn node is in view at (" << u << ", " << v << ") but not drawn";
+      }
+    }
+  }
+  EXPECT_GT(left_out, 10000u);
 }
 
 // The LOD render against the full render over 50 poses on a real scan.

@@ -249,7 +249,7 @@ std::vector<ConfigOption> MakeOptions() {
       [](auto& c) -> auto& { return c.explorer.render.far; }));
   // render::LodOptions (the LOD octree; --no-lod renders every point instead).
   o.push_back(Integer(
-      "lod.point_budget", "points", "most points drawn per frame from the LOD octree",
+      "lod.point_budget", "points", "most points drawn per frame from the LOD octree (0: 16 per image pixel)",
       [](auto& c) -> auto& { return c.explorer.lod.point_budget; }));
   o.push_back(Real(
       "lod.min_spacing_px", "px", "refine an octree node while its spacing projects wider than this",
