@@ -170,8 +170,9 @@ double SafeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, cons
   for (int i = 1; i <= samples; ++i) {
     const double f = static_cast<double>(i) / samples;
     at.eye = from + f * (to - from);
-    const features::ObstacleCost c = obstacles.Evaluate(CamFromWorld(at, frame));
-    if (c.points > 0 && c.nearest < required) return static_cast<double>(i - 1) / samples;
+    // The nearest scan point (the radius when none is within it) is all this check needs.
+    const double nearest = obstacles.Nearest(CamFromWorld(at, frame));
+    if (nearest < std::min(required, obstacles.options().radius)) return static_cast<double>(i - 1) / samples;
   }
   return 1.0;
 }

@@ -95,6 +95,7 @@
 #include <mutex>
 #include <optional>
 #include <queue>
+#include <span>
 #include <vector>
 
 #include "autotour/cloud/spatial_grid.h"
@@ -236,6 +237,73 @@ class VoxelTable {
   std::size_t bits_ = 6, used_ = 0;
 };
 
+// The nearest point of one octree node to `e` (cloud coordinates), lowering *nearest2 (squared
+// distance) when nearer. A node's points are in Morton order of a 16^3 grid of its cube
+// (cloud/octree.cc), so each cell of its 2^L grid is a contiguous run: the search descends the
+// cells nearest first, splitting a run at the next level's cell boundaries by binary search (the
+// sort's arithmetic), and skips a cell whose cube (padded for float rounding) is no nearer than
+// the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
+// result is the scan's minimum of the same d^2, so it equals scanning every point.
+void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eigen::Vector3d& e, double* nearest2) {
+  auto scan = [&](std::uint64_t a, std::uint64_t b) {
+    for (std::uint64_t i = a; i < b; ++i) {
+      const Point& p = points[i];
+      const double dx = static_cast<double>(p.x) - e.x(), dy = static_cast<double>(p.y) - e.y(),
+                   dz = static_cast<double>(p.z) - e.z();
+      *nearest2 = std::min(*nearest2, dx * dx + dy * dy + dz * dz);
+    }
+  };
+  if (n.count < 64) {  // not sorted (octree.cc)
+    scan(n.first, n.first + n.count);
+    return;
+  }
+  const float scale = 16.0f / n.side;
+  auto digit = [&](const Point& p, int level) {  // the Morton digit of p's cell at `level` (1..4)
+    auto c = [&](float x, float low) {
+      return (static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15)) >> (4 - level)) & 1u;
+    };
+    return c(p.x, n.lo[0]) | (c(p.y, n.lo[1]) << 1) | (c(p.z, n.lo[2]) << 2);
+  };
+  const double pad = 1e-5 * n.side;
+  auto descend = [&](auto&& self, std::uint64_t a, std::uint64_t b, int level, const Eigen::Vector3d& lo,
+                     double side) -> void {
+    if (b - a <= 32 || level == 4) {
+      scan(a, b);
+      return;
+    }
+    std::uint64_t bounds[9];
+    bounds[0] = a;
+    bounds[8] = b;
+    for (std::uint32_t k = 1; k < 8; ++k) {
+      std::uint64_t x = bounds[k - 1], y = b;
+      while (x < y) {
+        const std::uint64_t mid = x + (y - x) / 2;
+        if (digit(points[mid], level + 1) < k) x = mid + 1; else y = mid;
+      }
+      bounds[k] = x;
+    }
+    const double half = 0.5 * side;
+    std::pair<double, std::uint32_t> order[8];
+    int m = 0;
+    for (std::uint32_t k = 0; k < 8; ++k) {
+      if (bounds[k + 1] == bounds[k]) continue;
+      const Eigen::Vector3d clo = lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
+      const Eigen::Vector3d d = (clo.array() - pad - e.array()).max(e.array() - (clo.array() + half + pad)).max(0.0);
+      order[m++] = {d.squaredNorm(), k};
+    }
+    for (int j = 1; j < m; ++j) {  // insertion sort of at most 8 (std::sort trips -Warray-bounds)
+      for (int q = j; q > 0 && order[q] < order[q - 1]; --q) std::swap(order[q], order[q - 1]);
+    }
+    for (int j = 0; j < m; ++j) {
+      if (order[j].first > *nearest2) break;
+      const std::uint32_t k = order[j].second;
+      const Eigen::Vector3d clo = lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
+      self(self, bounds[k], bounds[k + 1], level + 1, clo, half);
+    }
+  };
+  descend(descend, n.first, n.first + n.count, 0, Eigen::Vector3d(n.lo[0], n.lo[1], n.lo[2]), n.side);
+}
+
 }  // namespace
 
 bool ObstacleOptions::Check(std::string* why) const {
@@ -348,8 +416,20 @@ ObstacleCost ObstacleField::Evaluate(const Rigid3& cam_from_world) const {
   return out;
 }
 
+double ObstacleField::Nearest(const Rigid3& cam_from_world) const {
+  const Eigen::Matrix3d& R = cam_from_world.rotation;
+  const Eigen::Vector3d eye = -R.transpose() * cam_from_world.translation;  // world
+  AT_CHECK_MSG(eye.allFinite(), "ObstacleField::Nearest: the camera pose is not finite");
+  if (impl_->octree != nullptr) return EvaluateOctree(*impl_->octree, eye, R, /*nearest_only=*/true).nearest;
+  if (options_.voxel > 0.0) {  // the point nearest to the eye within the radius, as Evaluate finds it
+    const auto nearest = impl_->raw.Nearest(eye, options_.radius);
+    return nearest ? nearest->distance : options_.radius;
+  }
+  return Evaluate(cam_from_world).nearest;
+}
+
 ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye,
-                                           const Eigen::Matrix3d& R) const {
+                                           const Eigen::Matrix3d& R, bool nearest_only) const {
   const double r = options_.radius;
   const double v = impl_->voxel;
   const bool voxelised = v > 0.0;
@@ -424,7 +504,13 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     });
     for (const std::uint32_t i : visit) {
       if (box_distance2(nodes[i]) > std::min(nearest2, r2)) break;
-      scan_nearest(nodes[i], false);
+      double best = std::min(nearest2, r2 * (1.0 + 1e-9));  // only points within r count
+      NearestInNode(nodes[i], points, e, &best);
+      if (best <= r2) nearest2 = std::min(nearest2, best);
+    }
+    if (nearest_only) {
+      out.nearest = nearest2 <= r2 ? std::sqrt(nearest2) : r;
+      return out;
     }
     // Voxel sums: each visited node's (cached), merged by voxel.
     const OctreeNode& root = nodes[0];
@@ -483,9 +569,29 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
         const Eigen::Vector3d far = (lo - e).cwiseAbs().cwiseMax((hi - e).cwiseAbs());
         return far.norm() + v * std::sqrt(3.0) < reach;
       }();
-      for (const VoxelSum& s : *sums) {
-        if (!inside && centre_distance2(s.key) > keep2) continue;
-        table.Add(s.key, s.x, s.y, s.z, s.count);
+      if (inside) {
+        for (const VoxelSum& s : *sums) table.Add(s.key, s.x, s.y, s.z, s.count);
+        continue;
+      }
+      // The sums are sorted by key = (x index << 42 | y index << 21 | z index) + 1: the voxels of
+      // the sphere's bounding box lie between the keys of its x range (one binary search), and
+      // integer tests on the y and z indices reject most of the others before the distance.
+      const auto cell_range = [&](int axis, std::uint64_t* lo, std::uint64_t* hi) {
+        const double a0 = std::floor((e[axis] - keep - lattice[axis]) * inv_v), a1 = std::floor((e[axis] + keep - lattice[axis]) * inv_v);
+        *lo = static_cast<std::uint64_t>(std::clamp(a0, 0.0, 2097151.0));
+        *hi = static_cast<std::uint64_t>(std::clamp(a1, 0.0, 2097151.0));
+      };
+      std::uint64_t x0, x1, y0, y1, z0, z1;
+      cell_range(0, &x0, &x1);
+      cell_range(1, &y0, &y1);
+      cell_range(2, &z0, &z1);
+      const std::uint64_t end_key = ((x1 << 42) | 0x3ffffffffffULL) + 1;
+      auto it = std::lower_bound(sums->begin(), sums->end(), (x0 << 42) + 1,
+                                 [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
+      for (; it != sums->end() && it->key <= end_key; ++it) {
+        const std::uint64_t k = it->key - 1, y = (k >> 21) & 0x1fffff, z = k & 0x1fffff;
+        if (y < y0 || y > y1 || z < z0 || z > z1 || centre_distance2(it->key) > keep2) continue;
+        table.Add(it->key, it->x, it->y, it->z, it->count);
       }
     }
     table.ForEach([&](const VoxelSum& s) {

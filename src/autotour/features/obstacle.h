@@ -44,7 +44,8 @@ class ObstacleField {
   // lattice of the cloud constructor (aligned at the points' low corner); a node's voxel sums are
   // computed the first time a query reaches it and kept. A voxel whose centroid is within the
   // radius has all its points in that sphere, so the cost and its gradient equal the cloud
-  // field's, and so does `nearest` (searched in the nearest nodes' points). `points` is, when
+  // field's, and so does `nearest` (searched in the nearest nodes, descending the Morton cells of
+  // their points nearest first, cloud/octree.cc). `points` is, when
   // voxelised, the number of points of the summed voxels (it differs from the raw count by the
   // points of the voxels that the sphere cuts); raw (voxel = 0) it is exact. The octree must
   // outlive the field.
@@ -55,10 +56,15 @@ class ObstacleField {
 
   // Evaluates O, its gradient and the counts at the camera pose.
   ObstacleCost Evaluate(const Rigid3& cam_from_world) const;
+  // Evaluate(cam_from_world).nearest alone, the same value without the cost, its gradient or the
+  // counts: the distance to the nearest scan point within the radius (the radius if none). The
+  // safety checks along a step (control/controller.cc) need only this.
+  double Nearest(const Rigid3& cam_from_world) const;
   const ObstacleOptions& options() const { return options_; }
 
  private:
-  ObstacleCost EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye, const Eigen::Matrix3d& R) const;
+  ObstacleCost EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye, const Eigen::Matrix3d& R,
+                              bool nearest_only = false) const;
   struct Impl;
   ObstacleOptions options_;
   std::unique_ptr<Impl> impl_;

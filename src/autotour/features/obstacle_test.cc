@@ -579,7 +579,14 @@ TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
       EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points), voxel > 0 ? 0.1 * a.points : 2.0);
       EXPECT_NEAR(static_cast<double>(b.voxels), static_cast<double>(a.voxels), 2.0 + 0.002 * a.voxels);
       EXPECT_NEAR(b.nearest, a.nearest, 1e-6);
+      // Nearest() is Evaluate().nearest without the rest, in both fields.
+      EXPECT_EQ(cloud_field.Nearest(cam), a.nearest);
+      EXPECT_EQ(tree_field.Nearest(cam), b.nearest);
     }
+    // Far from the scan: nothing within the radius.
+    const Rigid3 away = CameraAt(scan.cloud.WorldPosition(0) + Eigen::Vector3d(0, 0, 100), Eigen::Vector3d(0.1, -0.2, 0.3));
+    EXPECT_EQ(tree_field.Nearest(away), options.radius);
+    EXPECT_EQ(cloud_field.Nearest(away), options.radius);
   }
 }
 
