@@ -8,7 +8,11 @@
 //       (--heap: into anonymous memory); a thread samples RssAnon every 20 ms for its peak.
 //   lod_bench steps SCAN --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T] [--no-lod]
 //       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
-//       explorer at 320x240: steps/s and per-step wall time.
+//       explorer at 320x240: steps/s and per-step wall time, and the last pose (two builds that
+//       print the same one took the same path).
+//   lod_bench views SCAN [--start X,Y,Z,PAN,TILT] [--poses N] [--reps R] [--budget P]
+//       the LOD render alone at 320x240: the --start pose and random poses (coverage >= 0.3), each
+//       rendered R times; the mean of the per-view medians, with selection and splatting.
 
 #include <sys/resource.h>
 
@@ -141,7 +145,7 @@ Eigen::Vector3d ParseVec(const std::string& s) {
 
 struct Args {
   std::string mode, scan, up = "0,0,1", dump, cache, start;
-  int poses = 50, steps = 200, threads = 0;
+  int poses = 50, steps = 200, threads = 0, reps = 15;
   std::size_t budget = render::LodOptions{}.point_budget;
   double px = render::LodOptions{}.min_spacing_px;
   bool no_lod = false;
@@ -362,17 +366,81 @@ int Steps(const Args& a) {
   }
   std::vector<double> step_ms;
   auto last = Clock::now();
-  const control::ExplorerSummary s = explorer.Run(start, [&](const control::StepRecord&, const render::Frame&) {
+  Pose5 last_pose = start;
+  double entropy_sum = 0;
+  const control::ExplorerSummary s = explorer.Run(start, [&](const control::StepRecord& r, const render::Frame&) {
+    last_pose = r.pose;
+    entropy_sum += r.entropy;
     const auto now = Clock::now();
     step_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
     last = now;
   });
   std::sort(step_ms.begin(), step_ms.end());
+  // The path, to check that two builds took the same one (a timing compares like with like).
+  std::printf("last pose %.9f %.9f %.9f %.9f %.9f, entropy sum %.9f\n", last_pose.eye.x(), last_pose.eye.y(), last_pose.eye.z(),
+              last_pose.pan, last_pose.tilt, entropy_sum);
   std::printf("%s (%s, %d threads): %zu points, load %.2f s, obstacle index %.2f s; %d steps in %.2f s = %.1f steps/s; "
               "step median %.2f ms, p90 %.2f ms; termination %s\n",
               a.scan.c_str(), tree ? "LOD" : "every point", a.threads, tree ? tree->size() : scan.cloud.size(), load_s,
               obstacle_s, s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
               step_ms[step_ms.size() * 9 / 10], s.termination.c_str());
+  return 0;
+}
+
+
+
+
+// Render time alone, for comparing renderer builds side by side: --poses views (the --start pose,
+// then random poses with coverage >= 0.3), each rendered --reps times; per view the median.
+int Views(const Args& a) {
+  const Octree tree = OpenTree(a, nullptr);
+  const CameraFrame frame = CameraFrame::FromUp(ParseVec(a.up));
+  const Intrinsics K = Intrinsics::FromFov(320, 240, 60);
+  render::RenderOptions ro;
+  ro.threads = a.threads;
+  render::LodRenderer lod(ro, render::LodOptions{a.budget, a.px});
+  render::Frame f;
+  const BoundingBox box = tree.box();
+  std::mt19937_64 rng(20261213u);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double sum = 0, sum_select = 0, sum_splat = 0;
+  std::size_t points = 0;
+  int poses = 0;
+  for (int k = 0; poses < a.poses && k < 100 * a.poses; ++k) {
+    Pose5 q;
+    if (k == 0 && !a.start.empty()) {
+      double pan = 0, tilt = 0;
+      std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &q.eye.x(), &q.eye.y(), &q.eye.z(), &pan, &tilt);
+      q.pan = pan * std::numbers::pi / 180;
+      q.tilt = tilt * std::numbers::pi / 180;
+    } else {
+      q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng)));
+      q.pan = 2 * std::numbers::pi * u(rng);
+      q.tilt = 0.6 * (u(rng) - 0.5);
+    }
+    const Rigid3 cam = CamFromWorld(q, frame);
+    lod.Render(tree, cam, K, &f);
+    if (f.Coverage() < 0.3) continue;
+    std::vector<double> ms, sel, spl;
+    for (int r = 0; r < a.reps; ++r) {
+      const auto t0 = Clock::now();
+      lod.Render(tree, cam, K, &f);
+      ms.push_back(1e3 * Seconds(t0));
+      sel.push_back(lod.select_ms());
+      spl.push_back(lod.renderer().timings().splat_ms);
+    }
+    std::sort(sel.begin(), sel.end());
+    std::sort(spl.begin(), spl.end());
+    sum_select += sel[sel.size() / 2];
+    sum_splat += spl[spl.size() / 2];
+    std::sort(ms.begin(), ms.end());
+    sum += ms[ms.size() / 2];
+    points += lod.selection().points;
+    ++poses;
+  }
+  std::printf("%d views of %s: render %.2f ms per view (mean of the medians of %d; selection %.2f, splatting %.2f), "
+              "%.0f points drawn per view\n", poses, a.scan.c_str(), sum / poses, a.reps, sum_select / poses, sum_splat / poses,
+              static_cast<double>(points) / poses);
   return 0;
 }
 
@@ -404,6 +472,7 @@ int main(int argc, char** argv) {
     else if (f == "--threads") a.threads = std::stoi(next());
     else if (f == "--start") a.start = next();
     else if (f == "--steps") a.steps = std::stoi(next());
+    else if (f == "--reps") a.reps = std::stoi(next());
     else if (f == "--no-lod") a.no_lod = true;
     else if (f == "--heap") a.heap = true;
     else if (f == "--max-splat") a.max_splat = std::stoi(next());
@@ -415,6 +484,7 @@ int main(int argc, char** argv) {
   if (a.mode == "quality") return Quality(a);
   if (a.mode == "build") return Build(a);
   if (a.mode == "steps") return Steps(a);
+  if (a.mode == "views") return Views(a);
   std::fprintf(stderr, "unknown mode %s\n", a.mode.c_str());
   return 2;
 }
