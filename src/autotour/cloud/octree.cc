@@ -268,22 +268,14 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
       std::vector<Point> tmp;
       std::vector<std::uint32_t> start(4097);
       std::vector<std::uint16_t> key;
-      auto spread = [](std::uint32_t v) {  // 4 bits -> every third bit
-        return (v & 1u) | ((v & 2u) << 2) | ((v & 4u) << 4) | ((v & 8u) << 6);
-      };
       for (std::size_t i = next_node++; i < table.size(); i = next_node++) {
         const OctreeNode& n = table[i];
-        if (n.count < 64) continue;
+        if (n.count < kMortonSortedPoints) continue;
         Point* p = points.data() + n.first;
-        const float scale = 16.0f / n.side;
         key.resize(n.count);
         std::fill(start.begin(), start.end(), 0u);
         for (std::uint32_t k = 0; k < n.count; ++k) {
-          const auto c = [&](float x, float low) {
-            return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15));
-          };
-          key[k] = static_cast<std::uint16_t>(spread(c(p[k].x, n.lo[0])) | (spread(c(p[k].y, n.lo[1])) << 1) |
-                                              (spread(c(p[k].z, n.lo[2])) << 2));
+          key[k] = static_cast<std::uint16_t>(MortonCell(n, p[k], 4));
           ++start[key[k] + 1u];
         }
         for (std::size_t b = 1; b < start.size(); ++b) start[b] += start[b - 1];
@@ -321,6 +313,20 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
     }
   }
   return table;
+}
+
+void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,
+                     std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]) {
+  bounds[0] = lo;
+  bounds[8] = hi;
+  for (std::uint32_t k = 1; k < 8; ++k) {
+    std::uint64_t a = bounds[k - 1], b = hi;
+    while (a < b) {
+      const std::uint64_t mid = a + (b - a) / 2;
+      if (MortonCell(n, points[mid], level) < 8 * parent + k) a = mid + 1; else b = mid;
+    }
+    bounds[k] = a;
+  }
 }
 
 Octree Octree::Build(const PointCloud& cloud, double spacing, const OctreeOptions& options) {

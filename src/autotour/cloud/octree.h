@@ -27,6 +27,7 @@
 // splatting; the subsampling itself does not depend on it).
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -56,6 +57,28 @@ struct OctreeNode {
   int child_count() const { return __builtin_popcount(child_mask); }
 };
 static_assert(sizeof(OctreeNode) == 64);
+
+// Within a node of at least kMortonSortedPoints points, the points are in Morton order of a
+// 16^3 grid of its cube (smaller nodes are not sorted), so the points of each cell of its
+// 2^level grid (level 1: octants, ..., 4: the 16^3 grid) are one contiguous run, the runs in the
+// Morton order of the cells. MortonCell is the index of p's cell at `level` (0 .. 8^level - 1;
+// the digits of the coarser levels are its high bits), with the sort's arithmetic.
+inline constexpr std::uint32_t kMortonSortedPoints = 64;
+inline std::uint32_t MortonCell(const OctreeNode& n, const Point& p, int level) {
+  const float scale = 16.0f / n.side;
+  auto spread = [](std::uint32_t v) {  // 4 bits -> every third bit
+    return (v & 1u) | ((v & 2u) << 2) | ((v & 4u) << 4) | ((v & 8u) << 6);
+  };
+  auto c = [&](float x, float low) {
+    return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15));
+  };
+  const std::uint32_t key = spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
+  return key >> (3 * (4 - level));
+}
+// Splits [lo, hi), the run of cell `parent` of the 2^(level - 1) grid, at the boundaries of its
+// eight cells at `level` (binary search): bounds[k] .. bounds[k + 1] holds cell 8 parent + k.
+void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,
+                     std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]);
 
 struct OctreeOptions {
   std::uint32_t leaf_points = 10000;  // a node with at most this many points left is a leaf

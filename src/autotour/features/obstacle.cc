@@ -238,12 +238,11 @@ class VoxelTable {
 };
 
 // The nearest point of one octree node to `e` (cloud coordinates), lowering *nearest2 (squared
-// distance) when nearer. A node's points are in Morton order of a 16^3 grid of its cube
-// (cloud/octree.cc), so each cell of its 2^L grid is a contiguous run: the search descends the
-// cells nearest first, splitting a run at the next level's cell boundaries by binary search (the
-// sort's arithmetic), and skips a cell whose cube (padded for float rounding) is no nearer than
+// distance) when nearer. A node's points are in Morton order of its cube's cells (cloud/octree.h):
+// the search descends the cells nearest first, splitting a run at the next level's cells
+// (SplitMortonCell), and skips a cell whose cube (padded for float rounding) is no nearer than
 // the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
-// result is the scan's minimum of the same d^2, so it equals scanning every point.
+// result is the minimum of the same d^2 over every point, as a scan of the node gives.
 void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eigen::Vector3d& e, double* nearest2) {
   auto scan = [&](std::uint64_t a, std::uint64_t b) {
     for (std::uint64_t i = a; i < b; ++i) {
@@ -253,35 +252,19 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eig
       *nearest2 = std::min(*nearest2, dx * dx + dy * dy + dz * dz);
     }
   };
-  if (n.count < 64) {  // not sorted (octree.cc)
+  if (n.count < kMortonSortedPoints) {
     scan(n.first, n.first + n.count);
     return;
   }
-  const float scale = 16.0f / n.side;
-  auto digit = [&](const Point& p, int level) {  // the Morton digit of p's cell at `level` (1..4)
-    auto c = [&](float x, float low) {
-      return (static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15)) >> (4 - level)) & 1u;
-    };
-    return c(p.x, n.lo[0]) | (c(p.y, n.lo[1]) << 1) | (c(p.z, n.lo[2]) << 2);
-  };
   const double pad = 1e-5 * n.side;
-  auto descend = [&](auto&& self, std::uint64_t a, std::uint64_t b, int level, const Eigen::Vector3d& lo,
-                     double side) -> void {
+  auto descend = [&](auto&& self, std::uint64_t a, std::uint64_t b, int level, std::uint32_t cell,
+                     const Eigen::Vector3d& lo, double side) -> void {
     if (b - a <= 32 || level == 4) {
       scan(a, b);
       return;
     }
     std::uint64_t bounds[9];
-    bounds[0] = a;
-    bounds[8] = b;
-    for (std::uint32_t k = 1; k < 8; ++k) {
-      std::uint64_t x = bounds[k - 1], y = b;
-      while (x < y) {
-        const std::uint64_t mid = x + (y - x) / 2;
-        if (digit(points[mid], level + 1) < k) x = mid + 1; else y = mid;
-      }
-      bounds[k] = x;
-    }
+    SplitMortonCell(n, points, level + 1, cell, a, b, bounds);
     const double half = 0.5 * side;
     std::pair<double, std::uint32_t> order[8];
     int m = 0;
@@ -298,10 +281,10 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eig
       if (order[j].first > *nearest2) break;
       const std::uint32_t k = order[j].second;
       const Eigen::Vector3d clo = lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
-      self(self, bounds[k], bounds[k + 1], level + 1, clo, half);
+      self(self, bounds[k], bounds[k + 1], level + 1, 8 * cell + k, clo, half);
     }
   };
-  descend(descend, n.first, n.first + n.count, 0, Eigen::Vector3d(n.lo[0], n.lo[1], n.lo[2]), n.side);
+  descend(descend, n.first, n.first + n.count, 0, 0, Eigen::Vector3d(n.lo[0], n.lo[1], n.lo[2]), n.side);
 }
 
 }  // namespace

@@ -72,34 +72,6 @@ struct Frustum {
   }
 };
 
-// The points of a node are in Morton order of a 16^3 grid of its cube (octree.cc), so the points
-// of each cell of its 2^L grid (L = 1: octants, L = 2: the 64 cells of the 4^3 grid) are a
-// contiguous run, in the Morton order of those cells. Splits [lo, hi) (the points of Morton
-// cells [cell_lo, cell_lo + 8) of the 2^level grid) at the cell boundaries by binary search
-// with the same arithmetic as the sort: bounds[k]..bounds[k + 1] holds cell cell_lo + k.
-void CellBounds(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t cell_lo,
-                std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]) {
-  const float scale = 16.0f / n.side;
-  const int drop = 4 - level;  // bits of the 16^3 cell index below the 2^level grid
-  auto spread = [](std::uint32_t v) { return (v & 1u) | ((v & 2u) << 2); };  // 2 bits -> every third
-  auto cell = [&](const Point& p) {
-    auto c = [&](float x, float low) {
-      return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15)) >> drop;
-    };
-    return spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
-  };
-  bounds[0] = lo;
-  bounds[8] = hi;
-  for (int k = 1; k < 8; ++k) {
-    std::uint64_t a = bounds[k - 1], b = hi;
-    while (a < b) {
-      const std::uint64_t mid = a + (b - a) / 2;
-      if (cell(points[mid]) < cell_lo + static_cast<std::uint32_t>(k)) a = mid + 1; else b = mid;
-    }
-    bounds[k] = a;
-  }
-}
-
 }  // namespace
 
 void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
@@ -165,7 +137,7 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
     const OctreeNode& n = nodes[item.node];
     node_runs.clear();
     std::uint64_t count = 0;
-    if (n.count < 64) {  // fewer than 64 points are not sorted (octree.cc): one run
+    if (n.count < kMortonSortedPoints) {  // not sorted (cloud/octree.h): one run
       node_runs.push_back({n.first, n.first + n.count, 0});
       count = n.count;
     } else {
@@ -188,9 +160,9 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
       std::uint32_t* cells = &cells_[65 * static_cast<std::size_t>(item.node)];
       if (cells[0] == kUnknownCells) {
         std::uint64_t ob[9], cb[9];
-        CellBounds(n, points, 1, 0, n.first, n.first + n.count, ob);
+        SplitMortonCell(n, points, 1, 0, n.first, n.first + n.count, ob);
         for (std::uint32_t c = 0; c < 8; ++c) {
-          CellBounds(n, points, 2, 8 * c, ob[c], ob[c + 1], cb);
+          SplitMortonCell(n, points, 2, c, ob[c], ob[c + 1], cb);
           for (std::uint32_t k = 0; k < 8; ++k) cells[8 * c + k] = static_cast<std::uint32_t>(cb[k] - n.first);
         }
         cells[64] = n.count;
