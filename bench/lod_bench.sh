@@ -61,6 +61,21 @@ for f in kitchen_1m kitchen_10m kitchen_100m kitchen16_1m; do
 done
 $B/bench/lod_bench steps $D/kitchen_1m.ply --up $UP --start $START --steps 300 --threads 2 --no-lod
 
+# The step-cost ratio 100 M / 1 M, side by side: this VM's speed drifts by +-20 % within minutes,
+# so the two scans alternate for ROUNDS rounds (default 9) and each round gives a ratio of the
+# per-step medians; the median round is the figure.
+echo "== step-cost ratio, alternating rounds"
+median_ms() { sed -n 's/.*step median \([0-9.]*\) ms.*/\1/p'; }
+ratios=""
+for r in $(seq "${ROUNDS:-9}"); do
+  big=$($B/bench/lod_bench steps $D/kitchen_100m.ply --up $UP --start $START --steps 300 --threads 2 --cache $D/cache 2>&1 | median_ms)
+  small=$($B/bench/lod_bench steps $D/kitchen_1m.ply --up $UP --start $START --steps 300 --threads 2 --cache $D/cache 2>&1 | median_ms)
+  ratio=$(awk "BEGIN {printf \"%.2f\", $big / $small}")
+  echo "round $r: 100 M $big ms, 1 M $small ms per step: $ratio"
+  ratios="$ratios $ratio"
+done
+echo "$ratios" | tr ' ' '\n' | sed '/^$/d' | sort -n | awk '{a[NR] = $1} END {print "median ratio " a[int((NR + 1) / 2)] " (" a[1] " - " a[NR] ")"}'
+
 echo "== explore: first start (builds the cache), second start (maps it)"
 rm -f $D/cache/kitchen_100m.ply-*.atlod
 for run in first second; do

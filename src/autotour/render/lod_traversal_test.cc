@@ -88,11 +88,15 @@ TEST(LodTraversal, FarViewDrawsFewPointsAndStaysClosed) {
   EXPECT_NEAR(a.Coverage(), 1.0, 1e-9);
 }
 
-TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
-  const PointCloud wall = Wall(0.004, 2.0);
+// The octree of a 4 m wall of 4 mm spacing, in leaves of at most 5,000 points.
+Octree WallTree() {
   OctreeOptions options;
   options.leaf_points = 5000;
-  const Octree tree = Octree::Build(wall, 0.004, options);
+  return Octree::Build(Wall(0.004, 2.0), 0.004, options);
+}
+
+TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
+  const Octree tree = WallTree();
   const Intrinsics K = Intrinsics::FromFov(160, 120, 60);
   Rigid3 cam;
   cam.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
@@ -131,10 +135,7 @@ TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
 // drawn node that is left out projects outside the view widened by half the largest splat (or
 // lies behind the near plane), and the cells do leave points out when the view cuts the nodes.
 TEST(LodTraversal, CellsLeftOutOfADrawnNodeAreOutOfView) {
-  const PointCloud wall = Wall(0.004, 2.0);
-  OctreeOptions options;
-  options.leaf_points = 5000;
-  const Octree tree = Octree::Build(wall, 0.004, options);
+  const Octree tree = WallTree();
   const Intrinsics K = Intrinsics::FromFov(160, 120, 60);
   const RenderOptions render;
   LodTraversal traversal;
