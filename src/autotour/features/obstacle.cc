@@ -305,6 +305,14 @@ bool ObstacleOptions::Check(std::string* why) const {
 
 // The scan's grid (raw counts, nearest point, and the cost when voxel = 0) and, when voxel > 0,
 // the voxel centroids with their own grid (the cost). Heap-held so that the grids' pointers to
+// The voxel sums of one octree node's points, by cell of its 4^3 grid (one list when the node
+// is not sorted or its cells are less than four voxels across): bounds[k] .. bounds[k + 1] is
+// cell k's run of points.
+struct NodeVoxels {
+  std::vector<std::uint64_t> bounds;
+  std::vector<std::unique_ptr<const std::vector<VoxelSum>>> sums;  // null until computed
+};
+
 // `voxels` survive moves of the ObstacleField.
 struct ObstacleField::Impl {
   const PointCloud* cloud = nullptr;  // the scan (not owned, must outlive the field)
@@ -313,10 +321,10 @@ struct ObstacleField::Impl {
   SpatialGrid voxel_grid;             // over `voxels`
   double voxel = 0.0;                 // voxel side used (options.voxel unless enlarged)
   const Octree* octree = nullptr;     // LOD mode: queries gather from the octree instead
-  // LOD mode, voxelised: per node, the voxel sums of its own points, computed when a query
-  // first reaches the node and kept (dropped all at once past kMaxCachedVoxels).
+  // LOD mode, voxelised: per node, the voxel sums of its own points by cell, computed when a
+  // query first reaches the cell and kept (dropped all at once past kMaxCachedVoxels).
   std::mutex mutex;
-  std::vector<std::shared_ptr<const std::vector<VoxelSum>>> node_voxels;
+  std::vector<std::unique_ptr<NodeVoxels>> node_voxels;
   std::size_t cached_voxels = 0;
   static constexpr std::size_t kMaxCachedVoxels = 20'000'000;
 };
@@ -518,63 +526,101 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     const double keep2 = keep * keep;
     thread_local VoxelTable table;
     table.Reset(4096);
+    // Per visited node, its points' voxel sums by cell of its 4^3 grid (each cell a run of the
+    // Morton order, cloud/octree.h; one list for a small node, NodeVoxels): a cell whose
+    // cube misses the reach sphere is skipped, a cell wholly within reach adds all its voxels,
+    // any other those whose centre is within `keep`. A voxel with a point within reach has that
+    // point's cell visited, so every voxel summed below is summed whole. The lists are computed
+    // when a query first reaches the cell and kept.
+    const double diagonal = v * std::sqrt(3.0);
+    const auto cell_range = [&](int axis, std::uint64_t* lo, std::uint64_t* hi) {
+      const double a0 = std::floor((e[axis] - keep - lattice[axis]) * inv_v), a1 = std::floor((e[axis] + keep - lattice[axis]) * inv_v);
+      *lo = static_cast<std::uint64_t>(std::clamp(a0, 0.0, 2097151.0));
+      *hi = static_cast<std::uint64_t>(std::clamp(a1, 0.0, 2097151.0));
+    };
+    std::uint64_t x0, x1, y0, y1, z0, z1;  // the reach sphere's bounding box in voxel indices
+    cell_range(0, &x0, &x1);
+    cell_range(1, &y0, &y1);
+    cell_range(2, &z0, &z1);
+    const std::uint64_t end_key = ((x1 << 42) | 0x3ffffffffffULL) + 1;
+    // One lock for the whole merge (the cache is shared between the threads that query).
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (impl_->node_voxels.size() != nodes.size()) {
+      impl_->node_voxels.clear();
+      impl_->node_voxels.resize(nodes.size());
+    }
     for (const std::uint32_t i : visit) {
-      std::shared_ptr<const std::vector<VoxelSum>> sums;
-      {
-        std::lock_guard<std::mutex> lock(impl_->mutex);
-        if (impl_->node_voxels.size() != nodes.size()) impl_->node_voxels.assign(nodes.size(), nullptr);
-        sums = impl_->node_voxels[i];
-      }
-      if (sums == nullptr) {
-        const OctreeNode& n = nodes[i];
-        thread_local VoxelTable local;
-        local.Reset(n.count / 4 + 16);
-        for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
-          const Point& p = points[k];
-          local.Add(key_of(p), p.x, p.y, p.z, 1);
+      const OctreeNode& n = nodes[i];
+      if (impl_->node_voxels[i] == nullptr) {
+        auto fresh = std::make_unique<NodeVoxels>();
+        // Cells of at least four voxels across (smaller ones would split most voxels between
+        // them, and each part is added on its own).
+        const bool by_cells = n.count >= kMortonSortedPoints && 0.25 * n.side >= 4.0 * v;
+        fresh->bounds.assign(by_cells ? 65 : 2, 0);
+        fresh->sums.resize(by_cells ? 64 : 1);
+        if (by_cells) {
+          std::uint64_t ob[9], cb[9];
+          SplitMortonCell(n, points, 1, 0, n.first, n.first + n.count, ob);
+          for (std::uint32_t c = 0; c < 8; ++c) {
+            SplitMortonCell(n, points, 2, c, ob[c], ob[c + 1], cb);
+            for (std::uint32_t k = 0; k < 8; ++k) fresh->bounds[8 * c + k] = cb[k];
+          }
+          fresh->bounds[64] = n.first + n.count;
+        } else {
+          fresh->bounds = {n.first, n.first + n.count};
         }
-        auto built = std::make_shared<std::vector<VoxelSum>>();
-        local.ForEach([&](const VoxelSum& s) { built->push_back(s); });
-        std::sort(built->begin(), built->end(), [](const VoxelSum& a, const VoxelSum& b) { return a.key < b.key; });
-        sums = built;
-        std::lock_guard<std::mutex> lock(impl_->mutex);
-        if (impl_->cached_voxels + built->size() > Impl::kMaxCachedVoxels) {
-          std::fill(impl_->node_voxels.begin(), impl_->node_voxels.end(), nullptr);
-          impl_->cached_voxels = 0;
+        impl_->node_voxels[i] = std::move(fresh);
+      }
+      NodeVoxels* node = impl_->node_voxels[i].get();
+      const std::size_t cells = node->sums.size();
+      const double cell_side = cells == 64 ? 0.25 * n.side : n.side;
+      for (std::size_t k = 0; k < cells; ++k) {
+        const std::uint64_t begin = node->bounds[k], end = node->bounds[k + 1];
+        if (begin == end) continue;
+        Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
+        if (cells == 64) {
+          const std::size_t octant = k >> 3, sub = k & 7;
+          lo += 0.5 * n.side * Eigen::Vector3d(octant & 1, (octant >> 1) & 1, (octant >> 2) & 1) +
+                cell_side * Eigen::Vector3d(sub & 1, (sub >> 1) & 1, (sub >> 2) & 1);
         }
-        impl_->node_voxels[i] = sums;
-        impl_->cached_voxels += built->size();
-      }
-      const bool inside = [&] {  // the whole box within `keep - diagonal`: no filter needed
-        const OctreeNode& n = nodes[i];
-        const Eigen::Vector3d lo(n.box_min[0], n.box_min[1], n.box_min[2]);
-        const Eigen::Vector3d hi(n.box_max[0], n.box_max[1], n.box_max[2]);
-        const Eigen::Vector3d far = (lo - e).cwiseAbs().cwiseMax((hi - e).cwiseAbs());
-        return far.norm() + v * std::sqrt(3.0) < reach;
-      }();
-      if (inside) {
-        for (const VoxelSum& s : *sums) table.Add(s.key, s.x, s.y, s.z, s.count);
-        continue;
-      }
-      // The sums are sorted by key = (x index << 42 | y index << 21 | z index) + 1: the voxels of
-      // the sphere's bounding box lie between the keys of its x range (one binary search), and
-      // integer tests on the y and z indices reject most of the others before the distance.
-      const auto cell_range = [&](int axis, std::uint64_t* lo, std::uint64_t* hi) {
-        const double a0 = std::floor((e[axis] - keep - lattice[axis]) * inv_v), a1 = std::floor((e[axis] + keep - lattice[axis]) * inv_v);
-        *lo = static_cast<std::uint64_t>(std::clamp(a0, 0.0, 2097151.0));
-        *hi = static_cast<std::uint64_t>(std::clamp(a1, 0.0, 2097151.0));
-      };
-      std::uint64_t x0, x1, y0, y1, z0, z1;
-      cell_range(0, &x0, &x1);
-      cell_range(1, &y0, &y1);
-      cell_range(2, &z0, &z1);
-      const std::uint64_t end_key = ((x1 << 42) | 0x3ffffffffffULL) + 1;
-      auto it = std::lower_bound(sums->begin(), sums->end(), (x0 << 42) + 1,
-                                 [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
-      for (; it != sums->end() && it->key <= end_key; ++it) {
-        const std::uint64_t k = it->key - 1, y = (k >> 21) & 0x1fffff, z = k & 0x1fffff;
-        if (y < y0 || y > y1 || z < z0 || z > z1 || centre_distance2(it->key) > keep2) continue;
-        table.Add(it->key, it->x, it->y, it->z, it->count);
+        const double pad = 1e-5 * n.side;  // the sort's arithmetic may put a boundary point next door
+        const Eigen::Vector3d cube_lo = lo.array() - pad, cube_hi = lo.array() + cell_side + pad;
+        if ((cube_lo - e).cwiseMax(e - cube_hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9)) continue;
+        if (node->sums[k] == nullptr) {
+          thread_local VoxelTable local;
+          local.Reset((end - begin) / 4 + 16);
+          for (std::uint64_t q = begin; q < end; ++q) {
+            const Point& p = points[q];
+            local.Add(key_of(p), p.x, p.y, p.z, 1);
+          }
+          auto built = std::make_unique<std::vector<VoxelSum>>();
+          local.ForEach([&](const VoxelSum& s) { built->push_back(s); });
+          std::sort(built->begin(), built->end(), [](const VoxelSum& a, const VoxelSum& b) { return a.key < b.key; });
+          if (impl_->cached_voxels + built->size() > Impl::kMaxCachedVoxels) {
+            for (auto& other : impl_->node_voxels) {
+              if (other != nullptr) std::fill(other->sums.begin(), other->sums.end(), nullptr);
+            }
+            impl_->cached_voxels = 0;
+          }
+          impl_->cached_voxels += built->size();
+          node->sums[k] = std::move(built);
+        }
+        const std::vector<VoxelSum>& sums = *node->sums[k];
+        const Eigen::Vector3d far = (cube_lo - e).cwiseAbs().cwiseMax((cube_hi - e).cwiseAbs());
+        if (far.norm() + diagonal < reach) {  // the whole cell within reach: no filter needed
+          for (const VoxelSum& s : sums) table.Add(s.key, s.x, s.y, s.z, s.count);
+          continue;
+        }
+        // The list is sorted by key = (x index << 42 | y index << 21 | z index) + 1: the voxels
+        // of the sphere's bounding box lie between the keys of its x range (one binary search),
+        // and integer tests on the y and z indices reject most others before the distance.
+        auto it = std::lower_bound(sums.begin(), sums.end(), (x0 << 42) + 1,
+                                   [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
+        for (; it != sums.end() && it->key <= end_key; ++it) {
+          const std::uint64_t key = it->key - 1, y = (key >> 21) & 0x1fffff, z = key & 0x1fffff;
+          if (y < y0 || y > y1 || z < z0 || z > z1 || centre_distance2(it->key) > keep2) continue;
+          table.Add(it->key, it->x, it->y, it->z, it->count);
+        }
       }
     }
     table.ForEach([&](const VoxelSum& s) {
