@@ -329,6 +329,26 @@ void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int lev
   }
 }
 
+void MortonGridRuns(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[65]) {
+  std::uint64_t octants[9], cells[9];
+  SplitMortonCell(n, points, 1, 0, n.first, n.first + n.count, octants);
+  for (std::uint32_t c = 0; c < 8; ++c) {
+    SplitMortonCell(n, points, 2, c, octants[c], octants[c + 1], cells);
+    for (std::uint32_t k = 0; k < 8; ++k) bounds[8 * c + k] = cells[k];
+  }
+  bounds[64] = n.first + n.count;
+}
+
+Eigen::Vector3d MortonCellCorner(const OctreeNode& n, int level, std::uint32_t cell) {
+  Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
+  for (int bit = 0; bit < level; ++bit) {  // Morton digits, coarsest first
+    const std::uint32_t digit = (cell >> (3 * (level - 1 - bit))) & 7u;
+    const double step = n.side / static_cast<double>(2 << bit);
+    lo += Eigen::Vector3d((digit & 1) ? step : 0.0, (digit & 2) ? step : 0.0, (digit & 4) ? step : 0.0);
+  }
+  return lo;
+}
+
 Octree Octree::Build(const PointCloud& cloud, double spacing, const OctreeOptions& options) {
   PointCloud copy;
   copy.origin = cloud.origin;

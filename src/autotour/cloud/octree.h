@@ -79,6 +79,11 @@ inline std::uint32_t MortonCell(const OctreeNode& n, const Point& p, int level) 
 // eight cells at `level` (binary search): bounds[k] .. bounds[k + 1] holds cell 8 parent + k.
 void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,
                      std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]);
+// The runs of the 64 cells of a sorted node's 4^3 grid: bounds[k] .. bounds[k + 1] holds cell k
+// (absolute indices into the point array; bounds[0] = n.first, bounds[64] = n.first + n.count).
+void MortonGridRuns(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[65]);
+// The low corner of cell `cell` of the node's 2^level grid (its side is n.side / 2^level).
+Eigen::Vector3d MortonCellCorner(const OctreeNode& n, int level, std::uint32_t cell);
 
 struct OctreeOptions {
   std::uint32_t leaf_points = 10000;  // a node with at most this many points left is a leaf

@@ -559,13 +559,7 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
         fresh->bounds.assign(by_cells ? 65 : 2, 0);
         fresh->sums.resize(by_cells ? 64 : 1);
         if (by_cells) {
-          std::uint64_t ob[9], cb[9];
-          SplitMortonCell(n, points, 1, 0, n.first, n.first + n.count, ob);
-          for (std::uint32_t c = 0; c < 8; ++c) {
-            SplitMortonCell(n, points, 2, c, ob[c], ob[c + 1], cb);
-            for (std::uint32_t k = 0; k < 8; ++k) fresh->bounds[8 * c + k] = cb[k];
-          }
-          fresh->bounds[64] = n.first + n.count;
+          MortonGridRuns(n, points, fresh->bounds.data());
         } else {
           fresh->bounds = {n.first, n.first + n.count};
         }
@@ -577,12 +571,7 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
       for (std::size_t k = 0; k < cells; ++k) {
         const std::uint64_t begin = node->bounds[k], end = node->bounds[k + 1];
         if (begin == end) continue;
-        Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
-        if (cells == 64) {
-          const std::size_t octant = k >> 3, sub = k & 7;
-          lo += 0.5 * n.side * Eigen::Vector3d(octant & 1, (octant >> 1) & 1, (octant >> 2) & 1) +
-                cell_side * Eigen::Vector3d(sub & 1, (sub >> 1) & 1, (sub >> 2) & 1);
-        }
+        const Eigen::Vector3d lo = MortonCellCorner(n, cells == 64 ? 2 : 0, static_cast<std::uint32_t>(k));
         const double pad = 1e-5 * n.side;  // the sort's arithmetic may put a boundary point next door
         const Eigen::Vector3d cube_lo = lo.array() - pad, cube_hi = lo.array() + cell_side + pad;
         if ((cube_lo - e).cwiseMax(e - cube_hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9)) continue;

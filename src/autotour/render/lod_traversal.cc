@@ -147,25 +147,16 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
       const Eigen::Vector3d pad = Eigen::Vector3d::Constant(1e-5 * n.side);
       auto classify = [&](int level, std::uint32_t morton) {
         const double side = n.side / static_cast<double>(1 << level);
-        Eigen::Vector3d lo(n.lo[0], n.lo[1], n.lo[2]);
-        for (int bit = 0; bit < level; ++bit) {  // Morton digits, coarsest first
-          const std::uint32_t digit = (morton >> (3 * (level - 1 - bit))) & 7u;
-          const double step = n.side / static_cast<double>(2 << bit);
-          lo += Eigen::Vector3d((digit & 1) ? step : 0.0, (digit & 2) ? step : 0.0, (digit & 4) ? step : 0.0);
-        }
+        const Eigen::Vector3d lo = MortonCellCorner(n, level, morton);
         const Eigen::Vector3d hi = (lo.array() + side).matrix().cwiseMin(box_hi);
         double unused = 0;
         return f.Classify(lo.cwiseMax(box_lo) - pad, hi + pad, &unused);
       };
       std::uint32_t* cells = &cells_[65 * static_cast<std::size_t>(item.node)];
       if (cells[0] == kUnknownCells) {
-        std::uint64_t ob[9], cb[9];
-        SplitMortonCell(n, points, 1, 0, n.first, n.first + n.count, ob);
-        for (std::uint32_t c = 0; c < 8; ++c) {
-          SplitMortonCell(n, points, 2, c, ob[c], ob[c + 1], cb);
-          for (std::uint32_t k = 0; k < 8; ++k) cells[8 * c + k] = static_cast<std::uint32_t>(cb[k] - n.first);
-        }
-        cells[64] = n.count;
+        std::uint64_t runs_of_cells[65];
+        MortonGridRuns(n, points, runs_of_cells);
+        for (int k = 0; k <= 64; ++k) cells[k] = static_cast<std::uint32_t>(runs_of_cells[k] - n.first);
       }
       std::uint64_t ob[9];
       for (std::uint32_t c = 0; c <= 8; ++c) ob[c] = n.first + cells[8 * c];

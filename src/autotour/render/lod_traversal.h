@@ -46,8 +46,8 @@ struct LodOptions {
   std::size_t point_budget = 0;
   double min_spacing_px = 1.0;           // refine a node while its spacing projects wider (pixels)
   // The automatic budget: the smallest whole number of points per pixel at which the LOD views of
-  // the real 7-Scenes kitchen (50 poses, bench/RESULTS.md) are those of a 1.5 M budget; at 14 a
-  // pose falls below 30 dB against the full render.
+  // the real 7-Scenes kitchen (50 poses, bench/RESULTS.md) are those of a 1.5 M budget; at 1.1 M
+  // (14.3 per pixel) a pose falls below 30 dB against the full render.
   static constexpr std::size_t kPointsPerPixel = 16;
   std::size_t BudgetFor(const Intrinsics& intrinsics) const {
     return point_budget != 0 ? point_budget
