@@ -257,9 +257,16 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
   const __m256 inv_fx = _mm256_set1_ps(p.inv_fx), depth_band = _mm256_set1_ps(p.depth_band);
   alignas(32) std::int32_t pix[8], ui[8], vi[8], side[8];
   alignas(32) std::uint32_t zbits[8];
-  alignas(32) float uf[8], vf[8], zf[8], zpp[8], quad[32];
+  alignas(32) float uf[8], vf[8], zf[8], zpp[8];
+#if !(defined(__AVX512F__) && defined(__AVX512VL__))
+  alignas(32) float quad[32];
+#endif
   const __m256i two_i = _mm256_set1_epi32(2), minus_one_i = _mm256_set1_epi32(-1);
   const __m256i width_1_i = _mm256_set1_epi32(p.width - 1), height_1_i = _mm256_set1_epi32(p.height - 1);
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  const __m512i lane_offsets = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);  // kLane
+  const __m512i empty_keys = _mm512_set1_epi64(static_cast<long long>(kEmptyKey));
+#endif
   for (std::size_t b = 0; b < n8; b += 8) {
     const float* f = reinterpret_cast<const float*>(pts + b);
     const __m256 a = _mm256_loadu_ps(f), bb = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16), d = _mm256_loadu_ps(f + 24);
@@ -326,6 +333,48 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
         const __m256 d10 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy0s), zpp_v, zc);
         const __m256 d01 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx0, dx0, dy1s), zpp_v, zc);
         const __m256 d11 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy1s), zpp_v, zc);
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+        // The keys now in the four pixels of every lane's splat, gathered before any lane
+        // updates them. Keys only decrease, so a lane whose four keys lose to these would lose
+        // after the other lanes' updates too: it is skipped. In a deep view most are (about 80 %
+        // at the 100 M bench scan's start), and the skip costs four gathers a block instead of
+        // four read-modify-writes a point.
+        // Pixel indices, named as the depths: px10 = (x0 + 1, y0), px01 = (x0, y0 + 1).
+        const __m256i px00 = _mm256_add_epi32(_mm256_mullo_epi32(y0v, width_i), x0v);
+        const __m256i px10 = _mm256_add_epi32(px00, one_i), px01 = _mm256_add_epi32(px00, width_i);
+        const __m256i px11 = _mm256_add_epi32(px01, one_i);
+        const __mmask8 lanes = static_cast<__mmask8>(small_bits);
+        const __m512i ids = _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(first_id + b)), lane_offsets);
+        auto key_of = [&](__m256 depth) {  // (depth bits << 32) | id, the eight lanes
+          return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32), ids);
+        };
+        auto gather = [&](__m256i at) {
+          return _mm512_mask_i32gather_epi64(empty_keys, lanes, at, reinterpret_cast<const long long*>(keys), 8);
+        };
+        const __m512i k00 = key_of(d00), k10 = key_of(d10), k01 = key_of(d01), k11 = key_of(d11);
+        const unsigned wins = lanes & (_mm512_cmplt_epu64_mask(k00, gather(px00)) | _mm512_cmplt_epu64_mask(k10, gather(px10)) |
+                                       _mm512_cmplt_epu64_mask(k01, gather(px01)) | _mm512_cmplt_epu64_mask(k11, gather(px11)));
+        if (wins != 0) {
+          alignas(64) std::uint64_t lane_keys[4][8];
+          _mm512_store_si512(lane_keys[0], k00);
+          _mm512_store_si512(lane_keys[1], k10);
+          _mm512_store_si512(lane_keys[2], k01);
+          _mm512_store_si512(lane_keys[3], k11);
+          _mm256_store_si256(reinterpret_cast<__m256i*>(pix), px00);
+          for (unsigned bits = wins; bits != 0; bits &= bits - 1) {
+            const int j = __builtin_ctz(bits);
+            std::uint64_t* row0 = keys + pix[j];
+            std::uint64_t* row1 = row0 + p.width;
+            // Scalar 8-byte updates: neighbouring splats overlap, and a load that spans part of
+            // an earlier vector store cannot be forwarded from it.
+            auto update = [](std::uint64_t& slot, std::uint64_t key) { slot = key < slot ? key : slot; };
+            update(row0[0], lane_keys[0][j]);
+            update(row0[1], lane_keys[1][j]);
+            update(row1[0], lane_keys[2][j]);
+            update(row1[1], lane_keys[3][j]);
+          }
+        }
+#else
         // Transpose: quad[4 j .. 4 j + 3] = the four depths of lane j (register lane order).
         const __m256 a0 = _mm256_unpacklo_ps(d00, d10), a1 = _mm256_unpacklo_ps(d01, d11);
         const __m256 c0 = _mm256_unpackhi_ps(d00, d10), c1 = _mm256_unpackhi_ps(d01, d11);
@@ -350,6 +399,7 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
           update(row1[0], (static_cast<std::uint64_t>(q[2]) << 32) | id);
           update(row1[1], (static_cast<std::uint64_t>(q[3]) << 32) | id);
         }
+#endif
         big_bits &= ~small_bits;
         if (big_bits == 0) continue;
       }
