@@ -309,7 +309,15 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
         slot = key < slot ? key : slot;
       }
     }
-    int big_bits = valid_bits & ~_mm256_movemask_ps(_mm256_castsi256_ps(single));
+    // Larger splats whose square misses the image draw nothing (DrawSplat's clipped square is
+    // empty): `valid` lets centres through up to half the largest splat outside, and most of
+    // those are small (at the 100 M bench scan's start, 1 in 7 of the splats of side 2).
+    const __m256i x_lo = _mm256_sub_epi32(uix, _mm256_srli_epi32(side_i, 1));
+    const __m256i y_lo = _mm256_sub_epi32(vix, _mm256_srli_epi32(side_i, 1));
+    const __m256i touches = _mm256_and_si256(
+        _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_add_epi32(x_lo, side_i), zero_i), _mm256_cmpgt_epi32(width_i, x_lo)),
+        _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_add_epi32(y_lo, side_i), zero_i), _mm256_cmpgt_epi32(height_i, y_lo)));
+    int big_bits = valid_bits & ~_mm256_movemask_ps(_mm256_castsi256_ps(single)) & _mm256_movemask_ps(_mm256_castsi256_ps(touches));
     if (big_bits != 0) {
       // z_per_px2 of the eight lanes at once, with the scalar kernel's operations in its order.
       const __m256 radius = _mm256_mul_ps(half, _mm256_cvtepi32_ps(side_i));
