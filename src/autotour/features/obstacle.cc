@@ -488,10 +488,13 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
   if (!voxelised) {
     for (const std::uint32_t i : visit) scan_nearest(nodes[i], true);
   } else {
-    // The nearest point: nodes by increasing box distance, while they can beat the best so far.
+    // The nearest point: nodes by increasing box distance, while they can beat the best so far;
+    // among nodes at the same distance (the eye's ancestors, at 0) the deepest first (children
+    // come after their parents), whose small cells give a tight bound that prunes the big nodes'
+    // descents early.
     std::sort(visit.begin(), visit.end(), [&](std::uint32_t a, std::uint32_t b) {
       const double da = box_distance2(nodes[a]), db = box_distance2(nodes[b]);
-      return da != db ? da < db : a < b;
+      return da != db ? da < db : a > b;
     });
     for (const std::uint32_t i : visit) {
       if (box_distance2(nodes[i]) > std::min(nearest2, r2)) break;
