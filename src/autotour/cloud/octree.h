@@ -75,6 +75,10 @@ inline std::uint32_t MortonCell(const OctreeNode& n, const Point& p, int level) 
   const std::uint32_t key = spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
   return key >> (3 * (4 - level));
 }
+// The runs of the 4096 cells of a sorted node's 16^3 grid, one pass over its points: runs[k] ..
+// runs[k + 1] (offsets from n.first) holds cell k; runs[4096] = n.count. Cell c of level L is
+// runs[c << 3 (4 - L)] .. runs[(c + 1) << 3 (4 - L)].
+void MortonLeafRuns(const OctreeNode& n, std::span<const Point> points, std::uint32_t runs[4097]);
 // Splits [lo, hi), the run of cell `parent` of the 2^(level - 1) grid, at the boundaries of its
 // eight cells at `level` (binary search): bounds[k] .. bounds[k + 1] holds cell 8 parent + k.
 void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,

@@ -126,6 +126,38 @@ TEST(Octree, EveryPointAppearsExactlyOnceInItsNode) {
   EXPECT_LT((tree.box().max - box.max).norm(), 1e-9);
 }
 
+// The runs of the 16^3 cells found in one pass are those the binary searches split, at every
+// level, and hold exactly the points of their cell.
+TEST(Octree, LeafRunsAreTheCellsOfEveryLevel) {
+  const PointCloud cloud = Scene(100000, testing::kTestSeed);
+  OctreeOptions options;
+  options.leaf_points = 3000;
+  const Octree tree = Octree::Build(cloud, 0.01, options);
+  const auto points = tree.points();
+  int checked = 0;
+  for (const OctreeNode& n : tree.nodes()) {
+    if (n.count < kMortonSortedPoints) continue;
+    ++checked;
+    std::vector<std::uint32_t> runs(4097);
+    MortonLeafRuns(n, points, runs.data());
+    ASSERT_EQ(runs[0], 0u);
+    ASSERT_EQ(runs[4096], n.count);
+    for (std::uint32_t k = 0; k < 4096; ++k) {
+      ASSERT_LE(runs[k], runs[k + 1]);
+      for (std::uint32_t i = runs[k]; i < runs[k + 1]; ++i) ASSERT_EQ(MortonCell(n, points[n.first + i], 4), k);
+    }
+    std::uint64_t grid[65];
+    MortonGridRuns(n, points, grid);
+    for (int k = 0; k <= 64; ++k) ASSERT_EQ(grid[k], n.first + runs[static_cast<std::size_t>(k) << 6]);
+    for (std::uint32_t cell = 0; cell < 64; ++cell) {  // level 3 inside each cell of level 2
+      std::uint64_t bounds[9];
+      SplitMortonCell(n, points, 3, cell, grid[cell], grid[cell + 1], bounds);
+      for (std::uint32_t k = 0; k <= 8; ++k) ASSERT_EQ(bounds[k], n.first + runs[(8 * cell + k) << 3]);
+    }
+  }
+  EXPECT_GT(checked, 8);
+}
+
 TEST(Octree, SameTreeForAnyThreadCount) {
   const PointCloud cloud = Scene(120000, 7);
   OctreeOptions one, four;

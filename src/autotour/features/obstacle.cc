@@ -239,11 +239,12 @@ class VoxelTable {
 
 // The nearest point of one octree node to `e` (cloud coordinates), lowering *nearest2 (squared
 // distance) when nearer. A node's points are in Morton order of its cube's cells (cloud/octree.h):
-// the search descends the cells nearest first, splitting a run at the next level's cells
-// (SplitMortonCell), and skips a cell whose cube (padded for float rounding) is no nearer than
+// the search descends the cells nearest first, splitting a run at the next level's cells (from
+// `runs`, the node's MortonLeafRuns, or by SplitMortonCell without them), and skips a cell whose cube (padded for float rounding) is no nearer than
 // the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
 // result is the minimum of the same d^2 over every point, as a scan of the node gives.
-void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eigen::Vector3d& e, double* nearest2) {
+void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std::uint32_t* runs,
+                   const Eigen::Vector3d& e, double* nearest2) {
   auto scan = [&](std::uint64_t a, std::uint64_t b) {
     for (std::uint64_t i = a; i < b; ++i) {
       const Point& p = points[i];
@@ -264,7 +265,12 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const Eig
       return;
     }
     std::uint64_t bounds[9];
-    SplitMortonCell(n, points, level + 1, cell, a, b, bounds);
+    if (runs != nullptr) {  // the node's 16^3 runs: cell 8 cell + k of level + 1
+      const int shift = 3 * (3 - level);
+      for (std::uint32_t k = 0; k <= 8; ++k) bounds[k] = n.first + runs[(8 * cell + k) << shift];
+    } else {
+      SplitMortonCell(n, points, level + 1, cell, a, b, bounds);
+    }
     const double half = 0.5 * side;
     std::pair<double, std::uint32_t> order[8];
     int m = 0;
@@ -327,6 +333,11 @@ struct ObstacleField::Impl {
   std::vector<std::unique_ptr<NodeVoxels>> node_voxels;
   std::size_t cached_voxels = 0;
   static constexpr std::size_t kMaxCachedVoxels = 20'000'000;
+  // LOD mode: per sorted node, its MortonLeafRuns (16 KiB), computed when the nearest-point search
+  // first reaches it and kept (dropped all at once past kMaxCachedRuns nodes).
+  std::vector<std::unique_ptr<const std::vector<std::uint32_t>>> node_runs;
+  std::size_t cached_runs = 0;
+  static constexpr std::size_t kMaxCachedRuns = 4096;
 };
 
 ObstacleField::ObstacleField(const PointCloud& cloud, const ObstacleOptions& options)
@@ -496,10 +507,31 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
       const double da = box_distance2(nodes[a]), db = box_distance2(nodes[b]);
       return da != db ? da < db : a > b;
     });
+    // One lock for the whole query (the caches are shared between the threads that query).
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (impl_->node_runs.size() != nodes.size()) {
+      impl_->node_runs.clear();
+      impl_->node_runs.resize(nodes.size());
+      impl_->cached_runs = 0;
+    }
     for (const std::uint32_t i : visit) {
       if (box_distance2(nodes[i]) > std::min(nearest2, r2)) break;
       double best = std::min(nearest2, r2 * (1.0 + 1e-9));  // only points within r count
-      NearestInNode(nodes[i], points, e, &best);
+      const std::uint32_t* runs = nullptr;
+      if (nodes[i].count >= kMortonSortedPoints) {
+        if (impl_->node_runs[i] == nullptr) {
+          if (impl_->cached_runs == Impl::kMaxCachedRuns) {
+            for (auto& cached : impl_->node_runs) cached.reset();
+            impl_->cached_runs = 0;
+          }
+          auto fresh = std::make_unique<std::vector<std::uint32_t>>(4097);
+          MortonLeafRuns(nodes[i], points, fresh->data());
+          impl_->node_runs[i] = std::move(fresh);
+          ++impl_->cached_runs;
+        }
+        runs = impl_->node_runs[i]->data();
+      }
+      NearestInNode(nodes[i], points, runs, e, &best);
       if (best <= r2) nearest2 = std::min(nearest2, best);
     }
     if (nearest_only) {
@@ -546,8 +578,6 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     cell_range(1, &y0, &y1);
     cell_range(2, &z0, &z1);
     const std::uint64_t end_key = ((x1 << 42) | 0x3ffffffffffULL) + 1;
-    // One lock for the whole merge (the cache is shared between the threads that query).
-    std::lock_guard<std::mutex> lock(impl_->mutex);
     if (impl_->node_voxels.size() != nodes.size()) {
       impl_->node_voxels.clear();
       impl_->node_voxels.resize(nodes.size());
