@@ -10,6 +10,14 @@
 //       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
 //       explorer at 320x240: steps/s and per-step wall time, and the last pose (two builds that
 //       print the same one took the same path).
+//   lod_bench ratio SCAN --against SCAN2 --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T]
+//           [--block B] [--warm W]
+//       the tours of `steps` on both scans in one process, in turns of B steps (default 30; two
+//       threads pass a baton, only one runs at a time), the first W steps of each turn (default
+//       5) not timed: the other tour's turn has evicted this one's points from the caches, which
+//       a single tour never sees. Each turn's timed steps are then next, within a second, to the
+//       other tour's, under the same machine speed, which drifts by +-20 % between separate runs.
+//       Per-step medians, their ratio SCAN / SCAN2, and the last poses (as `steps` prints them).
 //   lod_bench views SCAN [--start X,Y,Z,PAN,TILT] [--poses N] [--reps R] [--budget P]
 //       the LOD render alone at 320x240: the --start pose and random poses (coverage >= 0.3), each
 //       rendered R times; the mean of the per-view medians, with selection and splatting.
@@ -19,6 +27,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -144,8 +155,8 @@ Eigen::Vector3d ParseVec(const std::string& s) {
 }
 
 struct Args {
-  std::string mode, scan, up = "0,0,1", dump, cache, start;
-  int poses = 50, steps = 200, threads = 0, reps = 15;
+  std::string mode, scan, up = "0,0,1", dump, cache, start, against;
+  int poses = 50, steps = 200, threads = 0, reps = 15, block = 30, warm = 5;
   std::size_t budget = render::LodOptions{}.point_budget;
   double px = render::LodOptions{}.min_spacing_px;
   bool no_lod = false;
@@ -444,6 +455,102 @@ int Views(const Args& a) {
   return 0;
 }
 
+
+// Two tours in turns: see the top of the file.
+int Ratio(const Args& a) {
+  if (a.against.empty() || a.block < 1 || a.warm < 0 || a.warm >= a.block) {
+    std::fprintf(stderr, "ratio needs --against SCAN, --block >= 1 and 0 <= --warm < --block\n");
+    return 2;
+  }
+  Pose5 start;
+  double pan = 0, tilt = 0;
+  if (std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &start.eye.x(), &start.eye.y(), &start.eye.z(), &pan, &tilt) != 5) {
+    std::fprintf(stderr, "bad --start\n");
+    return 2;
+  }
+  start.pan = pan * std::numbers::pi / 180;
+  start.tilt = tilt * std::numbers::pi / 180;
+  struct Side {
+    std::string scan;
+    std::unique_ptr<Octree> tree;
+    std::unique_ptr<features::ObstacleField> obstacles;
+    control::Scene scene;
+    std::vector<double> ms;  // timed steps
+    Pose5 last;
+    double entropy_sum = 0;
+    int steps = 0;
+  };
+  Side sides[2];
+  sides[0].scan = a.scan;
+  sides[1].scan = a.against;
+  for (Side& s : sides) {
+    Args b = a;
+    b.scan = s.scan;
+    s.tree = std::make_unique<Octree>(OpenTree(b, nullptr));
+    s.obstacles = std::make_unique<features::ObstacleField>(*s.tree, features::ObstacleOptions{});
+    s.scene.lod = s.tree.get();
+    s.scene.spacing = s.tree->spacing();
+    s.scene.obstacles = s.obstacles.get();
+    s.scene.frame = CameraFrame::FromUp(ParseVec(a.up));
+    s.scene.intrinsics = Intrinsics::FromFov(320, 240, 60);
+    s.last = start;
+  }
+  std::mutex mutex;
+  std::condition_variable cv;
+  int turn = 0;
+  bool done[2] = {false, false};
+  auto tour = [&](int k) {
+    Side& s = sides[k];
+    control::ExplorerOptions eo;
+    eo.steps = a.steps;
+    eo.threads = a.threads;
+    eo.lod = render::LodOptions{a.budget, a.px};
+    control::Explorer explorer(s.scene, eo);
+    auto wait_turn = [&] {
+      std::unique_lock<std::mutex> lock(mutex);
+      cv.wait(lock, [&] { return turn == k || done[1 - k]; });
+    };
+    auto pass = [&](bool finished) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        turn = 1 - k;
+        done[k] = done[k] || finished;
+      }
+      cv.notify_all();
+    };
+    wait_turn();
+    auto last = Clock::now();
+    explorer.Run(start, [&](const control::StepRecord& r, const render::Frame&) {
+      const auto now = Clock::now();
+      if (s.steps % a.block >= a.warm) s.ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
+      ++s.steps;
+      s.last = r.pose;
+      s.entropy_sum += r.entropy;
+      if (s.steps % a.block == 0) {
+        pass(false);
+        wait_turn();
+      }
+      last = Clock::now();
+    });
+    pass(true);
+  };
+  std::thread other(tour, 1);
+  tour(0);
+  other.join();
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  for (const Side& s : sides) {
+    std::printf("%s: %d steps (%zu timed), step median %.2f ms; last pose %.9f %.9f %.9f %.9f %.9f, entropy sum %.9f\n",
+                s.scan.c_str(), s.steps, s.ms.size(), median(s.ms), s.last.eye.x(), s.last.eye.y(), s.last.eye.z(), s.last.pan,
+                s.last.tilt, s.entropy_sum);
+  }
+  std::printf("step median ratio %.3f (%d-step tours in turns of %d steps, %d untimed; %d threads)\n", median(sides[0].ms) / median(sides[1].ms), a.steps,
+              a.block, a.warm, a.threads);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -471,6 +578,9 @@ int main(int argc, char** argv) {
     else if (f == "--cache") a.cache = next();
     else if (f == "--threads") a.threads = std::stoi(next());
     else if (f == "--start") a.start = next();
+    else if (f == "--against") a.against = next();
+    else if (f == "--block") a.block = std::stoi(next());
+    else if (f == "--warm") a.warm = std::stoi(next());
     else if (f == "--steps") a.steps = std::stoi(next());
     else if (f == "--reps") a.reps = std::stoi(next());
     else if (f == "--no-lod") a.no_lod = true;
@@ -485,6 +595,7 @@ int main(int argc, char** argv) {
   if (a.mode == "build") return Build(a);
   if (a.mode == "steps") return Steps(a);
   if (a.mode == "views") return Views(a);
+  if (a.mode == "ratio") return Ratio(a);
   std::fprintf(stderr, "unknown mode %s\n", a.mode.c_str());
   return 2;
 }

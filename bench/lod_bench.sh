@@ -76,6 +76,18 @@ for r in $(seq "${ROUNDS:-9}"); do
 done
 echo "$ratios" | tr ' ' '\n' | sed '/^$/d' | sort -n | awk '{a[NR] = $1} END {print "median ratio " a[int((NR + 1) / 2)] " (" a[1] " - " a[NR] ")"}'
 
+# The same ratio with both tours in one process, in turns (lod_bench ratio): each turn's steps
+# are timed next to the other tour's, so the drift cancels; the first steps of a turn, which pay
+# for the other tour's use of the caches, are not timed. The bench tour (300 steps) and a longer
+# one (600 steps), RUNS runs each (default 5).
+echo "== step-cost ratio, tours in turns"
+for r in $(seq "${RUNS:-5}"); do
+  $B/bench/lod_bench ratio $D/kitchen_100m.ply --against $D/kitchen_1m.ply --up $UP --start $START --steps 300 --threads 2 \
+    --cache $D/cache --block 50 --warm 20 2>&1 | grep "ratio"
+  $B/bench/lod_bench ratio $D/kitchen_100m.ply --against $D/kitchen_1m.ply --up $UP --start $START --steps 600 --threads 2 \
+    --cache $D/cache --block 100 --warm 30 2>&1 | grep "ratio"
+done
+
 echo "== explore: first start (builds the cache), second start (maps it)"
 rm -f $D/cache/kitchen_100m.ply-*.atlod
 for run in first second; do
