@@ -265,7 +265,6 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
   const __m256i width_1_i = _mm256_set1_epi32(p.width - 1), height_1_i = _mm256_set1_epi32(p.height - 1);
 #if defined(__AVX512F__) && defined(__AVX512VL__)
   const __m512i lane_offsets = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);  // kLane
-  const __m512i empty_keys = _mm512_set1_epi64(static_cast<long long>(kEmptyKey));
 #endif
   for (std::size_t b = 0; b < n8; b += 8) {
     const float* f = reinterpret_cast<const float*>(pts + b);
@@ -342,33 +341,39 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
         const __m256 d01 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx0, dx0, dy1s), zpp_v, zc);
         const __m256 d11 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy1s), zpp_v, zc);
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-        // The keys now in the four pixels of every lane's splat, gathered before any lane
-        // updates them. Keys only decrease, so a lane whose four keys lose to these would lose
-        // after the other lanes' updates too: it is skipped. In a deep view most are (about 80 %
-        // at the 100 M bench scan's start), and the skip costs four gathers a block instead of
-        // four read-modify-writes a point.
-        // Pixel indices, named as the depths: px10 = (x0 + 1, y0), px01 = (x0, y0 + 1).
+        // The keys now in the four pixels of every lane's splat, read before any lane updates
+        // them. Keys only decrease, so a lane whose four keys lose to these would lose after the
+        // other lanes' updates too: it is skipped. In a deep view most are (about 85 % at the
+        // 100 M bench scan). The two keys of a row are adjacent: one 16-byte load per lane and
+        // row, four to a vector, in the lane order of unpacklo / unpackhi of the new keys (lanes
+        // 0 2 4 6 and 1 3 5 7); 9 % faster than four 8-key gathers (lod_bench ab, tour views).
         const __m256i px00 = _mm256_add_epi32(_mm256_mullo_epi32(y0v, width_i), x0v);
-        const __m256i px10 = _mm256_add_epi32(px00, one_i), px01 = _mm256_add_epi32(px00, width_i);
-        const __m256i px11 = _mm256_add_epi32(px01, one_i);
         const __mmask8 lanes = static_cast<__mmask8>(small_bits);
         const __m512i ids = _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(first_id + b)), lane_offsets);
         auto key_of = [&](__m256 depth) {  // (depth bits << 32) | id, the eight lanes
           return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32), ids);
         };
-        auto gather = [&](__m256i at) {
-          return _mm512_mask_i32gather_epi64(empty_keys, lanes, at, reinterpret_cast<const long long*>(keys), 8);
-        };
         const __m512i k00 = key_of(d00), k10 = key_of(d10), k01 = key_of(d01), k11 = key_of(d11);
-        const unsigned wins = lanes & (_mm512_cmplt_epu64_mask(k00, gather(px00)) | _mm512_cmplt_epu64_mask(k10, gather(px10)) |
-                                       _mm512_cmplt_epu64_mask(k01, gather(px01)) | _mm512_cmplt_epu64_mask(k11, gather(px11)));
+        _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_maskz_mov_epi32(lanes, px00));  // others read pixel 0
+        auto pairs = [&](int j0, int j1, int j2, int j3, int row) {  // the keys of (x0, x0 + 1) in a row of 4 lanes
+          const std::uint64_t* at = keys + static_cast<std::ptrdiff_t>(row) * p.width;
+          __m512i four = _mm512_castsi128_si512(_mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j0])));
+          four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j1])), 1);
+          four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j2])), 2);
+          return _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j3])), 3);
+        };
+        // Bits 2q and 2q + 1 of these masks: the two pixels of a row of lane 2q (even) or 2q + 1 (odd).
+        const unsigned even = _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k00, k10), pairs(0, 2, 4, 6, 0)) |
+                              _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k01, k11), pairs(0, 2, 4, 6, 1));
+        const unsigned odd = _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k00, k10), pairs(1, 3, 5, 7, 0)) |
+                             _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k01, k11), pairs(1, 3, 5, 7, 1));
+        const unsigned wins = lanes & (((even | (even >> 1)) & 0x55u) | (((odd | (odd >> 1)) & 0x55u) << 1));
         if (wins != 0) {
           alignas(64) std::uint64_t lane_keys[4][8];
           _mm512_store_si512(lane_keys[0], k00);
           _mm512_store_si512(lane_keys[1], k10);
           _mm512_store_si512(lane_keys[2], k01);
           _mm512_store_si512(lane_keys[3], k11);
-          _mm256_store_si256(reinterpret_cast<__m256i*>(pix), px00);
           for (unsigned bits = wins; bits != 0; bits &= bits - 1) {
             const int j = __builtin_ctz(bits);
             std::uint64_t* row0 = keys + pix[j];
