@@ -226,6 +226,58 @@ void SplatPinhole(const Point* pts, std::size_t count, std::uint32_t first_id, c
   }
 }
 
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
+// Draws the splats of side 2 of up to eight lanes (mask `lanes`), each wholly inside the image:
+// depths d00, d10, d01, d11 at pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1),
+// px00 the index of (x0, y0), ids the lanes' point indices. The keys now in the four pixels of
+// every lane are read before any lane updates them. Keys only decrease, so a lane whose four keys
+// lose to these would lose after the other lanes' updates too: it is skipped. In a deep view most
+// are (about 85 % at the 100 M bench scan). The two keys of a row are adjacent: one 16-byte load
+// per lane and row, four to a vector, in the lane order of unpacklo / unpackhi of the new keys
+// (lanes 0 2 4 6 and 1 3 5 7); 9 % faster than four 8-key gathers (lod_bench ab, tour views).
+inline void DrawSide2Lanes(std::uint64_t* keys, int width, __mmask8 lanes, __m256i px00, __m512i ids, __m256 d00, __m256 d10,
+                           __m256 d01, __m256 d11) {
+  if (lanes == 0) return;
+  auto key_of = [&](__m256 depth) {  // (depth bits << 32) | id, the eight lanes
+    return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32), ids);
+  };
+  const __m512i k00 = key_of(d00), k10 = key_of(d10), k01 = key_of(d01), k11 = key_of(d11);
+  alignas(32) std::int32_t pix[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_maskz_mov_epi32(lanes, px00));  // others read pixel 0
+  auto pairs = [&](int j0, int j1, int j2, int j3, int row) {  // the keys of (x0, x0 + 1) in a row of 4 lanes
+    const std::uint64_t* at = keys + static_cast<std::ptrdiff_t>(row) * width;
+    __m512i four = _mm512_castsi128_si512(_mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j0])));
+    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j1])), 1);
+    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j2])), 2);
+    return _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j3])), 3);
+  };
+  // Bits 2q and 2q + 1 of these masks: the two pixels of a row of lane 2q (even) or 2q + 1 (odd).
+  const unsigned even = _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k00, k10), pairs(0, 2, 4, 6, 0)) |
+                        _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k01, k11), pairs(0, 2, 4, 6, 1));
+  const unsigned odd = _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k00, k10), pairs(1, 3, 5, 7, 0)) |
+                       _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k01, k11), pairs(1, 3, 5, 7, 1));
+  const unsigned wins = lanes & (((even | (even >> 1)) & 0x55u) | (((odd | (odd >> 1)) & 0x55u) << 1));
+  if (wins == 0) return;
+  alignas(64) std::uint64_t lane_keys[4][8];
+  _mm512_store_si512(lane_keys[0], k00);
+  _mm512_store_si512(lane_keys[1], k10);
+  _mm512_store_si512(lane_keys[2], k01);
+  _mm512_store_si512(lane_keys[3], k11);
+  for (unsigned bits = wins; bits != 0; bits &= bits - 1) {
+    const int j = __builtin_ctz(bits);
+    std::uint64_t* row0 = keys + pix[j];
+    std::uint64_t* row1 = row0 + width;
+    // Scalar 8-byte updates: neighbouring splats overlap, and a load that spans part of an
+    // earlier vector store cannot be forwarded from it.
+    auto update = [](std::uint64_t& slot, std::uint64_t key) { slot = key < slot ? key : slot; };
+    update(row0[0], lane_keys[0][j]);
+    update(row0[1], lane_keys[1][j]);
+    update(row1[0], lane_keys[2][j]);
+    update(row1[1], lane_keys[3][j]);
+  }
+}
+#endif
+
 #if defined(__AVX2__) && defined(__FMA__)
 // The same kernel with AVX2, 8 points per iteration (the scalar loop above does not vectorise:
 // the 16-byte records mix floats and bytes). Four 256-bit loads hold 8 points; a 4x4 transpose
@@ -341,52 +393,8 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
         const __m256 d01 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx0, dx0, dy1s), zpp_v, zc);
         const __m256 d11 = _mm256_fmadd_ps(_mm256_fmadd_ps(dx1, dx1, dy1s), zpp_v, zc);
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-        // The keys now in the four pixels of every lane's splat, read before any lane updates
-        // them. Keys only decrease, so a lane whose four keys lose to these would lose after the
-        // other lanes' updates too: it is skipped. In a deep view most are (about 85 % at the
-        // 100 M bench scan). The two keys of a row are adjacent: one 16-byte load per lane and
-        // row, four to a vector, in the lane order of unpacklo / unpackhi of the new keys (lanes
-        // 0 2 4 6 and 1 3 5 7); 9 % faster than four 8-key gathers (lod_bench ab, tour views).
-        const __m256i px00 = _mm256_add_epi32(_mm256_mullo_epi32(y0v, width_i), x0v);
-        const __mmask8 lanes = static_cast<__mmask8>(small_bits);
-        const __m512i ids = _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(first_id + b)), lane_offsets);
-        auto key_of = [&](__m256 depth) {  // (depth bits << 32) | id, the eight lanes
-          return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32), ids);
-        };
-        const __m512i k00 = key_of(d00), k10 = key_of(d10), k01 = key_of(d01), k11 = key_of(d11);
-        _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_maskz_mov_epi32(lanes, px00));  // others read pixel 0
-        auto pairs = [&](int j0, int j1, int j2, int j3, int row) {  // the keys of (x0, x0 + 1) in a row of 4 lanes
-          const std::uint64_t* at = keys + static_cast<std::ptrdiff_t>(row) * p.width;
-          __m512i four = _mm512_castsi128_si512(_mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j0])));
-          four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j1])), 1);
-          four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j2])), 2);
-          return _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j3])), 3);
-        };
-        // Bits 2q and 2q + 1 of these masks: the two pixels of a row of lane 2q (even) or 2q + 1 (odd).
-        const unsigned even = _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k00, k10), pairs(0, 2, 4, 6, 0)) |
-                              _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k01, k11), pairs(0, 2, 4, 6, 1));
-        const unsigned odd = _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k00, k10), pairs(1, 3, 5, 7, 0)) |
-                             _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k01, k11), pairs(1, 3, 5, 7, 1));
-        const unsigned wins = lanes & (((even | (even >> 1)) & 0x55u) | (((odd | (odd >> 1)) & 0x55u) << 1));
-        if (wins != 0) {
-          alignas(64) std::uint64_t lane_keys[4][8];
-          _mm512_store_si512(lane_keys[0], k00);
-          _mm512_store_si512(lane_keys[1], k10);
-          _mm512_store_si512(lane_keys[2], k01);
-          _mm512_store_si512(lane_keys[3], k11);
-          for (unsigned bits = wins; bits != 0; bits &= bits - 1) {
-            const int j = __builtin_ctz(bits);
-            std::uint64_t* row0 = keys + pix[j];
-            std::uint64_t* row1 = row0 + p.width;
-            // Scalar 8-byte updates: neighbouring splats overlap, and a load that spans part of
-            // an earlier vector store cannot be forwarded from it.
-            auto update = [](std::uint64_t& slot, std::uint64_t key) { slot = key < slot ? key : slot; };
-            update(row0[0], lane_keys[0][j]);
-            update(row0[1], lane_keys[1][j]);
-            update(row1[0], lane_keys[2][j]);
-            update(row1[1], lane_keys[3][j]);
-          }
-        }
+        DrawSide2Lanes(keys, p.width, static_cast<__mmask8>(small_bits), _mm256_add_epi32(_mm256_mullo_epi32(y0v, width_i), x0v),
+                       _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(first_id + b)), lane_offsets), d00, d10, d01, d11);
 #else
         // Transpose: quad[4 j .. 4 j + 3] = the four depths of lane j (register lane order).
         const __m256 a0 = _mm256_unpacklo_ps(d00, d10), a1 = _mm256_unpacklo_ps(d01, d11);
@@ -437,6 +445,137 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
   }
   if (n8 < count) SplatPinhole(pts + n8, count - n8, static_cast<std::uint32_t>(first_id + n8), tf, p, keys);
 }
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
+// SplatPinholeAvx2 with 16 points per iteration (AVX-512): per lane the same operations in the
+// same order, so a point's keys are the same bits whichever kernel draws it; the fixed costs of
+// an iteration (its branches above all) are shared by twice the points. Four 512-bit loads hold
+// 16 points; the 4x4 transpose per 128-bit lane puts point 4 i + q in lane 4 q + i. The last
+// (count mod 16) points go to SplatPinholeAvx2.
+void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
+                        const PinholeParams& p, std::uint64_t* keys) {
+  static_assert(sizeof(Point) == 16);
+  constexpr int kLane[16] = {0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15};
+  const std::size_t n16 = count / 16 * 16;
+  const float margin = 0.5f * static_cast<float>(p.max_side);
+  const __m512 r0 = _mm512_set1_ps(tf.r[0]), r1 = _mm512_set1_ps(tf.r[1]), r2 = _mm512_set1_ps(tf.r[2]);
+  const __m512 r3 = _mm512_set1_ps(tf.r[3]), r4 = _mm512_set1_ps(tf.r[4]), r5 = _mm512_set1_ps(tf.r[5]);
+  const __m512 r6 = _mm512_set1_ps(tf.r[6]), r7 = _mm512_set1_ps(tf.r[7]), r8 = _mm512_set1_ps(tf.r[8]);
+  const __m512 t0 = _mm512_set1_ps(tf.t[0]), t1 = _mm512_set1_ps(tf.t[1]), t2 = _mm512_set1_ps(tf.t[2]);
+  const __m512 fx = _mm512_set1_ps(p.fx), fy = _mm512_set1_ps(p.fy), cx = _mm512_set1_ps(p.cx), cy = _mm512_set1_ps(p.cy);
+  const __m512 near = _mm512_set1_ps(p.near), far = _mm512_set1_ps(p.far);
+  const __m512 umin = _mm512_set1_ps(-0.5f - margin), umax = _mm512_set1_ps(static_cast<float>(p.width) - 0.5f + margin);
+  const __m512 vmin = _mm512_set1_ps(-0.5f - margin), vmax = _mm512_set1_ps(static_cast<float>(p.height) - 0.5f + margin);
+  const __m512 one = _mm512_set1_ps(1.0f), half = _mm512_set1_ps(0.5f), max_side = _mm512_set1_ps(static_cast<float>(p.max_side));
+  constexpr float kBias = 4096.0f;  // as in SplatPinholeAvx2
+  const __m512 round_bias = _mm512_set1_ps(0.5f + kBias);
+  const __m512i bias_i = _mm512_set1_epi32(static_cast<int>(kBias));
+  const __m512i width_i = _mm512_set1_epi32(p.width), height_i = _mm512_set1_epi32(p.height);
+  const __m512i one_i = _mm512_set1_epi32(1), two_i = _mm512_set1_epi32(2), zero_i = _mm512_setzero_si512();
+  const __m512i minus_one_i = _mm512_set1_epi32(-1);
+  const __m512i width_1_i = _mm512_set1_epi32(p.width - 1), height_1_i = _mm512_set1_epi32(p.height - 1);
+  const __m512 inv_fx = _mm512_set1_ps(p.inv_fx), depth_band = _mm512_set1_ps(p.depth_band);
+  // kLane as 64-bit offsets, lanes 0-7 and 8-15.
+  const __m512i lanes_lo = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), lanes_hi = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
+  alignas(64) std::int32_t pix[16], ui[16], vi[16], side[16];
+  alignas(64) float uf[16], vf[16], zf[16], zpp[16];
+  for (std::size_t b = 0; b < n16; b += 16) {
+    const float* f = reinterpret_cast<const float*>(pts + b);
+    const __m512 a = _mm512_loadu_ps(f), bb = _mm512_loadu_ps(f + 16), c = _mm512_loadu_ps(f + 32), d = _mm512_loadu_ps(f + 48);
+    const __m512 lo_ab = _mm512_unpacklo_ps(a, bb), hi_ab = _mm512_unpackhi_ps(a, bb);
+    const __m512 lo_cd = _mm512_unpacklo_ps(c, d), hi_cd = _mm512_unpackhi_ps(c, d);
+    const __m512 X = _mm512_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m512 Y = _mm512_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m512 Z = _mm512_shuffle_ps(hi_ab, hi_cd, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m512 W = _mm512_shuffle_ps(hi_ab, hi_cd, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m512 xc = _mm512_fmadd_ps(r0, X, _mm512_fmadd_ps(r1, Y, _mm512_fmadd_ps(r2, Z, t0)));
+    const __m512 yc = _mm512_fmadd_ps(r3, X, _mm512_fmadd_ps(r4, Y, _mm512_fmadd_ps(r5, Z, t1)));
+    const __m512 zc = _mm512_fmadd_ps(r6, X, _mm512_fmadd_ps(r7, Y, _mm512_fmadd_ps(r8, Z, t2)));
+    const __m512 inv = _mm512_div_ps(one, zc);
+    const __m512 u = _mm512_fmadd_ps(_mm512_mul_ps(fx, xc), inv, cx);
+    const __m512 v = _mm512_fmadd_ps(_mm512_mul_ps(fy, yc), inv, cy);
+    const __mmask16 valid = _mm512_cmp_ps_mask(zc, near, _CMP_GT_OQ) & _mm512_cmp_ps_mask(zc, far, _CMP_LT_OQ) &
+                            _mm512_cmp_ps_mask(u, umin, _CMP_GE_OQ) & _mm512_cmp_ps_mask(u, umax, _CMP_LT_OQ) &
+                            _mm512_cmp_ps_mask(v, vmin, _CMP_GE_OQ) & _mm512_cmp_ps_mask(v, vmax, _CMP_LT_OQ);
+    if (valid == 0) continue;
+    const __m512i code = _mm512_srli_epi32(_mm512_castps_si512(W), 24);
+    const __m512 size_k = _mm512_i32gather_ps(code, p.size_k_of_code, 4);
+    const __m512 s = _mm512_min_ps(_mm512_fmadd_ps(size_k, inv, half), max_side);
+    const __m512i side_i = _mm512_max_epi32(_mm512_cvttps_epi32(_mm512_maskz_mov_ps(valid, s)), one_i);
+    const __m512i uix = _mm512_sub_epi32(_mm512_cvttps_epi32(_mm512_add_ps(_mm512_maskz_mov_ps(valid, u), round_bias)), bias_i);
+    const __m512i vix = _mm512_sub_epi32(_mm512_cvttps_epi32(_mm512_add_ps(_mm512_maskz_mov_ps(valid, v), round_bias)), bias_i);
+    const __mmask16 inside = _mm512_cmpgt_epi32_mask(uix, minus_one_i) & _mm512_cmpgt_epi32_mask(width_i, uix) &
+                             _mm512_cmpgt_epi32_mask(vix, minus_one_i) & _mm512_cmpgt_epi32_mask(height_i, vix);
+    const __mmask16 single = _mm512_cmpeq_epi32_mask(side_i, one_i);
+    const unsigned draw1 = valid & inside & single;
+    const __m512i index = _mm512_add_epi32(_mm512_mullo_epi32(vix, width_i), uix);
+    if (draw1 != 0) {  // one-pixel splats
+      _mm512_store_si512(pix, index);
+      _mm512_store_ps(zf, zc);
+      for (unsigned bits = draw1; bits != 0; bits &= bits - 1) {
+        const int j = __builtin_ctz(bits);
+        const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(zf[j])) << 32) | (first_id + b + kLane[j]);
+        std::uint64_t& slot = keys[pix[j]];
+        slot = key < slot ? key : slot;
+      }
+    }
+    // Larger splats whose square misses the image draw nothing (see SplatPinholeAvx2).
+    const __m512i x_lo = _mm512_sub_epi32(uix, _mm512_srli_epi32(side_i, 1));
+    const __m512i y_lo = _mm512_sub_epi32(vix, _mm512_srli_epi32(side_i, 1));
+    const __mmask16 touches = _mm512_cmpgt_epi32_mask(_mm512_add_epi32(x_lo, side_i), zero_i) & _mm512_cmpgt_epi32_mask(width_i, x_lo) &
+                              _mm512_cmpgt_epi32_mask(_mm512_add_epi32(y_lo, side_i), zero_i) & _mm512_cmpgt_epi32_mask(height_i, y_lo);
+    unsigned big_bits = valid & ~single & touches;
+    if (big_bits == 0) continue;
+    const __m512 radius = _mm512_mul_ps(half, _mm512_cvtepi32_ps(side_i));
+    const __m512 zpp_v = _mm512_div_ps(_mm512_mul_ps(zc, _mm512_max_ps(_mm512_mul_ps(inv_fx, radius), depth_band)),
+                                       _mm512_mul_ps(radius, radius));
+    // Side 2 wholly inside the image: DrawSide2Lanes, eight lanes at a time.
+    const __m512i x0v = _mm512_sub_epi32(uix, one_i), y0v = _mm512_sub_epi32(vix, one_i);
+    const __mmask16 two_by_two = _mm512_cmpeq_epi32_mask(side_i, two_i) & _mm512_cmpgt_epi32_mask(x0v, minus_one_i) &
+                                 _mm512_cmpgt_epi32_mask(width_1_i, x0v) & _mm512_cmpgt_epi32_mask(y0v, minus_one_i) &
+                                 _mm512_cmpgt_epi32_mask(height_1_i, y0v);
+    const unsigned small_bits = big_bits & two_by_two;
+    if (small_bits != 0) {
+      const __m512 x0f = _mm512_cvtepi32_ps(x0v), y0f = _mm512_cvtepi32_ps(y0v);
+      const __m512 dx0 = _mm512_sub_ps(x0f, u), dx1 = _mm512_sub_ps(_mm512_add_ps(x0f, one), u);
+      const __m512 dy0 = _mm512_sub_ps(y0f, v), dy1 = _mm512_sub_ps(_mm512_add_ps(y0f, one), v);
+      const __m512 dy0s = _mm512_mul_ps(dy0, dy0), dy1s = _mm512_mul_ps(dy1, dy1);
+      const __m512 d00 = _mm512_fmadd_ps(_mm512_fmadd_ps(dx0, dx0, dy0s), zpp_v, zc);
+      const __m512 d10 = _mm512_fmadd_ps(_mm512_fmadd_ps(dx1, dx1, dy0s), zpp_v, zc);
+      const __m512 d01 = _mm512_fmadd_ps(_mm512_fmadd_ps(dx0, dx0, dy1s), zpp_v, zc);
+      const __m512 d11 = _mm512_fmadd_ps(_mm512_fmadd_ps(dx1, dx1, dy1s), zpp_v, zc);
+      // Lanes 0-7 and 8-15 (points first_id + b + kLane[j]).
+      const __m512i px00 = _mm512_add_epi32(_mm512_mullo_epi32(y0v, width_i), x0v);
+      const __m512i first = _mm512_set1_epi64(static_cast<long long>(first_id + b));
+      auto lo = [](__m512 x) { return _mm512_castps512_ps256(x); };
+      auto hi = [](__m512 x) { return _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)); };
+      DrawSide2Lanes(keys, p.width, static_cast<__mmask8>(small_bits), _mm512_castsi512_si256(px00),
+                     _mm512_add_epi64(first, lanes_lo), lo(d00), lo(d10), lo(d01), lo(d11));
+      DrawSide2Lanes(keys, p.width, static_cast<__mmask8>(small_bits >> 8), _mm512_extracti64x4_epi64(px00, 1),
+                     _mm512_add_epi64(first, lanes_hi), hi(d00), hi(d10), hi(d01), hi(d11));
+      big_bits &= ~small_bits;
+      if (big_bits == 0) continue;
+    }
+    _mm512_store_ps(uf, u);
+    _mm512_store_ps(vf, v);
+    _mm512_store_ps(zf, zc);
+    _mm512_store_si512(ui, uix);
+    _mm512_store_si512(vi, vix);
+    _mm512_store_si512(side, side_i);
+    _mm512_store_ps(zpp, zpp_v);
+    for (unsigned bits = big_bits; bits != 0; bits &= bits - 1) {
+      const int j = __builtin_ctz(bits);
+      const auto id = static_cast<std::uint32_t>(first_id + b + kLane[j]);
+      const int sd = side[j], x0 = ui[j] - sd / 2, y0 = vi[j] - sd / 2;
+      if (sd == 3 && x0 >= 0 && x0 + 3 <= p.width && y0 >= 0 && y0 + 3 <= p.height) {
+        DrawSplat3(keys, p.width, uf[j], vf[j], ui[j], vi[j], zf[j], zpp[j], id);
+      } else {
+        DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], sd, zf[j], zpp[j], id);
+      }
+    }
+  }
+  if (n16 < count) SplatPinholeAvx2(pts + n16, count - n16, static_cast<std::uint32_t>(first_id + n16), tf, p, keys);
+}
+#endif
 #endif
 
 // 360-degree view around the camera: longitude atan2(x, z) across the width (forward at the
@@ -558,7 +697,9 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
           p.width = width;
           p.height = height;
           p.max_side = options_.max_splat_px;
-#if defined(__AVX2__) && defined(__FMA__)
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
+          SplatPinholeAvx512(base, e - b, first, tf, p, keys.data());
+#elif defined(__AVX2__) && defined(__FMA__)
           SplatPinholeAvx2(base, e - b, first, tf, p, keys.data());
 #else
           SplatPinhole(base, e - b, first, tf, p, keys.data());

@@ -121,19 +121,23 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
   K.cy = 31.5;
   PointCloud cloud;
   std::mt19937_64 rng(testing::kTestSeed);
-  std::uniform_real_distribution<float> uu(-4.0f, 100.0f), vv(-4.0f, 68.0f), dz(0.0f, 0.02f);
-  const std::size_t n = 8 * 1500;  // a multiple of 8: every point goes through the vector kernel
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f), vv(-4.0f, 68.0f), dz(0.0f, 0.02f);
+  // A multiple of 8, so that every point goes through a vector kernel, and an odd one: with
+  // AVX-512 the 16-lane kernel leaves the last 8 to the 8-lane one.
+  const std::size_t n = 8 * 1501;
   for (std::size_t i = 0; i < n; ++i) {
-    // Two layers, each within the depth band: within a layer the paraboloids decide the winners.
-    const float z = (i % 3 == 0 ? 1.5f : 2.5f) + dz(rng);
-    const float u = uu(rng), v = vv(rng);
+    // Three layers, each within the depth band: within a layer the paraboloids decide the
+    // winners. One point in 6 in the farthest (one-pixel splats), alone left of u = 24.
+    const bool far = i % 6 == 1;
+    const float z = (i % 3 == 0 ? 1.5f : far ? 5.5f : 2.5f) + dz(rng);
+    const float u = far ? -4.0f + 28.0f * unit(rng) : 24.0f + 76.0f * unit(rng), v = vv(rng);
     cloud.points.push_back(Point{static_cast<float>((u - K.cx) * z / K.fx), static_cast<float>((v - K.cy) * z / K.fy), z,
                                  static_cast<std::uint8_t>(i), 0, 0, 0});
   }
   RenderOptions o;
   o.fill_levels = 0;
   o.see_through_band = 0;
-  const float spacing = 0.025f;  // k = 1.5 * 0.025 * 128 = 4.8: side 3 on the near layer, 2 on the far one
+  const float spacing = 0.025f;  // k = 1.5 * 0.025 * 128 = 4.8: side 3 at 1.5, 2 at 2.5, 1 at 5.5
   for (const int threads : {1, 2}) {
     o.threads = threads;
     Frame f;
@@ -167,6 +171,7 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
         }
       }
     }
+    EXPECT_GT(sides[1], 1000);
     EXPECT_GT(sides[2], 1000);
     EXPECT_GT(sides[3], 1000);
     std::size_t covered = 0;
