@@ -187,6 +187,17 @@ Octree OpenTree(const Args& a, io::Scan* scan) {
   return tree;
 }
 
+// --start X,Y,Z,PAN,TILT (degrees).
+bool ParseStart(const std::string& text, Pose5* start) {
+  double pan = 0, tilt = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf,%lf", &start->eye.x(), &start->eye.y(), &start->eye.z(), &pan, &tilt) != 5) {
+    return false;
+  }
+  start->pan = pan * std::numbers::pi / 180;
+  start->tilt = tilt * std::numbers::pi / 180;
+  return true;
+}
+
 int Quality(const Args& a) {
   io::Scan scan;
   auto t0 = Clock::now();
@@ -337,13 +348,10 @@ int Steps(const Args& a) {
   eo.lod = render::LodOptions{a.budget, a.px};
   control::Explorer explorer(scene, eo);
   Pose5 start;
-  double pan = 0, tilt = 0;
-  if (std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &start.eye.x(), &start.eye.y(), &start.eye.z(), &pan, &tilt) != 5) {
+  if (!ParseStart(a.start, &start)) {
     std::fprintf(stderr, "bad --start\n");
     return 2;
   }
-  start.pan = pan * std::numbers::pi / 180;
-  start.tilt = tilt * std::numbers::pi / 180;
   // Breakdown at the start pose: render, entropy with derivatives, one obstacle query (medians of 20).
   {
     const Rigid3 cam = CamFromWorld(start, scene.frame);
@@ -420,10 +428,10 @@ int Views(const Args& a) {
   for (int k = 0; poses < a.poses && k < 100 * a.poses; ++k) {
     Pose5 q;
     if (k == 0 && !a.start.empty()) {
-      double pan = 0, tilt = 0;
-      std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &q.eye.x(), &q.eye.y(), &q.eye.z(), &pan, &tilt);
-      q.pan = pan * std::numbers::pi / 180;
-      q.tilt = tilt * std::numbers::pi / 180;
+      if (!ParseStart(a.start, &q)) {
+        std::fprintf(stderr, "bad --start\n");
+        return 2;
+      }
     } else {
       q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng)));
       q.pan = 2 * std::numbers::pi * u(rng);
@@ -463,13 +471,10 @@ int Ratio(const Args& a) {
     return 2;
   }
   Pose5 start;
-  double pan = 0, tilt = 0;
-  if (std::sscanf(a.start.c_str(), "%lf,%lf,%lf,%lf,%lf", &start.eye.x(), &start.eye.y(), &start.eye.z(), &pan, &tilt) != 5) {
+  if (!ParseStart(a.start, &start)) {
     std::fprintf(stderr, "bad --start\n");
     return 2;
   }
-  start.pan = pan * std::numbers::pi / 180;
-  start.tilt = tilt * std::numbers::pi / 180;
   struct Side {
     std::string scan;
     std::unique_ptr<Octree> tree;

@@ -660,6 +660,13 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     size_lut_.resize(threads);
   }
   const Transform tf = CamFromCloud(cam_from_world, origin);
+  // size_k per spacing code (SplatPinhole's PinholeParams::size_k_of_code); code 0, the span's
+  // spacing, is set per span.
+  for (int t = 0; t < threads; ++t) {
+    for (int c = 1; c < 256; ++c) {
+      size_lut_[t][c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
+    }
+  }
   using Clock = std::chrono::steady_clock;
   auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
   auto t0 = Clock::now();
@@ -686,11 +693,9 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
           p.cy = static_cast<float>(intrinsics.cy);
           p.inv_fx = static_cast<float>(1.0 / intrinsics.fx);
           p.depth_band = static_cast<float>(options_.depth_band);
+          // Codes 1-255 are the same for every span (filled below, before the threads start).
           std::array<float, 256>& lut = size_lut_[t];
           lut[0] = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
-          for (int c = 1; c < 256; ++c) {
-            lut[c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
-          }
           p.size_k_of_code = lut.data();
           p.near = static_cast<float>(std::max(options_.near, 1e-9));
           p.far = static_cast<float>(options_.far);
