@@ -476,6 +476,7 @@ void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first
   const __m512 inv_fx = _mm512_set1_ps(p.inv_fx), depth_band = _mm512_set1_ps(p.depth_band);
   // kLane as 64-bit offsets, lanes 0-7 and 8-15.
   const __m512i lanes_lo = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), lanes_hi = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
+  const __m512i empty_keys = _mm512_set1_epi64(static_cast<long long>(kEmptyKey));
   alignas(64) std::int32_t pix[16], ui[16], vi[16], side[16];
   alignas(64) float uf[16], vf[16], zf[16], zpp[16];
   for (std::size_t b = 0; b < n16; b += 16) {
@@ -508,14 +509,29 @@ void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first
     const __mmask16 single = _mm512_cmpeq_epi32_mask(side_i, one_i);
     const unsigned draw1 = valid & inside & single;
     const __m512i index = _mm512_add_epi32(_mm512_mullo_epi32(vix, width_i), uix);
-    if (draw1 != 0) {  // one-pixel splats
-      _mm512_store_si512(pix, index);
-      _mm512_store_ps(zf, zc);
-      for (unsigned bits = draw1; bits != 0; bits &= bits - 1) {
-        const int j = __builtin_ctz(bits);
-        const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(zf[j])) << 32) | (first_id + b + kLane[j]);
-        std::uint64_t& slot = keys[pix[j]];
-        slot = key < slot ? key : slot;
+    if (draw1 != 0) {  // one-pixel splats: as side 2, the keys there read first, winners updated
+      const __m512i first = _mm512_set1_epi64(static_cast<long long>(first_id + b));
+      const __m512i bits = _mm512_castps_si512(zc);
+      const __m512i k_lo = _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_castsi512_si256(bits)), 32),
+                                           _mm512_add_epi64(first, lanes_lo));
+      const __m512i k_hi = _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(bits, 1)), 32),
+                                           _mm512_add_epi64(first, lanes_hi));
+      const __m512i now_lo = _mm512_mask_i32gather_epi64(empty_keys, static_cast<__mmask8>(draw1), _mm512_castsi512_si256(index),
+                                                         reinterpret_cast<const long long*>(keys), 8);
+      const __m512i now_hi = _mm512_mask_i32gather_epi64(empty_keys, static_cast<__mmask8>(draw1 >> 8), _mm512_extracti64x4_epi64(index, 1),
+                                                         reinterpret_cast<const long long*>(keys), 8);
+      const unsigned wins = draw1 & (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_lo, now_lo)) |
+                                     (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_hi, now_hi)) << 8));
+      if (wins != 0) {
+        alignas(64) std::uint64_t lane_keys[16];
+        _mm512_store_si512(lane_keys, k_lo);
+        _mm512_store_si512(lane_keys + 8, k_hi);
+        _mm512_store_si512(pix, index);
+        for (unsigned w = wins; w != 0; w &= w - 1) {
+          const int j = __builtin_ctz(w);
+          std::uint64_t& slot = keys[pix[j]];
+          slot = lane_keys[j] < slot ? lane_keys[j] : slot;
+        }
       }
     }
     // Larger splats whose square misses the image draw nothing (see SplatPinholeAvx2).
