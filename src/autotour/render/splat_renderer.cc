@@ -226,6 +226,30 @@ void SplatPinhole(const Point* pts, std::size_t count, std::uint32_t first_id, c
   }
 }
 
+#if defined(__AVX2__) && defined(__FMA__)
+// What the vector kernels keep of the N lanes of an iteration for the splats they leave to the
+// per-lane drawers (side 3 and larger, or cut by the image's border).
+template <int N>
+struct LaneSplats {
+  alignas(64) std::int32_t ui[N], vi[N], side[N];
+  alignas(64) float u[N], v[N], z[N], z_per_px2[N];
+  // Draws the lanes in `bits` (lane j is point first + lane[j]): side 3 wholly inside the image
+  // by DrawSplat3, any other by DrawSplat.
+  void Draw(std::uint64_t* keys, const PinholeParams& p, unsigned bits, std::uint64_t first, const int* lane) const {
+    for (; bits != 0; bits &= bits - 1) {
+      const int j = __builtin_ctz(bits);
+      const auto id = static_cast<std::uint32_t>(first + lane[j]);
+      const int sd = side[j], x0 = ui[j] - sd / 2, y0 = vi[j] - sd / 2;
+      if (sd == 3 && x0 >= 0 && x0 + 3 <= p.width && y0 >= 0 && y0 + 3 <= p.height) {
+        DrawSplat3(keys, p.width, u[j], v[j], ui[j], vi[j], z[j], z_per_px2[j], id);
+      } else {
+        DrawSplat(keys, p.width, p.height, u[j], v[j], ui[j], vi[j], sd, z[j], z_per_px2[j], id);
+      }
+    }
+  }
+};
+#endif
+
 #if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
 // Draws the splats of side 2 of up to eight lanes (mask `lanes`), each wholly inside the image:
 // depths d00, d10, d01, d11 at pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1),
@@ -307,9 +331,9 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
   const __m256i width_i = _mm256_set1_epi32(p.width), height_i = _mm256_set1_epi32(p.height);
   const __m256i sink_i = _mm256_set1_epi32(sink), one_i = _mm256_set1_epi32(1), zero_i = _mm256_setzero_si256();
   const __m256 inv_fx = _mm256_set1_ps(p.inv_fx), depth_band = _mm256_set1_ps(p.depth_band);
-  alignas(32) std::int32_t pix[8], ui[8], vi[8], side[8];
+  alignas(32) std::int32_t pix[8];
   alignas(32) std::uint32_t zbits[8];
-  alignas(32) float uf[8], vf[8], zf[8], zpp[8];
+  LaneSplats<8> rest;
 #if !(defined(__AVX512F__) && defined(__AVX512VL__))
   alignas(32) float quad[32];
 #endif
@@ -424,23 +448,14 @@ void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_i
         big_bits &= ~small_bits;
         if (big_bits == 0) continue;
       }
-      _mm256_store_ps(uf, u);
-      _mm256_store_ps(vf, v);
-      _mm256_store_ps(zf, zc);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ui), uix);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(vi), vix);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(side), side_i);
-      _mm256_store_ps(zpp, zpp_v);
-      for (int bits = big_bits; bits != 0; bits &= bits - 1) {
-        const int j = __builtin_ctz(static_cast<unsigned>(bits));
-        const auto id = static_cast<std::uint32_t>(first_id + b + kLane[j]);
-        const int sd = side[j], x0 = ui[j] - sd / 2, y0 = vi[j] - sd / 2;
-        if (sd == 3 && x0 >= 0 && x0 + 3 <= p.width && y0 >= 0 && y0 + 3 <= p.height) {
-          DrawSplat3(keys, p.width, uf[j], vf[j], ui[j], vi[j], zf[j], zpp[j], id);
-        } else {
-          DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], sd, zf[j], zpp[j], id);
-        }
-      }
+      _mm256_store_ps(rest.u, u);
+      _mm256_store_ps(rest.v, v);
+      _mm256_store_ps(rest.z, zc);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(rest.ui), uix);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(rest.vi), vix);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(rest.side), side_i);
+      _mm256_store_ps(rest.z_per_px2, zpp_v);
+      rest.Draw(keys, p, static_cast<unsigned>(big_bits), first_id + b, kLane);
     }
   }
   if (n8 < count) SplatPinhole(pts + n8, count - n8, static_cast<std::uint32_t>(first_id + n8), tf, p, keys);
@@ -477,8 +492,8 @@ void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first
   // kLane as 64-bit offsets, lanes 0-7 and 8-15.
   const __m512i lanes_lo = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), lanes_hi = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
   const __m512i empty_keys = _mm512_set1_epi64(static_cast<long long>(kEmptyKey));
-  alignas(64) std::int32_t pix[16], ui[16], vi[16], side[16];
-  alignas(64) float uf[16], vf[16], zf[16], zpp[16];
+  alignas(64) std::int32_t pix[16];
+  LaneSplats<16> rest;
   for (std::size_t b = 0; b < n16; b += 16) {
     const float* f = reinterpret_cast<const float*>(pts + b);
     const __m512 a = _mm512_loadu_ps(f), bb = _mm512_loadu_ps(f + 16), c = _mm512_loadu_ps(f + 32), d = _mm512_loadu_ps(f + 48);
@@ -571,23 +586,14 @@ void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first
       big_bits &= ~small_bits;
       if (big_bits == 0) continue;
     }
-    _mm512_store_ps(uf, u);
-    _mm512_store_ps(vf, v);
-    _mm512_store_ps(zf, zc);
-    _mm512_store_si512(ui, uix);
-    _mm512_store_si512(vi, vix);
-    _mm512_store_si512(side, side_i);
-    _mm512_store_ps(zpp, zpp_v);
-    for (unsigned bits = big_bits; bits != 0; bits &= bits - 1) {
-      const int j = __builtin_ctz(bits);
-      const auto id = static_cast<std::uint32_t>(first_id + b + kLane[j]);
-      const int sd = side[j], x0 = ui[j] - sd / 2, y0 = vi[j] - sd / 2;
-      if (sd == 3 && x0 >= 0 && x0 + 3 <= p.width && y0 >= 0 && y0 + 3 <= p.height) {
-        DrawSplat3(keys, p.width, uf[j], vf[j], ui[j], vi[j], zf[j], zpp[j], id);
-      } else {
-        DrawSplat(keys, p.width, p.height, uf[j], vf[j], ui[j], vi[j], sd, zf[j], zpp[j], id);
-      }
-    }
+    _mm512_store_ps(rest.u, u);
+    _mm512_store_ps(rest.v, v);
+    _mm512_store_ps(rest.z, zc);
+    _mm512_store_si512(rest.ui, uix);
+    _mm512_store_si512(rest.vi, vix);
+    _mm512_store_si512(rest.side, side_i);
+    _mm512_store_ps(rest.z_per_px2, zpp_v);
+    rest.Draw(keys, p, big_bits, first_id + b, kLane);
   }
   if (n16 < count) SplatPinholeAvx2(pts + n16, count - n16, static_cast<std::uint32_t>(first_id + n16), tf, p, keys);
 }
@@ -676,12 +682,26 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     size_lut_.resize(threads);
   }
   const Transform tf = CamFromCloud(cam_from_world, origin);
-  // size_k per spacing code (SplatPinhole's PinholeParams::size_k_of_code); code 0, the span's
-  // spacing, is set per span.
-  for (int t = 0; t < threads; ++t) {
+  // The pinhole kernels' parameters, the same for every span but size_k_of_code: each thread's
+  // table holds the size factor of the spacing codes 1-255 (computed once here) and, in entry 0,
+  // that of the span being drawn.
+  PinholeParams pinhole{};
+  if (options_.projection == Projection::kPinhole) {
+    pinhole.fx = static_cast<float>(intrinsics.fx);
+    pinhole.fy = static_cast<float>(intrinsics.fy);
+    pinhole.cx = static_cast<float>(intrinsics.cx);
+    pinhole.cy = static_cast<float>(intrinsics.cy);
+    pinhole.inv_fx = static_cast<float>(1.0 / intrinsics.fx);
+    pinhole.depth_band = static_cast<float>(options_.depth_band);
+    pinhole.near = static_cast<float>(std::max(options_.near, 1e-9));
+    pinhole.far = static_cast<float>(options_.far);
+    pinhole.width = width;
+    pinhole.height = height;
+    pinhole.max_side = options_.max_splat_px;
     for (int c = 1; c < 256; ++c) {
-      size_lut_[t][c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
+      size_lut_[0][c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
     }
+    for (int t = 1; t < threads; ++t) size_lut_[t] = size_lut_[0];
   }
   using Clock = std::chrono::steady_clock;
   auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
@@ -693,7 +713,7 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
       // + a sink entry for the vector kernel, and slack for DrawSplat3's rows of 4 keys.
       keys.assign(npix + 4, kEmptyKey);
       for (const PointSpan& s : spans) {
-        // Chunk boundaries on multiples of 8: the AVX2 kernel (FMA) and its scalar tail round
+        // Chunk boundaries on multiples of 8: the vector kernels (FMA) and their scalar tail round
         // differently, so a point must take the same path whatever the thread count (the
         // trajectory is then byte-identical with 1 or 2 threads).
         const std::size_t blocks = s.count / 8;
@@ -702,22 +722,10 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
         const Point* base = points.data() + s.begin + b;
         const auto first = static_cast<std::uint32_t>(s.begin + b);
         if (options_.projection == Projection::kPinhole) {
-          PinholeParams p;
-          p.fx = static_cast<float>(intrinsics.fx);
-          p.fy = static_cast<float>(intrinsics.fy);
-          p.cx = static_cast<float>(intrinsics.cx);
-          p.cy = static_cast<float>(intrinsics.cy);
-          p.inv_fx = static_cast<float>(1.0 / intrinsics.fx);
-          p.depth_band = static_cast<float>(options_.depth_band);
-          // Codes 1-255 are the same for every span (filled below, before the threads start).
+          PinholeParams p = pinhole;
           std::array<float, 256>& lut = size_lut_[t];
           lut[0] = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
           p.size_k_of_code = lut.data();
-          p.near = static_cast<float>(std::max(options_.near, 1e-9));
-          p.far = static_cast<float>(options_.far);
-          p.width = width;
-          p.height = height;
-          p.max_side = options_.max_splat_px;
 #if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
           SplatPinholeAvx512(base, e - b, first, tf, p, keys.data());
 #elif defined(__AVX2__) && defined(__FMA__)
