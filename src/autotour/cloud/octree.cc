@@ -331,11 +331,10 @@ void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int lev
 
 void MortonLeafRuns(const OctreeNode& n, std::span<const Point> points, std::uint32_t runs[4097]) {
   std::uint32_t at = 0;
-  for (std::uint32_t k = 0; k <= 4096; ++k) {
+  for (std::uint32_t k = 0; k <= 4096; ++k) {  // every cell is < 4096: runs[4096] = n.count
     while (at < n.count && MortonCell(n, points[n.first + at], 4) < k) ++at;
     runs[k] = at;
   }
-  runs[4096] = static_cast<std::uint32_t>(n.count);
 }
 
 void MortonGridRuns(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[65]) {

@@ -239,9 +239,9 @@ class VoxelTable {
 
 // The nearest point of one octree node to `e` (cloud coordinates), lowering *nearest2 (squared
 // distance) when nearer. A node's points are in Morton order of its cube's cells (cloud/octree.h):
-// the search descends the cells nearest first, splitting a run at the next level's cells (from
-// `runs`, the node's MortonLeafRuns, or by SplitMortonCell without them), and skips a cell whose cube (padded for float rounding) is no nearer than
-// the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
+// the search descends the cells nearest first, a run split at the next level's cells by `runs`
+// (the node's MortonLeafRuns; unused for a node too small to be sorted), and skips a cell whose
+// cube (padded for float rounding) is no nearer than the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
 // result is the minimum of the same d^2 over every point, as a scan of the node gives.
 void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std::uint32_t* runs,
                    const Eigen::Vector3d& e, double* nearest2) {
@@ -264,13 +264,9 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std
       scan(a, b);
       return;
     }
-    std::uint64_t bounds[9];
-    if (runs != nullptr) {  // the node's 16^3 runs: cell 8 cell + k of level + 1
-      const int shift = 3 * (3 - level);
-      for (std::uint32_t k = 0; k <= 8; ++k) bounds[k] = n.first + runs[(8 * cell + k) << shift];
-    } else {
-      SplitMortonCell(n, points, level + 1, cell, a, b, bounds);
-    }
+    std::uint64_t bounds[9];  // cell 8 cell + k of level + 1, from the 16^3 runs
+    const int shift = 3 * (3 - level);
+    for (std::uint32_t k = 0; k <= 8; ++k) bounds[k] = n.first + runs[(8 * cell + k) << shift];
     const double half = 0.5 * side;
     std::pair<double, std::uint32_t> order[8];
     int m = 0;
