@@ -1,5 +1,21 @@
 # Benchmarks: each prints figures measured side by side in one run; results go to RESULTS.md.
-find_package(Open3D QUIET)
+# The peers they compare against (Open3D, nanoflann: scripts/install_deps.sh --bench) are optional
+# and looked for only with AUTOTOUR_BENCH_PEERS=ON; without them the benchmarks build and measure
+# autotour alone. scripts/test.sh compiles both ways (docs/reliability.md, "Build configurations").
+if(AUTOTOUR_BENCH_PEERS)
+  find_package(Open3D QUIET)
+  find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp)
+  if(NOT Open3D_FOUND)
+    message(WARNING "AUTOTOUR_BENCH_PEERS: Open3D not found, load_bench and radius_bench measure "
+                    "without it (scripts/install_deps.sh --bench installs libopen3d-dev)")
+  endif()
+  if(NOT NANOFLANN_INCLUDE_DIR)
+    message(WARNING "AUTOTOUR_BENCH_PEERS: nanoflann not found, radius_bench measures without it "
+                    "(scripts/install_deps.sh --bench installs libnanoflann-dev)")
+  endif()
+else()
+  message(STATUS "Benchmark peers (Open3D, nanoflann) not looked for (AUTOTOUR_BENCH_PEERS=OFF)")
+endif()
 add_executable(load_bench load_bench.cc)
 target_link_libraries(load_bench PRIVATE autotour_io autotour_warnings)
 if(Open3D_FOUND)
@@ -17,7 +33,6 @@ target_link_libraries(radius_bench PRIVATE autotour_features autotour_io autotou
                       autotour_warnings)
 target_compile_definitions(radius_bench PRIVATE
   AUTOTOUR_DEFAULT_SCAN="${PROJECT_SOURCE_DIR}/../shared/data/cathedral_sibenik/sibenik.ply")
-find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp)
 if(NANOFLANN_INCLUDE_DIR)
   target_include_directories(radius_bench SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
   target_compile_definitions(radius_bench PRIVATE AUTOTOUR_HAVE_NANOFLANN)

@@ -207,9 +207,9 @@ int main(int argc, char** argv) {
   }
 
   // ---- nanoflann ----
+#ifdef AUTOTOUR_HAVE_NANOFLANN
   double nano_build = -1.0;
   std::size_t nano_differ = 0;
-#ifdef AUTOTOUR_HAVE_NANOFLANN
   const CloudAdaptor adaptor{&cloud};
   std::unique_ptr<NanoTree> nano;
   nano_build = TimeBest(1, [&] {
@@ -246,9 +246,9 @@ int main(int argc, char** argv) {
 #endif
 
   // ---- Open3D ----
+#ifdef AUTOTOUR_HAVE_OPEN3D
   double o3d_build = -1.0;
   std::size_t o3d_differ = 0;
-#ifdef AUTOTOUR_HAVE_OPEN3D
   open3d::geometry::PointCloud pc;
   pc.points_.resize(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) pc.points_[i] = cloud.WorldPosition(i);

@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# Configures and builds autotour in build/ (Release, ccache when present). Extra arguments go to
-# cmake's configure step, e.g. scripts/build.sh -DAUTOTOUR_WERROR=ON.
+# Configures and builds autotour in build/: Release, warnings as errors, ccache when present, and
+# the configuration a newcomer gets, whatever else this machine has: the benchmarks' optional
+# peers (Open3D, nanoflann) are not looked for (scripts/build_variants.sh compiles those paths).
+# The quick start and the test command share this one configuration, so running one after the
+# other compiles nothing twice. Arguments are ninja targets (none: everything), e.g.
+#   scripts/build.sh autotour        # the tool alone (what scripts/quickstart.sh needs)
+# Extra configure options: AUTOTOUR_CMAKE_ARGS="-DAUTOTOUR_NATIVE=OFF" scripts/build.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
-ninja -C build
+# shellcheck disable=SC2086
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DAUTOTOUR_WERROR=ON \
+  -DAUTOTOUR_BENCH_PEERS=OFF -DAUTOTOUR_WITH_OPENCV=ON ${AUTOTOUR_CMAKE_ARGS:-} >/dev/null
+ninja -C build "$@"

@@ -9,7 +9,7 @@ packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libc
           # flow (flow_crosscheck_tests); the library and the tool never link it.
           libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev)
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(libopen3d-dev libbenchmark-dev)
+  packages+=(libopen3d-dev libnanoflann-dev)
 fi
 missing=()
 for p in "${packages[@]}"; do

@@ -7,7 +7,7 @@
 #   view_start.png/.pfm the start view and its depth; around.png the 360-degree view there
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/build.sh
+scripts/build.sh autotour   # the tool only; scripts/test.sh builds the rest in the same tree
 out=out/quickstart
 mkdir -p "$out"
 scene=data/sample/room.ply
