@@ -271,8 +271,10 @@ TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
   EXPECT_EQ(CountFiles(out + "/frames", ".png"), kSteps);
   EXPECT_THAT(
       ReadAll(out + "/metrics.csv"),
+      // The contract's columns first, in order (DESIGN.md), then the appended ones
+      // (docs/outputs.md).
       ::testing::StartsWith("step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,"
-                            "x,y,z,pan_deg,tilt_deg\n"));
+                            "x,y,z,pan_deg,tilt_deg,flow_cosine,move_angle_deg\n"));
   const nlohmann::json summary = ReadJson(out + "/summary.json");
   ASSERT_TRUE(summary.is_object());
   EXPECT_EQ(summary["steps"], kSteps);
@@ -848,7 +850,9 @@ std::string UniformWall() {
 
 TEST(CliDegenerate, UniformWallStallsAndStops) {
   const Tour t = RunTour(UniformWall(), "2,0,1.5,0,0", 400);
-  EXPECT_EQ(t.summary["termination"], "stalled: the camera stopped moving in both phases");
+  // Either stall: the camera stops, or it moves without the (uniform) view ever changing.
+  EXPECT_EQ(t.summary["termination"].get<std::string>().rfind("stalled: the ", 0), 0u) << t.summary["termination"];
+  EXPECT_THAT(t.summary["termination"].get<std::string>(), ::testing::EndsWith("in both phases"));
   EXPECT_LT(t.summary["steps"].get<int>(), 400);
 }
 
@@ -858,22 +862,25 @@ TEST(CliDegenerate, ViewOfEmptySpaceTurnsBackToTheScan) {
   EXPECT_THAT(t.result.err, ::testing::HasSubstr("the view is (almost) empty"));
   const tour_csv::Table d = tour_csv::Read(t.out + "/diagnostics.csv");
   ASSERT_FALSE(d.rows.empty());
-  EXPECT_LT(std::strtod(d.rows.front().back().c_str(), nullptr), 0.01);  // coverage
+  const std::size_t coverage = 8;  // diagnostics.csv's coverage column
+  ASSERT_EQ(d.columns[coverage], "coverage");
+  EXPECT_LT(std::strtod(d.rows.front()[coverage].c_str(), nullptr), 0.01);
   // Back in view. (Not all of the view: on a uniform wall the entropy is highest with the wall's
   // edge in view, about half wall, half background.)
-  EXPECT_GT(std::strtod(d.rows.back().back().c_str(), nullptr), 0.25);
+  EXPECT_GT(std::strtod(d.rows.back()[coverage].c_str(), nullptr), 0.25);
 }
 
-TEST(CliDegenerate, StartOutsideTheScanIsClampedWithAWarning) {
+TEST(CliDegenerate, StartOutsideTheScanIsKeptWithAWarning) {
   const Tour t = RunTour(UniformWall(), "100,100,100,0,0", 30);
   EXPECT_THAT(t.result.err, ::testing::HasSubstr("outside the scan's bounding box"));
   ASSERT_GE(t.eyes.size(), 2u);
-  // After the first step the eye is within the box grown by 5 % of its diagonal (6.7 m).
-  const double margin = 0.05 * std::sqrt(36.0 + 9.0) + 1e-4;
+  // The eye is not pulled into the box by a jump, and never goes farther out than it started
+  // (each coordinate stays at or below the start's 100, above the box's 3 m + 5 % margin).
   for (std::size_t i = 1; i < t.eyes.size(); ++i) {
-    EXPECT_LE(t.eyes[i][0], 3.0 + margin);
-    EXPECT_LE(t.eyes[i][1], 3.0 + margin);
-    EXPECT_LE(t.eyes[i][2], 3.0 + margin);
+    for (int a = 0; a < 3; ++a) EXPECT_LE(t.eyes[i][a], 100.0 + 1e-9) << "step " << i;
+    const double jump = std::hypot(t.eyes[i][0] - t.eyes[i - 1][0], t.eyes[i][1] - t.eyes[i - 1][1],
+                                   t.eyes[i][2] - t.eyes[i - 1][2]);
+    EXPECT_LT(jump, 5.0) << "step " << i;
   }
 }
 

@@ -473,7 +473,7 @@ int RunExplore(const ExploreArgs& args) {
       ((box.max - camera.pose.eye).array() < 0).any()) {
     spdlog::warn(
         "the start eye ({}, {}, {}) is outside the scan's bounding box ({}, {}, {}) - ({}, {}, "
-        "{}); the tour keeps the eye within the box grown by box_margin",
+        "{}); the eye may come in but never goes farther out of the box grown by box_margin",
         camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z(), box.min.x(), box.min.y(),
         box.min.z(), box.max.x(), box.max.y(), box.max.z());
   }

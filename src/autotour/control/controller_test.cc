@@ -94,6 +94,7 @@ TEST(ControlStep, RegulatesTheFlowToC) {
   in.objective = Objective::kMinimiseEntropy;
   ControllerOptions o;
   o.flow = 2.0;
+  o.dynamics = false;  // step 2 alone: the dynamics would start from rest
   const StepOutput out = ControlStep(in, o, nullptr);
   EXPECT_NEAR(out.flow_mean, 2.0, 0.05);
   // Same direction as step 1.
@@ -103,6 +104,40 @@ TEST(ControlStep, RegulatesTheFlowToC) {
   in.grad_neg_entropy *= 1e-4;
   const StepOutput confined = ControlStep(in, o, nullptr);
   EXPECT_LT(confined.flow_mean, 2.0);
+}
+
+// With the camera's dynamics the same regulated step is the target: from rest the image speed
+// grows by at most max_accel a step, then settles at C.
+TEST(ControlStep, TheDynamicsReachTheRegulatedFlowGradually) {
+  WallScene s;
+  Pose5 q;
+  q.pan = 0.1;
+  const render::Frame f = s.Render(q);
+  StepInput in;
+  in.pose = q;
+  in.frame = s.frame;
+  in.intrinsics = s.K;
+  in.view = &f;
+  in.hess_neg_entropy = Matrix5d::Identity();
+  in.grad_neg_entropy << 0.0, 0.01, 0.0, 0.002, 0.0;
+  in.objective = Objective::kMinimiseEntropy;
+  in.flow_metric = FlowMetric(f, s.K, CameraTwistFromQDot(q, s.frame));
+  ControllerOptions o;
+  o.flow = 2.0;
+  std::vector<double> flows;
+  double target_flow = 0;
+  for (int k = 0; k < 60; ++k) {
+    const StepOutput out = ControlStep(in, o, nullptr);
+    flows.push_back(out.flow_mean);
+    target_flow = out.target_flow;
+    in.velocity = out.delta;  // the same view each time: only the velocity changes
+  }
+  EXPECT_LT(flows[0], 1.2 * o.max_accel);
+  for (std::size_t k = 1; k < flows.size(); ++k) EXPECT_LT(flows[k] - flows[k - 1], 1.2 * o.max_accel) << k;
+  // The target: C, or less where the rotation bound max_turn clamps it.
+  EXPECT_LE(target_flow, 2.0 + 0.05);
+  EXPECT_GT(target_flow, 1.0);
+  EXPECT_NEAR(flows.back(), target_flow, 0.02);
 }
 
 }  // namespace

@@ -1,9 +1,11 @@
 #include "autotour/control/explorer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
 
+#include "autotour/control/smoothness.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 
@@ -28,6 +30,7 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (steps < 0) return fail("steps must be >= 0");
   if (window < 2) return fail("window must be >= 2");
   if (!(converge_bits >= 0)) return fail("converge_bits must be >= 0");
+  if (settle_steps < 0) return fail("settle_steps must be >= 0");
   if (patience < 1) return fail("patience must be >= 1");
   if (!(leave_bits > 0) || max_min_steps < 1) return fail("leave_bits must be > 0 and max_min_steps >= 1");
   if (stall_window < 2 || !(stall_distance >= 0)) return fail("stall_window must be >= 2, stall_distance >= 0");
@@ -70,6 +73,8 @@ class PhaseMachine {
     s->in_phase = in_phase_;
     s->max_seen = max_seen_;
     s->left_at = left_at_;
+    s->settling = settling_;
+    s->actual_flows.assign(actual_.begin(), actual_.end());
     s->entropies.assign(history_.begin(), history_.end());
     s->flows.assign(steps_.begin(), steps_.end());
     s->eyes.assign(eyes_.begin(), eyes_.end());
@@ -81,6 +86,8 @@ class PhaseMachine {
     in_phase_ = s.in_phase;
     max_seen_ = s.max_seen;
     left_at_ = s.left_at;
+    settling_ = s.settling;
+    actual_.assign(s.actual_flows.begin(), s.actual_flows.end());
     history_.assign(s.entropies.begin(), s.entropies.end());
     steps_.assign(s.flows.begin(), s.flows.end());
     eyes_.assign(s.eyes.begin(), s.eyes.end());
@@ -91,14 +98,39 @@ class PhaseMachine {
   int in_phase() const { return in_phase_; }
   // The stall window holds stall_window steps (it is cleared at each phase switch).
   bool stall_window_full() const { return static_cast<int>(eyes_.size()) == o_.stall_window; }
+  // The share of C the phase asks of step 2: 0 while the camera comes to rest at a converged
+  // maximum (ExplorerOptions::settle_steps), else 1.
+  double FlowShare() const { return settling_ >= 0 ? 0.0 : 1.0; }
 
-  // Updates with the step just taken; returns true when a --mode max tour has converged.
   // Ends a minimisation phase early (the view is leaving the scene).
   void LeaveMinimisation() {
     if (phase_ == Phase::kMin && o_.mode == Mode::kAlternate) Switch(Phase::kMax);
   }
 
-  bool Update(double entropy, double flow, const Pose5& pose, bool* stalled) {
+  // `flow` is the flow the control law asked for, `actual` the flow of the step taken.
+  // The flow of every step taken, recovering or not (the settling test reads the last window).
+  void NoteFlow(double actual) {
+    actual_.push_back(actual);
+    if (static_cast<int>(actual_.size()) > o_.window) actual_.pop_front();
+  }
+
+  bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled) {
+    if (settling_ >= 0) {
+      // Coming to rest at the maximum: done when the camera has slowed down (or after
+      // settle_steps), then the phase switches as it would have at convergence.
+      ++settling_;
+      double mean = 0;
+      for (double f : actual_) mean += f / static_cast<double>(actual_.size());
+      const double C = o_.controller.flow;
+      if ((mean < C / 3.0 && actual < 0.1 * C) || settling_ >= o_.settle_steps) {
+        settling_ = -1;
+        *stalled = false;
+        if (o_.mode == Mode::kMaximise) return true;
+        left_at_ = max_seen_;
+        Switch(Phase::kMin);
+      }
+      return false;
+    }
     const Eigen::Vector3d eye = pose.eye;
     angles_.push_back(Eigen::Vector2d(pose.pan, pose.tilt));
     if (static_cast<int>(angles_.size()) > o_.stall_window) angles_.pop_front();
@@ -126,6 +158,10 @@ class PhaseMachine {
     for (double f : steps_) mean_flow += f / static_cast<double>(steps_.size());
     const bool flat = full && history_.back() - history_.front() < o_.converge_bits;
     const bool converged = flat && (mean_flow < 0.5 * o_.controller.flow || in_phase_ >= o_.patience * o_.window);
+    if (phase_ == Phase::kMax && converged && !*stalled && o_.settle_steps > 0 && o_.mode != Mode::kMinimise) {
+      settling_ = 0;  // come to rest first (Update above ends it)
+      return false;
+    }
     if (o_.mode == Mode::kMaximise) return converged || *stalled;
     if (o_.mode == Mode::kMinimise) return false;
     if (phase_ == Phase::kMax && (converged || *stalled)) {
@@ -153,7 +189,8 @@ class PhaseMachine {
   Phase phase_;
   int switches_ = 0, in_phase_ = 0;
   double max_seen_ = -1e300, left_at_ = 0;
-  std::deque<double> history_, steps_;
+  int settling_ = -1;
+  std::deque<double> history_, steps_, actual_;
   std::deque<Eigen::Vector3d> eyes_;
   std::deque<Eigen::Vector2d> angles_;
 };
@@ -204,6 +241,8 @@ ExplorerState Explorer::InitialState(const Pose5& start) const {
   ExplorerState state;
   PhaseMachine(options_).Save(&state);
   state.pose = ClampTilt(start);
+  // A start outside the box the eye keeps to (the scan's, grown by box_margin of its diagonal)
+  // stays as given: the eye may come in but never goes farther out (no step jumps into the box).
   return state;
 }
 
@@ -235,15 +274,39 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   PhaseMachine phases(options_);
   phases.Restore(state);
   Pose5 q = state.pose;
+  Vector5d velocity = state.velocity;
+  Vector5d filtered_target = state.filtered_target;
+  double escape_floor = state.escape_floor;
+  Vector5d last_direction = state.last_direction;
+  bool has_previous = state.has_previous;
+  Pose5 previous_pose = state.previous_pose;
+  // The flow field of the last step (from previous_pose to q), for the flow-field cosine; after a
+  // resume it is computed again from the view at previous_pose (the renderer is deterministic).
+  std::vector<Eigen::Vector2f> last_field, field;
+  constexpr int kFieldStride = 4;
+  if (has_previous) {
+    RenderView(CamFromWorld(previous_pose, scene_.frame), &frame);
+    ReprojectionFlowField(frame, scene_.intrinsics, CamFromWorld(previous_pose, scene_.frame),
+                          CamFromWorld(q, scene_.frame), kFieldStride, &last_field);
+  }
   int stalls_in_a_row = state.stalls_in_a_row;
   int recovering_steps = state.recovering_steps;
   // Turning round to face the scan takes at most pi / max_turn steps; a view still (almost) empty
   // after that (a scan too small or too far to cover 1 % of the view) ends the tour.
-  const int max_recovering_steps =
-      static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
+  // With the camera's dynamics the turn builds up at max_accel (about max_accel / fx rad/step^2
+  // of angular acceleration): half a turn, accelerating then braking, takes 2 sqrt(pi / a) steps.
+  int max_recovering_steps = static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
+  if (options_.controller.dynamics) {
+    const double angular_accel = options_.controller.max_accel / std::max(scene_.intrinsics.fx, 1e-9);
+    max_recovering_steps += static_cast<int>(std::ceil(2.0 * std::sqrt(M_PI / angular_accel)));
+  }
   // The poses at the last phase switches (stall test) and the eyes of the converged maxima
   // (revisit repulsion).
   std::deque<Pose5> switch_poses(state.switch_poses.begin(), state.switch_poses.end());
+  // The entropy range of the current phase and of the last four phases (lo, hi): a view that does
+  // not change through two max-min cycles stops the tour as a camera that does not move does.
+  double phase_lo = state.phase_entropy_range.x(), phase_hi = state.phase_entropy_range.y();
+  std::deque<Eigen::Vector2d> phase_ranges(state.phase_ranges.begin(), state.phase_ranges.end());
   std::vector<Eigen::Vector3d> landmarks = state.landmarks;
   summary.landmarks = state.landmarks_total;
   ControllerOptions controller_options = options_.controller;
@@ -291,9 +354,50 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     in.eye_min = box_lo;
     in.eye_max = box_hi;
     in.objective = phases.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
+    in.velocity = velocity;
+    in.filtered_target = filtered_target;
+    in.flow_share = phases.FlowShare();
+    const bool inside = scene_.obstacles != nullptr && in.nearest_obstacle < controller_options.safety_distance;
+    if (inside) {
+      // Inside the safety margin (a start in dense geometry): escape towards the clearest of 26
+      // directions (the nearest point farthest at the safety distance), a tenth of the safety
+      // distance a step, never closer to a point than half the distance it had on entering the
+      // margin (a fixed floor: no sequence of steps can creep through a surface).
+      if (!std::isfinite(escape_floor)) escape_floor = 0.5 * in.nearest_obstacle;  // entering the margin
+      Eigen::Vector3d best = Eigen::Vector3d::Zero();
+      double clearest = in.nearest_obstacle;
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            if (dx == 0 && dy == 0 && dz == 0) continue;
+            const Eigen::Vector3d dir = Eigen::Vector3d(dx, dy, dz).normalized();
+            Pose5 probe = q;
+            probe.eye = (q.eye + controller_options.safety_distance * dir).cwiseMax(box_lo).cwiseMin(box_hi);
+            const double d = scene_.obstacles->Nearest(CamFromWorld(probe, scene_.frame));
+            if (d > clearest) {
+              clearest = d;
+              best = dir;
+            }
+          }
+        }
+      }
+      in.target_override = true;
+      in.escape = true;
+      in.escape_floor = escape_floor;
+      in.target.setZero();
+      in.target.head<3>() = 0.1 * controller_options.safety_distance * best;
+    } else if (std::isfinite(escape_floor)) {
+      // Out of the margin: the escape's velocity (in scene units, not image speed) is dropped and
+      // the camera's dynamics start again from rest.
+      escape_floor = std::numeric_limits<double>::infinity();
+      velocity.setZero();
+      filtered_target.setZero();
+      in.velocity.setZero();
+      in.filtered_target.setZero();
+    }
     StepInput without_revisit;
     bool revisiting = false;
-    if (revisit && phases.phase() == Phase::kMax && !landmarks.empty()) {
+    if (revisit && !inside && phases.phase() == Phase::kMax && !landmarks.empty()) {
       // Stacked with the obstacles in the row of Eq. 17 (the same first-order law drives the
       // sum to zero): V pushes the eye away from the maxima already visited.
       const RevisitCost v = EvaluateRevisit(q.eye, landmarks, revisit_radius);
@@ -321,10 +425,14 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     const double coverage = frame.Coverage();
     const bool recovering = coverage < 0.01;
     if (recovering) {
-      // Nothing to see, hence no gradient: turn towards the scan's centre.
-      out.next = TurnTowards(q, box.Center(), scene_.frame, controller_options.max_turn);
-      out.step_length = 0.0;
-      out.flow_mean = MeanReprojectionFlow(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame));
+      // Nothing to see, hence no gradient: turn towards the scan's centre, through the camera's
+      // dynamics, braking and safety like any other step (ControlStep with a given target).
+      const Pose5 facing = TurnTowards(q, box.Center(), scene_.frame, controller_options.max_turn);
+      const Eigen::Vector3d escape_translation = in.target.head<3>();  // non-zero only when escaping
+      in.target_override = true;
+      in.target = facing.ToVector() - q.ToVector();
+      if (in.escape) in.target.head<3>() = escape_translation;
+      out = ControlStep(in, controller_options, scene_.obstacles);
     }
     // Never a NaN pose: a step that is not finite (a degenerate view the safeguards missed) ends
     // the tour at the last finite pose.
@@ -337,7 +445,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     }
     // Keep the eye near the scan (the step length reports the step actually taken).
     const Eigen::Vector3d unclamped = out.next.eye;
-    out.next.eye = out.next.eye.cwiseMax(box_lo).cwiseMin(box_hi);
+    out.next.eye = out.next.eye.cwiseMax(box_lo.cwiseMin(q.eye)).cwiseMin(box_hi.cwiseMax(q.eye));
     if (out.next.eye != unclamped) out.step_length = (out.next.eye - q.eye).norm();
 
     StepRecord record;
@@ -354,6 +462,20 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     record.diagnostics = out.diagnostics;
     record.coverage = coverage;
     record.recovering = recovering;
+    record.next_pose = out.next;
+    // Smoothness: this step's flow field against the last one's, its eye move against the last
+    // one, its raw direction against the last one (in the image-motion metric).
+    ReprojectionFlowField(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame), kFieldStride,
+                          &field);
+    if (has_previous) {
+      record.flow_cosine = FlowFieldCosine(last_field, field);
+      record.move_angle = MoveAngle(q.eye - previous_pose.eye, out.next.eye - q.eye);
+    }
+    {
+      const Matrix5d& M = in.flow_metric;
+      const double a = out.direction.dot(M * out.direction), b = last_direction.dot(M * last_direction);
+      if (a > 0 && b > 0) record.direction_cosine = std::clamp(out.direction.dot(M * last_direction) / std::sqrt(a * b), -1.0, 1.0);
+    }
     if (observer) observer(record, frame);
     summary.steps = k + 1;
 
@@ -367,7 +489,11 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     if (coverage < options_.min_coverage) phases.LeaveMinimisation();
     const Phase phase_before = phases.phase();
     const int switches_before = phases.switches();
-    const bool done = !recovering && phases.Update(er.entropy, out.flow_mean, q, &stalled);
+    // The convergence test reads the speed the control law asks for: with the camera's dynamics
+    // the camera's own speed lags behind it (from rest it builds up over several steps).
+    const double asked = controller_options.dynamics ? out.target_flow : out.flow_mean;
+    phases.NoteFlow(out.flow_mean);
+    const bool done = !recovering && phases.Update(er.entropy, asked, out.flow_mean, q, &stalled);
     const Pose5 q_before = q;
     if (revisit && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
       std::erase_if(landmarks, [&](const Eigen::Vector3d& m) { return (m - q.eye).norm() < 0.5 * revisit_radius; });
@@ -375,10 +501,22 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       if (static_cast<int>(landmarks.size()) > options_.revisit_memory) landmarks.erase(landmarks.begin());
       ++summary.landmarks;
     }
+    phase_lo = std::min(phase_lo, er.entropy);
+    phase_hi = std::max(phase_hi, er.entropy);
     if (phases.switches() != switches_before) {
       switch_poses.push_back(q_before);
       if (switch_poses.size() > 4) switch_poses.pop_front();
+      phase_ranges.emplace_back(phase_lo, phase_hi);
+      if (phase_ranges.size() > 4) phase_ranges.pop_front();
+      phase_lo = std::numeric_limits<double>::infinity();
+      phase_hi = -std::numeric_limits<double>::infinity();
     }
+    previous_pose = q;
+    has_previous = true;
+    velocity = finite ? Vector5d(out.next.ToVector() - q.ToVector()) : Vector5d::Zero();
+    filtered_target = finite && out.filtered_target.allFinite() ? out.filtered_target : Vector5d::Zero();
+    if (!recovering) last_direction = out.direction;
+    std::swap(last_field, field);
     q = out.next;
     // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
     // stall switches the phase and clears the window; only a full window that did not stall
@@ -400,8 +538,16 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       next.stalls_in_a_row = stalls_in_a_row;
       next.recovering_steps = recovering_steps;
       next.switch_poses.assign(switch_poses.begin(), switch_poses.end());
+      next.phase_entropy_range = {phase_lo, phase_hi};
+      next.phase_ranges.assign(phase_ranges.begin(), phase_ranges.end());
       next.landmarks = landmarks;
       next.landmarks_total = summary.landmarks;
+      next.velocity = velocity;
+      next.filtered_target = filtered_target;
+      next.escape_floor = escape_floor;
+      next.last_direction = last_direction;
+      next.has_previous = has_previous;
+      next.previous_pose = previous_pose;
       phases.Save(&next);
       checkpoint(next);
     }
@@ -418,15 +564,27 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     // last four phase switches (two max-min cycles) all within the stall distance and turn of
     // each other mean the alternation no longer moves the camera.
     bool stuck = options_.mode == Mode::kMinimise && stalls_in_a_row >= 3 * options_.stall_window;
+    bool unchanged = false;
     if (phases.switches() != switches_before) {
       stuck = switch_poses.size() == 4;
       for (const Pose5& p : switch_poses) {
         stuck = stuck && (p.eye - switch_poses.front().eye).norm() < options_.stall_distance &&
                 std::hypot(p.pan - switch_poses.front().pan, p.tilt - switch_poses.front().tilt) < kStallTurn;
       }
+      // Or the camera moves but the view never changes (a uniform scene, no gradient anywhere):
+      // the entropy stayed within converge_bits through the last two max-min cycles.
+      if (phase_ranges.size() == 4) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (const Eigen::Vector2d& r : phase_ranges) {
+          lo = std::min(lo, r.x());
+          hi = std::max(hi, r.y());
+        }
+        unchanged = hi - lo <= options_.converge_bits;
+      }
     }
-    if (stuck) {
-      summary.termination = "stalled: the camera stopped moving in both phases";
+    if (stuck || unchanged) {
+      summary.termination = stuck ? "stalled: the camera stopped moving in both phases"
+                                  : "stalled: the view stopped changing in both phases";
       break;
     }
   }

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,12 @@ struct ExplorerOptions {
   int window = 15;
   double converge_bits = 0.02;
   int patience = 8;
+  // Confinement of a maximisation phase (Sec. 3.4: "the optical flow is confined in order to spend
+  // more time in rich information parts"): once the phase has converged, the camera comes to rest
+  // there (step 2 asks for no motion, the dynamics brake at max_accel) before the phase switches
+  // (or a --mode max tour ends): until the mean flow over the last window is below C/3 and the
+  // last step's below C/10, or for settle_steps steps at most. 0 = switch at once (the paper).
+  int settle_steps = 60;
   // A minimisation phase lasts until the entropy fell by `leave_bits` below the maximum it left,
   // or `max_min_steps` steps, whichever first (then maximisation starts again).
   double leave_bits = 0.5;
@@ -96,6 +103,15 @@ struct StepRecord {
   double step_length = 0.0;         // |delta eye| (scene units) of the step taken from here
   double coverage = 0.0;            // fraction of the view showing the scene (points or fills)
   bool recovering = false;          // the view was (almost) empty: turning back to the scan
+  // Smoothness (control/smoothness.h): the cosine between the flow field of the step from here
+  // and that of the step before (NaN at the first step or where a field is empty), the angle
+  // between this step's eye move and the previous one (radians, NaN when either is zero), and the
+  // M-cosine between this step's raw step-1 direction and the previous step's (how noisy the
+  // direction is from step to step, before the dynamics; NaN when either is zero).
+  double flow_cosine = std::numeric_limits<double>::quiet_NaN();
+  double move_angle = std::numeric_limits<double>::quiet_NaN();
+  double direction_cosine = std::numeric_limits<double>::quiet_NaN();
+  Pose5 next_pose;                  // q_{k+1}, the pose the step took the camera to
   StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
 };
 
@@ -134,13 +150,30 @@ struct ExplorerState {
   Phase phase = Phase::kMax;
   int phase_switches = 0, in_phase = 0;
   double max_seen = -1e300, left_at = 0.0;
+  int settling = -1;                    // steps the camera has been coming to rest (-1: not)
+  std::vector<double> actual_flows;     // the flow of the last steps (settling test)
   std::vector<double> entropies, flows;
   std::vector<Eigen::Vector3d> eyes;
   std::vector<Eigen::Vector2d> angles;  // (pan, tilt)
   int recovering_steps = 0;             // steps in a row that saw an (almost) empty view
   std::vector<Pose5> switch_poses;      // poses at the last (up to 4) phase switches, oldest first
+  // The entropy range (lo, hi) of the current phase so far and of the last (up to 4) phases.
+  Eigen::Vector2d phase_entropy_range{std::numeric_limits<double>::infinity(),
+                                      -std::numeric_limits<double>::infinity()};
+  std::vector<Eigen::Vector2d> phase_ranges;
   std::vector<Eigen::Vector3d> landmarks;  // revisit landmarks, oldest first
   int landmarks_total = 0;              // maxima that became landmarks so far
+  // The camera's dynamics (controller.h): its velocity, the dq of the last step; the last raw
+  // step-1 direction; and the pose before `pose` (the flow field of the last step is rendered
+  // again from it on resume), when there was one.
+  Vector5d velocity = Vector5d::Zero();
+  Vector5d filtered_target = Vector5d::Zero();
+  Vector5d last_direction = Vector5d::Zero();
+  bool has_previous = false;
+  Pose5 previous_pose;
+  // Escape steps never come closer to a point than this: half the nearest distance the eye had
+  // when it entered the safety margin (+inf outside the margin).
+  double escape_floor = std::numeric_limits<double>::infinity();
 };
 
 // Called after every step, after the StepObserver, with the state the next step starts from.

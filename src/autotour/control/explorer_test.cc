@@ -6,6 +6,7 @@
 
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/control_test_scenes.h"
+#include "autotour/control/smoothness.h"
 #include "autotour/synth/synthetic_scenes.h"
 #include "tests/test_utils.h"
 
@@ -64,7 +65,7 @@ TEST(Explorer, TheLodOctreeGivesTheSameTour) {
   const features::ObstacleField cloud_obstacles(room, oo), tree_obstacles(tree, oo);
   ExplorerOptions o;
   o.mode = Mode::kMaximise;
-  o.steps = 40;
+  o.steps = 120;
   Pose5 start;
   start.eye = {3.5, 1.2, 1.4};
   start.pan = -M_PI / 2 + 0.35;
@@ -130,12 +131,18 @@ double CoefficientOfVariation(const std::vector<double>& v) {
 }
 
 // Paper Fig. 8: with flow regulation the mean optical flow per step is nearly constant in the
-// minimisation phase (coefficient of variation <= 0.2) and clearly steadier than without.
+// minimisation phase and clearly steadier than without. With the camera's dynamics the flow
+// builds up from rest at max_accel px/step^2 first (the first 10 steps are left out), and where
+// step 2's target is not C (a bound of one step, max_turn or max_step, cuts it, or the flow is
+// too nonlinear in the step for step 2's one correction) the flow follows the target smoothly:
+// the regulation is judged on the steps whose target is C and whose last step's flow was within
+// max_accel of it (elsewhere the flow is on its way there, by design). `--flow off` is the paper's
+// uncontrolled step (no step 2, no dynamics).
 TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
   TestScene s(Corridor());
   Pose5 start;
   start.eye = {1.0, 0.0, 1.5};
-  auto run = [&](bool flow_off) {
+  auto run = [&](bool flow_off, std::vector<double>* reached) {
     ExplorerOptions o;
     o.mode = Mode::kMinimise;
     o.steps = 80;
@@ -144,6 +151,12 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
     int clamped = 0, safety = 0, recovering = 0;
     Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
       flows.push_back(r.flow_mean);
+      // Steady steps: the target is C and the last step's flow was within max_accel of it.
+      const double C = o.controller.flow;
+      if (reached != nullptr && r.step >= 10 && std::abs(r.diagnostics.target_flow - C) < 0.05 * C &&
+          std::abs(flows[flows.size() - 2] - C) <= o.controller.max_accel) {
+        reached->push_back(r.flow_mean);
+      }
       clamped += r.diagnostics.flow_clamped;
       safety += r.diagnostics.safety_clamped;
       recovering += r.recovering;
@@ -151,12 +164,25 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
     std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n", flow_off, flows.size(), clamped, safety, recovering);
     return flows;
   };
-  const std::vector<double> regulated = run(false), raw = run(true);
-  const double cv_on = CoefficientOfVariation(regulated), cv_off = CoefficientOfVariation(raw);
-  std::printf("flow CoV: regulated %.3f (mean %.2f px), --flow off %.3f\n", cv_on,
-              std::accumulate(regulated.begin(), regulated.end(), 0.0) / regulated.size(), cv_off);
-  EXPECT_LE(cv_on, 0.2);
+  std::vector<double> reached;
+  const std::vector<double> regulated = run(false, &reached), raw = run(true, nullptr);
+  const double cv_on = CoefficientOfVariation(reached), cv_all = CoefficientOfVariation(regulated),
+               cv_off = CoefficientOfVariation(raw);
+  const double mean_on = std::accumulate(reached.begin(), reached.end(), 0.0) / reached.size();
+  std::printf("flow CoV: regulated %.3f over the %zu steps that reached C (mean %.2f px), %.3f over all; --flow off %.3f\n",
+              cv_on, reached.size(), mean_on, cv_all, cv_off);
+  EXPECT_GE(reached.size(), 40u);
+  EXPECT_NEAR(mean_on, 3.0, 0.15);
+  EXPECT_LE(cv_on, 0.1);
   EXPECT_LT(cv_on, 0.5 * cv_off);
+  EXPECT_LE(cv_all, 0.3);
+  // No jump: the flow changes by about max_accel (0.5 px) a step at most (more only where the view
+  // itself changes fast).
+  std::vector<double> changes;
+  for (std::size_t k = 1; k < regulated.size(); ++k) changes.push_back(std::abs(regulated[k] - regulated[k - 1]));
+  std::sort(changes.begin(), changes.end());
+  EXPECT_LE(changes[changes.size() / 2], 0.1);
+  EXPECT_LE(changes.back(), 1.5);
 }
 
 
@@ -228,7 +254,7 @@ TEST(Explorer, RunFromASavedStateContinuesTheSameTour) {
   scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
   scene.intrinsics = Intrinsics::FromFov(80, 60, 60);
   ExplorerOptions o;
-  o.steps = 90;
+  o.steps = 150;
   o.window = 8;
   o.max_min_steps = 20;
   const Explorer explorer(scene, o);
@@ -239,16 +265,16 @@ TEST(Explorer, RunFromASavedStateContinuesTheSameTour) {
   Explorer(scene, o).Run(
       explorer.InitialState(start), [&](const StepRecord& r, const render::Frame&) { full.push_back(r); },
       nullptr, [&](const ExplorerState& s) { states.push_back(s); });
-  ASSERT_EQ(full.size(), 90u);
-  ASSERT_EQ(states.size(), 90u);
+  ASSERT_EQ(full.size(), 150u);
+  ASSERT_EQ(states.size(), 150u);
   EXPECT_GE(states.back().phase_switches, 2);  // the windows were cleared and refilled
-  for (const int k : {0, 31, 62}) {
+  for (const int k : {0, 31, 62, 120}) {
     const ExplorerState& s = states[static_cast<std::size_t>(k)];
     ASSERT_EQ(s.next_step, k + 1);
     std::vector<StepRecord> rest;
     const ExplorerSummary summary = Explorer(scene, o).Run(
         s, [&](const StepRecord& r, const render::Frame&) { rest.push_back(r); }, nullptr, nullptr);
-    EXPECT_EQ(summary.steps, 90);
+    EXPECT_EQ(summary.steps, 150);
     ASSERT_EQ(rest.size(), full.size() - (k + 1));
     for (std::size_t i = 0; i < rest.size(); ++i) {
       const StepRecord& a = full[k + 1 + i];
@@ -259,6 +285,129 @@ TEST(Explorer, RunFromASavedStateContinuesTheSameTour) {
       ASSERT_EQ(a.entropy, b.entropy);
     }
   }
+}
+
+}  // namespace
+}  // namespace autotour::control
+
+namespace autotour::control {
+namespace {
+
+// Smoothness (docs/control.md, "Smooth motion"): the tour of a furnished room never turns back
+// from one step to the next and its image keeps moving the same way. Without the camera's
+// dynamics (the paper's Eq. 24: every step as it comes) the same tour shakes.
+TEST(Explorer, AlternateTourIsSmoothAndShakesWithoutTheDynamics) {
+  synth::RoomOptions ro;
+  ro.spacing = 0.03;
+  const PointCloud room = synth::MakeRoom(ro);
+  const features::ObstacleField obstacles(room, features::ObstacleOptions{});
+  Scene scene;
+  scene.cloud = &room;
+  scene.spacing = EstimateSpacing(room).median;
+  scene.obstacles = &obstacles;
+  scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
+  scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
+  Pose5 start;
+  start.eye = {1.0, 2.5, 1.6};
+  auto run = [&](bool dynamics) {
+    ExplorerOptions o;
+    o.mode = Mode::kAlternate;
+    o.steps = 400;
+    o.controller.dynamics = dynamics;
+    SmoothnessTracker t;
+    int max_steps = 0;
+    Explorer(scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+      t.Add(r.pose.eye, AxesInWorld(r.pose, scene.frame).forward, r.flow_cosine);
+      max_steps += r.phase == Phase::kMax;
+    });
+    const SmoothnessFigures f = t.Figures();
+    std::printf("dynamics %d: eye turn-backs %.3f (%d pairs), view %.3f, flow cosine median %.3f, %.3f below 0\n",
+                dynamics, f.eye_turn_back, f.eye_pairs, f.view_turn_back, f.flow_cosine_median, f.flow_cosine_negative);
+    return f;
+  };
+  const SmoothnessFigures smooth = run(true), shaky = run(false);
+  EXPECT_GT(smooth.eye_pairs, 200);
+  EXPECT_LE(smooth.eye_turn_back, 0.02);
+  EXPECT_LE(smooth.view_turn_back, 0.02);
+  EXPECT_GE(smooth.flow_cosine_median, 0.8);
+  EXPECT_LE(smooth.flow_cosine_negative, 0.03);
+  EXPECT_GT(shaky.eye_turn_back, 0.2);
+}
+
+// Confinement (Sec. 3.4): a maximisation phase ends with the camera at rest, not crossing the
+// maximum at full speed: the mean flow of the last window before convergence is at most C/3.
+TEST(Explorer, MaximisationComesToRestAtTheMaximum) {
+  synth::RoomOptions ro;
+  ro.furniture = false;
+  ro.spacing = 0.03;
+  const PointCloud room = synth::MakeRoom(ro);
+  TestScene s{PointCloud(room)};
+  ExplorerOptions o;
+  o.mode = Mode::kMaximise;
+  o.steps = 400;
+  Pose5 start;
+  start.eye = {3.5, 1.2, 1.4};
+  start.pan = -M_PI / 2 + 0.35;
+  std::vector<double> flows;
+  const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+    flows.push_back(r.flow_mean);
+  });
+  ASSERT_EQ(summary.termination.rfind("converged", 0), 0u) << summary.termination;
+  ASSERT_GE(flows.size(), static_cast<std::size_t>(o.window));
+  double last = 0, peak = 0;
+  for (std::size_t i = flows.size() - o.window; i < flows.size(); ++i) last += flows[i] / o.window;
+  for (double f : flows) peak = std::max(peak, f);
+  std::printf("max phase: %zu steps, peak flow %.2f px, mean flow of the last window %.3f px\n", flows.size(), peak, last);
+  EXPECT_LE(last, o.controller.flow / 3.0);
+  EXPECT_GT(peak, o.controller.flow / 2.0);  // it did move at speed before
+}
+
+// A start inside the safety margin, in dense geometry (a thicket of points around the eye: every
+// direction comes closer to some point), works its way out instead of staying trapped, and leaves
+// smoothly.
+TEST(Explorer, AStartInDenseGeometryEscapes) {
+  PointCloud c = Corridor();
+  auto& rng = ::autotour::testing::TestRng();
+  std::uniform_real_distribution<double> u(-0.25, 0.25);
+  const std::size_t before = c.size();
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d p = Eigen::Vector3d(6.0 + u(rng), -0.6 + u(rng), 1.4 + u(rng)) - c.origin;
+    c.points.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), 60, 120, 40, 0});
+  }
+  ASSERT_EQ(c.size(), before + 3000);
+  TestScene s(std::move(c));
+  ExplorerOptions o;
+  o.mode = Mode::kAlternate;
+  o.steps = 200;
+  Pose5 start;
+  start.eye = {6.0, -0.6, 1.4};  // in the middle of the thicket
+  std::vector<StepRecord> records;
+  SmoothnessTracker t;
+  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+    records.push_back(r);
+    t.Add(r.pose.eye, AxesInWorld(r.pose, s.scene.frame).forward, r.flow_cosine);
+  });
+  ASSERT_FALSE(records.empty());
+  const double start_nearest = records.front().nearest_obstacle;
+  int out_at = -1;
+  for (const StepRecord& r : records) {
+    if (r.nearest_obstacle >= o.controller.safety_distance) {
+      out_at = r.step;
+      break;
+    }
+  }
+  const SmoothnessFigures f = t.Figures();
+  std::printf("dense start: nearest %.3f m, out of the 0.3 m margin at step %d, eye turn-backs %.3f\n", start_nearest,
+              out_at, f.eye_turn_back);
+  EXPECT_LT(start_nearest, 0.1);
+  ASSERT_GE(out_at, 0) << "still trapped after " << records.size() << " steps";
+  // Once out, it never comes back inside the margin.
+  for (const StepRecord& r : records) {
+    if (r.step > out_at) {
+      EXPECT_GE(r.nearest_obstacle, o.controller.safety_distance - 1e-6) << "step " << r.step;
+    }
+  }
+  EXPECT_LE(f.eye_turn_back, 0.05);
 }
 
 }  // namespace

@@ -146,7 +146,10 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
   nlohmann::json entropies = nlohmann::json::array(), flows = nlohmann::json::array(),
                  eyes = nlohmann::json::array(), angles = nlohmann::json::array(),
                  recent = nlohmann::json::array(), switch_poses = nlohmann::json::array(),
-                 landmarks = nlohmann::json::array();
+                 landmarks = nlohmann::json::array(), actual_flows = nlohmann::json::array();
+  for (double v : e.actual_flows) actual_flows.push_back(HexDouble(v));
+  nlohmann::json phase_ranges = nlohmann::json::array();
+  for (const Eigen::Vector2d& v : e.phase_ranges) phase_ranges.push_back(Hex(v.data(), 2));
   for (double v : e.entropies) entropies.push_back(HexDouble(v));
   for (double v : e.flows) flows.push_back(HexDouble(v));
   for (const Eigen::Vector3d& v : e.eyes) eyes.push_back(Hex(v.data(), 3));
@@ -160,8 +163,9 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
     recent.push_back({{"step", p.step}, {"cam_from_world", Rigid3ToJson(p.cam_from_world)}});
   }
   const Vector5d q = e.pose.ToVector();
+  const Vector5d previous = e.previous_pose.ToVector();
   return {{"format", "autotour tour checkpoint"},
-          {"version", 1},
+          {"version", 2},
           {"next_step", e.next_step},
           {"explorer",
            {{"pose", Hex(q.data(), 5)},
@@ -178,7 +182,17 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
             {"angles", angles},
             {"switch_poses", switch_poses},
             {"landmarks", landmarks},
-            {"landmarks_total", e.landmarks_total}}},
+            {"landmarks_total", e.landmarks_total},
+            {"velocity", Hex(e.velocity.data(), 5)},
+            {"filtered_target", Hex(e.filtered_target.data(), 5)},
+            {"last_direction", Hex(e.last_direction.data(), 5)},
+            {"has_previous", e.has_previous},
+            {"settling", e.settling},
+            {"escape_floor", HexDouble(e.escape_floor)},
+            {"phase_entropy_range", Hex(e.phase_entropy_range.data(), 2)},
+            {"phase_ranges", phase_ranges},
+            {"actual_flows", actual_flows},
+            {"previous_pose", Hex(previous.data(), 5)}}},
           {"statistics", StatisticsToJson(c.statistics)},
           {"recent_poses", recent},
           {"control_seconds", HexDouble(c.control_seconds)},
@@ -192,7 +206,9 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   if (!j.is_object() || j.value("format", "") != "autotour tour checkpoint") {
     throw InputError("not an autotour checkpoint", w);
   }
-  if (Int(j, "version", w) != 1) throw InputError("unsupported checkpoint version", w);
+  if (Int(j, "version", w) != 2) {
+    throw InputError("unsupported checkpoint version (a tour started by another autotour version)", w);
+  }
   Checkpoint c;
   control::ExplorerState& e = c.explorer;
   e.next_step = Int(j, "next_step", w);
@@ -212,6 +228,18 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   for (const auto& v : Key(x, "switch_poses", w)) e.switch_poses.push_back(Pose5::FromVector(HexVector<5>(v, w)));
   for (const auto& v : Key(x, "landmarks", w)) e.landmarks.push_back(HexVector<3>(v, w));
   e.landmarks_total = Int(x, "landmarks_total", w);
+  e.velocity = HexVector<5>(Key(x, "velocity", w), w);
+  e.filtered_target = HexVector<5>(Key(x, "filtered_target", w), w);
+  e.last_direction = HexVector<5>(Key(x, "last_direction", w), w);
+  const nlohmann::json& has_previous = Key(x, "has_previous", w);
+  if (!has_previous.is_boolean()) throw InputError("checkpoint: 'has_previous' is not a boolean", w);
+  e.has_previous = has_previous.get<bool>();
+  e.settling = Int(x, "settling", w);
+  e.escape_floor = Double(x, "escape_floor", w);
+  e.phase_entropy_range = HexVector<2>(Key(x, "phase_entropy_range", w), w);
+  for (const auto& v : Key(x, "phase_ranges", w)) e.phase_ranges.push_back(HexVector<2>(v, w));
+  for (const auto& v : Key(x, "actual_flows", w)) e.actual_flows.push_back(ParseHexDouble(v, w));
+  e.previous_pose = Pose5::FromVector(HexVector<5>(Key(x, "previous_pose", w), w));
   c.statistics = StatisticsFromJson(Key(j, "statistics", w), w);
   for (const auto& p : Key(j, "recent_poses", w)) {
     c.recent.push_back({Int(p, "step", w), Rigid3FromJson(Key(p, "cam_from_world", w), w)});

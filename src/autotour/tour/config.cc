@@ -125,6 +125,11 @@ std::vector<ConfigOption> MakeOptions() {
       "entropy gain over the window below which a maximisation phase has converged",
       [](auto& c) -> auto& { return c.explorer.converge_bits; }));
   o.push_back(Integer(
+      "settle_steps", "steps",
+      "a converged maximisation phase first brings the camera to rest (flow below C/3 over the "
+      "window, C/10 at the last step), for at most this many steps; 0 = switch at once",
+      [](auto& c) -> auto& { return c.explorer.settle_steps; }));
+  o.push_back(Integer(
       "patience", "windows",
       "a maximisation phase still moving at full speed converges only after this many windows",
       [](auto& c) -> auto& { return c.explorer.patience; }));
@@ -192,6 +197,20 @@ std::vector<ConfigOption> MakeOptions() {
       "controller.safety_distance", "scene units",
       "the eye stays at least this far from every point",
       [](auto& c) -> auto& { return c.explorer.controller.safety_distance; }));
+  o.push_back(Boolean(
+      "controller.dynamics",
+      "camera dynamics: each step moves the velocity towards the control law's step with bounded "
+      "acceleration and turning (false: the paper's Eq. 24, every step as it comes)",
+      [](auto& c) -> auto& { return c.explorer.controller.dynamics; }));
+  o.push_back(Real(
+      "controller.max_accel", "px/step^2",
+      "largest change of the velocity from one step to the next, in image motion (RMS flow): "
+      "bounds the change of speed and the turn of the direction",
+      [](auto& c) -> auto& { return c.explorer.controller.max_accel; }));
+  o.push_back(Real(
+      "controller.smoothing", "fraction/step",
+      "share of the gap between the velocity and the control law's step closed per step (0, 1]",
+      [](auto& c) -> auto& { return c.explorer.controller.smoothing; }));
   // features::EntropyOptions.
   o.push_back(Integer(
       "entropy.bins", "bins", "histogram bins Nc over 0..255 (Eq. 2)",

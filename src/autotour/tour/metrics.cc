@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "autotour/core/error.h"
@@ -22,20 +23,27 @@ std::vector<std::string> Split(std::string_view line) {
   return fields;
 }
 
+// A value that may be undefined: empty when NaN (CSV readers take an empty cell as missing).
+std::string Optional(double v, int decimals) {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string();
+}
+
 }  // namespace
 
 std::string FormatMetricsLine(const control::StepRecord& r) {
-  return fmt::format("{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f}\n",
-                     r.step, control::ToString(r.phase), r.entropy, r.obstacle_cost, r.obstacles,
-                     r.flow_mean, r.step_length, r.pose.eye.x(), r.pose.eye.y(), r.pose.eye.z(),
-                     RadToDeg(r.pose.pan), RadToDeg(r.pose.tilt));
+  return fmt::format(
+      "{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{}\n", r.step,
+      control::ToString(r.phase), r.entropy, r.obstacle_cost, r.obstacles, r.flow_mean,
+      r.step_length, r.pose.eye.x(), r.pose.eye.y(), r.pose.eye.z(), RadToDeg(r.pose.pan),
+      RadToDeg(r.pose.tilt), Optional(r.flow_cosine, 4), Optional(RadToDeg(r.move_angle), 3));
 }
 
 std::string FormatDiagnosticsLine(const control::StepRecord& r, double coverage) {
   const control::StepDiagnostics& d = r.diagnostics;
-  return fmt::format("{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f}\n", r.step, d.damped,
-                     d.gradient_fallback, d.flow_clamped, d.safety_clamped, d.lambda, d.scale,
-                     r.nearest_obstacle, coverage);
+  return fmt::format("{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f},{:d},{:d},{:.4g},{}\n",
+                     r.step, d.damped, d.gradient_fallback, d.flow_clamped, d.safety_clamped,
+                     d.lambda, d.scale, r.nearest_obstacle, coverage, d.shifted, d.braked,
+                     d.target_speed, Optional(r.direction_cosine, 4));
 }
 
 int CsvTable::Column(std::string_view name) const {

@@ -13,8 +13,17 @@
 //   x,y,z         eye position, world (file) coordinates
 //   pan_deg       PAN, degrees, not wrapped (continuous over the tour; DESIGN.md conventions)
 //   tilt_deg      TILT, degrees
+//   (appended columns, after the contract's)
+//   flow_cosine   cosine between the flow field of the step from here and the previous step's
+//                 (control/smoothness.h: -1 when the image moves back); empty at the first step
+//   move_angle_deg angle between this step's eye move and the previous one, degrees (empty
+//                 when either is zero): above 90 the camera turned back
 // diagnostics.csv: what step 1 / step 2 of the controller did (control/controller.h):
-//   step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,coverage
+//   step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,coverage,
+//   shifted,braked,target_speed,direction_cosine
+// (shifted: the entropy Hessian was shifted (modified Newton); braked: the dynamics slowed down
+// for an obstacle ahead; target_speed: |target|_M of steps 1-2, px/step; direction_cosine: the
+// M-cosine of the raw step-1 direction with the previous step's, empty when none)
 // (booleans as 0/1; coverage = fraction of pixels that show the scene).
 
 #include <string>
@@ -27,11 +36,12 @@ namespace autotour::tour {
 
 // The header line of metrics.csv (with '\n').
 inline constexpr std::string_view kMetricsHeader =
-    "step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,x,y,z,pan_deg,tilt_deg\n";
+    "step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,x,y,z,pan_deg,tilt_deg,"
+    "flow_cosine,move_angle_deg\n";
 // The header line of diagnostics.csv (with '\n').
 inline constexpr std::string_view kDiagnosticsHeader =
     "step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,"
-    "coverage\n";
+    "coverage,shifted,braked,target_speed,direction_cosine\n";
 
 // One line of metrics.csv for a step (with '\n').
 std::string FormatMetricsLine(const control::StepRecord& record);

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <limits>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -120,6 +122,7 @@ TourRecorder::TourRecorder(const std::string& dir, const ResumeInput& resume,
   OpenFramesDir();
   const int rendered = ResumeFrames(resume, steps);
   ResumeReport(resume, steps);
+  ResumeSmoothness(steps);
   info_.cloud = nullptr;
   started_at_ = resume.previous_summary.value("started_at", UtcNow());
   info_.resume = {{"sessions", sessions_},
@@ -201,6 +204,26 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
   frames_queued_ = steps;
   first_frame_step_ = steps > 0 ? 0 : -1;
   return rendered;
+}
+
+void TourRecorder::ResumeSmoothness(int steps) {
+  if (steps == 0) return;
+  const CsvTable metrics = ReadCsv(Path(kMetricsFile));
+  AT_CHECK(static_cast<int>(metrics.rows.size()) == steps);
+  const int x = metrics.Column("x"), pan = metrics.Column("pan_deg"), cosine = metrics.Column("flow_cosine");
+  if (x < 0 || pan < 0 || cosine < 0) return;  // an older tour's file: no figures for its steps
+  auto at = [](const std::vector<std::string>& row, int c) {
+    return std::strtod(row[static_cast<std::size_t>(c)].c_str(), nullptr);
+  };
+  for (const auto& row : metrics.rows) {
+    Pose5 q;
+    q.eye = {at(row, x), at(row, x + 1), at(row, x + 2)};
+    q.pan = DegToRad(at(row, pan));
+    q.tilt = DegToRad(at(row, pan + 1));
+    const std::string& c = row[static_cast<std::size_t>(cosine)];
+    smoothness_.Add(q.eye, AxesInWorld(q, info_.frame).forward,
+                    c.empty() ? std::numeric_limits<double>::quiet_NaN() : at(row, cosine));
+  }
 }
 
 void TourRecorder::ResumeReport(const ResumeInput& resume, int steps) {
@@ -317,6 +340,7 @@ nlohmann::json TourRecorder::BuildSummary(SummaryState state) const {
         {"video", nullptr},
         {"report", nullptr}};
   }
+  state.smoothness = smoothness_.Figures();
   return MakeSummary(stats_, state, info_);
 }
 
@@ -369,6 +393,7 @@ void TourRecorder::Record(const control::StepRecord& record, const render::Frame
     ++frames_queued_;
   }
   stats_.Add(record);
+  smoothness_.Add(record.pose.eye, AxesInWorld(record.pose, info_.frame).forward, record.flow_cosine);
   recent_.push_back({record.step, record.cam_from_world});
   if (static_cast<int>(recent_.size()) > kRecentPoses) recent_.pop_front();
   if (options_.report) records_.push_back(record);

@@ -32,6 +32,7 @@
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/control/explorer.h"
+#include "autotour/control/smoothness.h"
 #include "autotour/tour/checkpoint.h"
 #include "autotour/render/frame.h"
 #include "autotour/tour/frame_writer.h"
@@ -120,6 +121,7 @@ class TourRecorder {
   void OpenFramesDir();
   int ResumeFrames(const ResumeInput& resume, int steps);  // returns the frames rendered
   void ResumeReport(const ResumeInput& resume, int steps);
+  void ResumeSmoothness(int steps);  // from metrics.csv (as written: rounded to its decimals)
   // summary.json's object for a state (times and files filled in here).
   nlohmann::json BuildSummary(SummaryState state) const;
   void WriteSummary(const SummaryState& state);
@@ -131,6 +133,7 @@ class TourRecorder {
   LineFile trajectory_, metrics_, diagnostics_;
   std::string frames_dir_;  // where PNGs go ("" = nowhere)
   TourStatistics stats_;
+  control::SmoothnessTracker smoothness_;
   std::vector<control::StepRecord> records_;  // for the report
   std::vector<Thumbnail> thumbnails_;         // chosen steps, downscaled
   // The latest frame, full size (an interrupted tour's last view; thumbnailed at Finish).

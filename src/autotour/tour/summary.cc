@@ -86,11 +86,24 @@ nlohmann::json MakeSummary(const TourStatistics& stats, const SummaryState& stat
   j["started_at"] = state.started_at;
   j["updated_at"] = state.updated_at;
   j["statistics"] = stats.ToJson();
+  j["smoothness"] = SmoothnessToJson(state.smoothness);
   j["files"] = state.files;
   j["options"] = info.options;
   j["scene"] = info.scene;
   if (!info.resume.is_null()) j["resume"] = info.resume;
   return j;
+}
+
+nlohmann::json SmoothnessToJson(const control::SmoothnessFigures& f) {
+  return {{"eye_turn_back", f.eye_turn_back},
+          {"eye_pairs", f.eye_pairs},
+          {"eye_angle_median_deg", FiniteOrNull(f.eye_angle_median_deg)},
+          {"view_turn_back", f.view_turn_back},
+          {"view_pairs", f.view_pairs},
+          {"view_angle_median_deg", FiniteOrNull(f.view_angle_median_deg)},
+          {"flow_cosine_median", FiniteOrNull(f.flow_cosine_median)},
+          {"flow_cosine_negative", f.flow_cosine_negative},
+          {"flow_pairs", f.flow_pairs}};
 }
 
 std::string UtcNow() {

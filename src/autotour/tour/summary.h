@@ -6,8 +6,8 @@
 //   termination ("running" while the tour runs, then the explorer's reason: "steps",
 //   "converged", "stalled", "interrupted"; "aborted" when the run ended by an error),
 //   interrupted (true until the tour finished normally), finished, phase_switches,
-//   started_at / updated_at (UTC, ISO 8601), statistics {...}, files {...}, options {...},
-//   scene {...}.
+//   started_at / updated_at (UTC, ISO 8601), statistics {...}, smoothness {...}, files {...},
+//   options {...}, scene {...}.
 
 #include <cstdint>
 #include <limits>
@@ -17,6 +17,7 @@
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/control/explorer.h"
+#include "autotour/control/smoothness.h"
 
 namespace autotour::tour {
 
@@ -70,7 +71,12 @@ struct SummaryState {
   int phase_switches = 0;
   std::string started_at, updated_at;
   nlohmann::json files = nlohmann::json::object();
+  // How smooth the tour is so far (control/smoothness.h; summary.json's "smoothness").
+  control::SmoothnessFigures smoothness;
 };
+
+// summary.json's "smoothness" object.
+nlohmann::json SmoothnessToJson(const control::SmoothnessFigures& figures);
 
 // Builds summary.json's object.
 nlohmann::json MakeSummary(const TourStatistics& stats, const SummaryState& state,
