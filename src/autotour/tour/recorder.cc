@@ -262,6 +262,13 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, int steps) {
     r.diagnostics.lambda = number(d, diagnostics, "lambda");
     r.diagnostics.scale = number(d, diagnostics, "scale");
     r.nearest_obstacle = number(d, diagnostics, "nearest_obstacle");
+    {
+      // Empty where undefined (the first step): NaN, a gap in the report's plot.
+      const int c = metrics.Column("flow_cosine");
+      if (c >= 0 && static_cast<std::size_t>(c) < m.size() && !m[static_cast<std::size_t>(c)].empty()) {
+        r.flow_cosine = std::strtod(m[static_cast<std::size_t>(c)].c_str(), nullptr);
+      }
+    }
     r.coverage = number(d, diagnostics, "coverage");
     records_.push_back(r);
   }

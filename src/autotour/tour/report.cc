@@ -292,6 +292,17 @@ std::string RenderReportHtml(const ReportInput& input) {
                "entropy first → last, bits");
   html += card(Short(Get(s, {"statistics", "distance"})), "path length, scene units");
   html += card(Text(Get(s, {"phase_switches"})), "phase switches");
+  {
+    // Smoothness (docs/control.md, "Smooth motion"): turn-backs as percentages.
+    const auto percent = [&](const char* key) {
+      const nlohmann::json& v = Get(s, {"smoothness", key});
+      return v.is_number() ? fmt::format("{:.1f} %", 100.0 * v.get<double>()) : std::string("-");
+    };
+    html += card(percent("eye_turn_back") + " / " + percent("view_turn_back"),
+                 "moves turning back: eye / view direction");
+    html += card(Short(Get(s, {"smoothness", "flow_cosine_median"})),
+                 "successive flow fields, median cosine");
+  }
   html += "</div>\n";
 
   // Tables: run and scene.
@@ -305,6 +316,9 @@ std::string RenderReportHtml(const ReportInput& input) {
   std::vector<std::pair<std::string, std::string>> stats;
   Flatten(Get(s, {"statistics"}), "", &stats);
   for (const auto& [k, v] : stats) html += Row(k, v);
+  std::vector<std::pair<std::string, std::string>> smooth;
+  Flatten(Get(s, {"smoothness"}), "smoothness", &smooth);
+  for (const auto& [k, v] : smooth) html += Row(k, v);
   html += "</table>\n<table>\n";
   std::vector<std::pair<std::string, std::string>> scene;
   Flatten(Get(s, {"scene"}), "scene", &scene);
@@ -341,6 +355,18 @@ std::string RenderReportHtml(const ReportInput& input) {
     p.bands = bands;
     p.band_legend = band_legend;
     html += "<div id=\"flow-plot\">" + RenderLinePlot(p) + "</div>\n";
+  }
+  {
+    PlotSpec p;
+    p.title = "Smoothness: cosine of successive optical-flow fields (1 = the image keeps moving the same way)";
+    p.y_label = "cosine";
+    p.x_label = "step";
+    p.series.push_back(Series(
+        records, [](const auto& r) { return r.flow_cosine; }, "#1f78b4", "flow-field cosine"));
+    p.lines.push_back({0.0, "#999999", "0: the image moves back"});
+    p.bands = bands;
+    p.band_legend = band_legend;
+    html += "<div id=\"smoothness-plot\">" + RenderLinePlot(p) + "</div>\n";
   }
   {
     PlotSpec p;
