@@ -274,7 +274,7 @@ TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
       // The contract's columns first, in order (DESIGN.md), then the appended ones
       // (docs/outputs.md).
       ::testing::StartsWith("step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,"
-                            "x,y,z,pan_deg,tilt_deg,flow_cosine,move_angle_deg\n"));
+                            "x,y,z,pan_deg,tilt_deg,flow_cosine,move_angle_deg,surface_seen\n"));
   const nlohmann::json summary = ReadJson(out + "/summary.json");
   ASSERT_TRUE(summary.is_object());
   EXPECT_EQ(summary["steps"], kSteps);

@@ -504,6 +504,10 @@ int RunExplore(const ExploreArgs& args) {
       {"no_lod", args.lod.no_lod},
       {"cache", args.lod.cache_dir}};
   info.scene = SceneJson(loaded, args.scan.path);
+  info.scene["surface_voxels"] = {{"count", explorer.surface().size()},
+                                  {"voxel", explorer.surface().voxel()},
+                                  {"reach", explorer.surface().reach()},
+                                  {"pan_at_start", explorer.PanCoverage(camera.pose)}};
   info.load_seconds = loaded.load_seconds;
   info.planned_steps = config.explorer.steps;
   info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;

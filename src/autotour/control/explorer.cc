@@ -45,6 +45,7 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (!entropy.Check(&sub)) return fail(sub);
   if (!render.Check(&sub)) return fail(sub);
   if (!lod.Check(&sub)) return fail(sub);
+  if (!coverage.Check(&sub)) return fail(sub);
   return true;
 }
 
@@ -53,6 +54,8 @@ Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(
   if (!options_.Check(&why)) throw InputError(why, "explore options");
   AT_CHECK(scene_.cloud != nullptr || scene_.lod != nullptr);
   options_.render.threads = options_.threads;
+  surface_ = scene_.lod != nullptr ? std::make_shared<const features::SurfaceVoxels>(*scene_.lod, options_.coverage)
+                                   : std::make_shared<const features::SurfaceVoxels>(*scene_.cloud, options_.coverage);
 }
 
 namespace {
@@ -257,6 +260,19 @@ void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) co
   }
 }
 
+double Explorer::PanCoverage(const Pose5& at, int views) const {
+  features::CoverageMap map(surface_.get());
+  render::Frame frame;
+  Pose5 q = ClampTilt(at);
+  for (int i = 0; i < views; ++i) {
+    q.pan = at.pan + 2.0 * M_PI * i / views;
+    const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
+    RenderView(cam_from_world, &frame);
+    map.Update(frame, scene_.intrinsics, cam_from_world);
+  }
+  return map.fraction();
+}
+
 ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, const std::atomic<bool>* stop) {
   return Run(InitialState(start), observer, stop, nullptr);
 }
@@ -277,6 +293,10 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   Vector5d velocity = state.velocity;
   Vector5d filtered_target = state.filtered_target;
   double escape_floor = state.escape_floor;
+  features::CoverageMap coverage_map(surface_.get());
+  if (!state.coverage_bits.empty() && !coverage_map.FromHex(state.coverage_bits)) {
+    throw InputError("the checkpoint's coverage map does not fit this scan's surface voxels", "state.json");
+  }
   Vector5d last_direction = state.last_direction;
   bool has_previous = state.has_previous;
   Pose5 previous_pose = state.previous_pose;
@@ -463,6 +483,9 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     record.coverage = coverage;
     record.recovering = recovering;
     record.next_pose = out.next;
+    coverage_map.Update(frame, scene_.intrinsics, cam_from_world);
+    record.surface_seen = coverage_map.fraction();
+    record.surface_seen_voxels = coverage_map.seen();
     // Smoothness: this step's flow field against the last one's, its eye move against the last
     // one, its raw direction against the last one (in the image-motion metric).
     ReprojectionFlowField(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame), kFieldStride,
@@ -545,6 +568,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       next.velocity = velocity;
       next.filtered_target = filtered_target;
       next.escape_floor = escape_floor;
+      next.coverage_bits = coverage_map.ToHex();
       next.last_direction = last_direction;
       next.has_previous = has_previous;
       next.previous_pose = previous_pose;

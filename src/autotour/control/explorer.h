@@ -10,11 +10,13 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "autotour/camera/intrinsics.h"
 #include "autotour/cloud/point_cloud.h"
+#include "autotour/features/coverage.h"
 #include "autotour/features/entropy.h"
 #include "autotour/features/obstacle.h"
 #include "autotour/camera/pose5.h"
@@ -73,6 +75,7 @@ struct ExplorerOptions {
   int revisit_memory = 4;
   int threads = 0;                 // rendering threads (0 = all)
   features::EntropyOptions entropy;
+  features::CoverageOptions coverage;  // the coverage map (features/coverage.h)
   render::RenderOptions render;
   render::LodOptions lod;          // used when the scene has an octree (Scene::lod)
   bool Check(std::string* why) const;
@@ -112,6 +115,10 @@ struct StepRecord {
   double move_angle = std::numeric_limits<double>::quiet_NaN();
   double direction_cosine = std::numeric_limits<double>::quiet_NaN();
   Pose5 next_pose;                  // q_{k+1}, the pose the step took the camera to
+  // The coverage map after this step's view (features/coverage.h): the fraction of the scan's
+  // surface voxels seen so far within the reach, and their count.
+  double surface_seen = 0.0;
+  std::int64_t surface_seen_voxels = 0;
   StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
 };
 
@@ -174,6 +181,8 @@ struct ExplorerState {
   // Escape steps never come closer to a point than this: half the nearest distance the eye had
   // when it entered the safety margin (+inf outside the margin).
   double escape_floor = std::numeric_limits<double>::infinity();
+  // The coverage map's bits (CoverageMap::ToHex; empty: nothing seen yet).
+  std::string coverage_bits;
 };
 
 // Called after every step, after the StepObserver, with the state the next step starts from.
@@ -195,10 +204,16 @@ class Explorer {
   ExplorerState InitialState(const Pose5& start) const;
   // Renders the view at cam_from_world as the loop does (to re-render frames lost by a kill).
   void RenderView(const Rigid3& cam_from_world, render::Frame* frame) const;
+  // The scan's surface voxels the coverage map counts (built with the explorer).
+  const features::SurfaceVoxels& surface() const { return *surface_; }
+  // The fraction of them a 360-degree pan at `at` sees (`views` views at the pose's tilt, pan
+  // evenly around): the reference a tour's coverage is compared with.
+  double PanCoverage(const Pose5& at, int views = 12) const;
 
  private:
   Scene scene_;
   ExplorerOptions options_;
+  std::shared_ptr<const features::SurfaceVoxels> surface_;
 };
 
 }  // namespace autotour::control

@@ -78,6 +78,8 @@ nlohmann::json StatisticsToJson(const TourStatistics& s) {
           {"gradient_fallback", s.gradient_fallback},
           {"flow_clamped", s.flow_clamped},
           {"safety_clamped", s.safety_clamped},
+          {"surface_seen", HexDouble(s.surface_seen)},
+          {"surface_seen_voxels", s.surface_seen_voxels},
           {"last_phase", control::ToString(s.last_phase)}};
 }
 
@@ -112,6 +114,12 @@ TourStatistics StatisticsFromJson(const nlohmann::json& j, const std::string& w)
   s.gradient_fallback = Int(j, "gradient_fallback", w);
   s.flow_clamped = Int(j, "flow_clamped", w);
   s.safety_clamped = Int(j, "safety_clamped", w);
+  s.surface_seen = Double(j, "surface_seen", w);
+  {
+    const nlohmann::json& v = Key(j, "surface_seen_voxels", w);
+    if (!v.is_number_integer()) throw InputError("checkpoint: 'surface_seen_voxels' is not an integer", w);
+    s.surface_seen_voxels = v.get<std::int64_t>();
+  }
   s.last_phase = PhaseFromJson(j, "last_phase", w);
   return s;
 }
@@ -189,6 +197,7 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
             {"has_previous", e.has_previous},
             {"settling", e.settling},
             {"escape_floor", HexDouble(e.escape_floor)},
+            {"coverage_bits", e.coverage_bits},
             {"phase_entropy_range", Hex(e.phase_entropy_range.data(), 2)},
             {"phase_ranges", phase_ranges},
             {"actual_flows", actual_flows},
@@ -236,6 +245,11 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   e.has_previous = has_previous.get<bool>();
   e.settling = Int(x, "settling", w);
   e.escape_floor = Double(x, "escape_floor", w);
+  {
+    const nlohmann::json& bits = Key(x, "coverage_bits", w);
+    if (!bits.is_string()) throw InputError("checkpoint: 'coverage_bits' is not a string", w);
+    e.coverage_bits = bits.get<std::string>();
+  }
   e.phase_entropy_range = HexVector<2>(Key(x, "phase_entropy_range", w), w);
   for (const auto& v : Key(x, "phase_ranges", w)) e.phase_ranges.push_back(HexVector<2>(v, w));
   for (const auto& v : Key(x, "actual_flows", w)) e.actual_flows.push_back(ParseHexDouble(v, w));

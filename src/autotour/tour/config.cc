@@ -211,6 +211,15 @@ std::vector<ConfigOption> MakeOptions() {
       "controller.smoothing", "fraction/step",
       "share of the gap between the velocity and the control law's step closed per step (0, 1]",
       [](auto& c) -> auto& { return c.explorer.controller.smoothing; }));
+  // features::CoverageOptions.
+  o.push_back(Real(
+      "coverage.voxel", "scene units",
+      "voxel side of the coverage map of the scan's surface, 0 = 1/100 of the scan's diagonal",
+      [](auto& c) -> auto& { return c.explorer.coverage.voxel; }));
+  o.push_back(Real(
+      "coverage.reach", "scene units",
+      "a surface voxel counts as seen from at most this far, 0 = 45 % of the scan's diagonal",
+      [](auto& c) -> auto& { return c.explorer.coverage.reach; }));
   // features::EntropyOptions.
   o.push_back(Integer(
       "entropy.bins", "bins", "histogram bins Nc over 0..255 (Eq. 2)",

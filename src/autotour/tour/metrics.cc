@@ -32,10 +32,11 @@ std::string Optional(double v, int decimals) {
 
 std::string FormatMetricsLine(const control::StepRecord& r) {
   return fmt::format(
-      "{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{}\n", r.step,
+      "{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:.5f}\n", r.step,
       control::ToString(r.phase), r.entropy, r.obstacle_cost, r.obstacles, r.flow_mean,
       r.step_length, r.pose.eye.x(), r.pose.eye.y(), r.pose.eye.z(), RadToDeg(r.pose.pan),
-      RadToDeg(r.pose.tilt), Optional(r.flow_cosine, 4), Optional(RadToDeg(r.move_angle), 3));
+      RadToDeg(r.pose.tilt), Optional(r.flow_cosine, 4), Optional(RadToDeg(r.move_angle), 3),
+      r.surface_seen);
 }
 
 std::string FormatDiagnosticsLine(const control::StepRecord& r, double coverage) {

@@ -18,6 +18,8 @@
 //                 (control/smoothness.h: -1 when the image moves back); empty at the first step
 //   move_angle_deg angle between this step's eye move and the previous one, degrees (empty
 //                 when either is zero): above 90 the camera turned back
+//   surface_seen  fraction of the scan's surface voxels seen so far, this view included
+//                 (features/coverage.h)
 // diagnostics.csv: what step 1 / step 2 of the controller did (control/controller.h):
 //   step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,coverage,
 //   shifted,braked,target_speed,direction_cosine
@@ -37,7 +39,7 @@ namespace autotour::tour {
 // The header line of metrics.csv (with '\n').
 inline constexpr std::string_view kMetricsHeader =
     "step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,x,y,z,pan_deg,tilt_deg,"
-    "flow_cosine,move_angle_deg\n";
+    "flow_cosine,move_angle_deg,surface_seen\n";
 // The header line of diagnostics.csv (with '\n').
 inline constexpr std::string_view kDiagnosticsHeader =
     "step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,"

@@ -251,6 +251,7 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, int steps) {
     r.obstacles = static_cast<std::int64_t>(number(m, metrics, "obstacles"));
     r.flow_mean = number(m, metrics, "flow_mean");
     r.step_length = number(m, metrics, "step_length");
+    r.surface_seen = number(m, metrics, "surface_seen");
     r.pose.eye = {number(m, metrics, "x"), number(m, metrics, "y"), number(m, metrics, "z")};
     r.pose.pan = DegToRad(number(m, metrics, "pan_deg"));
     r.pose.tilt = DegToRad(number(m, metrics, "tilt_deg"));

@@ -302,6 +302,9 @@ std::string RenderReportHtml(const ReportInput& input) {
                  "moves turning back: eye / view direction");
     html += card(Short(Get(s, {"smoothness", "flow_cosine_median"})),
                  "successive flow fields, median cosine");
+    const nlohmann::json& seen = Get(s, {"statistics", "surface_seen"});
+    html += card(seen.is_number() ? fmt::format("{:.1f} %", 100.0 * seen.get<double>()) : std::string("-"),
+                 "of the scan's surface seen");
   }
   html += "</div>\n";
 
@@ -367,6 +370,17 @@ std::string RenderReportHtml(const ReportInput& input) {
     p.bands = bands;
     p.band_legend = band_legend;
     html += "<div id=\"smoothness-plot\">" + RenderLinePlot(p) + "</div>\n";
+  }
+  {
+    PlotSpec p;
+    p.title = "Coverage: the scan's surface seen so far (voxels within the reach)";
+    p.y_label = "% of the surface";
+    p.x_label = "step";
+    p.series.push_back(Series(
+        records, [](const auto& r) { return 100.0 * r.surface_seen; }, "#33a02c", "surface seen"));
+    p.bands = bands;
+    p.band_legend = band_legend;
+    html += "<div id=\"coverage-plot\">" + RenderLinePlot(p) + "</div>\n";
   }
   {
     PlotSpec p;

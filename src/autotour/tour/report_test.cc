@@ -135,14 +135,14 @@ TEST(Report, IsOneOfflineFileWithThePlots) {
   input.flow_target = 3.0;
   const std::string html = RenderReportHtml(input);
   EXPECT_THAT(html, HasSubstr("<!DOCTYPE html>"));
-  for (const char* id : {"entropy-plot", "flow-plot", "smoothness-plot", "obstacles-plot",
+  for (const char* id : {"entropy-plot", "flow-plot", "smoothness-plot", "coverage-plot", "obstacles-plot",
                          "obstacle-cost-plot", "step-plot", "topdown", "frames", "summary",
                          "options"}) {
     EXPECT_THAT(html, HasSubstr(std::string("id=\"") + id + "\"")) << id;
   }
-  // Phases: steps 8-15 and 24-31 are minimisation, shaded in each plot that has data (five: the
+  // Phases: steps 8-15 and 24-31 are minimisation, shaded in each plot that has data (six: the
   // smoothness plot is empty here, the records' flow_cosine being undefined).
-  EXPECT_EQ(Count(html, "class=\"band\""), 2 * 5);
+  EXPECT_EQ(Count(html, "class=\"band\""), 2 * 6);
   EXPECT_EQ(Count(html, "class=\"ref\""), 2);   // the flow target, the smoothness plot's 0
   EXPECT_GE(Count(html, "class=\"path\""), 5);  // max, min, max, min, max runs
   EXPECT_EQ(Count(html, "class=\"density\""), 1);

@@ -42,6 +42,8 @@ void TourStatistics::Add(const control::StepRecord& r) {
   gradient_fallback += r.diagnostics.gradient_fallback;
   flow_clamped += r.diagnostics.flow_clamped;
   safety_clamped += r.diagnostics.safety_clamped;
+  surface_seen = r.surface_seen;
+  surface_seen_voxels = r.surface_seen_voxels;
 }
 
 nlohmann::json TourStatistics::ToJson() const {
@@ -63,6 +65,8 @@ nlohmann::json TourStatistics::ToJson() const {
   j["gradient_fallback_steps"] = gradient_fallback;
   j["flow_clamped_steps"] = flow_clamped;
   j["safety_clamped_steps"] = safety_clamped;
+  j["surface_seen"] = surface_seen;
+  j["surface_seen_voxels"] = surface_seen_voxels;
   return j;
 }
 

@@ -53,6 +53,10 @@ struct TourStatistics {
   std::int64_t obstacles_max = 0;
   double nearest_obstacle_min = std::numeric_limits<double>::infinity();
   int damped = 0, gradient_fallback = 0, flow_clamped = 0, safety_clamped = 0;  // steps
+  // The coverage map after the last step (features/coverage.h): fraction and count of the scan's
+  // surface voxels seen.
+  double surface_seen = 0.0;
+  std::int64_t surface_seen_voxels = 0;
   control::Phase last_phase = control::Phase::kMax;
 
   // Adds one step.
