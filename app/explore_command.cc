@@ -542,7 +542,8 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
       cmd->add_option("--mode", args->mode, "Entropy task: max, min or alternate (default)")
           ->check(CLI::IsMember({"max", "min", "alternate"}));
   args->flow_flag = cmd->add_option("--flow", args->flow,
-                                    "Mean optical flow C in pixels per step, or 'off' (default 3)");
+                                    "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
+                                    "camera dynamics, the paper's uncontrolled step (Fig. 8)");
   cmd->add_flag("--frames", args->frames, "Write every frame to DIR/frames/NNNNNN.png");
   cmd->add_flag("--video", args->video, "Encode DIR/tour.mp4 (H.264, needs ffmpeg)");
   cmd->add_flag("--report", args->report, "Write DIR/report.html (one offline page)");

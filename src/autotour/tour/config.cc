@@ -174,7 +174,8 @@ std::vector<ConfigOption> MakeOptions() {
       "controller.flow", "px/step", "mean optical flow C of step 2 (--flow)",
       [](auto& c) -> auto& { return c.explorer.controller.flow; }));
   o.push_back(Boolean(
-      "controller.flow_off", "disable step 2: raw step-1 steps bounded by max_step (--flow off)",
+      "controller.flow_off",
+      "disable step 2 and the camera dynamics: raw step-1 steps bounded by max_step (--flow off)",
       [](auto& c) -> auto& { return c.explorer.controller.flow_off; }));
   o.push_back(Real(
       "controller.max_step", "scene units",
