@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
@@ -82,6 +83,29 @@ struct Start {
 
 void PrintTo(const Start& s, std::ostream* os) { *os << s.name << " " << s.pose; }
 
+std::string StartName(const ::testing::TestParamInfo<Start>& p) { return p.param.name; }
+
+// The starts on the shared real scans (docs/control.md's table), for both suites below.
+std::vector<Start> RealScanStarts() {
+  return {Start{"kitchen_overview", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0,-1,0",
+                "0,0,0.5,89,-28", std::numeric_limits<double>::quiet_NaN()},
+          Start{"kitchen_empty_view", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0,-1,0",
+                "1,0.5,1.5,89,-60"},
+          Start{"office_capture_pose", "indoor_office_kinect/office1_finite.ply", "0,-1,0",
+                "0,0,0,90,0"},
+          Start{"office_corner", "indoor_office_kinect/office1_finite.ply", "0,-1,0",
+                "-1,-0.5,0.5,80,-10"},
+          Start{"office_plain_wall", "indoor_office_kinect/office1_finite.ply", "0,-1,0",
+                "0,0,4.6,90,0"},
+          Start{"lion_front", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1", "-2.9,0,0,90,-5"},
+          Start{"lion_plain_gravel", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1",
+                "-2.9,2.6,-1.5,90,-30"},
+          Start{"autzen_footbridge", "urban_autzen_trim/autzen_trim.las", "0,0,1",
+                "636500,849000,600,45,-30", 0.08},
+          Start{"autzen_street", "urban_autzen_trim/autzen_trim.las", "0,0,1",
+                "636600,849200,470,0,-20"}};
+}
+
 class MaximisationOnRealScans : public ::testing::TestWithParam<Start> {};
 
 // Measured (docs/control.md): gains of 0.17-2.4 bits; the margin asserted is 0.15 bits.
@@ -116,27 +140,8 @@ TEST_P(MaximisationOnRealScans, GainsEntropyAndConverges) {
   ExpectNoRoll(out + "/trajectory.tum", up.normalized());
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Starts, MaximisationOnRealScans,
-    ::testing::Values(Start{"kitchen_overview", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
-                            "0,-1,0", "0,0,0.5,89,-28", std::numeric_limits<double>::quiet_NaN()},
-                      Start{"kitchen_empty_view", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
-                            "0,-1,0", "1,0.5,1.5,89,-60"},
-                      Start{"office_capture_pose", "indoor_office_kinect/office1_finite.ply",
-                            "0,-1,0", "0,0,0,90,0"},
-                      Start{"office_corner", "indoor_office_kinect/office1_finite.ply", "0,-1,0",
-                            "-1,-0.5,0.5,80,-10"},
-                      Start{"office_plain_wall", "indoor_office_kinect/office1_finite.ply",
-                            "0,-1,0", "0,0,4.6,90,0"},
-                      Start{"lion_front", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1",
-                            "-2.9,0,0,90,-5"},
-                      Start{"lion_plain_gravel", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1",
-                            "-2.9,2.6,-1.5,90,-30"},
-                      Start{"autzen_footbridge", "urban_autzen_trim/autzen_trim.las", "0,0,1",
-                            "636500,849000,600,45,-30", 0.08},
-                      Start{"autzen_street", "urban_autzen_trim/autzen_trim.las", "0,0,1",
-                            "636600,849200,470,0,-20"}),
-    [](const ::testing::TestParamInfo<Start>& p) { return std::string(p.param.name); });
+INSTANTIATE_TEST_SUITE_P(Starts, MaximisationOnRealScans, ::testing::ValuesIn(RealScanStarts()),
+                         StartName);
 
 class SmoothToursOnRealScans : public ::testing::TestWithParam<Start> {};
 
@@ -170,28 +175,14 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   EXPECT_LE(f["flow_cosine_negative"].get<double>(), 0.03);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Starts, SmoothToursOnRealScans,
-    ::testing::Values(Start{"sample_room", "sample", "0,0,1", "1,2.5,1.6,0,0"},
-                      Start{"kitchen_overview", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
-                            "0,-1,0", "0,0,0.5,89,-28"},
-                      Start{"kitchen_empty_view", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
-                            "0,-1,0", "1,0.5,1.5,89,-60"},
-                      Start{"office_capture_pose", "indoor_office_kinect/office1_finite.ply",
-                            "0,-1,0", "0,0,0,90,0"},
-                      Start{"office_corner", "indoor_office_kinect/office1_finite.ply", "0,-1,0",
-                            "-1,-0.5,0.5,80,-10"},
-                      Start{"office_plain_wall", "indoor_office_kinect/office1_finite.ply",
-                            "0,-1,0", "0,0,4.6,90,0"},
-                      Start{"lion_front", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1",
-                            "-2.9,0,0,90,-5"},
-                      Start{"lion_plain_gravel", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1",
-                            "-2.9,2.6,-1.5,90,-30"},
-                      Start{"autzen_footbridge", "urban_autzen_trim/autzen_trim.las", "0,0,1",
-                            "636500,849000,600,45,-30"},
-                      Start{"autzen_street", "urban_autzen_trim/autzen_trim.las", "0,0,1",
-                            "636600,849200,470,0,-20"}),
-    [](const ::testing::TestParamInfo<Start>& p) { return std::string(p.param.name); });
+// The real-scan starts and the sample room's quick-start start.
+std::vector<Start> SmoothStarts() {
+  std::vector<Start> starts = {Start{"sample_room", "sample", "0,0,1", "1,2.5,1.6,0,0"}};
+  for (const Start& s : RealScanStarts()) starts.push_back(s);
+  return starts;
+}
+
+INSTANTIATE_TEST_SUITE_P(Starts, SmoothToursOnRealScans, ::testing::ValuesIn(SmoothStarts()), StartName);
 
 // Sec. 3.4: a long alternate tour of the kitchen. Both phases appear several times, and the
 // maxima it converges to lie in several distinct areas (more than 1 m apart).

@@ -79,11 +79,14 @@ TEST(DirectionStep, NewtonStepOnAConvexModelIsTheMinimiser) {
   EXPECT_FALSE(d.gradient_fallback);
 }
 
-TEST(ControlStep, RegulatesTheFlowToC) {
-  WallScene s;
+// The pose and the minimisation step input of the step-2 tests: the wall seen at pan 0.1, a
+// convex model with a small gradient.
+Pose5 RegulatedPose() {
   Pose5 q;
   q.pan = 0.1;
-  const render::Frame f = s.Render(q);
+  return q;
+}
+StepInput RegulatedInput(const WallScene& s, const Pose5& q, const render::Frame& f) {
   StepInput in;
   in.pose = q;
   in.frame = s.frame;
@@ -92,6 +95,14 @@ TEST(ControlStep, RegulatesTheFlowToC) {
   in.hess_neg_entropy = Matrix5d::Identity();
   in.grad_neg_entropy << 0.0, 0.01, 0.0, 0.002, 0.0;
   in.objective = Objective::kMinimiseEntropy;
+  return in;
+}
+
+TEST(ControlStep, RegulatesTheFlowToC) {
+  const WallScene s;
+  const Pose5 q = RegulatedPose();
+  const render::Frame f = s.Render(q);
+  StepInput in = RegulatedInput(s, q, f);
   ControllerOptions o;
   o.flow = 2.0;
   o.dynamics = false;  // step 2 alone: the dynamics would start from rest
@@ -109,18 +120,10 @@ TEST(ControlStep, RegulatesTheFlowToC) {
 // With the camera's dynamics the same regulated step is the target: from rest the image speed
 // grows by at most max_accel a step, then settles at C.
 TEST(ControlStep, TheDynamicsReachTheRegulatedFlowGradually) {
-  WallScene s;
-  Pose5 q;
-  q.pan = 0.1;
+  const WallScene s;
+  const Pose5 q = RegulatedPose();
   const render::Frame f = s.Render(q);
-  StepInput in;
-  in.pose = q;
-  in.frame = s.frame;
-  in.intrinsics = s.K;
-  in.view = &f;
-  in.hess_neg_entropy = Matrix5d::Identity();
-  in.grad_neg_entropy << 0.0, 0.01, 0.0, 0.002, 0.0;
-  in.objective = Objective::kMinimiseEntropy;
+  StepInput in = RegulatedInput(s, q, f);
   in.flow_metric = FlowMetric(f, s.K, CameraTwistFromQDot(q, s.frame));
   ControllerOptions o;
   o.flow = 2.0;

@@ -299,14 +299,8 @@ namespace {
 TEST(Explorer, AlternateTourIsSmoothAndShakesWithoutTheDynamics) {
   synth::RoomOptions ro;
   ro.spacing = 0.03;
-  const PointCloud room = synth::MakeRoom(ro);
-  const features::ObstacleField obstacles(room, features::ObstacleOptions{});
-  Scene scene;
-  scene.cloud = &room;
-  scene.spacing = EstimateSpacing(room).median;
-  scene.obstacles = &obstacles;
-  scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
-  scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
+  const TestScene s{synth::MakeRoom(ro)};
+  const Scene& scene = s.scene;
   Pose5 start;
   start.eye = {1.0, 2.5, 1.6};
   auto run = [&](bool dynamics) {
@@ -315,10 +309,8 @@ TEST(Explorer, AlternateTourIsSmoothAndShakesWithoutTheDynamics) {
     o.steps = 400;
     o.controller.dynamics = dynamics;
     SmoothnessTracker t;
-    int max_steps = 0;
     Explorer(scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
       t.Add(r.pose.eye, AxesInWorld(r.pose, scene.frame).forward, r.flow_cosine);
-      max_steps += r.phase == Phase::kMax;
     });
     const SmoothnessFigures f = t.Figures();
     std::printf("dynamics %d: eye turn-backs %.3f (%d pairs), view %.3f, flow cosine median %.3f, %.3f below 0\n",

@@ -121,8 +121,13 @@ TourRecorder::TourRecorder(const std::string& dir, const ResumeInput& resume,
   scene_id_ = SceneIdentity(info_.scene);
   OpenFramesDir();
   const int rendered = ResumeFrames(resume, steps);
-  ResumeReport(resume, steps);
-  ResumeSmoothness(steps);
+  if (steps > 0) {
+    // metrics.csv as written (rounded to its decimals), read once for both.
+    const CsvTable metrics = ReadCsv(Path(kMetricsFile));
+    AT_CHECK(static_cast<int>(metrics.rows.size()) == steps);
+    ResumeReport(resume, metrics, steps);
+    ResumeSmoothness(metrics);
+  }
   info_.cloud = nullptr;
   started_at_ = resume.previous_summary.value("started_at", UtcNow());
   info_.resume = {{"sessions", sessions_},
@@ -206,10 +211,7 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
   return rendered;
 }
 
-void TourRecorder::ResumeSmoothness(int steps) {
-  if (steps == 0) return;
-  const CsvTable metrics = ReadCsv(Path(kMetricsFile));
-  AT_CHECK(static_cast<int>(metrics.rows.size()) == steps);
+void TourRecorder::ResumeSmoothness(const CsvTable& metrics) {
   const int x = metrics.Column("x"), pan = metrics.Column("pan_deg"), cosine = metrics.Column("flow_cosine");
   if (x < 0 || pan < 0 || cosine < 0) return;  // an older tour's file: no figures for its steps
   auto at = [](const std::vector<std::string>& row, int c) {
@@ -226,10 +228,9 @@ void TourRecorder::ResumeSmoothness(int steps) {
   }
 }
 
-void TourRecorder::ResumeReport(const ResumeInput& resume, int steps) {
+void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metrics, int steps) {
   if (!options_.report || steps == 0) return;
   // The report's per-step data, from the line files (as written: rounded to their decimals).
-  const CsvTable metrics = ReadCsv(Path(kMetricsFile));
   const CsvTable diagnostics = ReadCsv(Path(kDiagnosticsFile));
   const std::vector<TumPose> tum = ReadTum(Path(kTrajectoryFile));
   AT_CHECK(static_cast<int>(metrics.rows.size()) == steps &&

@@ -36,6 +36,7 @@
 #include "autotour/tour/checkpoint.h"
 #include "autotour/render/frame.h"
 #include "autotour/tour/frame_writer.h"
+#include "autotour/tour/metrics.h"
 #include "autotour/tour/output_dir.h"
 #include "autotour/tour/report.h"
 #include "autotour/tour/summary.h"
@@ -120,8 +121,9 @@ class TourRecorder {
   // The parts of both constructors after the line files are open.
   void OpenFramesDir();
   int ResumeFrames(const ResumeInput& resume, int steps);  // returns the frames rendered
-  void ResumeReport(const ResumeInput& resume, int steps);
-  void ResumeSmoothness(int steps);  // from metrics.csv (as written: rounded to its decimals)
+  // From the stopped tour's metrics.csv (read once by the resuming constructor).
+  void ResumeReport(const ResumeInput& resume, const CsvTable& metrics, int steps);
+  void ResumeSmoothness(const CsvTable& metrics);
   // summary.json's object for a state (times and files filled in here).
   nlohmann::json BuildSummary(SummaryState state) const;
   void WriteSummary(const SummaryState& state);
