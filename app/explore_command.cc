@@ -436,6 +436,12 @@ int RunResume(const ExploreArgs& args) {
     summary.termination = previous.value("termination", std::string("steps"));
     summary.phase_switches = previous.value("phase_switches", 0);
     summary.landmarks = checkpoint.explorer.landmarks_total;
+    summary.goals = checkpoint.explorer.goals;
+    summary.goals_reached = checkpoint.explorer.goals_reached;
+    features::CoverageMap coverage(&explorer.surface());
+    if (coverage.FromHex(checkpoint.explorer.coverage_bits)) {
+      control::SplitCoverage(coverage, &summary.surface_seen, &summary.surface_unseen);
+    }
     recorder.StartLoop();
     recorder.Finish(summary);
     return 0;
@@ -539,7 +545,10 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   args->steps_flag = cmd->add_option("--steps", args->steps, "Control steps to run (N >= 0)");
   cmd->add_option("--out", args->out, "Output directory (refused if not empty, unless --force)");
   args->mode_flag =
-      cmd->add_option("--mode", args->mode, "Entropy task: max, min or alternate (default)")
+      cmd->add_option("--mode", args->mode,
+                      "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
+                      "shows the most unseen surface, and again; ends by itself when the scan is explored; "
+                      "config leave: entropy for the paper's minimisation)")
           ->check(CLI::IsMember({"max", "min", "alternate"}));
   args->flow_flag = cmd->add_option("--flow", args->flow,
                                     "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "

@@ -159,11 +159,36 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
     AT_SHARED_DATA_OR_SKIP(shared, s.scene);
     scene = shared;
   }
-  const std::string out = testing::MakeTempDir() + "/tour";
-  ASSERT_EQ(Explore(scene, std::string("--mode alternate --steps 1500 --up ") + s.up + " --start " + s.pose, out), 0)
+  const std::string dir = testing::MakeTempDir(), out = dir + "/tour";
+  // The reach of the coverage figures: 4 m in the sample room, 8 m in the cathedral (issue 14),
+  // else the default (45 % of the scan's diagonal).
+  const bool room = std::string(s.name) == "sample_room", cathedral = std::string(s.name) == "cathedral_nave";
+  std::string config;
+  if (room || cathedral) {
+    config = " --config '" + dir + "/reach.json'";
+    std::ofstream(dir + "/reach.json") << "{\"coverage\": {\"reach\": " << (room ? 4 : 8) << "}}\n";
+  }
+  ASSERT_EQ(Explore(scene, std::string("--mode alternate --steps 1500 --up ") + s.up + " --start " + s.pose + config, out),
+            0)
       << ReadAll(out + ".log");
   const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
   const nlohmann::json& f = summary["smoothness"];
+  // Exploration (docs/control.md, "Coverage"): the tour sees at least twice the surface a
+  // 360-degree pan at its start sees; where the pan alone sees more than 45 % (the aerial autzen
+  // views, 58-63 %: twice is more than all), it sees at least half of what the pan left unseen.
+  // The sample room: at least 70 % of its surface within 4 m.
+  const double seen = summary["statistics"]["surface_seen"], pan = summary["scene"]["surface_voxels"]["pan_at_start"];
+  std::printf("%s: surface seen %.3f, a 360-degree pan at the start %.3f (x %.2f); %d frontier goals, %s\n", s.name,
+              seen, pan, seen / std::max(pan, 1e-9), summary["frontier"]["goals"].get<int>(),
+              summary["termination"].get<std::string>().c_str());
+  if (pan <= 0.45) {
+    EXPECT_GE(seen, 2.0 * pan);
+  } else {
+    EXPECT_GE(seen, pan + 0.5 * (1.0 - pan));
+  }
+  if (room) {
+    EXPECT_GE(seen, 0.70);
+  }
   std::printf("%s: %d steps (%s), eye turn-backs %.4f of %d, view %.4f of %d, flow cosine median %.3f, %.4f below 0\n",
               s.name, summary["steps"].get<int>(), summary["termination"].get<std::string>().c_str(),
               f["eye_turn_back"].get<double>(), f["eye_pairs"].get<int>(), f["view_turn_back"].get<double>(),
@@ -179,6 +204,7 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
 std::vector<Start> SmoothStarts() {
   std::vector<Start> starts = {Start{"sample_room", "sample", "0,0,1", "1,2.5,1.6,0,0"}};
   for (const Start& s : RealScanStarts()) starts.push_back(s);
+  starts.push_back(Start{"cathedral_nave", "cathedral_sibenik/sibenik.ply", "0,0,1", "-17,0,1.6,0,5"});
   return starts;
 }
 

@@ -278,7 +278,7 @@ double SafeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, cons
 StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const features::ObstacleField* obstacles) {
   AT_CHECK(in.view != nullptr);
   StepOutput out;
-  out.direction = in.target_override ? in.target : DirectionStep(in, o, &out.diagnostics);
+  out.direction = in.target_override ? in.target : in.to_goal ? in.goal : DirectionStep(in, o, &out.diagnostics);
   // At a face of the box a motion that would leave it cannot be made.
   auto project_on_box = [&](Vector5d* dq) {
     for (int i = 0; i < 3; ++i) {
@@ -309,7 +309,11 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
       // step, plain or shifted, shortens near the optimum: the camera slows down in rich areas).
       // A damped or gradient direction has no natural length: it is regulated.
       const bool newton = !out.diagnostics.damped && !out.diagnostics.gradient_fallback;
-      if (in.objective == Objective::kMaximiseEntropy) {
+      if (in.to_goal) {
+        // Towards a goal: goal_flow pixels (the explorer brakes in time by lowering it), never
+        // past the goal.
+        scale = std::min(1.0, s * std::clamp(in.goal_flow / o.flow, 0.0, 1.0));
+      } else if (in.objective == Objective::kMaximiseEntropy) {
         s *= std::clamp(in.flow_share, 0.0, 1.0);
         scale = newton ? std::min(1.0, s) : s;
       } else {
@@ -338,7 +342,7 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   Vector5d delta = target;
   out.diagnostics.escaping = in.escape;
   if (o.dynamics && !o.flow_off && !in.escape) {
-    const bool regulated = in.objective == Objective::kMinimiseEntropy || in.target_override;
+    const bool regulated = in.objective == Objective::kMinimiseEntropy || in.target_override || in.to_goal;
     out.filtered_target = in.filtered_target;
     delta = AdvanceVelocity(in.velocity, &out.filtered_target, target, metric, o, regulated);
     if (regulated && !in.target_override && delta.squaredNorm() > 0 && out.target_flow > 0) {

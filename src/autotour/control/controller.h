@@ -132,6 +132,13 @@ struct StepInput {
   // recovery turn), which then goes through the same dynamics, bounds and safety.
   bool target_override = false;
   Vector5d target = Vector5d::Zero();
+  // When set, step 1 is skipped and `goal` (the whole move to a goal pose, dq) is its direction;
+  // step 2 regulates it to `goal_flow` pixels (at most C) but never beyond the goal itself (the
+  // goal is the step's natural length): the explorer's frontier-seeking leave phase. Goes
+  // through the same dynamics (regulated), bounds and safety.
+  bool to_goal = false;
+  Vector5d goal = Vector5d::Zero();
+  double goal_flow = 0.0;
   // Escaping dense geometry (the eye inside the safety margin): the target is taken as it is (no
   // dynamics: image-speed limits make no sense with points centimetres away), and the move may
   // go anywhere that stays at least `escape_floor` (half the nearest distance the eye had when it

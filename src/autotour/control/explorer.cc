@@ -22,6 +22,8 @@ const char* ToString(Mode mode) {
 
 const char* ToString(Phase phase) { return phase == Phase::kMax ? "max" : "min"; }
 
+const char* ToString(Leave leave) { return leave == Leave::kFrontier ? "frontier" : "entropy"; }
+
 bool ExplorerOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why != nullptr) *why = m;
@@ -40,12 +42,14 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (threads < 0) return fail("threads must be >= 0");
   if (!(min_coverage >= 0 && min_coverage < 1)) return fail("min_coverage must be in [0, 1)");
   if (!(box_margin >= 0)) return fail("box_margin must be >= 0");
+  if (explored_window < 0 || !(explored_gain >= 0)) return fail("explored_window and explored_gain must be >= 0");
   std::string sub;
   if (!controller.Check(&sub)) return fail(sub);
   if (!entropy.Check(&sub)) return fail(sub);
   if (!render.Check(&sub)) return fail(sub);
   if (!lod.Check(&sub)) return fail(sub);
   if (!coverage.Check(&sub)) return fail(sub);
+  if (!frontier.Check(&sub)) return fail(sub);
   return true;
 }
 
@@ -117,7 +121,9 @@ class PhaseMachine {
     if (static_cast<int>(actual_.size()) > o_.window) actual_.pop_front();
   }
 
-  bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled) {
+  // `heading`: the leave phase is heading for a frontier goal (it ends when the explorer says the
+  // goal is reached, after frontier.max_steps, or on a stall; not on the entropy it left).
+  bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled, bool heading = false) {
     if (settling_ >= 0) {
       // Coming to rest at the maximum: done when the camera has slowed down (or after
       // settle_steps), then the phase switches as it would have at convergence.
@@ -170,6 +176,8 @@ class PhaseMachine {
     if (phase_ == Phase::kMax && (converged || *stalled)) {
       left_at_ = max_seen_;  // (before Switch, which forgets it)
       Switch(Phase::kMin);
+    } else if (phase_ == Phase::kMin && heading) {
+      if (in_phase_ >= o_.frontier.max_steps || *stalled) Switch(Phase::kMax);
     } else if (phase_ == Phase::kMin &&
                (entropy < left_at_ - o_.leave_bits || in_phase_ >= o_.max_min_steps || *stalled)) {
       Switch(Phase::kMax);
@@ -240,6 +248,13 @@ Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFra
 
 }  // namespace
 
+void SplitCoverage(const features::CoverageMap& map, std::vector<Eigen::Vector3d>* seen,
+                   std::vector<Eigen::Vector3d>* unseen) {
+  seen->clear();
+  unseen->clear();
+  for (std::size_t i = 0; i < map.total(); ++i) (map.IsSeen(i) ? seen : unseen)->push_back(map.voxels().Center(i));
+}
+
 ExplorerState Explorer::InitialState(const Pose5& start) const {
   ExplorerState state;
   PhaseMachine(options_).Save(&state);
@@ -250,13 +265,17 @@ ExplorerState Explorer::InitialState(const Pose5& start) const {
 }
 
 void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) const {
+  RenderView(cam_from_world, scene_.intrinsics, frame);
+}
+
+void Explorer::RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const {
   // Exactly as the loop renders (the same renderer and options, hence the same bytes).
   if (scene_.lod != nullptr) {
     render::LodRenderer lod_renderer(options_.render, options_.lod);
-    lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, frame);
+    lod_renderer.Render(*scene_.lod, cam_from_world, intrinsics, frame);
   } else {
     render::SplatRenderer renderer(options_.render);
-    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, frame);
+    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, intrinsics, frame);
   }
 }
 
@@ -329,6 +348,23 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   std::deque<Eigen::Vector2d> phase_ranges(state.phase_ranges.begin(), state.phase_ranges.end());
   std::vector<Eigen::Vector3d> landmarks = state.landmarks;
   summary.landmarks = state.landmarks_total;
+  // The frontier goal of the leave phase (ExplorerOptions::leave) and the explored test's block.
+  const bool frontier = options_.mode == Mode::kAlternate && options_.leave == Leave::kFrontier;
+  bool has_goal = state.has_goal;
+  Pose5 goal = state.goal;
+  summary.goals = state.goals;
+  summary.goals_reached = state.goals_reached;
+  int explored_mark_step = state.explored_mark_step;
+  std::int64_t explored_mark_seen = state.explored_mark_seen;
+  render::LodRenderer search_lod_renderer(options_.render, options_.lod);
+  render::SplatRenderer search_renderer(options_.render);
+  const ViewRenderer render_view = [&](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
+    if (scene_.lod != nullptr) {
+      search_lod_renderer.Render(*scene_.lod, cam_from_world, K, f);
+    } else {
+      search_renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, K, f);
+    }
+  };
   ControllerOptions controller_options = options_.controller;
   const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
@@ -415,6 +451,19 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       in.velocity.setZero();
       in.filtered_target.setZero();
     }
+    double goal_remaining = 0.0;  // px: the flow of the whole move left to the goal (linearised)
+    const bool to_goal = has_goal && !inside && phases.phase() == Phase::kMin;
+    if (to_goal) {
+      // Heading for the frontier goal: step 1's direction is the whole move left (eye, pan,
+      // tilt together, so that the view turns as the eye travels), step 2 regulates it to C and
+      // brakes in time: at most sqrt(2 a D) px for D px left, a the camera's max_accel (it stops
+      // at the goal with the deceleration its dynamics allow).
+      in.to_goal = true;
+      in.goal = goal.ToVector() - q.ToVector();
+      in.goal[3] = std::remainder(in.goal[3], 2 * M_PI);
+      goal_remaining = std::sqrt(std::max(in.goal.dot(in.flow_metric * in.goal), 0.0));
+      in.goal_flow = std::min(controller_options.flow, std::sqrt(2.0 * controller_options.max_accel * goal_remaining));
+    }
     StepInput without_revisit;
     bool revisiting = false;
     if (revisit && !inside && phases.phase() == Phase::kMax && !landmarks.empty()) {
@@ -483,6 +532,8 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     record.coverage = coverage;
     record.recovering = recovering;
     record.next_pose = out.next;
+    record.to_goal = to_goal && !recovering;
+    record.goal_flow = goal_remaining;
     coverage_map.Update(frame, scene_.intrinsics, cam_from_world);
     record.surface_seen = coverage_map.fraction();
     record.surface_seen_voxels = coverage_map.seen();
@@ -509,14 +560,19 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       break;
     }
     bool stalled = false;
-    if (coverage < options_.min_coverage) phases.LeaveMinimisation();
+    if (coverage < options_.min_coverage && !to_goal) phases.LeaveMinimisation();
+    if (to_goal && goal_remaining < 0.5) {
+      // At the goal (less than half a pixel of image motion left): maximise from here.
+      phases.LeaveMinimisation();
+      ++summary.goals_reached;
+    }
     const Phase phase_before = phases.phase();
     const int switches_before = phases.switches();
     // The convergence test reads the speed the control law asks for: with the camera's dynamics
     // the camera's own speed lags behind it (from rest it builds up over several steps).
     const double asked = controller_options.dynamics ? out.target_flow : out.flow_mean;
     phases.NoteFlow(out.flow_mean);
-    const bool done = !recovering && phases.Update(er.entropy, asked, out.flow_mean, q, &stalled);
+    const bool done = !recovering && phases.Update(er.entropy, asked, out.flow_mean, q, &stalled, to_goal);
     const Pose5 q_before = q;
     if (revisit && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
       std::erase_if(landmarks, [&](const Eigen::Vector3d& m) { return (m - q.eye).norm() < 0.5 * revisit_radius; });
@@ -533,6 +589,37 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       if (phase_ranges.size() > 4) phase_ranges.pop_front();
       phase_lo = std::numeric_limits<double>::infinity();
       phase_hi = -std::numeric_limits<double>::infinity();
+    }
+    bool explored = false;
+    if (phases.phase() != Phase::kMin) has_goal = false;  // the leave phase ended
+    if (frontier && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
+      // Leaving a converged maximum: where next? (from the pose the step takes the camera to)
+      const FrontierGoal g = FindFrontierGoal(out.next, scene_.frame, coverage_map, render_view, scene_.obstacles,
+                                              controller_options.safety_distance, box.min, box.max,
+                                              scene_.intrinsics, controller_options.flow, options_.frontier,
+                                              0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1));
+      if (g.found) {
+        has_goal = true;
+        goal = g.pose;
+        ++summary.goals;
+        spdlog::info("step {}: heading for a view {:.3g} away that shows {} unseen surface voxels (about {:.0f} steps; "
+                     "{} of {} candidates free)", k, g.distance, g.gain, g.steps, g.free_candidates,
+                     options_.frontier.candidates);
+      } else {
+        explored = true;
+        summary.termination = "explored: no free viewpoint within reach shows unseen surface";
+      }
+    }
+    if (frontier && options_.explored_window > 0 && k + 1 - explored_mark_step >= options_.explored_window) {
+      // The explored test's block is over: did the coverage map grow enough?
+      const double gained = static_cast<double>(coverage_map.seen() - explored_mark_seen) /
+                            static_cast<double>(std::max<std::size_t>(coverage_map.total(), 1));
+      if (gained < options_.explored_gain && !explored) {
+        explored = true;
+        summary.termination = "explored: the coverage stopped growing";
+      }
+      explored_mark_step = k + 1;
+      explored_mark_seen = coverage_map.seen();
     }
     previous_pose = q;
     has_previous = true;
@@ -569,6 +656,12 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       next.filtered_target = filtered_target;
       next.escape_floor = escape_floor;
       next.coverage_bits = coverage_map.ToHex();
+      next.has_goal = has_goal;
+      next.goal = goal;
+      next.goals = summary.goals;
+      next.goals_reached = summary.goals_reached;
+      next.explored_mark_step = explored_mark_step;
+      next.explored_mark_seen = explored_mark_seen;
       next.last_direction = last_direction;
       next.has_previous = has_previous;
       next.previous_pose = previous_pose;
@@ -577,6 +670,10 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     }
     if (done) {
       summary.termination = stalled ? "converged (stalled: the view stopped changing)" : "converged";
+      break;
+    }
+    if (explored) {
+      spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, summary.termination, 100.0 * coverage_map.fraction());
       break;
     }
     if (recovering_steps >= max_recovering_steps) {
@@ -613,6 +710,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     }
   }
   summary.phase_switches = phases.switches();
+  SplitCoverage(coverage_map, &summary.surface_seen, &summary.surface_unseen);
   summary.control_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

@@ -21,6 +21,7 @@
 #include "autotour/features/obstacle.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/control/controller.h"
+#include "autotour/control/frontier.h"
 #include "autotour/render/frame.h"
 #include "autotour/render/lod_traversal.h"
 #include "autotour/render/splat_renderer.h"
@@ -29,6 +30,11 @@ namespace autotour::control {
 
 enum class Mode { kMaximise, kMinimise, kAlternate };
 enum class Phase { kMax, kMin };
+// How the leave half of an alternate tour's cycle (phase "min") leaves a converged maximum: by
+// minimising the entropy (the paper, Sec. 3.4), or by heading for the viewpoint the frontier
+// search chooses, the one that sees the most surface not seen yet (frontier.h; the default).
+enum class Leave { kFrontier, kEntropy };
+const char* ToString(Leave leave);
 const char* ToString(Mode mode);
 const char* ToString(Phase phase);  // "max" / "min" (metrics.csv's phase column)
 
@@ -73,6 +79,14 @@ struct ExplorerOptions {
   double revisit_radius = 0.0;
   double revisit_weight = 1.0;
   int revisit_memory = 4;
+  // The leave phase of --mode alternate (Leave) and its frontier search.
+  Leave leave = Leave::kFrontier;
+  FrontierOptions frontier;
+  // Explored (alternate mode): the tour ends ("explored") when the frontier search finds no
+  // viewpoint that would add surface, or when the coverage map gained less than explored_gain
+  // (a fraction of the scan's surface voxels) over a block of explored_window steps (0 = never).
+  int explored_window = 400;
+  double explored_gain = 0.005;
   int threads = 0;                 // rendering threads (0 = all)
   features::EntropyOptions entropy;
   features::CoverageOptions coverage;  // the coverage map (features/coverage.h)
@@ -119,6 +133,10 @@ struct StepRecord {
   // surface voxels seen so far within the reach, and their count.
   double surface_seen = 0.0;
   std::int64_t surface_seen_voxels = 0;
+  // The leave phase is heading for a frontier goal (ExplorerOptions::leave), which is this far
+  // from the pose in image terms (px of optical flow of the whole remaining move; 0 otherwise).
+  bool to_goal = false;
+  double goal_flow = 0.0;
   StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
 };
 
@@ -136,11 +154,19 @@ RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen:
 struct ExplorerSummary {
   int steps = 0;                    // steps done
   int landmarks = 0;                // converged maxima that became landmarks (revisit repulsion)
+  int goals = 0;                    // frontier goals chosen (leave phases heading for one)
+  int goals_reached = 0;            // of which the camera reached
   std::string termination;          // "steps", "converged", "stalled", "interrupted", ...
   bool interrupted = false;
   int phase_switches = 0;
   double control_seconds = 0.0;     // wall time of the loop (steps_per_second = steps / this)
+  // The coverage map at the end: the centres of the surface voxels seen and not seen.
+  std::vector<Eigen::Vector3d> surface_seen, surface_unseen;
 };
+
+// The centres of the voxels of `map` seen and not seen.
+void SplitCoverage(const features::CoverageMap& map, std::vector<Eigen::Vector3d>* seen,
+                   std::vector<Eigen::Vector3d>* unseen);
 
 // Called after every step with the record and the frame the step saw (valid only during the call).
 using StepObserver = std::function<void(const StepRecord&, const render::Frame&)>;
@@ -183,6 +209,13 @@ struct ExplorerState {
   double escape_floor = std::numeric_limits<double>::infinity();
   // The coverage map's bits (CoverageMap::ToHex; empty: nothing seen yet).
   std::string coverage_bits;
+  // The frontier goal the leave phase is heading for, and the counts so far.
+  bool has_goal = false;
+  Pose5 goal;
+  int goals = 0, goals_reached = 0;
+  // The explored test's block: the step it started at and the voxels seen then.
+  int explored_mark_step = 0;
+  std::int64_t explored_mark_seen = 0;
 };
 
 // Called after every step, after the StepObserver, with the state the next step starts from.
@@ -204,6 +237,7 @@ class Explorer {
   ExplorerState InitialState(const Pose5& start) const;
   // Renders the view at cam_from_world as the loop does (to re-render frames lost by a kill).
   void RenderView(const Rigid3& cam_from_world, render::Frame* frame) const;
+  void RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const;
   // The scan's surface voxels the coverage map counts (built with the explorer).
   const features::SurfaceVoxels& surface() const { return *surface_; }
   // The fraction of them a 360-degree pan at `at` sees (`views` views at the pose's tilt, pan

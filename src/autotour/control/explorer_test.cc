@@ -230,7 +230,9 @@ TEST(Explorer, AUniformClosedBoxStallsAndSaysSo) {
       });
   std::printf("uniform box: %d steps, termination '%s', %d phase switches\n", steps,
               summary.termination.c_str(), summary.phase_switches);
-  EXPECT_LT(summary.steps, 400);
+  // (The frontier leave phases turn the camera to the box's unseen faces, two cycles of about
+  // 250 steps; with the paper's entropy leave it stalls within 400.)
+  EXPECT_LT(summary.steps, 700);
   EXPECT_EQ(summary.termination.rfind("stalled", 0), 0u) << summary.termination;
 }
 
@@ -400,6 +402,81 @@ TEST(Explorer, AStartInDenseGeometryEscapes) {
     }
   }
   EXPECT_LE(f.eye_turn_back, 0.05);
+}
+
+}  // namespace
+}  // namespace autotour::control
+
+namespace autotour::control {
+namespace {
+
+// Exploration (issue 14, docs/control.md "Coverage"): with the frontier leave phase an alternate
+// tour of a furnished room sees at least twice what a 360-degree pan at its start sees, and more
+// than the same tour whose leave phase minimises the entropy (the paper's alternation); it stays
+// smooth.
+TEST(Explorer, FrontierLeaveSeesMoreOfTheRoom) {
+  synth::RoomOptions ro;
+  ro.spacing = 0.04;
+  const TestScene s{synth::MakeRoom(ro)};
+  Pose5 start;
+  start.eye = {1.0, 2.5, 1.6};
+  auto run = [&](Leave leave, int* goals) {
+    ExplorerOptions o;
+    o.mode = Mode::kAlternate;
+    o.steps = 1000;
+    o.leave = leave;
+    o.coverage.reach = 4.0;
+    SmoothnessTracker t;
+    double seen = 0;
+    Explorer explorer(s.scene, o);
+    const ExplorerSummary summary = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) {
+      t.Add(r.pose.eye, AxesInWorld(r.pose, s.scene.frame).forward, r.flow_cosine);
+      seen = r.surface_seen;
+    });
+    *goals = summary.goals;
+    const SmoothnessFigures f = t.Figures();
+    const double pan = explorer.PanCoverage(start);
+    std::printf("leave %s: %d steps (%s), %d goals (%d reached), seen %.3f, pan %.3f, eye turn-backs %.3f, view %.3f\n",
+                ToString(leave), summary.steps, summary.termination.c_str(), summary.goals, summary.goals_reached, seen,
+                pan, f.eye_turn_back, f.view_turn_back);
+    EXPECT_LE(f.eye_turn_back, 0.02);
+    EXPECT_LE(f.view_turn_back, 0.02);
+    EXPECT_EQ(static_cast<std::size_t>(summary.surface_seen.size() + summary.surface_unseen.size()),
+              explorer.surface().size());
+    return std::make_pair(seen, pan);
+  };
+  int frontier_goals = 0, entropy_goals = 0;
+  const auto [frontier, pan] = run(Leave::kFrontier, &frontier_goals);
+  const auto [entropy, pan_again] = run(Leave::kEntropy, &entropy_goals);
+  EXPECT_EQ(pan, pan_again);
+  EXPECT_GE(frontier_goals, 2);
+  EXPECT_EQ(entropy_goals, 0);
+  EXPECT_GE(frontier, 2.0 * pan);
+  EXPECT_GT(frontier, 1.3 * entropy);
+}
+
+// An automatic end: a tour with more steps than the scene needs stops by itself once nothing
+// unseen is left within reach of a free viewpoint, or the coverage stopped growing.
+TEST(Explorer, AnExploredSceneEndsTheTour) {
+  synth::RoomOptions ro;
+  ro.furniture = false;
+  ro.spacing = 0.05;
+  TestScene s{synth::MakeRoom(ro)};
+  s.scene.intrinsics = Intrinsics::FromFov(80, 60, 60);
+  ExplorerOptions o;
+  o.mode = Mode::kAlternate;
+  o.steps = 20000;
+  o.coverage.reach = 4.0;
+  Pose5 start;
+  start.eye = {2.0, 2.5, 1.4};
+  double seen = 0;
+  const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+    seen = r.surface_seen;
+  });
+  std::printf("%d steps: %s, seen %.3f, %d goals\n", summary.steps, summary.termination.c_str(), seen, summary.goals);
+  EXPECT_LT(summary.steps, o.steps);
+  EXPECT_EQ(summary.termination.rfind("explored", 0), 0u) << summary.termination;
+  EXPECT_GT(seen, 0.8);
 }
 
 }  // namespace

@@ -90,6 +90,25 @@ Eigen::Vector3d SurfaceVoxels::Center(std::size_t i) const {
 
 CoverageMap::CoverageMap(const SurfaceVoxels* voxels) : voxels_(voxels), bits_((voxels->size() + 63) / 64, 0) {}
 
+void CoverageMap::Unseen(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world, int stride,
+                         std::vector<std::int64_t>* unseen) const {
+  const Rigid3 world_from_cam = cam_from_world.Inverse();
+  const double reach = voxels_->reach();
+  stride = std::max(stride, 1);
+  for (int v = 0; v < view.height; v += stride) {
+    for (int u = 0; u < view.width; u += stride) {
+      const std::size_t i = static_cast<std::size_t>(v) * view.width + u;
+      if (view.source[i] != render::PixelSource::kPoint) continue;
+      const double z = view.depth[i];
+      if (!std::isfinite(z)) continue;
+      const Eigen::Vector3d x_in_cam((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
+      if (x_in_cam.norm() > reach) continue;
+      const std::int64_t idx = voxels_->Find(world_from_cam * x_in_cam);
+      if (idx >= 0 && !IsSeen(static_cast<std::size_t>(idx))) unseen->push_back(idx);
+    }
+  }
+}
+
 std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world) {
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   const int stride = voxels_->stride();

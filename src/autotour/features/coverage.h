@@ -60,7 +60,13 @@ class CoverageMap {
   // Marks the voxels that `view` (rendered at cam_from_world) shows within reach; returns how many
   // were new.
   std::int64_t Update(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world);
+  // The voxels that `view` shows within reach and that are not seen yet, appended to *unseen
+  // (indices, with repeats: one per sampled pixel; every `stride`-th pixel, 1 = all): what a
+  // viewpoint would add (the frontier search of the explorer scores candidate views with it).
+  void Unseen(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world, int stride,
+              std::vector<std::int64_t>* unseen) const;
   std::int64_t seen() const { return seen_; }
+  const SurfaceVoxels& voxels() const { return *voxels_; }
   std::size_t total() const { return voxels_->size(); }
   double fraction() const { return total() > 0 ? static_cast<double>(seen_) / total() : 0.0; }
   bool IsSeen(std::size_t i) const { return (bits_[i >> 6] >> (i & 63)) & 1u; }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/render/splat_renderer.h"
@@ -57,6 +59,31 @@ TEST(Coverage, AViewMarksWhatItShowsAndA360PanMore) {
       EXPECT_LT((voxels.Center(i) - q.eye).norm(), o.reach + o.voxel);
     }
   }
+}
+
+// Unseen lists exactly the voxels Update would add (with a repeat per pixel), and nothing once
+// they are marked.
+TEST(Coverage, UnseenIsWhatAViewWouldAdd) {
+  const Room room;
+  CoverageOptions o;
+  o.voxel = 0.1;
+  o.reach = 4.0;
+  o.stride = 1;
+  const SurfaceVoxels voxels(room.cloud, o);
+  CoverageMap map(&voxels);
+  Pose5 q;
+  q.eye = {3.5, 2.5, 1.5};
+  const render::Frame view = room.Render(q);
+  std::vector<std::int64_t> unseen;
+  map.Unseen(view, room.K, CamFromWorld(q, room.frame), 1, &unseen);
+  std::sort(unseen.begin(), unseen.end());
+  unseen.erase(std::unique(unseen.begin(), unseen.end()), unseen.end());
+  EXPECT_GT(unseen.size(), 50u);
+  EXPECT_EQ(map.Update(view, room.K, CamFromWorld(q, room.frame)), static_cast<std::int64_t>(unseen.size()));
+  for (std::int64_t i : unseen) EXPECT_TRUE(map.IsSeen(static_cast<std::size_t>(i)));
+  std::vector<std::int64_t> again;
+  map.Unseen(view, room.K, CamFromWorld(q, room.frame), 1, &again);
+  EXPECT_TRUE(again.empty());
 }
 
 TEST(Coverage, NothingBeyondTheReach) {

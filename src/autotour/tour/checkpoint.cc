@@ -172,8 +172,9 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
   }
   const Vector5d q = e.pose.ToVector();
   const Vector5d previous = e.previous_pose.ToVector();
+  const Vector5d goal = e.goal.ToVector();
   return {{"format", "autotour tour checkpoint"},
-          {"version", 2},
+          {"version", 3},
           {"next_step", e.next_step},
           {"explorer",
            {{"pose", Hex(q.data(), 5)},
@@ -201,7 +202,13 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
             {"phase_entropy_range", Hex(e.phase_entropy_range.data(), 2)},
             {"phase_ranges", phase_ranges},
             {"actual_flows", actual_flows},
-            {"previous_pose", Hex(previous.data(), 5)}}},
+            {"previous_pose", Hex(previous.data(), 5)},
+            {"has_goal", e.has_goal},
+            {"goal", Hex(goal.data(), 5)},
+            {"goals", e.goals},
+            {"goals_reached", e.goals_reached},
+            {"explored_mark_step", e.explored_mark_step},
+            {"explored_mark_seen", e.explored_mark_seen}}},
           {"statistics", StatisticsToJson(c.statistics)},
           {"recent_poses", recent},
           {"control_seconds", HexDouble(c.control_seconds)},
@@ -215,7 +222,7 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   if (!j.is_object() || j.value("format", "") != "autotour tour checkpoint") {
     throw InputError("not an autotour checkpoint", w);
   }
-  if (Int(j, "version", w) != 2) {
+  if (Int(j, "version", w) != 3) {
     throw InputError("unsupported checkpoint version (a tour started by another autotour version)", w);
   }
   Checkpoint c;
@@ -254,6 +261,14 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   for (const auto& v : Key(x, "phase_ranges", w)) e.phase_ranges.push_back(HexVector<2>(v, w));
   for (const auto& v : Key(x, "actual_flows", w)) e.actual_flows.push_back(ParseHexDouble(v, w));
   e.previous_pose = Pose5::FromVector(HexVector<5>(Key(x, "previous_pose", w), w));
+  const nlohmann::json& has_goal = Key(x, "has_goal", w);
+  if (!has_goal.is_boolean()) throw InputError("checkpoint: 'has_goal' is not a boolean", w);
+  e.has_goal = has_goal.get<bool>();
+  e.goal = Pose5::FromVector(HexVector<5>(Key(x, "goal", w), w));
+  e.goals = Int(x, "goals", w);
+  e.goals_reached = Int(x, "goals_reached", w);
+  e.explored_mark_step = Int(x, "explored_mark_step", w);
+  e.explored_mark_seen = Int(x, "explored_mark_seen", w);
   c.statistics = StatisticsFromJson(Key(j, "statistics", w), w);
   for (const auto& p : Key(j, "recent_poses", w)) {
     c.recent.push_back({Int(p, "step", w), Rigid3FromJson(Key(p, "cam_from_world", w), w)});

@@ -166,6 +166,45 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Integer(
       "revisit_memory", "maxima", "how many converged maxima the revisit repulsion remembers",
       [](auto& c) -> auto& { return c.explorer.revisit_memory; }));
+  o.push_back(Choice<control::Leave>(
+      "leave", "alternate mode: how the leave phase (\"min\") leaves a converged maximum: heading for "
+      "the free viewpoint that shows the most unseen surface, or minimising the entropy (the paper)",
+      {{control::Leave::kFrontier, "frontier"}, {control::Leave::kEntropy, "entropy"}},
+      [](auto& c) -> auto& { return c.explorer.leave; }));
+  o.push_back(Integer(
+      "frontier.candidates", "eyes", "candidate viewpoints the frontier search scores (cube maps)",
+      [](auto& c) -> auto& { return c.explorer.frontier.candidates; }));
+  o.push_back(Real(
+      "frontier.travel", "scene units", "farthest frontier goal from the eye, 0 = the coverage reach",
+      [](auto& c) -> auto& { return c.explorer.frontier.travel; }));
+  o.push_back(Integer(
+      "frontier.face", "px", "side of a cube-map face the candidates are scored with",
+      [](auto& c) -> auto& { return c.explorer.frontier.face; }));
+  o.push_back(Real(
+      "frontier.min_gain", "fraction",
+      "a goal shows at least this fraction of the surface voxels unseen; none does: explored",
+      [](auto& c) -> auto& { return c.explorer.frontier.min_gain; }));
+  o.push_back(Real(
+      "frontier.clearance", "x safety distance", "a goal eye keeps this far from every point",
+      [](auto& c) -> auto& { return c.explorer.frontier.clearance; }));
+  o.push_back(Real(
+      "frontier.max_tilt_deg", "degrees", "a goal looks at most this far above or below level",
+      [](auto& c) -> auto& { return c.explorer.frontier.max_tilt_deg; }));
+  o.push_back(Integer(
+      "frontier.max_steps", "steps", "longest leave phase heading for a goal",
+      [](auto& c) -> auto& { return c.explorer.frontier.max_steps; }));
+  o.push_back(Real(
+      "frontier.overhead_steps", "steps",
+      "what a goal costs besides the way there (a goal's score: unseen voxels per step)",
+      [](auto& c) -> auto& { return c.explorer.frontier.overhead_steps; }));
+  o.push_back(Integer(
+      "explored_window", "steps",
+      "alternate mode, frontier leave: the tour ends (explored) when the coverage gained less than "
+      "explored_gain over a block of this many steps, 0 = never",
+      [](auto& c) -> auto& { return c.explorer.explored_window; }));
+  o.push_back(Real(
+      "explored_gain", "fraction", "see explored_window (a fraction of the surface voxels)",
+      [](auto& c) -> auto& { return c.explorer.explored_gain; }));
   o.push_back(Integer(
       "threads", "threads", "rendering threads, 0 = all (--threads)",
       [](auto& c) -> auto& { return c.explorer.threads; }));

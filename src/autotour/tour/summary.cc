@@ -87,6 +87,7 @@ nlohmann::json MakeSummary(const TourStatistics& stats, const SummaryState& stat
   j["interrupted"] = state.interrupted;
   j["finished"] = state.finished;
   j["phase_switches"] = state.phase_switches;
+  j["frontier"] = {{"goals", state.goals}, {"reached", state.goals_reached}};
   j["started_at"] = state.started_at;
   j["updated_at"] = state.updated_at;
   j["statistics"] = stats.ToJson();

@@ -73,6 +73,8 @@ struct SummaryState {
   double control_seconds = 0.0;  // wall time of the loop so far
   double record_seconds = 0.0;   // of which spent in the recorder
   int phase_switches = 0;
+  // Frontier goals of the leave phases chosen and reached (control::ExplorerSummary).
+  int goals = 0, goals_reached = 0;
   std::string started_at, updated_at;
   nlohmann::json files = nlohmann::json::object();
   // How smooth the tour is so far (control/smoothness.h; summary.json's "smoothness").
