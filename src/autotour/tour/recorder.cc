@@ -431,6 +431,8 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
       control_offset_ + (summary.control_seconds > 0.0 ? summary.control_seconds
                                                        : Seconds(Clock::now() - loop_start_));
   state.phase_switches = summary.phase_switches;
+  state.goals = summary.goals;
+  state.goals_reached = summary.goals_reached;
   finished_ = true;  // from here on the destructor leaves summary.json alone
   if (frame_writer_) frame_writer_->Flush();  // every frame on disk (throws a write error)
   // While the video and the report are written the summary says finished: false with the loop's
@@ -469,6 +471,13 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
           MakeThumbnail(last_step_, last_width_, last_height_, last_rgb_.data()));
     }
     input.map = map_ ? &*map_ : nullptr;
+    CoverageOverlay coverage;
+    if (!summary.surface_seen.empty() || !summary.surface_unseen.empty()) {
+      const double voxel = info_.scene.contains("surface_voxels") ? info_.scene["surface_voxels"].value("voxel", 0.0)
+                                                                   : 0.0;
+      coverage = ComputeCoverageOverlay(summary.surface_seen, summary.surface_unseen, info_.frame, voxel);
+      input.coverage = &coverage;
+    }
     input.frame = info_.frame;
     input.flow_target = info_.flow_target;
     input.fps = options_.fps;

@@ -163,6 +163,14 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
         sx(m.a_min), sy(m.b_max()), scale * (m.a_max() - m.a_min), scale * (m.b_max() - m.b_min),
         PngDataUri(m.width, m.height, 1, m.grey.data()));
   }
+  if (input.coverage != nullptr && input.coverage->width > 0) {
+    const CoverageOverlay& c = *input.coverage;
+    svg += fmt::format(
+        "<image class=\"coverage\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
+        "preserveAspectRatio=\"none\" style=\"image-rendering:pixelated\" href=\"{}\"/>\n",
+        sx(c.a_min), sy(c.b_max()), scale * (c.a_max() - c.a_min), scale * (c.b_max() - c.b_min),
+        PngDataUri(c.width, c.height, 4, c.rgba.data()));
+  }
   // Ticks on both axes, in scene units.
   for (double t : NiceTicks(a_lo, a_hi, 8)) {
     svg += fmt::format(
@@ -424,6 +432,10 @@ std::string RenderReportHtml(const ReportInput& input) {
                ? "<div class=\"note\">Background: scan point density seen from above (darker = "
                  "more points, log scale).</div>\n"
                : "<div class=\"note\">No density map of the scan.</div>\n") +
+          (input.coverage != nullptr && input.coverage->width > 0
+               ? "<div class=\"note\">Tint: the scan's surface the tour saw (green) and did not see (red), "
+                 "per column of the coverage map's voxels seen from above.</div>\n"
+               : std::string()) +
           "</section>\n";
 
   html += "<h2>Frames</h2>\n<section id=\"frames\" class=\"strip\">\n";

@@ -23,6 +23,7 @@ struct ReportInput {
   nlohmann::json summary = nlohmann::json::object();  // summary.json's object
   std::vector<Thumbnail> thumbnails;                  // the frame strip, in step order
   const TopDownMap* map = nullptr;                    // optional background of the top-down plot
+  const CoverageOverlay* coverage = nullptr;          // optional: the surface seen / not seen
   CameraFrame frame;                                  // world up (top-down axes, headings)
   double flow_target = 0.0;  // optical-flow target C, pixels (<= 0: none drawn)
   double fps = 25.0;         // for times in the captions

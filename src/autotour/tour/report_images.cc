@@ -61,6 +61,49 @@ Thumbnail MakeThumbnail(int step, int width, int height, const std::uint8_t* rgb
   return t;
 }
 
+CoverageOverlay ComputeCoverageOverlay(const std::vector<Eigen::Vector3d>& seen,
+                                       const std::vector<Eigen::Vector3d>& unseen,
+                                       const CameraFrame& frame, double cell, int max_side) {
+  CoverageOverlay o;
+  if (seen.empty() && unseen.empty()) return o;
+  double a_lo = std::numeric_limits<double>::infinity(), a_hi = -a_lo, b_lo = a_lo, b_hi = -a_lo;
+  for (const auto* list : {&seen, &unseen}) {
+    for (const Eigen::Vector3d& x : *list) {
+      a_lo = std::min(a_lo, x.dot(frame.f0));
+      a_hi = std::max(a_hi, x.dot(frame.f0));
+      b_lo = std::min(b_lo, x.dot(frame.l0));
+      b_hi = std::max(b_hi, x.dot(frame.l0));
+    }
+  }
+  o.cell = std::max({cell, (a_hi - a_lo) / max_side, (b_hi - b_lo) / max_side, 1e-9});
+  o.a_min = a_lo - 0.5 * o.cell;
+  o.b_min = b_lo - 0.5 * o.cell;
+  o.width = std::clamp(static_cast<int>(std::ceil((a_hi - a_lo) / o.cell)) + 1, 1, max_side + 1);
+  o.height = std::clamp(static_cast<int>(std::ceil((b_hi - b_lo) / o.cell)) + 1, 1, max_side + 1);
+  std::vector<std::uint32_t> count_seen(static_cast<std::size_t>(o.width) * o.height, 0), total(count_seen.size(), 0);
+  auto cell_of = [&](const Eigen::Vector3d& x) {
+    const int i = std::clamp(static_cast<int>((x.dot(frame.f0) - o.a_min) / o.cell), 0, o.width - 1);
+    const int j = std::clamp(static_cast<int>((x.dot(frame.l0) - o.b_min) / o.cell), 0, o.height - 1);
+    return static_cast<std::size_t>(o.height - 1 - j) * o.width + i;
+  };
+  for (const Eigen::Vector3d& x : seen) {
+    const std::size_t c = cell_of(x);
+    ++count_seen[c];
+    ++total[c];
+  }
+  for (const Eigen::Vector3d& x : unseen) ++total[cell_of(x)];
+  o.rgba.assign(4 * total.size(), 0);
+  for (std::size_t c = 0; c < total.size(); ++c) {
+    if (total[c] == 0) continue;
+    const double f = static_cast<double>(count_seen[c]) / total[c];
+    o.rgba[4 * c + 0] = static_cast<std::uint8_t>(std::lround(220 * (1 - f) + 20 * f));
+    o.rgba[4 * c + 1] = static_cast<std::uint8_t>(std::lround(50 * (1 - f) + 170 * f));
+    o.rgba[4 * c + 2] = static_cast<std::uint8_t>(std::lround(40 * (1 - f) + 70 * f));
+    o.rgba[4 * c + 3] = 120;
+  }
+  return o;
+}
+
 TopDownMap ComputeTopDownMap(const PointCloud& cloud, const CameraFrame& frame, int max_side) {
   AT_CHECK(max_side >= 1);
   TopDownMap map;

@@ -45,6 +45,23 @@ struct TopDownMap {
 // side. An empty cloud gives an empty map.
 TopDownMap ComputeTopDownMap(const PointCloud& cloud, const CameraFrame& frame, int max_side = 400);
 
+// The coverage map seen from above (features/coverage.h): on a grid of the same plane, each cell
+// holding surface voxels tinted from red (none of its voxels seen) to green (all seen), RGBA with
+// alpha 0 where no voxel projects.
+struct CoverageOverlay {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgba;   // row-major, top row = largest b
+  double a_min = 0.0, b_min = 0.0, cell = 1.0;
+  double a_max() const { return a_min + width * cell; }
+  double b_max() const { return b_min + height * cell; }
+};
+
+// The overlay of the voxel centres seen and not seen (world frame), cells of side `cell` (at
+// least 1/max_side of the longer extent).
+CoverageOverlay ComputeCoverageOverlay(const std::vector<Eigen::Vector3d>& seen,
+                                       const std::vector<Eigen::Vector3d>& unseen,
+                                       const CameraFrame& frame, double cell, int max_side = 400);
+
 // An 8-bit PNG file's bytes (channels 1, 3 or 4; row-major, top row first).
 std::string EncodePng(int width, int height, int channels, const std::uint8_t* pixels);
 

@@ -72,6 +72,25 @@ TEST(TopDownMap, DensePlacesAreDarker) {
   EXPECT_EQ(at(50, 25), 255);                              // nothing there: white
 }
 
+// The coverage tint: a column of voxels all seen is green, one never seen red, an empty cell
+// transparent; rows run from the largest b down, as the density map's.
+TEST(CoverageOverlay, SeenIsGreenUnseenRedNothingClear) {
+  const std::vector<Eigen::Vector3d> seen = {{0, 0, 0}, {0, 0, 1}}, unseen = {{4, 2, 0}};
+  const CoverageOverlay o = ComputeCoverageOverlay(seen, unseen, CameraFrame{}, 1.0);
+  ASSERT_EQ(o.width, 5);
+  ASSERT_EQ(o.height, 3);
+  EXPECT_NEAR(o.a_min, -0.5, 1e-12);
+  EXPECT_NEAR(o.b_max(), 2.5, 1e-12);
+  const auto px = [&](int i, int j) { return &o.rgba[4 * (static_cast<std::size_t>(j) * o.width + i)]; };
+  const std::uint8_t* green = px(0, 2);  // (a, b) = (0, 0): bottom-left
+  const std::uint8_t* red = px(4, 0);    // (4, 2): top-right
+  EXPECT_GT(green[1], green[0]);
+  EXPECT_GT(red[0], red[1]);
+  EXPECT_GT(green[3], 0);
+  EXPECT_GT(red[3], 0);
+  EXPECT_EQ(px(2, 1)[3], 0);
+}
+
 TEST(NiceTicks, CoverTheRangeWithRoundSteps) {
   const std::vector<double> t = NiceTicks(0.13, 9.7, 5);
   ASSERT_GE(t.size(), 4u);
@@ -132,8 +151,11 @@ TEST(Report, IsOneOfflineFileWithThePlots) {
   input.thumbnails = {MakeThumbnail(0, testing::SyntheticFrame(0)),
                       MakeThumbnail(39, testing::SyntheticFrame(39))};
   input.map = &map;
+  const CoverageOverlay coverage = ComputeCoverageOverlay({{0, 0, 0}}, {{1, 1, 0}}, CameraFrame{}, 0.5);
+  input.coverage = &coverage;
   input.flow_target = 3.0;
   const std::string html = RenderReportHtml(input);
+  EXPECT_EQ(Count(html, "class=\"coverage\""), 1);
   EXPECT_THAT(html, HasSubstr("<!DOCTYPE html>"));
   for (const char* id : {"entropy-plot", "flow-plot", "smoothness-plot", "coverage-plot", "obstacles-plot",
                          "obstacle-cost-plot", "step-plot", "topdown", "frames", "summary",
@@ -146,7 +168,7 @@ TEST(Report, IsOneOfflineFileWithThePlots) {
   EXPECT_EQ(Count(html, "class=\"ref\""), 2);   // the flow target, the smoothness plot's 0
   EXPECT_GE(Count(html, "class=\"path\""), 5);  // max, min, max, min, max runs
   EXPECT_EQ(Count(html, "class=\"density\""), 1);
-  EXPECT_EQ(Count(html, "src=\"data:image/png;base64,"), 2);
+  EXPECT_EQ(Count(html, "src=\"data:image/png;base64,"), 2);  // the thumbnails (the map images use href)
   EXPECT_THAT(html, HasSubstr("a&amp;b.ply"));
   EXPECT_THAT(html, HasSubstr("controller.flow"));
   // Offline: no scripts, no external resources (xmlns is a name, not a fetch).
