@@ -29,6 +29,7 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 
 #include "app/commands.h"
 #include "app/lod_scan.h"
@@ -441,6 +442,8 @@ int RunResume(const ExploreArgs& args) {
     features::CoverageMap coverage(&explorer.surface());
     if (coverage.FromHex(checkpoint.explorer.coverage_bits)) {
       control::SplitCoverage(coverage, &summary.surface_seen, &summary.surface_unseen);
+      std::tie(summary.near_start_voxels, summary.near_start_seen) =
+          coverage.Within(checkpoint.explorer.start_eye, explorer.surface().reach());
     }
     recorder.StartLoop();
     recorder.Finish(summary);

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -176,7 +177,9 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   // Exploration (docs/control.md, "Coverage"): the tour sees at least twice the surface a
   // 360-degree pan at its start sees; where the pan alone sees more than 45 % (the aerial autzen
   // views, 58-63 %: twice is more than all), it sees at least half of what the pan left unseen.
-  // The sample room: at least 70 % of its surface within 4 m.
+  // The sample room: at least 70 % of its surface seen within 4 m, of the whole room and of the
+  // part within 4 m of the start; the cathedral: at least 35 % of its surface within 8 m of the
+  // start (the nave around it; of the whole cathedral, 10 %: docs/control.md "Coverage").
   const double seen = summary["statistics"]["surface_seen"], pan = summary["scene"]["surface_voxels"]["pan_at_start"];
   std::printf("%s: surface seen %.3f, a 360-degree pan at the start %.3f (x %.2f); %d frontier goals, %s\n", s.name,
               seen, pan, seen / std::max(pan, 1e-9), summary["frontier"]["goals"].get<int>(),
@@ -186,8 +189,15 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   } else {
     EXPECT_GE(seen, pan + 0.5 * (1.0 - pan));
   }
+  const double near = summary["near_start"]["fraction"];
+  std::printf("%s: %.3f of the %lld surface voxels within the reach of the start seen\n", s.name, near,
+              static_cast<long long>(summary["near_start"]["voxels"].get<std::int64_t>()));
   if (room) {
     EXPECT_GE(seen, 0.70);
+    EXPECT_GE(near, 0.70);
+  }
+  if (cathedral) {
+    EXPECT_GE(near, 0.35);
   }
   std::printf("%s: %d steps (%s), eye turn-backs %.4f of %d, view %.4f of %d, flow cosine median %.3f, %.4f below 0\n",
               s.name, summary["steps"].get<int>(), summary["termination"].get<std::string>().c_str(),

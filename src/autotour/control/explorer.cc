@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <tuple>
 
 #include "autotour/control/smoothness.h"
 #include "autotour/core/error.h"
@@ -259,6 +260,7 @@ ExplorerState Explorer::InitialState(const Pose5& start) const {
   ExplorerState state;
   PhaseMachine(options_).Save(&state);
   state.pose = ClampTilt(start);
+  state.start_eye = state.pose.eye;
   // A start outside the box the eye keeps to (the scan's, grown by box_margin of its diagonal)
   // stays as given: the eye may come in but never goes farther out (no step jumps into the box).
   return state;
@@ -645,6 +647,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       ExplorerState next;
       next.next_step = k + 1;
       next.pose = q;
+      next.start_eye = state.start_eye;
       next.stalls_in_a_row = stalls_in_a_row;
       next.recovering_steps = recovering_steps;
       next.switch_poses.assign(switch_poses.begin(), switch_poses.end());
@@ -711,6 +714,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   }
   summary.phase_switches = phases.switches();
   SplitCoverage(coverage_map, &summary.surface_seen, &summary.surface_unseen);
+  std::tie(summary.near_start_voxels, summary.near_start_seen) = coverage_map.Within(state.start_eye, surface_->reach());
   summary.control_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

@@ -160,8 +160,11 @@ struct ExplorerSummary {
   bool interrupted = false;
   int phase_switches = 0;
   double control_seconds = 0.0;     // wall time of the loop (steps_per_second = steps / this)
-  // The coverage map at the end: the centres of the surface voxels seen and not seen.
+  // The coverage map at the end: the centres of the surface voxels seen and not seen; and the
+  // surface near the start: the voxels within the coverage reach of the start's eye, and of which
+  // seen.
   std::vector<Eigen::Vector3d> surface_seen, surface_unseen;
+  std::int64_t near_start_voxels = 0, near_start_seen = 0;
 };
 
 // The centres of the voxels of `map` seen and not seen.
@@ -178,6 +181,7 @@ using StepObserver = std::function<void(const StepRecord&, const render::Frame&)
 struct ExplorerState {
   int next_step = 0;                // the step to take next (= steps done)
   Pose5 pose;                       // q_{next_step}
+  Eigen::Vector3d start_eye = Eigen::Vector3d::Zero();  // the eye of q_0
   int stalls_in_a_row = 0;
   // The phase machine (Sec. 3.4) and its history windows, oldest first.
   Phase phase = Phase::kMax;

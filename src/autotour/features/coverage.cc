@@ -136,6 +136,16 @@ std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K,
   return added;
 }
 
+std::pair<std::int64_t, std::int64_t> CoverageMap::Within(const Eigen::Vector3d& center, double radius) const {
+  std::int64_t total = 0, seen = 0;
+  for (std::size_t i = 0; i < voxels_->size(); ++i) {
+    if ((voxels_->Center(i) - center).norm() > radius) continue;
+    ++total;
+    seen += IsSeen(i);
+  }
+  return {total, seen};
+}
+
 std::string CoverageMap::ToHex() const {
   static const char* digits = "0123456789abcdef";
   std::string s;

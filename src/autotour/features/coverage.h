@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "autotour/camera/intrinsics.h"
@@ -67,6 +68,8 @@ class CoverageMap {
               std::vector<std::int64_t>* unseen) const;
   std::int64_t seen() const { return seen_; }
   const SurfaceVoxels& voxels() const { return *voxels_; }
+  // The surface voxels whose centre lies within `radius` of `center`: how many, and how many seen.
+  std::pair<std::int64_t, std::int64_t> Within(const Eigen::Vector3d& center, double radius) const;
   std::size_t total() const { return voxels_->size(); }
   double fraction() const { return total() > 0 ? static_cast<double>(seen_) / total() : 0.0; }
   bool IsSeen(std::size_t i) const { return (bits_[i >> 6] >> (i & 63)) & 1u; }

@@ -84,6 +84,20 @@ TEST(Coverage, UnseenIsWhatAViewWouldAdd) {
   std::vector<std::int64_t> again;
   map.Unseen(view, room.K, CamFromWorld(q, room.frame), 1, &again);
   EXPECT_TRUE(again.empty());
+  // Within: the voxels near a point, and of which seen (all of them: none beyond the reach).
+  const auto [near, near_seen] = map.Within(q.eye, 1.5);
+  std::int64_t expected = 0, expected_seen = 0;
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    if ((voxels.Center(i) - q.eye).norm() <= 1.5) {
+      ++expected;
+      expected_seen += map.IsSeen(i);
+    }
+  }
+  EXPECT_EQ(near, expected);
+  EXPECT_EQ(near_seen, expected_seen);
+  const auto [all, all_seen] = map.Within(q.eye, 100.0);
+  EXPECT_EQ(all, static_cast<std::int64_t>(voxels.size()));
+  EXPECT_EQ(all_seen, map.seen());
 }
 
 TEST(Coverage, NothingBeyondTheReach) {

@@ -203,6 +203,7 @@ nlohmann::json CheckpointToJson(const Checkpoint& c) {
             {"phase_ranges", phase_ranges},
             {"actual_flows", actual_flows},
             {"previous_pose", Hex(previous.data(), 5)},
+            {"start_eye", Hex(e.start_eye.data(), 3)},
             {"has_goal", e.has_goal},
             {"goal", Hex(goal.data(), 5)},
             {"goals", e.goals},
@@ -261,6 +262,7 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   for (const auto& v : Key(x, "phase_ranges", w)) e.phase_ranges.push_back(HexVector<2>(v, w));
   for (const auto& v : Key(x, "actual_flows", w)) e.actual_flows.push_back(ParseHexDouble(v, w));
   e.previous_pose = Pose5::FromVector(HexVector<5>(Key(x, "previous_pose", w), w));
+  e.start_eye = HexVector<3>(Key(x, "start_eye", w), w);
   const nlohmann::json& has_goal = Key(x, "has_goal", w);
   if (!has_goal.is_boolean()) throw InputError("checkpoint: 'has_goal' is not a boolean", w);
   e.has_goal = has_goal.get<bool>();

@@ -433,6 +433,8 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   state.phase_switches = summary.phase_switches;
   state.goals = summary.goals;
   state.goals_reached = summary.goals_reached;
+  state.near_start_voxels = summary.near_start_voxels;
+  state.near_start_seen = summary.near_start_seen;
   finished_ = true;  // from here on the destructor leaves summary.json alone
   if (frame_writer_) frame_writer_->Flush();  // every frame on disk (throws a write error)
   // While the video and the report are written the summary says finished: false with the loop's

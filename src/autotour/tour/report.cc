@@ -62,6 +62,14 @@ std::string Row(const std::string& key, const std::string& value) {
   return fmt::format("<tr><th>{}</th><td>{}</td></tr>\n", HtmlEscape(key), HtmlEscape(value));
 }
 
+// What the "min" phase is: with --mode alternate and the frontier leave (docs/control.md,
+// "Coverage") it heads for unseen surface; else it minimises the entropy (the paper).
+bool FrontierLeave(const nlohmann::json& summary) {
+  const nlohmann::json* o = summary.contains("options") ? &summary["options"] : nullptr;
+  return o != nullptr && o->is_object() && o->value("mode", std::string()) == "alternate" &&
+         o->value("leave", std::string()) == "frontier";
+}
+
 // The shaded minimisation phases: one band per run of consecutive kMin steps.
 std::vector<PlotBand> MinPhaseBands(std::span<const control::StepRecord> records) {
   std::vector<PlotBand> bands;
@@ -246,7 +254,7 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
       "<g font-size=\"11\" fill=\"#333\"><line x1=\"{0:.0f}\" y1=\"32\" x2=\"{1:.0f}\" y2=\"32\" "
       "stroke=\"{2}\" stroke-width=\"2\"/><text x=\"{3:.0f}\" y=\"36\">maximisation</text>"
       "<line x1=\"{4:.0f}\" y1=\"32\" x2=\"{5:.0f}\" y2=\"32\" stroke=\"{6}\" stroke-width=\"2\"/>"
-      "<text x=\"{7:.0f}\" y=\"36\">minimisation</text><line x1=\"{8:.0f}\" y1=\"32\" "
+      "<text x=\"{7:.0f}\" y=\"36\">{15}</text><line x1=\"{8:.0f}\" y1=\"32\" "
       "x2=\"{9:.0f}\" "
       "y2=\"32\" stroke=\"#2a9d8f\"/><text x=\"{10:.0f}\" y=\"36\">heading (view direction)</text>"
       "<circle cx=\"{11:.0f}\" cy=\"32\" r=\"4\" fill=\"#2e7d32\"/><text x=\"{12:.0f}\" "
@@ -255,7 +263,7 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
       "x=\"{14:.0f}\" "
       "y=\"36\">end</text></g>\n",
       lx, lx + 16, kMaxColor, lx + 20, lx + 100, lx + 116, kMinColor, lx + 120, lx + 200, lx + 216,
-      lx + 220, lx + 370, lx + 377, lx + 420, lx + 432);
+      lx + 220, lx + 370, lx + 377, lx + 420, lx + 432, FrontierLeave(input.summary) ? "leave" : "minimisation");
   svg += "</svg>\n";
   return svg;
 }
@@ -342,7 +350,7 @@ std::string RenderReportHtml(const ReportInput& input) {
   // Plots over the steps.
   const std::vector<PlotBand> bands = MinPhaseBands(records);
   const std::vector<std::pair<std::string, std::string>> band_legend = {
-      {kMinBand, "minimisation phase"}};
+      {kMinBand, FrontierLeave(s) ? "leave phase (heading for unseen surface)" : "minimisation phase"}};
   html += "<h2>Over the tour</h2>\n<section id=\"plots\">\n";
   {
     PlotSpec p;

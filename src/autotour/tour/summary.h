@@ -75,6 +75,8 @@ struct SummaryState {
   int phase_switches = 0;
   // Frontier goals of the leave phases chosen and reached (control::ExplorerSummary).
   int goals = 0, goals_reached = 0;
+  // The surface within the coverage reach of the start: voxels, of which seen (-1: not known yet).
+  std::int64_t near_start_voxels = -1, near_start_seen = -1;
   std::string started_at, updated_at;
   nlohmann::json files = nlohmann::json::object();
   // How smooth the tour is so far (control/smoothness.h; summary.json's "smoothness").
