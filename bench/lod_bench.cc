@@ -7,6 +7,7 @@
 //       points are read into a FileArena in the cache's directory as `autotour` does for the LOD
 //       (--heap: into anonymous memory); a thread samples RssAnon every 20 ms for its peak.
 //   lod_bench steps SCAN --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T] [--no-lod]
+//                  [--leave frontier|entropy]  (the alternate tour's leave phase, default frontier)
 //       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
 //       explorer at 320x240: steps/s and per-step wall time, and the last pose (two builds that
 //       print the same one took the same path).
@@ -155,7 +156,7 @@ Eigen::Vector3d ParseVec(const std::string& s) {
 }
 
 struct Args {
-  std::string mode, scan, up = "0,0,1", dump, cache, start, against;
+  std::string mode, scan, up = "0,0,1", dump, cache, start, against, leave = "frontier";
   int poses = 50, steps = 200, threads = 0, reps = 15, block = 30, warm = 5;
   std::size_t budget = render::LodOptions{}.point_budget;
   double px = render::LodOptions{}.min_spacing_px;
@@ -346,6 +347,7 @@ int Steps(const Args& a) {
   eo.steps = a.steps;
   eo.threads = a.threads;
   eo.lod = render::LodOptions{a.budget, a.px};
+  eo.leave = a.leave == "entropy" ? control::Leave::kEntropy : control::Leave::kFrontier;
   control::Explorer explorer(scene, eo);
   Pose5 start;
   if (!ParseStart(a.start, &start)) {
@@ -510,6 +512,7 @@ int Ratio(const Args& a) {
     eo.steps = a.steps;
     eo.threads = a.threads;
     eo.lod = render::LodOptions{a.budget, a.px};
+    eo.leave = a.leave == "entropy" ? control::Leave::kEntropy : control::Leave::kFrontier;
     control::Explorer explorer(s.scene, eo);
     auto wait_turn = [&] {
       std::unique_lock<std::mutex> lock(mutex);
@@ -589,6 +592,7 @@ int main(int argc, char** argv) {
     else if (f == "--steps") a.steps = std::stoi(next());
     else if (f == "--reps") a.reps = std::stoi(next());
     else if (f == "--no-lod") a.no_lod = true;
+    else if (f == "--leave") a.leave = next();
     else if (f == "--heap") a.heap = true;
     else if (f == "--max-splat") a.max_splat = std::stoi(next());
     else {
