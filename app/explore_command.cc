@@ -157,6 +157,22 @@ class Progress {
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
+// Without --steps (and without steps in the --config file): at most this many steps.
+constexpr int kDefaultSteps = 3000;
+
+// Without --out: `<scan name>.tour` in the current directory, or `<scan name>.tour-2`, -3, ...
+// when that exists (never a directory that is there already).
+std::string DefaultOutDir(const std::string& scan_path) {
+  const std::string stem = std::filesystem::path(scan_path).stem().string();
+  const std::string base = (stem.empty() ? std::string("scan") : stem) + ".tour";
+  std::error_code ec;
+  if (!std::filesystem::exists(base, ec)) return base;
+  for (int k = 2;; ++k) {
+    const std::string name = base + "-" + std::to_string(k);
+    if (!std::filesystem::exists(name, ec)) return name;
+  }
+}
+
 // defaults -> --config file -> flags. Sets *steps_given when --steps or the file gave steps.
 tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   tour::TourConfig config;
@@ -195,6 +211,7 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
       config.explorer.controller.flow_off = false;
     }
   }
+  if (!*steps_given) config.explorer.steps = kDefaultSteps;  // a cap: alternate tours end by themselves
   if (args.seed_flag->count() > 0) config.spacing.seed = args.seed;
   if (args.threads_flag->count() > 0) config.explorer.threads = args.threads;
   if (args.fps_flag->count() > 0) config.recording.fps = args.fps;
@@ -462,12 +479,16 @@ int RunExplore(const ExploreArgs& args) {
   }
   // What --print-config does not need but a tour does (CLI11 cannot say "required unless").
   if (args.scan.path.empty()) throw InputError("the scene file argument is missing", "SCENE");
-  if (args.camera.pose.empty()) throw InputError("the start pose is missing", "--start");
-  if (!steps_given) throw InputError("the number of steps is missing", "--steps");
-  if (args.out.empty()) throw InputError("the output directory is missing", "--out");
-  const CameraSetup camera = ResolveCamera(args.camera);
+  // --start auto (the default): chosen once the scan is loaded.
+  const bool auto_start = args.camera.pose.empty() || args.camera.pose == "auto";
+  CameraArgs camera_args = args.camera;
+  if (auto_start) camera_args.pose = "0,0,0,0,0";
+  CameraSetup camera = ResolveCamera(camera_args);
+  const std::string out = args.out.empty() ? DefaultOutDir(args.scan.path) : args.out;
+  if (args.out.empty()) spdlog::info("no --out: writing the tour into {}", out);
+  if (!steps_given) spdlog::info("no --steps: at most {} steps", config.explorer.steps);
   // Refuse early, before loading a scan that may take minutes.
-  tour::CheckOutputDir(args.out, args.force);
+  tour::CheckOutputDir(out, args.force);
   if (config.recording.video && !tour::FindProgram("ffmpeg")) {
     throw InputError(
         "ffmpeg not found on PATH, needed for the video (install the Debian package "
@@ -478,6 +499,28 @@ int RunExplore(const ExploreArgs& args) {
   // Loading: the scan (or its LOD cache), its spacing and the obstacles' index (load_seconds).
   LoadedScene loaded = LoadScene(args.scan, args.lod, config);
   const BoundingBox& box = loaded.scan.box;
+  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
+  nlohmann::json auto_json = nullptr;
+  if (auto_start) {
+    control::AutoStartOptions so;
+    so.seed = args.seed;
+    const Clock::time_point t0 = Clock::now();
+    const control::StartChoice c = explorer.ChooseStart(so);
+    if (!c.found) {
+      throw InputError(fmt::format("no automatic start: none of the {} free eyes inside the scan ({} drawn) has a view "
+                                   "the scan covers; give one with --start X,Y,Z,PAN,TILT (and check --up)",
+                                   c.eyes, c.drawn),
+                       "--start");
+    }
+    camera.pose = c.pose;
+    spdlog::info("start (auto): {:.4g},{:.4g},{:.4g},{:.1f},{:.1f}: entropy {:.3f} bits, the best of {} views from {} "
+                 "free eyes (median {:.3f}), {:.1f} s",
+                 c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), RadToDeg(c.pose.pan), RadToDeg(c.pose.tilt), c.entropy,
+                 c.views, c.eyes, c.entropy_median, Since(t0));
+    auto_json = {{"seed", so.seed},      {"eyes", c.eyes},         {"drawn", c.drawn},
+                 {"views", c.views},     {"entropy", c.entropy},   {"entropy_median", c.entropy_median},
+                 {"coverage", c.coverage}};
+  }
   if (((camera.pose.eye - box.min).array() < 0).any() ||
       ((box.max - camera.pose.eye).array() < 0).any()) {
     spdlog::warn(
@@ -486,7 +529,6 @@ int RunExplore(const ExploreArgs& args) {
         camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z(), box.min.x(), box.min.y(),
         box.min.z(), box.max.x(), box.max.y(), box.max.z());
   }
-  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
 
   tour::RunInfo info;
   info.options = tour::ConfigToJson(config);
@@ -494,7 +536,8 @@ int RunExplore(const ExploreArgs& args) {
   info.options["camera"] = {{"start",
                              {{"eye", Vec(camera.pose.eye)},
                               {"pan_deg", RadToDeg(camera.pose.pan)},
-                              {"tilt_deg", RadToDeg(camera.pose.tilt)}}},
+                              {"tilt_deg", RadToDeg(camera.pose.tilt)},
+                              {"auto", auto_json}}},
                             {"up", Vec(camera.frame.up)},
                             {"width", k.width},
                             {"height", k.height},
@@ -504,7 +547,7 @@ int RunExplore(const ExploreArgs& args) {
                             {"cy", k.cy}};
   info.options["command"] = {
       {"scene", args.scan.path},
-      {"out", args.out},
+      {"out", out},
       {"config",
        args.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.config_file)},
       {"force", args.force},
@@ -524,12 +567,11 @@ int RunExplore(const ExploreArgs& args) {
   info.frame = camera.frame;
   spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
                loaded.scan.size(), loaded.load_seconds, loaded.scan.spacing.median,
-               config.explorer.steps, args.out);
+               config.explorer.steps, out);
   if (config.explorer.steps == 0) spdlog::info("--steps 0: the outputs hold no step");
 
-  tour::TourRecorder recorder(args.out, args.force, config.recording, std::move(info));
-  return RunLoop(explorer, explorer.InitialState(camera.pose), recorder, config.explorer.steps,
-                 args.out);
+  tour::TourRecorder recorder(out, args.force, config.recording, std::move(info));
+  return RunLoop(explorer, explorer.InitialState(camera.pose), recorder, config.explorer.steps, out);
 }
 
 }  // namespace
@@ -544,9 +586,15 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   AddCameraOptions(cmd, &args->camera, /*pose_flag=*/"--start");
   // Required for a tour, but not for --print-config: checked in RunExplore.
   cmd->get_option("SCENE")->required(false);
-  cmd->get_option("--start")->required(false);
-  args->steps_flag = cmd->add_option("--steps", args->steps, "Control steps to run (N >= 0)");
-  cmd->add_option("--out", args->out, "Output directory (refused if not empty, unless --force)");
+  cmd->get_option("--start")->required(false)->description(
+      "Start pose X,Y,Z (scene units),PAN,TILT (degrees), or auto (the default): a free place inside the scan with "
+      "the richest view of 512 candidates (32 eyes, 8 pans, 2 tilts) (deterministic for a --seed)");
+  args->steps_flag = cmd->add_option(
+      "--steps", args->steps,
+      "Control steps to run (N >= 0; default: at most 3000, an alternate tour ends by itself when the scan is explored)");
+  cmd->add_option("--out", args->out,
+                  "Output directory (refused if not empty, unless --force; default: SCENE's name + .tour in the "
+                  "current directory, numbered -2, -3, ... when that exists)");
   args->mode_flag =
       cmd->add_option("--mode", args->mode,
                       "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
@@ -563,7 +611,7 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   cmd->add_flag("--print-config", args->print_config,
                 "Print every option (value, default, unit) as commented JSON and exit");
   args->seed_flag =
-      cmd->add_option("--seed", args->seed, "Seed of the point-spacing sample (default 1)");
+      cmd->add_option("--seed", args->seed, "Seed of the point-spacing sample and of the automatic start (default 1)");
   args->threads_flag = cmd->add_option("--threads", args->threads, "Rendering threads (0 = all)");
   args->fps_flag = cmd->add_option("--fps", args->fps,
                                    "Frames per second of trajectory time and video (default 25)");

@@ -260,3 +260,64 @@ TEST(AlternateOnRealScans, KitchenLongTourVisitsSeveralAreas) {
 
 }  // namespace
 }  // namespace autotour
+
+namespace autotour {
+namespace {
+
+struct ScanUpCase {
+  const char* name;
+  const char* scene;  // under ../shared/data, or "sample"
+  const char* up;
+};
+
+std::string ScanUpName(const ::testing::TestParamInfo<ScanUpCase>& p) { return p.param.name; }
+
+class AutoStartOnRealScans : public ::testing::TestWithParam<ScanUpCase> {};
+
+// Issue 19: `explore SCAN` with no start runs a tour from a start it chose: inside the scan's box,
+// at least the safety distance (0.3) from every point (two, as chosen), whose first view is the
+// richest of the candidates' (above their median).
+TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
+  const ScanUpCase& c = GetParam();
+  std::string scene;
+  if (std::string(c.scene) == "sample") {
+    scene = std::string(AUTOTOUR_SOURCE_DIR) + "/data/sample/room.ply";
+  } else {
+    AT_SHARED_DATA_OR_SKIP(shared, c.scene);
+    scene = shared;
+  }
+  const std::string out = testing::MakeTempDir() + "/tour";
+  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0) << ReadAll(out + ".log");
+  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+  const nlohmann::json& start = summary["options"]["camera"]["start"];
+  ASSERT_TRUE(start["auto"].is_object()) << start.dump();
+  const nlohmann::json& a = start["auto"];
+  const Eigen::Vector3d eye(start["eye"][0].get<double>(), start["eye"][1].get<double>(), start["eye"][2].get<double>());
+  const nlohmann::json& s = summary["scene"];
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(eye[i], s["bbox_min"][i].get<double>());
+    EXPECT_LT(eye[i], s["bbox_max"][i].get<double>());
+  }
+  const std::vector<MetricsRow> rows = ReadMetrics(out + "/metrics.csv");
+  ASSERT_FALSE(rows.empty());
+  std::printf("%s: start (%.3f, %.3f, %.3f), entropy %.3f bits (median of %d views %.3f), %d eyes of %d drawn\n", c.name,
+              eye.x(), eye.y(), eye.z(), a["entropy"].get<double>(), a["views"].get<int>(),
+              a["entropy_median"].get<double>(), a["eyes"].get<int>(), a["drawn"].get<int>());
+  EXPECT_NEAR(rows[0].entropy, a["entropy"].get<double>(), 1e-5);
+  EXPECT_GT(a["entropy"].get<double>(), a["entropy_median"].get<double>());
+  EXPECT_GE(summary["statistics"]["nearest_obstacle_min"].get<double>(), 0.3 - 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scans, AutoStartOnRealScans,
+    ::testing::Values(ScanUpCase{"sample_room", "sample", "0,0,1"},
+                      ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0.025,-0.881,-0.473"},
+                      ScanUpCase{"office1", "indoor_office_kinect/office1_finite.ply", "0,-1,0"},
+                      ScanUpCase{"lion", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1"},
+                      ScanUpCase{"autzen", "urban_autzen_trim/autzen_trim.las", "0,0,1"},
+                      ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las", "0,0,1"},
+                      ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
+    ScanUpName);
+
+}  // namespace
+}  // namespace autotour

@@ -1,8 +1,8 @@
 # control: the hierarchical control step (paper Eq. 17-24) and the explorer (Sec. 3.4).
 autotour_module(control
-  SOURCES controller.cc explorer.cc frontier.cc smoothness.cc
+  SOURCES auto_start.cc controller.cc explorer.cc frontier.cc smoothness.cc
   DEPS autotour_features autotour_render autotour_camera autotour_cloud
-  TESTS controller_test.cc explorer_test.cc frontier_test.cc smoothness_test.cc
+  TESTS auto_start_test.cc controller_test.cc explorer_test.cc frontier_test.cc smoothness_test.cc
   TEST_DEPS autotour_io autotour_synth)
 
 # The independent check of the regulated optical flow (Farnebäck, paper Fig. 8): its own test

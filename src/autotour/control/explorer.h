@@ -20,6 +20,7 @@
 #include "autotour/features/entropy.h"
 #include "autotour/features/obstacle.h"
 #include "autotour/camera/pose5.h"
+#include "autotour/control/auto_start.h"
 #include "autotour/control/controller.h"
 #include "autotour/control/frontier.h"
 #include "autotour/render/frame.h"
@@ -244,6 +245,9 @@ class Explorer {
   void RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const;
   // The scan's surface voxels the coverage map counts (built with the explorer).
   const features::SurfaceVoxels& surface() const { return *surface_; }
+  // The automatic start (auto_start.h): a free pose inside the scan whose view is the richest of
+  // the candidates'. Throws InputError when the options are invalid.
+  StartChoice ChooseStart(const AutoStartOptions& options) const;
   // The fraction of them a 360-degree pan at `at` sees (`views` views at the pose's tilt, pan
   // evenly around): the reference a tour's coverage is compared with.
   double PanCoverage(const Pose5& at, int views = 12) const;
