@@ -345,11 +345,7 @@ TEST(CliExplore, BadArgumentsAreOneLineErrors) {
   ExpectInputError(RunAutotour(base + " --start 1,2,3"), "--start");
   ExpectInputError(RunAutotour(base + " --start 1,2,3,0,95"), "--start");
   ExpectInputError(RunAutotour(base + " --start a,b,c,d,e"), "--start");
-  ExpectInputError(RunAutotour(base), "--start", "missing");
   ExpectInputError(RunAutotour(base + " " + kRoomStart + " --flow -1"), "--flow");
-  ExpectInputError(RunAutotour("explore " + Room() + " " + kRoomStart + " --out " + Quote(out)),
-                   "--steps");
-  ExpectInputError(RunAutotour("explore " + Room() + " " + kRoomStart + " --steps 2"), "--out");
   const std::string config = testing::WriteTempFile("c.json", R"({"controller": {"flw": 2}})");
   ExpectInputError(RunAutotour(base + " " + kRoomStart + " --config " + Quote(config)), config,
                    "unknown option 'controller.flw'");
@@ -358,6 +354,42 @@ TEST(CliExplore, BadArgumentsAreOneLineErrors) {
       "/nonexistent.ply");
   EXPECT_FALSE(std::filesystem::exists(out));  // no run started: nothing created
   EXPECT_EQ(RunAutotour(base + " " + kRoomStart + " --mode sideways").exit_code, 2);
+}
+
+// Issue 19: `autotour explore SCENE` needs nothing else: the start is chosen (--start auto), the
+// output goes to <scene name>.tour in the current directory (then .tour-2: never an existing
+// directory), the steps default to a cap (3000, --print-config says so).
+TEST(CliExplore, NoStartNoOutNoStepsNeeded) {
+  const std::string cwd = testing::MakeTempDir();
+  const std::string cd = "cd " + Quote(cwd) + " && ";
+  const Result first = RunAutotour("explore " + Room() + " --steps 2", cd);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_THAT(first.err, ::testing::HasSubstr("start (auto)"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadAll(cwd + "/room.tour/summary.json"));
+  EXPECT_TRUE(summary["options"]["camera"]["start"]["auto"].is_object());
+  EXPECT_EQ(summary["steps"].get<int>(), 2);
+  const Result second = RunAutotour("explore " + Room() + " --steps 2 --start auto", cd);
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_TRUE(std::filesystem::exists(cwd + "/room.tour-2/summary.json"));
+  // The same seed, the same start.
+  const nlohmann::json again = nlohmann::json::parse(ReadAll(cwd + "/room.tour-2/summary.json"));
+  EXPECT_EQ(again["options"]["camera"]["start"]["eye"], summary["options"]["camera"]["start"]["eye"]);
+  const Result config = RunAutotour("explore --print-config");
+  ASSERT_EQ(config.exit_code, 0);
+  EXPECT_THAT(config.out, ::testing::HasSubstr("\"steps\": 3000"));
+}
+
+// An unknown command is named with the real ones; -q / -v work after the command too.
+TEST(Cli, UnknownCommandAndFlagsAfterTheCommand) {
+  const Result unknown = RunAutotour("frobnicate x");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_THAT(unknown.err, ::testing::HasSubstr("unknown command 'frobnicate'"));
+  EXPECT_THAT(unknown.err, ::testing::HasSubstr("info, render, probe, explore"));
+  EXPECT_EQ(std::count(unknown.err.begin(), unknown.err.end(), '\n'), 1);
+  const Result quiet = RunAutotour("render " + Room() + " " + std::string("--pose 1,2.5,1.6,0,0 -o ") +
+                                   Quote(testing::MakeTempDir() + "/v.png") + " -q");
+  EXPECT_EQ(quiet.exit_code, 0) << quiet.err;
+  EXPECT_TRUE(quiet.err.empty()) << quiet.err;
 }
 
 // Starts autotour with `args` (no shell), stdout/stderr to files in `log_dir`; returns its pid.

@@ -157,9 +157,6 @@ class Progress {
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-// Without --steps (and without steps in the --config file): at most this many steps.
-constexpr int kDefaultSteps = 3000;
-
 // Without --out: `<scan name>.tour` in the current directory, or `<scan name>.tour-2`, -3, ...
 // when that exists (never a directory that is there already).
 std::string DefaultOutDir(const std::string& scan_path) {
@@ -211,7 +208,6 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
       config.explorer.controller.flow_off = false;
     }
   }
-  if (!*steps_given) config.explorer.steps = kDefaultSteps;  // a cap: alternate tours end by themselves
   if (args.seed_flag->count() > 0) config.spacing.seed = args.seed;
   if (args.threads_flag->count() > 0) config.explorer.threads = args.threads;
   if (args.fps_flag->count() > 0) config.recording.fps = args.fps;

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <new>
+#include <string>
 
 #include "app/commands.h"
 #include "autotour/core/error.h"
@@ -32,12 +33,29 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Only errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Debug messages on stderr");
   app.set_version_flag("--version", "autotour 0.1.0");
+  // -q / -v also after the subcommand (`autotour explore scan.ply -q`): the subcommands, created
+  // after this, pass the options they do not know to the main command.
+  app.fallthrough();
   app::Runner runner;
   app::AddInfoCommand(&app, &runner);
   app::AddRenderCommand(&app, &runner);
   app::AddProbeCommand(&app, &runner);
   app::AddExploreCommand(&app, &runner);
 
+  // An unknown command is named, with the real ones (CLI11 would say "A subcommand is required").
+  if (argc >= 2 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+      known = known || sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "autotour: error: unknown command '%s' (the commands: %s; run 'autotour --help')\n",
+                   argv[1], names.c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -30,7 +30,13 @@ namespace autotour::tour {
 
 // Every option of a run.
 struct TourConfig {
-  control::ExplorerOptions explorer;  // with controller, entropy and render inside
+  // With controller, entropy and render inside; the tool's default of steps is a cap of 3000 (an
+  // alternate tour ends by itself once the scan is explored).
+  control::ExplorerOptions explorer = [] {
+    control::ExplorerOptions o;
+    o.steps = 3000;
+    return o;
+  }();
   features::ObstacleOptions obstacles;
   SpacingOptions spacing;      // the point-spacing estimate (splat size, LOD)
   RecordingOptions recording;  // what the recorder writes
