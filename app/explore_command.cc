@@ -59,6 +59,7 @@ struct ExploreArgs {
   int steps = 0;
   std::string out;
   std::string mode;  // max|min|alternate
+  std::string style;  // fly|walk
   std::string flow;  // C or "off"
   bool frames = false, video = false, report = false;
   std::string config_file;
@@ -72,7 +73,7 @@ struct ExploreArgs {
   LodArgs lod;
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
-                    *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr;
+                    *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr, *style_flag = nullptr;
 };
 
 // The signal that stopped the tour (0 = none) and the flag Explorer::Run polls.
@@ -187,6 +188,9 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
     config.explorer.mode = args.mode == "max"   ? control::Mode::kMaximise
                            : args.mode == "min" ? control::Mode::kMinimise
                                                 : control::Mode::kAlternate;
+  }
+  if (args.style_flag->count() > 0) {
+    config.explorer.style = args.style == "walk" ? control::Style::kWalk : control::Style::kFly;
   }
   if (args.flow_flag->count() > 0) {
     if (args.flow == "off") {
@@ -597,6 +601,11 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                       "shows the most unseen surface, and again; ends by itself when the scan is explored; "
                       "config leave: entropy for the paper's minimisation)")
           ->check(CLI::IsMember({"max", "min", "alternate"}));
+  args->style_flag =
+      cmd->add_option("--style", args->style,
+                      "fly (default: anywhere in free space) or walk: the eye stays walk.low..walk.high (default "
+                      "1.2..1.9 scene units) above the floor beneath it, as a visitor sees a building")
+          ->check(CLI::IsMember({"fly", "walk"}));
   args->flow_flag = cmd->add_option("--flow", args->flow,
                                     "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
                                     "camera dynamics, the paper's uncontrolled step (Fig. 8)");

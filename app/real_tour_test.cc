@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -316,6 +317,72 @@ INSTANTIATE_TEST_SUITE_P(
                       ScanUpCase{"lion", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1"},
                       ScanUpCase{"autzen", "urban_autzen_trim/autzen_trim.las", "0,0,1"},
                       ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las", "0,0,1"},
+                      ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
+    ScanUpName);
+
+}  // namespace
+}  // namespace autotour
+
+namespace autotour {
+namespace {
+
+class WalkOnRealScans : public ::testing::TestWithParam<ScanUpCase> {};
+
+// Issue 19, `--style walk` (docs/control.md "Walking"): a 1,500-step alternate tour from the
+// automatic start keeps the eye between 1.2 and 1.9 above the floor beneath it — at 99 % of the
+// steps exactly; where the floor beneath the moving eye changes height at once (the kitchen scan's
+// floor: up to 0.2 from one column to the next) the eye follows at 0.07 a step, so a few steps
+// are out by at most 0.25 — and stays smooth.
+TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
+  const ScanUpCase& c = GetParam();
+  AT_SHARED_DATA_OR_SKIP(scene, c.scene);
+  const std::string out = testing::MakeTempDir() + "/tour";
+  ASSERT_EQ(Explore(scene, std::string("--style walk --mode alternate --steps 1500 --up ") + c.up, out), 0)
+      << ReadAll(out + ".log");
+  std::ifstream in(out + "/diagnostics.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  {
+    std::stringstream h(line);
+    for (std::string f; std::getline(h, f, ',');) header.push_back(f);
+  }
+  const auto column = std::find(header.begin(), header.end(), "above_floor") - header.begin();
+  ASSERT_LT(static_cast<std::size_t>(column), header.size());
+  int rows = 0, inside = 0;
+  double lo = 1e300, hi = -1e300;
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::stringstream l(line);
+    for (std::string f; std::getline(l, f, ',');) fields.push_back(f);
+    if (fields.size() < header.size()) fields.resize(header.size());  // an empty last cell
+    ASSERT_FALSE(fields[static_cast<std::size_t>(column)].empty()) << "no floor beneath at row " << rows;
+    const double a = std::stod(fields[static_cast<std::size_t>(column)]);
+    ++rows;
+    inside += a >= 1.2 - 1e-6 && a <= 1.9 + 1e-6;
+    lo = std::min(lo, a);
+    hi = std::max(hi, a);
+  }
+  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+  const nlohmann::json& f = summary["smoothness"];
+  std::printf("%s walking: %d steps (%s), above the floor %.3f..%.3f, %.4f of the steps in 1.2..1.9; turn-backs %.4f / "
+              "%.4f, flow cosine median %.3f; surface seen %.3f\n",
+              c.name, rows, summary["termination"].get<std::string>().c_str(), lo, hi,
+              static_cast<double>(inside) / rows, f["eye_turn_back"].get<double>(), f["view_turn_back"].get<double>(),
+              f["flow_cosine_median"].get<double>(), summary["statistics"]["surface_seen"].get<double>());
+  EXPECT_GT(rows, 100);
+  EXPECT_GE(static_cast<double>(inside) / rows, 0.99);
+  EXPECT_GE(lo, 1.2 - 0.25);
+  EXPECT_LE(hi, 1.9 + 0.25);
+  EXPECT_LE(f["eye_turn_back"].get<double>(), 0.02);
+  EXPECT_LE(f["view_turn_back"].get<double>(), 0.02);
+  EXPECT_GE(f["flow_cosine_median"].get<double>(), 0.8);
+  EXPECT_LE(f["flow_cosine_negative"].get<double>(), 0.03);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scans, WalkOnRealScans,
+    ::testing::Values(ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0.025,-0.881,-0.473"},
                       ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
     ScanUpName);
 

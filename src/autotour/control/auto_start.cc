@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
-#include <unordered_map>
 #include <vector>
 
 #include "autotour/core/error.h"
 #include "autotour/control/explorer.h"
 #include "autotour/features/entropy.h"
+#include "autotour/features/floor_map.h"
 
 namespace autotour::control {
 
@@ -30,42 +30,6 @@ namespace {
 
 double Uniform(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
 
-// The lowest and highest surface voxel of each column along up (cells of four voxels on the plane
-// (f0, l0)).
-class Columns {
- public:
-  Columns(const features::SurfaceVoxels& voxels, const CameraFrame& frame)
-      : frame_(frame), cell_(4.0 * voxels.voxel()) {
-    for (std::size_t i = 0; i < voxels.size(); ++i) {
-      const Eigen::Vector3d x = voxels.Center(i);
-      const double h = x.dot(frame.up);
-      auto [it, inserted] = range_.try_emplace(Key(x), h, h);
-      if (!inserted) {
-        it->second.first = std::min(it->second.first, h);
-        it->second.second = std::max(it->second.second, h);
-      }
-    }
-  }
-  // Whether the eye is inside the occupied volume (auto_start.h): `margin` above the lowest voxel
-  // of its column, below max(the highest - margin, the lowest + band).
-  bool Inside(const Eigen::Vector3d& eye, double margin, double band) const {
-    const auto it = range_.find(Key(eye));
-    if (it == range_.end()) return false;
-    const double h = eye.dot(frame_.up), lo = it->second.first, hi = it->second.second;
-    return h >= lo + margin && h <= std::max(hi - margin, lo + band);
-  }
-
- private:
-  std::int64_t Key(const Eigen::Vector3d& x) const {
-    const auto a = static_cast<std::int64_t>(std::floor(x.dot(frame_.f0) / cell_));
-    const auto b = static_cast<std::int64_t>(std::floor(x.dot(frame_.l0) / cell_));
-    return a * 0x100000000LL + (b & 0xffffffffLL);
-  }
-  CameraFrame frame_;
-  double cell_;
-  std::unordered_map<std::int64_t, std::pair<double, double>> range_;
-};
-
 }  // namespace
 
 StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
@@ -76,7 +40,20 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   const double diagonal = box.Extent().norm();
   const double band = o.band > 0 ? o.band : 0.25 * diagonal;
   const double safety = options_.controller.safety_distance;
-  const Columns columns(*surface_, scene_.frame);
+  const features::FloorMap columns(*surface_, scene_.frame);
+  const double margin = o.clearance * safety;
+  // Inside the occupied volume (auto_start.h); walking (ExplorerOptions::style), within the band
+  // above the floor.
+  auto inside = [&](const Eigen::Vector3d& eye) {
+    const auto c = columns.Column(eye, 0);
+    if (!c) return false;
+    const double h = columns.Height(eye), lo = c->first, hi = c->second;
+    if (options_.style == Style::kWalk) {
+      const double f = columns.Floor(eye, options_.walk.step, 0);
+      return h >= f + options_.walk.low && h <= f + options_.walk.high;
+    }
+    return h >= lo + margin && h <= std::max(hi - margin, lo + band);
+  };
   render::LodRenderer lod_renderer(options_.render, options_.lod);
   render::SplatRenderer renderer(options_.render);
   features::EntropyEvaluator entropy(options_.entropy);
@@ -89,7 +66,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
     const Eigen::Vector3d u(Uniform(&rng), Uniform(&rng), Uniform(&rng));
     Pose5 q;
     q.eye = box.min + u.cwiseProduct(box.Extent());
-    if (!columns.Inside(q.eye, o.clearance * safety, band)) continue;
+    if (!inside(q.eye)) continue;
     if (scene_.obstacles != nullptr && scene_.obstacles->Nearest(CamFromWorld(q, scene_.frame)) < o.clearance * safety) {
       continue;
     }

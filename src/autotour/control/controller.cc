@@ -280,11 +280,16 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   StepOutput out;
   out.direction = in.target_override ? in.target : in.to_goal ? in.goal : DirectionStep(in, o, &out.diagnostics);
   // At a face of the box a motion that would leave it cannot be made.
+  const double height = in.pose.eye.dot(in.frame.up);
   auto project_on_box = [&](Vector5d* dq) {
     for (int i = 0; i < 3; ++i) {
       if ((in.pose.eye[i] <= in.eye_min[i] && (*dq)[i] < 0) || (in.pose.eye[i] >= in.eye_max[i] && (*dq)[i] > 0)) {
         (*dq)[i] = 0.0;
       }
+    }
+    const double climb = dq->head<3>().dot(in.frame.up);
+    if ((height <= in.band_lo && climb < 0) || (height >= in.band_hi && climb > 0)) {
+      dq->head<3>() -= climb * in.frame.up;
     }
   };
   project_on_box(&out.direction);
@@ -410,6 +415,12 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   // Into the box, never out of it: an eye already outside (a start outside the scan) may not go
   // farther out, but is not pulled in by a jump either.
   out.next.eye = out.next.eye.cwiseMax(in.eye_min.cwiseMin(in.pose.eye)).cwiseMin(in.eye_max.cwiseMax(in.pose.eye));
+  {
+    // Into the band likewise (never farther out of it).
+    const double h = out.next.eye.dot(in.frame.up);
+    const double clamped = std::clamp(h, std::min(in.band_lo, height), std::max(in.band_hi, height));
+    if (clamped != h) out.next.eye += (clamped - h) * in.frame.up;
+  }
   out.delta.head<3>() = out.next.eye - in.pose.eye;
   out.delta.tail<2>() = out.next.ToVector().tail<2>() - in.pose.ToVector().tail<2>();
   out.step_length = (out.next.eye - in.pose.eye).norm();

@@ -150,6 +150,11 @@ struct StepInput {
   // motion that can really be made), and the step is clamped into the box.
   Eigen::Vector3d eye_min = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   Eigen::Vector3d eye_max = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  // A band of heights the eye must stay in (eye . frame.up in [band_lo, band_hi]; the walk style:
+  // a band above the floor): handled as the box is, the component leaving it dropped at its faces
+  // and the step clamped into it (an eye outside it may come in, never goes farther out).
+  double band_lo = -std::numeric_limits<double>::infinity();
+  double band_hi = std::numeric_limits<double>::infinity();
 };
 
 struct StepOutput {

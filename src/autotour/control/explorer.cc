@@ -4,11 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <functional>
+#include <optional>
 #include <tuple>
 
 #include "autotour/control/smoothness.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
+#include "autotour/features/floor_map.h"
 
 namespace autotour::control {
 
@@ -24,6 +27,8 @@ const char* ToString(Mode mode) {
 const char* ToString(Phase phase) { return phase == Phase::kMax ? "max" : "min"; }
 
 const char* ToString(Leave leave) { return leave == Leave::kFrontier ? "frontier" : "entropy"; }
+
+const char* ToString(Style style) { return style == Style::kFly ? "fly" : "walk"; }
 
 bool ExplorerOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
@@ -44,6 +49,9 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (!(min_coverage >= 0 && min_coverage < 1)) return fail("min_coverage must be in [0, 1)");
   if (!(box_margin >= 0)) return fail("box_margin must be >= 0");
   if (explored_window < 0 || !(explored_gain >= 0)) return fail("explored_window and explored_gain must be >= 0");
+  if (!(walk.low > 0 && walk.high > walk.low) || !(walk.step >= 0)) {
+    return fail("walk: low must be > 0, high > low and step >= 0");
+  }
   std::string sub;
   if (!controller.Check(&sub)) return fail(sub);
   if (!entropy.Check(&sub)) return fail(sub);
@@ -358,6 +366,18 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   summary.goals_reached = state.goals_reached;
   int explored_mark_step = state.explored_mark_step;
   std::int64_t explored_mark_seen = state.explored_mark_seen;
+  const features::FloorMap floor_map(*surface_, scene_.frame);
+  // Walking, a frontier goal is in the middle of the band above the floor beneath it.
+  std::function<bool(Eigen::Vector3d*)> walkable;
+  if (options_.style == Style::kWalk) {
+    walkable = [&](Eigen::Vector3d* eye) {
+      const double f = floor_map.Floor(*eye, options_.walk.step, 0);
+      if (!std::isfinite(f)) return false;
+      const double target = f + 0.5 * (options_.walk.low + options_.walk.high);
+      *eye += (target - floor_map.Height(*eye)) * scene_.frame.up;
+      return true;
+    };
+  }
   render::LodRenderer search_lod_renderer(options_.render, options_.lod);
   render::SplatRenderer search_renderer(options_.render);
   const ViewRenderer render_view = [&](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
@@ -454,6 +474,12 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       in.filtered_target.setZero();
     }
     double goal_remaining = 0.0;  // px: the flow of the whole move left to the goal (linearised)
+    // The floor beneath the eye; walking, the band above it the eye stays in.
+    const double floor = floor_map.Floor(q.eye, options_.walk.step);
+    if (std::isfinite(floor) && options_.style == Style::kWalk) {
+      in.band_lo = floor + options_.walk.low;
+      in.band_hi = floor + options_.walk.high;
+    }
     const bool to_goal = has_goal && !inside && phases.phase() == Phase::kMin;
     if (to_goal) {
       // Heading for the frontier goal: step 1's direction is the whole move left (eye, pan,
@@ -518,6 +544,28 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     const Eigen::Vector3d unclamped = out.next.eye;
     out.next.eye = out.next.eye.cwiseMax(box_lo.cwiseMin(q.eye)).cwiseMin(box_hi.cwiseMax(q.eye));
     if (out.next.eye != unclamped) out.step_length = (out.next.eye - q.eye).norm();
+    if (options_.style == Style::kWalk && finite && !inside) {
+      // Walking: the floor beneath the next eye may be lower or higher than the one beneath this
+      // eye (a step, a slope, a scan's noise): the eye follows it into the band above it, by at
+      // most a tenth of the band a step (a smooth climb or descent), where that keeps the safety
+      // distance.
+      const double next_floor = floor_map.Floor(out.next.eye, options_.walk.step);
+      if (std::isfinite(next_floor)) {
+        const double h = floor_map.Height(out.next.eye);
+        const double lo = next_floor + options_.walk.low, hi = next_floor + options_.walk.high;
+        const double rate = 0.1 * (options_.walk.high - options_.walk.low);
+        const double dh = h < lo ? std::min(lo - h, rate) : h > hi ? -std::min(h - hi, rate) : 0.0;
+        if (dh != 0.0) {
+          Pose5 moved = out.next;
+          moved.eye += dh * scene_.frame.up;
+          if (scene_.obstacles == nullptr ||
+              scene_.obstacles->Nearest(CamFromWorld(moved, scene_.frame)) >= controller_options.safety_distance) {
+            out.next = moved;
+            out.step_length = (out.next.eye - q.eye).norm();
+          }
+        }
+      }
+    }
 
     StepRecord record;
     record.step = k;
@@ -535,6 +583,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     record.recovering = recovering;
     record.next_pose = out.next;
     record.to_goal = to_goal && !recovering;
+    if (std::isfinite(floor)) record.above_floor = floor_map.Height(q.eye) - floor;
     record.goal_flow = goal_remaining;
     coverage_map.Update(frame, scene_.intrinsics, cam_from_world);
     record.surface_seen = coverage_map.fraction();
@@ -599,7 +648,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       const FrontierGoal g = FindFrontierGoal(out.next, scene_.frame, coverage_map, render_view, scene_.obstacles,
                                               controller_options.safety_distance, box.min, box.max,
                                               scene_.intrinsics, controller_options.flow, options_.frontier,
-                                              0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1));
+                                              0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1), walkable);
       if (g.found) {
         has_goal = true;
         goal = g.pose;

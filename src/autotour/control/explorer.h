@@ -36,6 +36,18 @@ enum class Phase { kMax, kMin };
 // search chooses, the one that sees the most surface not seen yet (frontier.h; the default).
 enum class Leave { kFrontier, kEntropy };
 const char* ToString(Leave leave);
+// How the camera moves: flying anywhere in free space (the paper), or walking: the eye stays in a
+// band of heights above the floor beneath it (features/floor_map.h), as a person visiting a
+// building sees it (issue 19).
+enum class Style { kFly, kWalk };
+const char* ToString(Style style);
+struct WalkOptions {
+  double low = 1.2;   // the eye at least this far above the floor beneath it, scene units
+  double high = 1.9;  // and at most this far
+  // A column's lowest surface at most this far above the scan's main floor is the floor there (a
+  // step, a platform); higher, it is furniture standing on the main floor (features/floor_map.h).
+  double step = 0.5;
+};
 const char* ToString(Mode mode);
 const char* ToString(Phase phase);  // "max" / "min" (metrics.csv's phase column)
 
@@ -80,6 +92,8 @@ struct ExplorerOptions {
   double revisit_radius = 0.0;
   double revisit_weight = 1.0;
   int revisit_memory = 4;
+  Style style = Style::kFly;
+  WalkOptions walk;
   // The leave phase of --mode alternate (Leave) and its frontier search.
   Leave leave = Leave::kFrontier;
   FrontierOptions frontier;
@@ -138,6 +152,9 @@ struct StepRecord {
   // from the pose in image terms (px of optical flow of the whole remaining move; 0 otherwise).
   bool to_goal = false;
   double goal_flow = 0.0;
+  // The eye's height above the floor beneath it (features/floor_map.h; NaN where the scan has no
+  // surface below within two columns).
+  double above_floor = std::numeric_limits<double>::quiet_NaN();
   StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numeric>
 
 #include "autotour/cloud/spacing.h"
@@ -477,6 +478,48 @@ TEST(Explorer, AnExploredSceneEndsTheTour) {
   EXPECT_LT(summary.steps, o.steps);
   EXPECT_EQ(summary.termination.rfind("explored", 0), 0u) << summary.termination;
   EXPECT_GT(seen, 0.8);
+}
+
+}  // namespace
+}  // namespace autotour::control
+
+namespace autotour::control {
+namespace {
+
+// The walk style (issue 19): in the furnished room, an alternate tour from an automatic start
+// keeps the eye between walk.low and walk.high above the floor at every step, smoothly.
+TEST(Explorer, AWalkKeepsTheEyeInTheBandAboveTheFloor) {
+  synth::RoomOptions ro;
+  ro.spacing = 0.04;
+  const TestScene s{synth::MakeRoom(ro)};
+  ExplorerOptions o;
+  o.mode = Mode::kAlternate;
+  o.style = Style::kWalk;
+  o.steps = 600;
+  const Explorer explorer(s.scene, o);
+  const StartChoice start = explorer.ChooseStart(AutoStartOptions{});
+  ASSERT_TRUE(start.found);
+  EXPECT_GE(start.pose.eye.z(), o.walk.low - 0.05);  // the floor is at z = 0 (to a voxel)
+  EXPECT_LE(start.pose.eye.z(), o.walk.high + 0.05);
+  SmoothnessTracker t;
+  double lo = 1e9, hi = -1e9, floor_lo = 1e9, floor_hi = -1e9;
+  Explorer(s.scene, o).Run(start.pose, [&](const StepRecord& r, const render::Frame&) {
+    t.Add(r.pose.eye, AxesInWorld(r.pose, s.scene.frame).forward, r.flow_cosine);
+    ASSERT_TRUE(std::isfinite(r.above_floor));
+    lo = std::min(lo, r.above_floor);
+    hi = std::max(hi, r.above_floor);
+    floor_lo = std::min(floor_lo, r.pose.eye.z() - r.above_floor);
+    floor_hi = std::max(floor_hi, r.pose.eye.z() - r.above_floor);
+  });
+  const SmoothnessFigures f = t.Figures();
+  std::printf("walk: above the floor %.3f..%.3f, floor %.3f..%.3f, eye turn-backs %.3f, view %.3f\n", lo, hi, floor_lo,
+              floor_hi, f.eye_turn_back, f.view_turn_back);
+  EXPECT_GE(lo, o.walk.low - 1e-9);
+  EXPECT_LE(hi, o.walk.high + 1e-9);
+  EXPECT_NEAR(floor_lo, 0.0, 0.1);  // the room's floor, not the carpet or the table
+  EXPECT_NEAR(floor_hi, 0.0, 0.1);
+  EXPECT_LE(f.eye_turn_back, 0.02);
+  EXPECT_LE(f.view_turn_back, 0.02);
 }
 
 }  // namespace

@@ -59,7 +59,8 @@ bool PathIsFree(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Ca
 FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const features::CoverageMap& map,
                               const ViewRenderer& render, const features::ObstacleField* obstacles,
                               double safety_distance, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
-                              const Intrinsics& camera, double flow, const FrontierOptions& o, std::uint64_t seed) {
+                              const Intrinsics& camera, double flow, const FrontierOptions& o, std::uint64_t seed,
+                              const std::function<bool(Eigen::Vector3d*)>& place) {
   FrontierGoal best;
   const features::SurfaceVoxels& voxels = map.voxels();
   const double travel = o.travel > 0 ? o.travel : voxels.reach();
@@ -93,6 +94,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
         if ((eye.array() >= box_lo.array()).all() && (eye.array() <= box_hi.array()).all()) break;
       }
       eye = eye.cwiseMax(box_lo).cwiseMin(box_hi);
+      if (place && !place(&eye)) continue;
       if (obstacles != nullptr) {
         Pose5 at;
         at.eye = eye;

@@ -65,11 +65,13 @@ Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& direction,
 // Searches a goal from `from`. Candidates are drawn uniformly in the ball of radius `travel`
 // around the eye, inside [box_lo, box_hi], by a generator seeded with `seed` (deterministic).
 // `obstacles` may be null (no free-space or reachability test). `camera` and `flow` (C, px a
-// step) are the tour's camera and step 2's.
+// step) are the tour's camera and step 2's. `place`, when set, moves a candidate eye where it may
+// be or returns false to drop it (the walk style: to the middle of the band above its floor).
 FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const features::CoverageMap& map,
                               const ViewRenderer& render, const features::ObstacleField* obstacles,
                               double safety_distance, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
                               const Intrinsics& camera, double flow, const FrontierOptions& options,
-                              std::uint64_t seed);
+                              std::uint64_t seed,
+                              const std::function<bool(Eigen::Vector3d*)>& place = nullptr);
 
 }  // namespace autotour::control

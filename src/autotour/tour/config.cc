@@ -166,6 +166,21 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Integer(
       "revisit_memory", "maxima", "how many converged maxima the revisit repulsion remembers",
       [](auto& c) -> auto& { return c.explorer.revisit_memory; }));
+  o.push_back(Choice<control::Style>(
+      "style", "how the camera moves: fly (anywhere in free space, the paper) or walk (the eye within "
+      "walk.low..walk.high above the floor beneath it) (--style)",
+      {{control::Style::kFly, "fly"}, {control::Style::kWalk, "walk"}},
+      [](auto& c) -> auto& { return c.explorer.style; }));
+  o.push_back(Real(
+      "walk.low", "scene units", "walk style: the eye at least this far above the floor beneath it",
+      [](auto& c) -> auto& { return c.explorer.walk.low; }));
+  o.push_back(Real(
+      "walk.high", "scene units", "walk style: the eye at most this far above the floor beneath it",
+      [](auto& c) -> auto& { return c.explorer.walk.high; }));
+  o.push_back(Real(
+      "walk.step", "scene units",
+      "walk style: a column's lowest surface at most this far above the main floor is the floor there",
+      [](auto& c) -> auto& { return c.explorer.walk.step; }));
   o.push_back(Choice<control::Leave>(
       "leave", "alternate mode: how the leave phase (\"min\") leaves a converged maximum: heading for "
       "the free viewpoint that shows the most unseen surface, or minimising the entropy (the paper)",

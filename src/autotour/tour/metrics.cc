@@ -41,10 +41,11 @@ std::string FormatMetricsLine(const control::StepRecord& r) {
 
 std::string FormatDiagnosticsLine(const control::StepRecord& r, double coverage) {
   const control::StepDiagnostics& d = r.diagnostics;
-  return fmt::format("{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f},{:d},{:d},{:.4g},{},{:d},{:.4g}\n",
+  return fmt::format("{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f},{:d},{:d},{:.4g},{},{:d},{:.4g},{}\n",
                      r.step, d.damped, d.gradient_fallback, d.flow_clamped, d.safety_clamped,
                      d.lambda, d.scale, r.nearest_obstacle, coverage, d.shifted, d.braked,
-                     d.target_speed, Optional(r.direction_cosine, 4), r.to_goal, r.goal_flow);
+                     d.target_speed, Optional(r.direction_cosine, 4), r.to_goal, r.goal_flow,
+                     Optional(r.above_floor, 4));
 }
 
 int CsvTable::Column(std::string_view name) const {

@@ -22,11 +22,12 @@
 //                 (features/coverage.h)
 // diagnostics.csv: what step 1 / step 2 of the controller did (control/controller.h):
 //   step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,coverage,
-//   shifted,braked,target_speed,direction_cosine,to_goal,goal_flow
+//   shifted,braked,target_speed,direction_cosine,to_goal,goal_flow,above_floor
 // (shifted: the entropy Hessian was shifted (modified Newton); braked: the dynamics slowed down
 // for an obstacle ahead; target_speed: |target|_M of steps 1-2, px/step; direction_cosine: the
 // M-cosine of the raw step-1 direction with the previous step's, empty when none; to_goal: the
-// leave phase heads for a frontier goal, goal_flow px of image motion away from it, 0 otherwise)
+// leave phase heads for a frontier goal, goal_flow px of image motion away from it, 0 otherwise;
+// above_floor: the eye's height above the floor beneath it, features/floor_map.h, empty where none)
 // (booleans as 0/1; coverage = fraction of pixels that show the scene).
 
 #include <string>
@@ -44,7 +45,7 @@ inline constexpr std::string_view kMetricsHeader =
 // The header line of diagnostics.csv (with '\n').
 inline constexpr std::string_view kDiagnosticsHeader =
     "step,damped,gradient_fallback,flow_clamped,safety_clamped,lambda,scale,nearest_obstacle,"
-    "coverage,shifted,braked,target_speed,direction_cosine,to_goal,goal_flow\n";
+    "coverage,shifted,braked,target_speed,direction_cosine,to_goal,goal_flow,above_floor\n";
 
 // One line of metrics.csv for a step (with '\n').
 std::string FormatMetricsLine(const control::StepRecord& record);

@@ -272,6 +272,12 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metri
       }
     }
     r.coverage = number(d, diagnostics, "coverage");
+    {
+      const int c = diagnostics.Column("above_floor");
+      if (c >= 0 && static_cast<std::size_t>(c) < d.size() && !d[static_cast<std::size_t>(c)].empty()) {
+        r.above_floor = std::strtod(d[static_cast<std::size_t>(c)].c_str(), nullptr);
+      }
+    }
     records_.push_back(r);
   }
   // The thumbnails of the steps already done, rendered again.

@@ -429,6 +429,8 @@ std::string RenderReportHtml(const ReportInput& input) {
         records, [](const auto& r) { return r.step_length; }, "#2a9d8f", "step length"));
     p.series.push_back(Series(
         records, [](const auto& r) { return r.nearest_obstacle; }, "#999999", "nearest obstacle"));
+    p.series.push_back(Series(
+        records, [](const auto& r) { return r.above_floor; }, "#8e44ad", "eye above the floor"));
     p.bands = bands;
     p.band_legend = band_legend;
     html += "<div id=\"step-plot\">" + RenderLinePlot(p) + "</div>\n";
