@@ -379,6 +379,27 @@ TEST(CliExplore, NoStartNoOutNoStepsNeeded) {
   EXPECT_THAT(config.out, ::testing::HasSubstr("\"steps\": 3000"));
 }
 
+// In an interactive terminal (a pseudo-terminal from util-linux `script`) a tour writes its video
+// and its report without being asked; --no-video / --no-report skip them; from a script (the
+// other tests) only what is asked is written.
+TEST(CliExplore, AnInteractiveTerminalGetsTheVideoAndTheReport) {
+  if (std::system("command -v script >/dev/null 2>&1") != 0) GTEST_SKIP() << "SKIPPED LOUDLY: no util-linux script";
+  const std::string dir = testing::MakeTempDir();
+  auto run = [&](const std::string& name, const std::string& flags) {
+    const std::string inner = std::string(AUTOTOUR_BINARY) + " explore " + Room() + " " + kRoomStart +
+                              " --steps 5 --out " + dir + "/" + name + " " + flags;
+    const std::string cmd = "script -qec \"" + inner + "\" /dev/null >/dev/null 2>&1 </dev/null";
+    return std::system(cmd.c_str());
+  };
+  ASSERT_EQ(run("tty", ""), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/tty/report.html"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/tty/tour.mp4"));
+  ASSERT_EQ(run("quiet", "--no-video --no-report"), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/quiet/summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/quiet/report.html"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/quiet/tour.mp4"));
+}
+
 // An unknown command is named with the real ones; -q / -v work after the command too.
 TEST(Cli, UnknownCommandAndFlagsAfterTheCommand) {
   const Result unknown = RunAutotour("frobnicate x");

@@ -62,6 +62,7 @@ struct ExploreArgs {
   std::string style;  // fly|walk
   std::string flow;  // C or "off"
   bool frames = false, video = false, report = false;
+  bool no_video = false, no_report = false;
   std::string config_file;
   bool print_config = false;
   std::uint64_t seed = 1;
@@ -175,10 +176,17 @@ std::string DefaultOutDir(const std::string& scan_path) {
 tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   tour::TourConfig config;
   *steps_given = false;
+  bool file_sets_video = false, file_sets_report = false;
   if (!args.config_file.empty()) {
     const nlohmann::json j = tour::ReadConfigJson(args.config_file);
     tour::ApplyConfigJson(j, &config, args.config_file);
     *steps_given = j.contains("steps");
+    const auto sets = [&j](const char* key) {
+      return j.contains(std::string("tour.") + key) ||
+             (j.contains("tour") && j["tour"].is_object() && j["tour"].contains(key));
+    };
+    file_sets_video = sets("video");
+    file_sets_report = sets("report");
   }
   if (args.steps_flag->count() > 0) {
     config.explorer.steps = args.steps;
@@ -219,6 +227,20 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   config.recording.frames = config.recording.frames || args.frames;
   config.recording.video = config.recording.video || args.video;
   config.recording.report = config.recording.report || args.report;
+  // In an interactive terminal a tour also writes its video and its report, unless --no-video,
+  // --no-report or the config file says otherwise (scripts and pipes get only what they ask for).
+  if (isatty(STDIN_FILENO) && isatty(STDERR_FILENO) && !args.print_config) {
+    if (!args.no_video && !file_sets_video && !config.recording.video) {
+      if (tour::FindProgram("ffmpeg")) {
+        config.recording.video = true;
+      } else {
+        spdlog::warn("no ffmpeg on PATH: no video (scripts/install_deps.sh installs it; --no-video silences this)");
+      }
+    }
+    if (!args.no_report && !file_sets_report) config.recording.report = true;
+  }
+  if (args.no_video) config.recording.video = false;
+  if (args.no_report) config.recording.report = false;
   std::string why;
   if (!config.Check(&why)) {
     throw InputError(why, args.config_file.empty() ? "explore options" : args.config_file);
@@ -612,6 +634,9 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   cmd->add_flag("--frames", args->frames, "Write every frame to DIR/frames/NNNNNN.png");
   cmd->add_flag("--video", args->video, "Encode DIR/tour.mp4 (H.264, needs ffmpeg)");
   cmd->add_flag("--report", args->report, "Write DIR/report.html (one offline page)");
+  cmd->add_flag("--no-video", args->no_video,
+                "No video (in an interactive terminal a tour writes its video and its report by default)");
+  cmd->add_flag("--no-report", args->no_report, "No report (see --no-video)");
   cmd->add_option("--config", args->config_file, "JSON file of options (see --print-config)");
   cmd->add_flag("--print-config", args->print_config,
                 "Print every option (value, default, unit) as commented JSON and exit");
