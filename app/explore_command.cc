@@ -529,10 +529,21 @@ int RunExplore(const ExploreArgs& args) {
     const Clock::time_point t0 = Clock::now();
     const control::StartChoice c = explorer.ChooseStart(so);
     if (!c.found) {
-      throw InputError(fmt::format("no automatic start: none of the {} free eyes inside the scan ({} drawn) has a view "
-                                   "the scan covers; give one with --start X,Y,Z,PAN,TILT (and check --up)",
-                                   c.eyes, c.drawn),
-                       "--start");
+      throw InputError(
+          c.eyes == 0
+              ? fmt::format("no automatic start: none of {} eyes drawn in the scan's box is clear of every point by two "
+                            "safety distances and between a floor and a ceiling of the scan; give one with --start "
+                            "X,Y,Z,PAN,TILT (and check --up)",
+                            c.drawn)
+              : fmt::format("no automatic start: from none of the {} free eyes does the scan cover 5 % of a view; give "
+                            "one with --start X,Y,Z,PAN,TILT (and check --up)",
+                            c.eyes),
+          "--start");
+    }
+    if (c.relaxed) {
+      spdlog::warn("start (auto): no view from the {} free eyes is 80 % covered by the scan; starting from the most "
+                   "covered one ({:.0f} %)",
+                   c.eyes, 100.0 * c.coverage);
     }
     camera.pose = c.pose;
     spdlog::info("start (auto): {:.4g},{:.4g},{:.4g},{:.1f},{:.1f}: entropy {:.3f} bits, the best of {} views from {} "
@@ -541,7 +552,7 @@ int RunExplore(const ExploreArgs& args) {
                  c.views, c.eyes, c.entropy_median, Since(t0));
     auto_json = {{"seed", so.seed},      {"eyes", c.eyes},         {"drawn", c.drawn},
                  {"views", c.views},     {"entropy", c.entropy},   {"entropy_median", c.entropy_median},
-                 {"coverage", c.coverage}};
+                 {"coverage", c.coverage}, {"relaxed", c.relaxed}};
   }
   if (((camera.pose.eye - box.min).array() < 0).any() ||
       ((box.max - camera.pose.eye).array() < 0).any()) {

@@ -59,6 +59,8 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame view;
   std::vector<double> scores;
+  Pose5 fallback;
+  double fallback_coverage = 0.0, fallback_entropy = 0.0;
   std::mt19937_64 rng(o.seed);
   const int max_draws = 100 * o.eyes;
   while (best.eyes < o.eyes && best.drawn < max_draws) {
@@ -83,6 +85,11 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
         renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &view);
       }
       const double coverage = view.Coverage();
+      if (coverage > fallback_coverage) {
+        fallback_coverage = coverage;
+        fallback = q;
+        fallback_entropy = entropy.Entropy(view);
+      }
       if (coverage < o.min_coverage) continue;
       const double e = entropy.Entropy(view);
       ++best.views;
@@ -94,6 +101,13 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
         best.coverage = coverage;
       }
     }
+  }
+  if (!best.found && fallback_coverage >= 0.05) {
+    best.found = true;
+    best.relaxed = true;
+    best.pose = fallback;
+    best.coverage = fallback_coverage;
+    best.entropy = best.entropy_median = fallback_entropy;
   }
   if (!scores.empty()) {
     std::nth_element(scores.begin(), scores.begin() + scores.size() / 2, scores.end());

@@ -42,6 +42,9 @@ struct StartChoice {
   int drawn = 0;              // eyes drawn
   int views = 0;              // views scored
   double entropy_median = 0.0;  // of the views scored (how much better the choice is)
+  // No view was covered min_coverage: the start is the most covered view (at least 5 %) instead
+  // (a small or sparse scan).
+  bool relaxed = false;
 };
 
 }  // namespace autotour::control
