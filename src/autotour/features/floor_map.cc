@@ -23,7 +23,8 @@ FloorMap::FloorMap(const SurfaceVoxels& voxels, const CameraFrame& frame, int ce
   // among equals), then the mean of the lowest heights in that bin.
   std::unordered_map<std::int64_t, std::pair<int, double>> bins;
   for (const auto& [key, range] : range_) {
-    auto& b = bins[static_cast<std::int64_t>(std::floor(range.first / voxels.voxel()))];
+    const double bin = std::floor(range.first / voxels.voxel());
+    auto& b = bins[std::isfinite(bin) ? static_cast<std::int64_t>(std::clamp(bin, -0x1p62, 0x1p62)) : 0];
     ++b.first;
     b.second += range.first;
   }
@@ -45,8 +46,12 @@ double FloorMap::Floor(const Eigen::Vector3d& x, double max_step, int search) co
 }
 
 std::pair<std::int64_t, std::int64_t> FloorMap::Cell(const Eigen::Vector3d& x) const {
-  return {static_cast<std::int64_t>(std::floor(x.dot(frame_.f0) / cell_)),
-          static_cast<std::int64_t>(std::floor(x.dot(frame_.l0) / cell_))};
+  // Clamped before the conversion (a degenerate scan's cells are tiny; a NaN goes to 0).
+  const auto index = [this](double v) {
+    const double c = std::floor(v / cell_);
+    return std::isfinite(c) ? static_cast<std::int64_t>(std::clamp(c, -0x1p62, 0x1p62)) : 0;
+  };
+  return {index(x.dot(frame_.f0)), index(x.dot(frame_.l0))};
 }
 
 std::optional<std::pair<double, double>> FloorMap::Column(const Eigen::Vector3d& x, int search) const {

@@ -36,11 +36,14 @@ class FloorMap {
 
  private:
   std::pair<std::int64_t, std::int64_t> Cell(const Eigen::Vector3d& x) const;
-  static std::int64_t Key(std::int64_t a, std::int64_t b) { return a * 0x100000000LL + (b & 0xffffffffLL); }
+  // Cell coordinates packed into one key (their low 32 bits each: unsigned, no overflow).
+  static std::uint64_t Key(std::int64_t a, std::int64_t b) {
+    return (static_cast<std::uint64_t>(a) << 32) ^ (static_cast<std::uint64_t>(b) & 0xffffffffULL);
+  }
   CameraFrame frame_;
   double cell_ = 1.0;
   double main_floor_ = 0.0;
-  std::unordered_map<std::int64_t, std::pair<double, double>> range_;
+  std::unordered_map<std::uint64_t, std::pair<double, double>> range_;
 };
 
 }  // namespace autotour::features
