@@ -1,5 +1,6 @@
-// `autotour explore SCENE --start X,Y,Z,PAN,TILT --steps N --out DIR [...]`: the automatic tour
-// (control/explorer.h), recorded into DIR by the tour recorder (tour/recorder.h,
+// `autotour explore SCENE [--start X,Y,Z,PAN,TILT|auto] [--steps N] [--out DIR] [...]`: the
+// automatic tour (control/explorer.h) from a given or an automatic start (control/auto_start.h),
+// recorded into DIR (default <scene name>.tour) by the tour recorder (tour/recorder.h,
 // docs/outputs.md).
 //
 // Options come from three places, later ones overriding earlier ones: the defaults, the JSON file
