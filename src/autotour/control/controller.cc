@@ -253,13 +253,21 @@ Pose5 Apply(const Pose5& q, const Vector5d& dq) { return ClampTilt(q + dq); }
 double SafeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose,
                     const CameraFrame& frame, double start_nearest, const ControllerOptions& o,
                     const features::ObstacleField& obstacles, double escape_floor = -1.0) {
-  const double length = (to - from).norm();
-  if (length == 0.0) return 1.0;
+  if (to == from) return 1.0;
   const double radius = obstacles.options().radius;
   // Never require more than the start had (a start inside the safety margin may move away); an
   // escape step (escape_floor >= 0) only never comes closer than the floor.
   double required = std::min({o.safety_distance, 0.999 * start_nearest, radius});
   if (escape_floor >= 0.0) required = std::min(required, escape_floor);
+  return FreeFraction(from, to, pose, frame, required, obstacles);
+}
+
+}  // namespace
+
+double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose, const CameraFrame& frame,
+                    double required, const features::ObstacleField& obstacles) {
+  const double length = (to - from).norm();
+  if (length == 0.0) return 1.0;
   const double probe = std::max(1e-6, 0.5 * std::max(required, 1e-3));
   const int samples = std::max(1, static_cast<int>(std::ceil(length / probe)));
   Pose5 at = pose;
@@ -272,8 +280,6 @@ double SafeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, cons
   }
   return 1.0;
 }
-
-}  // namespace
 
 StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const features::ObstacleField* obstacles) {
   AT_CHECK(in.view != nullptr);

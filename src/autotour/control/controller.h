@@ -194,6 +194,13 @@ double FlowFieldCosine(const std::vector<Eigen::Vector2f>& a, const std::vector<
 Matrix5d FlowMetric(const render::Frame& view, const Intrinsics& intrinsics,
                     const Eigen::Matrix<double, 6, 5>& J_xi_q, int stride = 4);
 
+// The largest fraction of the eye's straight move from `from` to `to` (the view of `pose`) along
+// which every scan point stays at least `required` away (never crossing a surface): the segment
+// sampled every half `required` (at least every 0.5 mm). The safety check of ControlStep and the
+// frontier search's reachability test.
+double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose, const CameraFrame& frame,
+                    double required, const features::ObstacleField& obstacles);
+
 // Step 1 (Eq. 17/22) with the descent safeguard: returns dq and fills the diagnostics.
 Vector5d DirectionStep(const StepInput& in, const ControllerOptions& options, StepDiagnostics* diag);
 

@@ -1,5 +1,7 @@
 #include "autotour/control/frontier.h"
 
+#include "autotour/control/controller.h"
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -19,11 +21,6 @@ bool FrontierOptions::Check(std::string* why) const {
   return true;
 }
 
-Eigen::Vector3d ViewDirection(const Pose5& q, const CameraFrame& frame) {
-  const Eigen::Vector3d h = std::cos(q.pan) * frame.f0 + std::sin(q.pan) * frame.l0;
-  return std::cos(q.tilt) * h + std::sin(q.tilt) * frame.up;
-}
-
 Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& d, const CameraFrame& frame, double max_tilt) {
   Pose5 q;
   q.eye = eye;
@@ -39,20 +36,6 @@ namespace {
 // A uniform double in [0, 1) from the generator's bits (std::mt19937_64's sequence is fixed by
 // the standard; its distributions are not).
 double Uniform(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
-
-// The straight way from `from` to `to` keeps `required` from every point (sampled at half of it).
-bool PathIsFree(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const CameraFrame& frame,
-                const features::ObstacleField& obstacles, double required) {
-  const double length = (to - from).norm();
-  const double probe = std::max(0.5 * required, 1e-6);
-  const int samples = std::max(1, static_cast<int>(std::ceil(length / probe)));
-  Pose5 at;
-  for (int i = 1; i <= samples; ++i) {
-    at.eye = from + (static_cast<double>(i) / samples) * (to - from);
-    if (obstacles.Nearest(CamFromWorld(at, frame)) < required) return false;
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -76,7 +59,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
   std::mt19937_64 rng(seed);
   render::Frame view;
   std::vector<std::int64_t> unseen;
-  const Eigen::Vector3d looking = ViewDirection(from, frame);
+  const Eigen::Vector3d looking = AxesInWorld(from, frame).forward;
   double inverse_depth = 0.0;  // the mean 1/z of the cube map at the eye (translation -> pixels)
   double best_score = 0.0;
   for (int c = 0; c < o.candidates; ++c) {
@@ -99,7 +82,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
         Pose5 at;
         at.eye = eye;
         if (obstacles->Nearest(CamFromWorld(at, frame)) < o.clearance * safety_distance) continue;
-        if (!PathIsFree(from.eye, eye, frame, *obstacles, required)) continue;
+        if (FreeFraction(from.eye, eye, from, frame, required, *obstacles) < 1.0) continue;
       }
     }
     ++best.free_candidates;
@@ -132,7 +115,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
       Eigen::Vector3d direction = Eigen::Vector3d::Zero();
       for (std::int64_t i : unseen) direction += (voxels.Center(static_cast<std::size_t>(i)) - eye).normalized();
       const Pose5 goal = LookingAlong(eye, direction, frame, max_tilt);
-      const double angle = std::acos(std::clamp(ViewDirection(goal, frame).dot(looking), -1.0, 1.0));
+      const double angle = std::acos(std::clamp(AxesInWorld(goal, frame).forward.dot(looking), -1.0, 1.0));
       const double steps = camera.fx * (angle + distance * inverse_depth) / std::max(flow, 1e-9);
       const double score = static_cast<double>(gain) / (o.overhead_steps + steps);
       if (score <= best_score) continue;

@@ -56,9 +56,8 @@ struct FrontierGoal {
 using ViewRenderer = std::function<void(const Rigid3& cam_from_world, const Intrinsics& intrinsics,
                                         render::Frame* frame)>;
 
-// The unit view direction (world frame) of a pose and the pose (same eye) looking along a
-// direction, tilt within +-max_tilt.
-Eigen::Vector3d ViewDirection(const Pose5& q, const CameraFrame& frame);
+// The pose with eye `eye` looking along a direction, tilt within +-max_tilt (the inverse of
+// AxesInWorld(q, frame).forward, pose5.h).
 Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& direction, const CameraFrame& frame,
                    double max_tilt);
 

@@ -19,9 +19,7 @@ TEST(Frontier, LookingAlongGivesTheDirectionBack) {
   const CameraFrame frame = CameraFrame::FromUp(Eigen::Vector3d(0.1, -1.0, 0.2));
   for (const Eigen::Vector3d& d : {Eigen::Vector3d(1, 2, 0.5), Eigen::Vector3d(-3, 0.1, -1), Eigen::Vector3d(0, 0, 1)}) {
     const Pose5 q = LookingAlong(Eigen::Vector3d(1, 2, 3), d, frame, 1.5);
-    EXPECT_NEAR(ViewDirection(q, frame).dot(d.normalized()), 1.0, 1e-9) << d.transpose();
-    // The view direction is the camera's forward axis.
-    EXPECT_NEAR((AxesInWorld(q, frame).forward - ViewDirection(q, frame)).norm(), 0.0, 1e-9);
+    EXPECT_NEAR(AxesInWorld(q, frame).forward.dot(d.normalized()), 1.0, 1e-9) << d.transpose();
   }
   // Tilt clamped: straight down becomes max_tilt below level.
   const Pose5 down = LookingAlong(Eigen::Vector3d::Zero(), -frame.up, frame, 1.0);
