@@ -54,8 +54,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
     }
     return h >= lo + margin && h <= std::max(hi - margin, lo + band);
   };
-  render::LodRenderer lod_renderer(options_.render, options_.lod);
-  render::SplatRenderer renderer(options_.render);
+  SceneRenderer views(scene_, options_.render, options_.lod);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame view;
   std::vector<double> scores;
@@ -79,19 +78,17 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
       q.pan = std::remainder(first_pan + 2.0 * M_PI * k / o.pans, 2.0 * M_PI);
       q.tilt = o.tilts_deg[static_cast<std::size_t>(v / o.pans)] * M_PI / 180.0;
       const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-      if (scene_.lod != nullptr) {
-        lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, &view);
-      } else {
-        renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &view);
-      }
+      views.Render(cam_from_world, scene_.intrinsics, &view);
       const double coverage = view.Coverage();
+      const bool counts = coverage >= o.min_coverage;
+      if (!counts && coverage <= fallback_coverage) continue;
+      const double e = entropy.Entropy(view);
       if (coverage > fallback_coverage) {
         fallback_coverage = coverage;
         fallback = q;
-        fallback_entropy = entropy.Entropy(view);
+        fallback_entropy = e;
       }
-      if (coverage < o.min_coverage) continue;
-      const double e = entropy.Entropy(view);
+      if (!counts) continue;
       ++best.views;
       scores.push_back(e);
       if (!best.found || e > best.entropy) {

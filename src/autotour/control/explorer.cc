@@ -280,23 +280,29 @@ void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) co
 
 void Explorer::RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const {
   // Exactly as the loop renders (the same renderer and options, hence the same bytes).
+  SceneRenderer(scene_, options_.render, options_.lod).Render(cam_from_world, intrinsics, frame);
+}
+
+SceneRenderer::SceneRenderer(const Scene& scene, const render::RenderOptions& render, const render::LodOptions& lod)
+    : scene_(scene), splat_(render), lod_(render, lod) {}
+
+void SceneRenderer::Render(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) {
   if (scene_.lod != nullptr) {
-    render::LodRenderer lod_renderer(options_.render, options_.lod);
-    lod_renderer.Render(*scene_.lod, cam_from_world, intrinsics, frame);
+    lod_.Render(*scene_.lod, cam_from_world, intrinsics, frame);
   } else {
-    render::SplatRenderer renderer(options_.render);
-    renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, intrinsics, frame);
+    splat_.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, intrinsics, frame);
   }
 }
 
 double Explorer::PanCoverage(const Pose5& at, int views) const {
   features::CoverageMap map(surface_.get());
+  SceneRenderer renderer(scene_, options_.render, options_.lod);
   render::Frame frame;
   Pose5 q = ClampTilt(at);
   for (int i = 0; i < views; ++i) {
     q.pan = at.pan + 2.0 * M_PI * i / views;
     const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-    RenderView(cam_from_world, &frame);
+    renderer.Render(cam_from_world, scene_.intrinsics, &frame);
     map.Update(frame, scene_.intrinsics, cam_from_world);
   }
   return map.fraction();
@@ -311,8 +317,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   ExplorerSummary summary;
   summary.termination = "steps";
   summary.steps = state.next_step;
-  render::SplatRenderer renderer(options_.render);
-  render::LodRenderer lod_renderer(options_.render, options_.lod);
+  SceneRenderer views(scene_, options_.render, options_.lod);
   features::EntropyEvaluator entropy(options_.entropy);
   render::Frame frame;
   features::EntropyResult er;
@@ -378,14 +383,10 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       return true;
     };
   }
-  render::LodRenderer search_lod_renderer(options_.render, options_.lod);
-  render::SplatRenderer search_renderer(options_.render);
+  // The frontier search's small views (their own renderers: the loop's keep their buffers).
+  SceneRenderer search_views(scene_, options_.render, options_.lod);
   const ViewRenderer render_view = [&](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
-    if (scene_.lod != nullptr) {
-      search_lod_renderer.Render(*scene_.lod, cam_from_world, K, f);
-    } else {
-      search_renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, K, f);
-    }
+    search_views.Render(cam_from_world, K, f);
   };
   ControllerOptions controller_options = options_.controller;
   const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
@@ -408,11 +409,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       break;
     }
     const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-    if (scene_.lod != nullptr) {
-      lod_renderer.Render(*scene_.lod, cam_from_world, scene_.intrinsics, &frame);
-    } else {
-      renderer.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, scene_.intrinsics, &frame);
-    }
+    views.Render(cam_from_world, scene_.intrinsics, &frame);
     const Eigen::Matrix<double, 6, 5> J = CameraTwistFromQDot(q, scene_.frame);
     entropy.Evaluate(frame, scene_.intrinsics, J, &er);
     features::ObstacleCost obstacle;

@@ -121,6 +121,19 @@ struct Scene {
   Intrinsics intrinsics;
 };
 
+// Renders views of a scene as the explorer does: through the LOD octree when the scene has one,
+// else every point (brute force). Keeps the renderers (and their buffers) between views.
+class SceneRenderer {
+ public:
+  SceneRenderer(const Scene& scene, const render::RenderOptions& render, const render::LodOptions& lod);
+  void Render(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame);
+
+ private:
+  const Scene& scene_;
+  render::SplatRenderer splat_;
+  render::LodRenderer lod_;
+};
+
 // Everything known about one step (one line of metrics.csv, one pose of trajectory.tum).
 struct StepRecord {
   int step = 0;
