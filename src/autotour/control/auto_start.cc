@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "autotour/core/error.h"
+#include "autotour/core/random.h"
 #include "autotour/control/explorer.h"
 #include "autotour/features/entropy.h"
 #include "autotour/features/floor_map.h"
@@ -25,12 +26,6 @@ bool AutoStartOptions::Check(std::string* why) const {
   }
   return true;
 }
-
-namespace {
-
-double Uniform(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
-
-}  // namespace
 
 StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   std::string why;
@@ -64,7 +59,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   const int max_draws = 100 * o.eyes;
   while (best.eyes < o.eyes && best.drawn < max_draws) {
     ++best.drawn;
-    const Eigen::Vector3d u(Uniform(&rng), Uniform(&rng), Uniform(&rng));
+    const Eigen::Vector3d u(UniformUnit(&rng), UniformUnit(&rng), UniformUnit(&rng));
     Pose5 q;
     q.eye = box.min + u.cwiseProduct(box.Extent());
     if (!inside(q.eye)) continue;
@@ -72,7 +67,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
       continue;
     }
     ++best.eyes;
-    const double first_pan = 2.0 * M_PI * Uniform(&rng);
+    const double first_pan = 2.0 * M_PI * UniformUnit(&rng);
     for (int v = 0; v < o.pans * static_cast<int>(o.tilts_deg.size()); ++v) {
       const int k = v % o.pans;
       q.pan = std::remainder(first_pan + 2.0 * M_PI * k / o.pans, 2.0 * M_PI);

@@ -1,11 +1,12 @@
 #include "autotour/control/frontier.h"
 
-#include "autotour/control/controller.h"
-
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
+
+#include "autotour/control/controller.h"
+#include "autotour/core/random.h"
 
 namespace autotour::control {
 
@@ -30,14 +31,6 @@ Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& d, const C
   q.tilt = std::clamp(std::atan2(up, h.norm()), -max_tilt, max_tilt);
   return ClampTilt(q);
 }
-
-namespace {
-
-// A uniform double in [0, 1) from the generator's bits (std::mt19937_64's sequence is fixed by
-// the standard; its distributions are not).
-double Uniform(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
-
-}  // namespace
 
 FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const features::CoverageMap& map,
                               const ViewRenderer& render, const features::ObstacleField* obstacles,
@@ -71,7 +64,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
       for (int attempt = 0; attempt < 32; ++attempt) {
         Eigen::Vector3d u;
         do {
-          u = Eigen::Vector3d(2 * Uniform(&rng) - 1, 2 * Uniform(&rng) - 1, 2 * Uniform(&rng) - 1);
+          u = Eigen::Vector3d(2 * UniformUnit(&rng) - 1, 2 * UniformUnit(&rng) - 1, 2 * UniformUnit(&rng) - 1);
         } while (u.squaredNorm() > 1.0);
         eye = from.eye + travel * u;
         if ((eye.array() >= box_lo.array()).all() && (eye.array() <= box_hi.array()).all()) break;
