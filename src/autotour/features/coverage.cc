@@ -90,30 +90,12 @@ Eigen::Vector3d SurfaceVoxels::Center(std::size_t i) const {
 
 CoverageMap::CoverageMap(const SurfaceVoxels* voxels) : voxels_(voxels), bits_((voxels->size() + 63) / 64, 0) {}
 
-void CoverageMap::Unseen(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world, int stride,
-                         std::vector<std::int64_t>* unseen) const {
+template <typename Fn>
+void CoverageMap::ForEachShown(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world,
+                               int stride, Fn&& fn) const {
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   const double reach = voxels_->reach();
   stride = std::max(stride, 1);
-  for (int v = 0; v < view.height; v += stride) {
-    for (int u = 0; u < view.width; u += stride) {
-      const std::size_t i = static_cast<std::size_t>(v) * view.width + u;
-      if (view.source[i] != render::PixelSource::kPoint) continue;
-      const double z = view.depth[i];
-      if (!std::isfinite(z)) continue;
-      const Eigen::Vector3d x_in_cam((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
-      if (x_in_cam.norm() > reach) continue;
-      const std::int64_t idx = voxels_->Find(world_from_cam * x_in_cam);
-      if (idx >= 0 && !IsSeen(static_cast<std::size_t>(idx))) unseen->push_back(idx);
-    }
-  }
-}
-
-std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world) {
-  const Rigid3 world_from_cam = cam_from_world.Inverse();
-  const int stride = voxels_->stride();
-  const double reach = voxels_->reach();
-  std::int64_t added = 0;
   for (int v = 0; v < view.height; v += stride) {
     for (int u = 0; u < view.width; u += stride) {
       const std::size_t i = static_cast<std::size_t>(v) * view.width + u;
@@ -123,15 +105,28 @@ std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K,
       const Eigen::Vector3d x_in_cam((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
       if (x_in_cam.norm() > reach) continue;
       const std::int64_t idx = voxels_->Find(world_from_cam * x_in_cam);
-      if (idx < 0) continue;
-      std::uint64_t& word = bits_[static_cast<std::size_t>(idx) >> 6];
-      const std::uint64_t bit = 1ull << (static_cast<std::size_t>(idx) & 63);
-      if (!(word & bit)) {
-        word |= bit;
-        ++added;
-      }
+      if (idx >= 0) fn(static_cast<std::size_t>(idx));
     }
   }
+}
+
+void CoverageMap::Unseen(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world, int stride,
+                         std::vector<std::int64_t>* unseen) const {
+  ForEachShown(view, K, cam_from_world, stride, [&](std::size_t idx) {
+    if (!IsSeen(idx)) unseen->push_back(static_cast<std::int64_t>(idx));
+  });
+}
+
+std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world) {
+  std::int64_t added = 0;
+  ForEachShown(view, K, cam_from_world, voxels_->stride(), [&](std::size_t idx) {
+    std::uint64_t& word = bits_[idx >> 6];
+    const std::uint64_t bit = 1ull << (idx & 63);
+    if (!(word & bit)) {
+      word |= bit;
+      ++added;
+    }
+  });
   seen_ += added;
   return added;
 }

@@ -79,6 +79,11 @@ class CoverageMap {
   bool FromHex(const std::string& hex);
 
  private:
+  // Calls fn(voxel index) for every `stride`-th pixel of `view` showing a splatted point in a
+  // surface voxel within the reach (defined in coverage.cc, used by Update and Unseen).
+  template <typename Fn>
+  void ForEachShown(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world,
+                    int stride, Fn&& fn) const;
   const SurfaceVoxels* voxels_;
   std::vector<std::uint64_t> bits_;
   std::int64_t seen_ = 0;
