@@ -30,7 +30,6 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <tuple>
 
 #include "app/commands.h"
 #include "app/lod_scan.h"
@@ -481,9 +480,7 @@ int RunResume(const ExploreArgs& args) {
     summary.goals_reached = checkpoint.explorer.goals_reached;
     features::CoverageMap coverage(&explorer.surface());
     if (coverage.FromHex(checkpoint.explorer.coverage_bits)) {
-      control::SplitCoverage(coverage, &summary.surface_seen, &summary.surface_unseen);
-      std::tie(summary.near_start_voxels, summary.near_start_seen) =
-          coverage.Within(checkpoint.explorer.start_eye, explorer.surface().reach());
+      control::SummariseCoverage(coverage, checkpoint.explorer.start_eye, &summary);
     }
     recorder.StartLoop();
     recorder.Finish(summary);

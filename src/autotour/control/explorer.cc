@@ -257,11 +257,13 @@ Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFra
 
 }  // namespace
 
-void SplitCoverage(const features::CoverageMap& map, std::vector<Eigen::Vector3d>* seen,
-                   std::vector<Eigen::Vector3d>* unseen) {
-  seen->clear();
-  unseen->clear();
-  for (std::size_t i = 0; i < map.total(); ++i) (map.IsSeen(i) ? seen : unseen)->push_back(map.voxels().Center(i));
+void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye, ExplorerSummary* summary) {
+  summary->surface_seen.clear();
+  summary->surface_unseen.clear();
+  for (std::size_t i = 0; i < map.total(); ++i) {
+    (map.IsSeen(i) ? summary->surface_seen : summary->surface_unseen).push_back(map.voxels().Center(i));
+  }
+  std::tie(summary->near_start_voxels, summary->near_start_seen) = map.Within(start_eye, map.voxels().reach());
 }
 
 ExplorerState Explorer::InitialState(const Pose5& start) const {
@@ -759,8 +761,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     }
   }
   summary.phase_switches = phases.switches();
-  SplitCoverage(coverage_map, &summary.surface_seen, &summary.surface_unseen);
-  std::tie(summary.near_start_voxels, summary.near_start_seen) = coverage_map.Within(state.start_eye, surface_->reach());
+  SummariseCoverage(coverage_map, state.start_eye, &summary);
   summary.control_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

@@ -198,9 +198,9 @@ struct ExplorerSummary {
   std::int64_t near_start_voxels = 0, near_start_seen = 0;
 };
 
-// The centres of the voxels of `map` seen and not seen.
-void SplitCoverage(const features::CoverageMap& map, std::vector<Eigen::Vector3d>* seen,
-                   std::vector<Eigen::Vector3d>* unseen);
+// The coverage map's part of the summary at the end of a tour from `start_eye`: the centres of
+// the voxels seen and not seen, and the surface near the start (within the reach).
+void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye, ExplorerSummary* summary);
 
 // Called after every step with the record and the frame the step saw (valid only during the call).
 using StepObserver = std::function<void(const StepRecord&, const render::Frame&)>;
