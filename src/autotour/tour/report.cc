@@ -163,21 +163,22 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
       "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
       "fill=\"#fff\" stroke=\"#999\"/>\n",
       sx(a_lo), sy(b_hi), scale * (a_hi - a_lo), scale * (b_hi - b_lo));
+  // A raster on the (a, b) plane, from (a_min, b_min) to (a_max, b_max), stretched over the plot.
+  const auto grid_image = [&](const char* cls, const char* style, double a_min, double b_min, double a_max,
+                              double b_max, const std::string& uri) {
+    svg += fmt::format(
+        "<image class=\"{}\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
+        "preserveAspectRatio=\"none\"{} href=\"{}\"/>\n",
+        cls, sx(a_min), sy(b_max), scale * (a_max - a_min), scale * (b_max - b_min), style, uri);
+  };
   if (has_map) {
     const TopDownMap& m = *input.map;
-    svg += fmt::format(
-        "<image class=\"density\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
-        "preserveAspectRatio=\"none\" href=\"{}\"/>\n",
-        sx(m.a_min), sy(m.b_max()), scale * (m.a_max() - m.a_min), scale * (m.b_max() - m.b_min),
-        PngDataUri(m.width, m.height, 1, m.grey.data()));
+    grid_image("density", "", m.a_min, m.b_min, m.a_max(), m.b_max(), PngDataUri(m.width, m.height, 1, m.grey.data()));
   }
   if (input.coverage != nullptr && input.coverage->width > 0) {
     const CoverageOverlay& c = *input.coverage;
-    svg += fmt::format(
-        "<image class=\"coverage\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
-        "preserveAspectRatio=\"none\" style=\"image-rendering:pixelated\" href=\"{}\"/>\n",
-        sx(c.a_min), sy(c.b_max()), scale * (c.a_max() - c.a_min), scale * (c.b_max() - c.b_min),
-        PngDataUri(c.width, c.height, 4, c.rgba.data()));
+    grid_image("coverage", " style=\"image-rendering:pixelated\"", c.a_min, c.b_min, c.a_max(), c.b_max(),
+               PngDataUri(c.width, c.height, 4, c.rgba.data()));
   }
   // Ticks on both axes, in scene units.
   for (double t : NiceTicks(a_lo, a_hi, 8)) {
