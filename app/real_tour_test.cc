@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "autotour/tour/metrics.h"
 #include "tests/test_utils.h"
 
 namespace autotour {
@@ -339,23 +340,12 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
   const std::string out = testing::MakeTempDir() + "/tour";
   ASSERT_EQ(Explore(scene, std::string("--style walk --mode alternate --steps 1500 --up ") + c.up, out), 0)
       << ReadAll(out + ".log");
-  std::ifstream in(out + "/diagnostics.csv");
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  {
-    std::stringstream h(line);
-    for (std::string f; std::getline(h, f, ',');) header.push_back(f);
-  }
-  const auto column = std::find(header.begin(), header.end(), "above_floor") - header.begin();
-  ASSERT_LT(static_cast<std::size_t>(column), header.size());
+  const tour::CsvTable diagnostics = tour::ReadCsv(out + "/diagnostics.csv");
+  const int column = diagnostics.Column("above_floor");
+  ASSERT_GE(column, 0);
   int rows = 0, inside = 0;
   double lo = 1e300, hi = -1e300;
-  while (std::getline(in, line)) {
-    std::vector<std::string> fields;
-    std::stringstream l(line);
-    for (std::string f; std::getline(l, f, ',');) fields.push_back(f);
-    if (fields.size() < header.size()) fields.resize(header.size());  // an empty last cell
+  for (const std::vector<std::string>& fields : diagnostics.rows) {
     ASSERT_FALSE(fields[static_cast<std::size_t>(column)].empty()) << "no floor beneath at row " << rows;
     const double a = std::stod(fields[static_cast<std::size_t>(column)]);
     ++rows;
