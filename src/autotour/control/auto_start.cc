@@ -9,7 +9,6 @@
 #include "autotour/core/random.h"
 #include "autotour/control/explorer.h"
 #include "autotour/features/entropy.h"
-#include "autotour/features/floor_map.h"
 
 namespace autotour::control {
 
@@ -35,7 +34,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   const double diagonal = box.Extent().norm();
   const double band = o.band > 0 ? o.band : 0.25 * diagonal;
   const double safety = options_.controller.safety_distance;
-  const features::FloorMap columns(*surface_, scene_.frame);
+  const features::FloorMap& columns = *floors_;
   const double margin = o.clearance * safety;
   // Inside the occupied volume (auto_start.h); walking (ExplorerOptions::style), within the band
   // above the floor.

@@ -11,7 +11,6 @@
 #include "autotour/control/smoothness.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
-#include "autotour/features/floor_map.h"
 
 namespace autotour::control {
 
@@ -69,6 +68,7 @@ Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(
   options_.render.threads = options_.threads;
   surface_ = scene_.lod != nullptr ? std::make_shared<const features::SurfaceVoxels>(*scene_.lod, options_.coverage)
                                    : std::make_shared<const features::SurfaceVoxels>(*scene_.cloud, options_.coverage);
+  floors_ = std::make_shared<const features::FloorMap>(*surface_, scene_.frame);
 }
 
 namespace {
@@ -373,7 +373,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   summary.goals_reached = state.goals_reached;
   int explored_mark_step = state.explored_mark_step;
   std::int64_t explored_mark_seen = state.explored_mark_seen;
-  const features::FloorMap floor_map(*surface_, scene_.frame);
+  const features::FloorMap& floor_map = *floors_;
   // Walking, a frontier goal is in the middle of the band above the floor beneath it.
   std::function<bool(Eigen::Vector3d*)> walkable;
   if (options_.style == Style::kWalk) {

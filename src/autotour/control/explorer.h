@@ -18,6 +18,7 @@
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/features/coverage.h"
 #include "autotour/features/entropy.h"
+#include "autotour/features/floor_map.h"
 #include "autotour/features/obstacle.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/control/auto_start.h"
@@ -286,6 +287,8 @@ class Explorer {
   Scene scene_;
   ExplorerOptions options_;
   std::shared_ptr<const features::SurfaceVoxels> surface_;
+  // Its columns along up (the floor beneath an eye: the walk style, the automatic start).
+  std::shared_ptr<const features::FloorMap> floors_;
 };
 
 }  // namespace autotour::control
