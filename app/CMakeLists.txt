@@ -1,7 +1,7 @@
 add_executable(autotour main.cc camera_args.cc info_command.cc render_command.cc probe_command.cc
-                        explore_command.cc lod_scan.cc)
+                        explore_command.cc)
 target_include_directories(autotour PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(autotour PRIVATE autotour_io autotour_render autotour_features autotour_tour CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(autotour PRIVATE autotour_pipeline CLI11::CLI11 nlohmann_json::nlohmann_json
                       autotour_warnings)
 set_target_properties(autotour PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 

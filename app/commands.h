@@ -9,6 +9,8 @@
 #include "autotour/camera/intrinsics.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/pipeline/loaded_scene.h"
+#include "autotour/render/lod_traversal.h"
 
 namespace CLI {
 class App;
@@ -19,18 +21,11 @@ namespace autotour::app {
 // What a parsed subcommand will run; returns the process exit code.
 using Runner = std::function<int()>;
 
-// Options shared by every command that reads a scan.
-struct ScanArgs {
-  std::string path;
-  io::ReadOptions read;
-};
-
-struct InfoArgs {
-  ScanArgs scan;
-  bool json = false;
-};
 // Adds the positional SCENE and the read options (--drop-invalid, --strict) to a subcommand.
-void AddScanOptions(CLI::App* cmd, ScanArgs* args);
+void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source);
+// --no-lod and --cache; with `lod`, also --point-budget and --lod-spacing-px (explore takes those
+// from its config: lod.point_budget, lod.min_spacing_px).
+void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptions* lod = nullptr);
 
 // The camera flags (DESIGN.md): eye pose, up, image size, field of view or intrinsics.
 struct CameraArgs {
@@ -45,6 +40,7 @@ struct CameraSetup {
   Pose5 pose;
   CameraFrame frame;
   Intrinsics intrinsics;
+  pipeline::Camera Camera() const { return {frame, intrinsics}; }
 };
 void AddCameraOptions(CLI::App* cmd, CameraArgs* args, const std::string& pose_flag);
 // Parses and validates the camera flags; InputError names the flag.

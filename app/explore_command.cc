@@ -32,16 +32,12 @@
 #include <string>
 
 #include "app/commands.h"
-#include "app/lod_scan.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/explorer.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
-#include "autotour/features/obstacle.h"
-#include "autotour/tour/checkpoint.h"
+#include "autotour/pipeline/run_tour.h"
 #include "autotour/tour/config.h"
-#include "autotour/tour/output_dir.h"
-#include "autotour/tour/recorder.h"
 #include "autotour/tour/video.h"
 
 namespace autotour::app {
@@ -54,7 +50,7 @@ double Since(Clock::time_point t0) {
 }
 
 struct ExploreArgs {
-  ScanArgs scan;
+  pipeline::ScanSource scan;
   CameraArgs camera;
   int steps = 0;
   std::string out;
@@ -71,7 +67,6 @@ struct ExploreArgs {
   bool force = false;
   std::string resume;           // --resume DIR
   const CLI::App* cmd = nullptr;  // the subcommand (which flags were given)
-  LodArgs lod;
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
                     *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr, *style_flag = nullptr;
@@ -157,21 +152,6 @@ class Progress {
   Clock::time_point start_, last_draw_{};
 };
 
-nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
-// Without --out: `<scan name>.tour` in the current directory, or `<scan name>.tour-2`, -3, ...
-// when that exists (never a directory that is there already).
-std::string DefaultOutDir(const std::string& scan_path) {
-  const std::string stem = std::filesystem::path(scan_path).stem().string();
-  const std::string base = (stem.empty() ? std::string("scan") : stem) + ".tour";
-  std::error_code ec;
-  if (!std::filesystem::exists(base, ec)) return base;
-  for (int k = 2;; ++k) {
-    const std::string name = base + "-" + std::to_string(k);
-    if (!std::filesystem::exists(name, ec)) return name;
-  }
-}
-
 // defaults -> --config file -> flags. Sets *steps_given when --steps or the file gave steps.
 tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   tour::TourConfig config;
@@ -248,115 +228,41 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
   return config;
 }
 
-// The scan (its LOD octree, or every point with --no-lod) and what the loop needs of it, with the
-// loading times (load_seconds).
-struct LoadedScene {
-  OpenedScan scan;
-  std::unique_ptr<features::ObstacleField> obstacles;
-  std::optional<PointCloud> coarse;  // the report's density map when the scan is an octree
-  double obstacle_seconds = 0, load_seconds = 0;
-};
-
-LoadedScene LoadScene(const ScanArgs& scan_args, const LodArgs& lod, const tour::TourConfig& config) {
-  LoadedScene s;
-  const Clock::time_point load_start = Clock::now();
-  s.scan = OpenScan(scan_args, lod, config.spacing);
-  if (s.scan.size() == 0) throw InputError("the scan has no points", scan_args.path);
-  const Clock::time_point t0 = Clock::now();
-  s.obstacles = s.scan.octree ? std::make_unique<features::ObstacleField>(*s.scan.octree, config.obstacles)
-                              : std::make_unique<features::ObstacleField>(*s.scan.cloud, config.obstacles);
-  s.obstacle_seconds = Since(t0);
-  s.load_seconds = Since(load_start);
-  // The report's density map: the whole scan, or the octree's top levels (2 M points at most).
-  if (config.recording.report && s.scan.octree) s.coarse = s.scan.octree->CoarseCloud(2'000'000);
-  return s;
-}
-
-const PointCloud* ReportCloud(const LoadedScene& s) {
-  return s.scan.cloud ? &*s.scan.cloud : s.coarse ? &*s.coarse : nullptr;
-}
-
-// Size of the scene file in bytes (part of the tour's identity for --resume), -1 if unknown.
-std::int64_t FileBytes(const std::string& path) {
-  std::error_code ec;
-  const auto n = std::filesystem::file_size(path, ec);
-  return ec ? -1 : static_cast<std::int64_t>(n);
-}
-
-nlohmann::json SceneJson(const LoadedScene& s, const std::string& path) {
-  const OpenedScan& scan = s.scan;
-  const io::ScanInfo& i = scan.info;
-  return {{"path", i.path},
-          {"bytes", FileBytes(path)},
-          {"format", i.format},
-          {"points", i.points},
-          {"dropped", i.dropped},
-          {"bbox_min", Vec(scan.box.min)},
-          {"bbox_max", Vec(scan.box.max)},
-          {"origin", Vec(scan.origin)},
-          {"spacing", scan.spacing.median},
-          {"spacing_p90", scan.spacing.p90},
-          {"has_color", i.has_color},
-          {"color_source", ToString(i.color_source)},
-          {"read_seconds", scan.read_seconds},
-          {"spacing_seconds", scan.spacing_seconds},
-          {"obstacle_index_seconds", s.obstacle_seconds},
-          {"lod", scan.octree ? nlohmann::json{{"nodes", scan.octree->nodes().size()},
-                                               {"levels", scan.octree->Stats().levels},
-                                               {"cache", scan.cache_path},
-                                               {"cache_bytes", scan.cache_bytes},
-                                               {"cache_status", scan.cache_status},
-                                               {"build_seconds", scan.build_seconds}}
-                              : nlohmann::json(nullptr)},
-          {"warnings", i.warnings}};
-}
-
-control::Scene MakeScene(const LoadedScene& s, const CameraSetup& camera) {
-  control::Scene scene;
-  scene.cloud = s.scan.cloud ? &*s.scan.cloud : nullptr;
-  scene.lod = s.scan.octree ? &*s.scan.octree : nullptr;
-  scene.spacing = s.scan.spacing.median;
-  scene.obstacles = s.obstacles.get();
-  scene.frame = camera.frame;
-  scene.intrinsics = camera.intrinsics;
-  return scene;
-}
-
-// Runs the loop from `state` under the stop signals, then finishes the recorder; returns the exit
+// Runs `run` (RunTour or ResumeTour) under the stop signals with the progress bar; returns the exit
 // code (0 finished, 128 + signal when stopped by SIGINT/SIGTERM).
-int RunLoop(control::Explorer& explorer, const control::ExplorerState& state,
-            tour::TourRecorder& recorder, int planned, const std::string& out) {
-  Progress progress(planned - state.next_step,
-                    spdlog::default_logger()->should_log(spdlog::level::info));
-  const control::StepObserver record = recorder.Observer();
-  control::ExplorerSummary summary;
+int RunWithProgress(const std::function<pipeline::TourResult(const pipeline::TourCallbacks&)>& run) {
+  const bool log_progress = spdlog::default_logger()->should_log(spdlog::level::info);
+  std::optional<Progress> progress;
+  pipeline::TourResult result;
+  pipeline::TourCallbacks callbacks;
+  callbacks.stop = &g_stop;
+  callbacks.on_loop_start = [&](int first_step, int planned_steps) {
+    progress.emplace(planned_steps - first_step, log_progress);
+  };
+  callbacks.on_step = [&](const control::StepRecord& r, const render::Frame&) {
+    if (progress) progress->Update(r);
+  };
+  callbacks.on_loop_end = [&] {
+    if (progress) progress->Done();
+  };
   {
     const StopSignals signals;
-    recorder.StartLoop();
-    // The state before the first step of this run, so that a kill at any moment is resumable.
-    recorder.SaveCheckpoint(state);
-    summary = explorer.Run(
-        state,
-        [&](const control::StepRecord& r, const render::Frame& frame) {
-          record(r, frame);
-          progress.Update(r);
-        },
-        &g_stop, recorder.CheckpointObserver());
-    progress.Done();
+    result = run(callbacks);
   }
+  const control::ExplorerSummary& summary = result.summary;
   const int stop_signal = g_signal;
   if (stop_signal != 0 && !summary.interrupted) {
     // The signal came after the explorer's last poll: the tour did finish.
     spdlog::debug("signal {} arrived after the last step", stop_signal);
   }
-  const int done_here = summary.steps - state.next_step;
-  recorder.Finish(summary);
+  if (result.outputs_only) return 0;
+  const int done_here = summary.steps - result.first_step;
   const double rate = summary.control_seconds > 0 ? done_here / summary.control_seconds : 0.0;
-  spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}",
-               done_here, summary.control_seconds, rate, summary.termination,
-               summary.interrupted ? " (interrupted)" : "", out);
+  spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}", done_here,
+               summary.control_seconds, rate, summary.termination, summary.interrupted ? " (interrupted)" : "",
+               result.out);
   if (summary.interrupted) {
-    spdlog::info("continue it with: autotour explore --resume {}", out);
+    spdlog::info("continue it with: autotour explore --resume {}", result.out);
     return 128 + (stop_signal != 0 ? stop_signal : SIGINT);
   }
   return 0;
@@ -364,7 +270,6 @@ int RunLoop(control::Explorer& explorer, const control::ExplorerState& state,
 
 // `explore --resume DIR`: continues the stopped tour in DIR with its own options.
 int RunResume(const ExploreArgs& args) {
-  const std::string& dir = args.resume;
   // The options are the stopped tour's: any other tour flag is refused rather than ignored.
   for (const CLI::Option* o : args.cmd->get_options()) {
     const std::string name = o->get_name();
@@ -373,128 +278,19 @@ int RunResume(const ExploreArgs& args) {
                             "options it was started with; only --threads may be given)",
                      name);
   }
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) throw InputError("no such tour directory", dir);
-  const std::string summary_path = (std::filesystem::path(dir) / tour::kSummaryFile).string();
-  const std::string state_path = (std::filesystem::path(dir) / tour::kStateFile).string();
-  const nlohmann::json previous = tour::ReadSummary(summary_path);
-  if (previous.value("finished", false) && !previous.value("interrupted", true)) {
-    throw InputError("the tour finished (termination: " +
-                         previous.value("termination", std::string("?")) +
-                         "); there is nothing to resume",
-                     dir);
-  }
-  const tour::Checkpoint checkpoint = tour::ReadCheckpoint(state_path);
-  const nlohmann::json& options = previous["options"];
-  if (tour::OptionsHash(options) != checkpoint.options_hash) {
-    throw InputError("summary.json and state.json do not belong to the same tour (options differ)",
-                     dir);
-  }
-  // The options as the tour resolved them.
-  tour::TourConfig config;
-  nlohmann::json tour_options = options;
-  for (const char* key : {"camera", "command"}) tour_options.erase(key);
-  tour::ApplyConfigJson(tour_options, &config, summary_path);
-  if (args.threads_flag->count() > 0) config.explorer.threads = args.threads;
-  std::string why;
-  if (!config.Check(&why)) throw InputError(why, summary_path);
-  CameraSetup camera;
-  try {
-    const nlohmann::json& c = options.at("camera");
-    camera.frame = CameraFrame::FromUp(
-        {c.at("up")[0].get<double>(), c.at("up")[1].get<double>(), c.at("up")[2].get<double>()});
-    camera.intrinsics.width = c.at("width").get<int>();
-    camera.intrinsics.height = c.at("height").get<int>();
-    camera.intrinsics.fx = c.at("fx").get<double>();
-    camera.intrinsics.fy = c.at("fy").get<double>();
-    camera.intrinsics.cx = c.at("cx").get<double>();
-    camera.intrinsics.cy = c.at("cy").get<double>();
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("options.camera is incomplete: ") + e.what(), summary_path);
-  }
-  if (!camera.intrinsics.Check(&why)) throw InputError(why, summary_path);
-  ScanArgs scan_args;
-  LodArgs lod;
-  try {
-    const nlohmann::json& command = options.at("command");
-    scan_args.path = command.at("scene").get<std::string>();
-    scan_args.read.drop_invalid = command.at("drop_invalid").get<bool>();
-    scan_args.read.strict = command.at("strict").get<bool>();
-    lod.no_lod = command.value("no_lod", false);
-    lod.cache_dir = command.value("cache", std::string());
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("options.command is incomplete: ") + e.what(), summary_path);
-  }
-  // Refuse a changed scan before loading it, when its size tells, and after, by its points.
-  const nlohmann::json& id = checkpoint.scene;
-  if (id.contains("bytes") && id["bytes"].get<std::int64_t>() != FileBytes(scan_args.path)) {
-    throw InputError("the scan is not the one the tour started on (its size changed)",
-                     scan_args.path);
-  }
-  if (config.recording.video && !tour::FindProgram("ffmpeg")) {
-    throw InputError("ffmpeg not found on PATH, needed for the video", "--video");
-  }
-  LoadedScene loaded = LoadScene(scan_args, lod, config);
-  const nlohmann::json scene_json = SceneJson(loaded, scan_args.path);
-  for (const char* key : {"points", "bbox_min", "bbox_max"}) {
-    if (id.contains(key) && id[key] != scene_json[key]) {
-      throw InputError(std::string("the scan is not the one the tour started on (") + key +
-                           " differ)",
-                       scan_args.path);
-    }
-  }
-  // The loop had ended (its termination is final) and the run was stopped while it wrote the
-  // video or the report.
-  const bool ended = !previous.value("interrupted", true) && !previous.value("finished", false);
-  if (!ended && checkpoint.explorer.next_step >= config.explorer.steps) {
-    spdlog::info("resume: the checkpoint is at the last step; finishing the outputs");
-  }
-  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
-  tour::RunInfo info;
-  info.options = options;
-  info.scene = previous["scene"];
-  info.load_seconds = loaded.load_seconds;
-  info.planned_steps = config.explorer.steps;
-  info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = ReportCloud(loaded);
-  info.frame = camera.frame;
-  tour::ResumeInput resume;
-  resume.checkpoint = checkpoint;
-  resume.previous_summary = previous;
-  resume.render = [&explorer](const Rigid3& cam_from_world, render::Frame* frame) {
-    explorer.RenderView(cam_from_world, frame);
-  };
-  spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir,
-               checkpoint.explorer.next_step, config.explorer.steps, checkpoint.sessions + 1);
-  tour::TourRecorder recorder(dir, resume, config.recording, std::move(info));
-  if (ended) {
-    // Write the video and the report again without stepping (the same tour, complete outputs).
-    spdlog::info("resume: the tour had ended ({}); finishing its outputs",
-                 previous.value("termination", std::string("?")));
-    control::ExplorerSummary summary;
-    summary.steps = previous.value("steps", checkpoint.explorer.next_step);
-    summary.termination = previous.value("termination", std::string("steps"));
-    summary.phase_switches = previous.value("phase_switches", 0);
-    summary.landmarks = checkpoint.explorer.landmarks_total;
-    summary.goals = checkpoint.explorer.goals;
-    summary.goals_reached = checkpoint.explorer.goals_reached;
-    features::CoverageMap coverage(&explorer.surface());
-    if (coverage.FromHex(checkpoint.explorer.coverage_bits)) {
-      control::SummariseCoverage(coverage, checkpoint.explorer.start_eye, &summary);
-    }
-    recorder.StartLoop();
-    recorder.Finish(summary);
-    return 0;
-  }
-  return RunLoop(explorer, checkpoint.explorer, recorder, config.explorer.steps, dir);
+  pipeline::ResumeOverrides overrides;
+  if (args.threads_flag->count() > 0) overrides.threads = args.threads;
+  return RunWithProgress(
+      [&](const pipeline::TourCallbacks& callbacks) { return pipeline::ResumeTour(args.resume, overrides, callbacks); });
 }
 
 int RunExplore(const ExploreArgs& args) {
   if (!args.resume.empty()) return RunResume(args);
   bool steps_given = false;
-  const tour::TourConfig config = ResolveConfig(args, &steps_given);
+  pipeline::TourRequest request;
+  request.config = ResolveConfig(args, &steps_given);
   if (args.print_config) {
-    std::fputs(tour::FormatConfigWithComments(config).c_str(), stdout);
+    std::fputs(tour::FormatConfigWithComments(request.config).c_str(), stdout);
     return 0;
   }
   // What --print-config does not need but a tour does (CLI11 cannot say "required unless").
@@ -503,106 +299,18 @@ int RunExplore(const ExploreArgs& args) {
   const bool auto_start = args.camera.pose.empty() || args.camera.pose == "auto";
   CameraArgs camera_args = args.camera;
   if (auto_start) camera_args.pose = "0,0,0,0,0";
-  CameraSetup camera = ResolveCamera(camera_args);
-  const std::string out = args.out.empty() ? DefaultOutDir(args.scan.path) : args.out;
-  if (args.out.empty()) spdlog::info("no --out: writing the tour into {}", out);
-  if (!steps_given) spdlog::info("no --steps: at most {} steps", config.explorer.steps);
-  // Refuse early, before loading a scan that may take minutes.
-  tour::CheckOutputDir(out, args.force);
-  if (config.recording.video && !tour::FindProgram("ffmpeg")) {
-    throw InputError(
-        "ffmpeg not found on PATH, needed for the video (install the Debian package "
-        "ffmpeg: scripts/install_deps.sh)",
-        "--video");
-  }
-
-  // Loading: the scan (or its LOD cache), its spacing and the obstacles' index (load_seconds).
-  LoadedScene loaded = LoadScene(args.scan, args.lod, config);
-  const BoundingBox& box = loaded.scan.box;
-  control::Explorer explorer(MakeScene(loaded, camera), config.explorer);
-  nlohmann::json auto_json = nullptr;
-  if (auto_start) {
-    control::AutoStartOptions so;
-    so.seed = args.seed;
-    const Clock::time_point t0 = Clock::now();
-    const control::StartChoice c = explorer.ChooseStart(so);
-    if (!c.found) {
-      throw InputError(
-          c.eyes == 0
-              ? fmt::format("no automatic start: none of {} eyes drawn in the scan's box is clear of every point by two "
-                            "safety distances and between a floor and a ceiling of the scan; give one with --start "
-                            "X,Y,Z,PAN,TILT (and check --up)",
-                            c.drawn)
-              : fmt::format("no automatic start: from none of the {} free eyes does the scan cover 5 % of a view; give "
-                            "one with --start X,Y,Z,PAN,TILT (and check --up)",
-                            c.eyes),
-          "--start");
-    }
-    if (c.relaxed) {
-      spdlog::warn("start (auto): no view from the {} free eyes is 80 % covered by the scan; starting from the most "
-                   "covered one ({:.0f} %)",
-                   c.eyes, 100.0 * c.coverage);
-    }
-    camera.pose = c.pose;
-    spdlog::info("start (auto): {:.4g},{:.4g},{:.4g},{:.1f},{:.1f}: entropy {:.3f} bits, the best of {} views from {} "
-                 "free eyes (median {:.3f}), {:.1f} s",
-                 c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), RadToDeg(c.pose.pan), RadToDeg(c.pose.tilt), c.entropy,
-                 c.views, c.eyes, c.entropy_median, Since(t0));
-    auto_json = {{"seed", so.seed},      {"eyes", c.eyes},         {"drawn", c.drawn},
-                 {"views", c.views},     {"entropy", c.entropy},   {"entropy_median", c.entropy_median},
-                 {"coverage", c.coverage}, {"relaxed", c.relaxed}};
-  }
-  if (((camera.pose.eye - box.min).array() < 0).any() ||
-      ((box.max - camera.pose.eye).array() < 0).any()) {
-    spdlog::warn(
-        "the start eye ({}, {}, {}) is outside the scan's bounding box ({}, {}, {}) - ({}, {}, "
-        "{}); the eye may come in but never goes farther out of the box grown by box_margin",
-        camera.pose.eye.x(), camera.pose.eye.y(), camera.pose.eye.z(), box.min.x(), box.min.y(),
-        box.min.z(), box.max.x(), box.max.y(), box.max.z());
-  }
-
-  tour::RunInfo info;
-  info.options = tour::ConfigToJson(config);
-  const Intrinsics& k = camera.intrinsics;
-  info.options["camera"] = {{"start",
-                             {{"eye", Vec(camera.pose.eye)},
-                              {"pan_deg", RadToDeg(camera.pose.pan)},
-                              {"tilt_deg", RadToDeg(camera.pose.tilt)},
-                              {"auto", auto_json}}},
-                            {"up", Vec(camera.frame.up)},
-                            {"width", k.width},
-                            {"height", k.height},
-                            {"fx", k.fx},
-                            {"fy", k.fy},
-                            {"cx", k.cx},
-                            {"cy", k.cy}};
-  info.options["command"] = {
-      {"scene", args.scan.path},
-      {"out", out},
-      {"config",
-       args.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.config_file)},
-      {"force", args.force},
-      {"drop_invalid", args.scan.read.drop_invalid},
-      {"strict", args.scan.read.strict},
-      {"no_lod", args.lod.no_lod},
-      {"cache", args.lod.cache_dir}};
-  info.scene = SceneJson(loaded, args.scan.path);
-  info.scene["surface_voxels"] = {{"count", explorer.surface().size()},
-                                  {"voxel", explorer.surface().voxel()},
-                                  {"reach", explorer.surface().reach()},
-                                  {"pan_at_start", explorer.PanCoverage(camera.pose)}};
-  info.load_seconds = loaded.load_seconds;
-  info.planned_steps = config.explorer.steps;
-  info.flow_target = config.explorer.controller.flow_off ? 0.0 : config.explorer.controller.flow;
-  info.cloud = ReportCloud(loaded);
-  info.frame = camera.frame;
-  spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
-               loaded.scan.size(), loaded.load_seconds, loaded.scan.spacing.median,
-               config.explorer.steps, out);
-  if (config.explorer.steps == 0) spdlog::info("--steps 0: the outputs hold no step");
-
-  tour::TourRecorder recorder(out, args.force, config.recording, std::move(info));
-  return RunLoop(explorer, explorer.InitialState(camera.pose), recorder, config.explorer.steps, out);
+  const CameraSetup camera = ResolveCamera(camera_args);
+  request.scan = args.scan;
+  request.camera = camera.Camera();
+  if (!auto_start) request.start = camera.pose;
+  request.auto_start.seed = args.seed;
+  request.out = args.out.empty() ? pipeline::DefaultOutDir(args.scan.path) : args.out;
+  request.force = args.force;
+  request.config_file = args.config_file;
+  if (args.out.empty()) spdlog::info("no --out: writing the tour into {}", request.out);
+  if (!steps_given) spdlog::info("no --steps: at most {} steps", request.config.explorer.steps);
+  return RunWithProgress(
+      [&](const pipeline::TourCallbacks& callbacks) { return pipeline::RunTour(request, callbacks); });
 }
 
 }  // namespace
@@ -660,7 +368,7 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                   "(only --threads may be given too)")
       ->type_name("DIR");
   args->cmd = cmd;
-  AddLodOptions(cmd, &args->lod, /*render_options=*/false);
+  AddLodOptions(cmd, &args->scan);
   cmd->callback([args, runner] { *runner = [args] { return RunExplore(*args); }; });
 }
 

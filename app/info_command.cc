@@ -8,59 +8,24 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
-#include "app/lod_scan.h"
+#include "autotour/pipeline/open_scan.h"
 #include "autotour/cloud/spacing.h"
 
 namespace autotour::app {
 namespace {
 
-nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
 struct InfoCommandArgs {
-  InfoArgs base;
-  LodArgs lod;
+  pipeline::ScanSource scan;
+  bool json = false;
 };
 
-int RunInfo(const InfoCommandArgs& all) {
-  const InfoArgs& args = all.base;
-  const OpenedScan scan = OpenScan(args.scan, all.lod);
+int RunInfo(const InfoCommandArgs& args) {
+  const pipeline::OpenedScan scan = pipeline::OpenScan(args.scan);
   const BoundingBox& box = scan.box;
   const SpacingEstimate& spacing = scan.spacing;
-  const double spacing_seconds = scan.spacing_seconds;
   const io::ScanInfo& info = scan.info;
-  nlohmann::json lod = nullptr;
-  if (scan.octree) {
-    const OctreeStats stats = scan.octree->Stats();
-    lod = {{"levels", stats.levels},
-           {"nodes", stats.nodes},
-           {"leaves", stats.leaves},
-           {"points_per_level", stats.points_per_level},
-           {"cache", scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
-           {"cache_bytes", scan.cache_bytes},
-           {"cache_status", scan.cache_status},
-           {"build_seconds", scan.build_seconds},
-           {"open_seconds", scan.total_seconds}};
-  }
   if (args.json) {
-    nlohmann::json j;
-    j["path"] = info.path;
-    j["format"] = info.format;
-    j["points"] = info.points;
-    j["declared_points"] = info.declared_points;
-    j["dropped"] = info.dropped;
-    j["bbox_min"] = Vec(box.min);
-    j["bbox_max"] = Vec(box.max);
-    j["has_color"] = info.has_color;
-    j["color_bits"] = info.color_bits;
-    j["color_source"] = ToString(info.color_source);
-    j["origin"] = Vec(scan.origin);
-    j["spacing"] = spacing.median;
-    j["spacing_p90"] = spacing.p90;
-    j["load_seconds"] = info.load_seconds;
-    j["spacing_seconds"] = spacing_seconds;
-    j["warnings"] = info.warnings;
-    j["lod"] = lod;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", pipeline::ScanJson(scan).dump(2).c_str());
     return 0;
   }
   const Eigen::Vector3d ext = box.Extent();
@@ -109,9 +74,9 @@ void AddInfoCommand(CLI::App* app, Runner* runner) {
   auto args = std::make_shared<InfoCommandArgs>();
   CLI::App* cmd = app->add_subcommand(
       "info", "Describe a scan: format, points, bounds, colour, spacing, level-of-detail octree");
-  AddScanOptions(cmd, &args->base.scan);
-  cmd->add_flag("--json", args->base.json, "Print one JSON object");
-  AddLodOptions(cmd, &args->lod, /*render_options=*/false);
+  AddScanOptions(cmd, &args->scan);
+  cmd->add_flag("--json", args->json, "Print one JSON object");
+  AddLodOptions(cmd, &args->scan);
   cmd->callback([args, runner] { *runner = [args] { return RunInfo(*args); }; });
 }
 

@@ -14,12 +14,27 @@
 
 namespace autotour::app {
 
-void AddScanOptions(CLI::App* cmd, ScanArgs* args) {
-  cmd->add_option("SCENE", args->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")->required();
-  cmd->add_flag("--drop-invalid", args->read.drop_invalid,
+void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
+  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")->required();
+  cmd->add_flag("--drop-invalid", source->read.drop_invalid,
                 "Drop points with NaN/Inf coordinates instead of rejecting the file");
-  cmd->add_flag("--strict", args->read.strict,
+  cmd->add_flag("--strict", source->read.strict,
                 "Reject files with header anomalies that are otherwise warnings");
+}
+
+void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptions* lod) {
+  cmd->add_flag("--no-lod", source->no_lod,
+                "Render every point brute force instead of through the level-of-detail octree");
+  cmd->add_option("--cache", source->cache_dir,
+                  "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
+                  "when that is not writable)");
+  if (lod != nullptr) {
+    cmd->add_option("--point-budget", lod->point_budget, "Most points drawn from the LOD octree (0: 16 per image pixel)")
+        ->capture_default_str();
+    cmd->add_option("--lod-spacing-px", lod->min_spacing_px,
+                    "Refine an octree node while its point spacing projects wider than this (pixels)")
+        ->capture_default_str();
+  }
 }
 
 }  // namespace autotour::app

@@ -1,4 +1,5 @@
-// `autotour probe SCENE --pose X,Y,Z,PAN,TILT [--json]`: what the controller sees at one pose:
+// `autotour probe SCENE --pose X,Y,Z,PAN,TILT [--json]`: what the controller sees at one pose (the
+// view rendered as the explorer renders it: through the LOD octree, or every point with --no-lod):
 // the photometric entropy E (bits), the gradient and Hessian of -E in 6 DOF (twist [v, w], camera
 // frame) and in 5 DOF (q = tx, ty, tz, pan, tilt; scene units and radians), the obstacle cost O,
 // its gradient in 6 DOF and the number of scan points within the obstacle radius.
@@ -16,35 +17,23 @@
 #include "autotour/core/logging.h"
 #include "autotour/features/entropy.h"
 #include "autotour/features/obstacle.h"
+#include "autotour/pipeline/loaded_scene.h"
 #include "autotour/render/splat_renderer.h"
 
 namespace autotour::app {
 namespace {
 
 struct ProbeArgs {
-  ScanArgs scan;
+  pipeline::ScanSource scan;
   CameraArgs camera;
   features::EntropyOptions entropy;
   features::ObstacleOptions obstacle;
   std::string spline = "cubic";
   std::string hessian = "second-order-image";
   render::RenderOptions render;
+  render::LodOptions lod;
   bool json = false;
 };
-
-template <typename Derived>
-nlohmann::json Array(const Eigen::MatrixBase<Derived>& v) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v(i));
-  return out;
-}
-
-template <typename Derived>
-nlohmann::json Rows(const Eigen::MatrixBase<Derived>& m) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) out.push_back(Array(m.row(r)));
-  return out;
-}
 
 template <typename Derived>
 void PrintVector(const char* name, const Eigen::MatrixBase<Derived>& v) {
@@ -63,56 +52,38 @@ void PrintMatrix(const char* name, const Eigen::MatrixBase<Derived>& m) {
 }
 
 int RunProbe(const ProbeArgs& args) {
-  const io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
   const CameraSetup cam = ResolveCamera(args.camera);
-  features::EntropyOptions entropy_options = args.entropy;
-  entropy_options.spline = args.spline == "quadratic" ? features::SplineOrder::kQuadratic
+  // What the explorer's options would be: the view is rendered and evaluated as a tour does.
+  control::ExplorerOptions options;
+  options.entropy = args.entropy;
+  options.entropy.spline = args.spline == "quadratic" ? features::SplineOrder::kQuadratic
                                                       : features::SplineOrder::kCubic;
-  entropy_options.hessian = args.hessian == "probability" ? features::HessianTerms::kProbability
-                            : args.hessian == "first-order-image"
-                                ? features::HessianTerms::kFirstOrderImage
-                                : features::HessianTerms::kSecondOrderImage;
+  options.entropy.hessian = args.hessian == "probability"         ? features::HessianTerms::kProbability
+                            : args.hessian == "first-order-image" ? features::HessianTerms::kFirstOrderImage
+                                                                  : features::HessianTerms::kSecondOrderImage;
+  options.render = args.render;
+  options.lod = args.lod;
   std::string why;
-  if (!entropy_options.Check(&why)) throw InputError(why, "entropy options");
+  if (!options.entropy.Check(&why)) throw InputError(why, "entropy options");
   if (!args.obstacle.Check(&why)) throw InputError(why, "--radius/--voxel");
-  // The view, rendered exactly as `autotour render` does (global median spacing).
-  const SpacingEstimate spacing = EstimateSpacing(scan.cloud);
-  const Rigid3 cam_from_world = CamFromWorld(cam.pose, cam.frame);
-  render::SplatRenderer renderer(args.render);
-  render::Frame frame;
-  renderer.Render(scan.cloud, static_cast<float>(spacing.median), cam_from_world, cam.intrinsics,
-                  &frame);
-  // Entropy and its derivatives (features/entropy.h), 5 DOF through cJc (Eq. 21-22).
-  features::EntropyEvaluator evaluator(entropy_options);
-  features::EntropyResult e;
-  const auto t0 = std::chrono::steady_clock::now();
-  evaluator.Evaluate(frame, cam.intrinsics, CameraTwistFromQDot(cam.pose, cam.frame), &e);
-  const double entropy_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  // Obstacles (features/obstacle.h).
-  const features::ObstacleField field(scan.cloud, args.obstacle);
-  const features::ObstacleCost o = field.Evaluate(cam_from_world);
-  spdlog::info(
-      "rendered {} points, coverage {:.1f} %; entropy + derivatives in {:.2f} ms (first call)",
-      scan.cloud.size(), 100.0 * frame.Coverage(), entropy_ms);
+  if (!args.lod.Check(&why)) throw InputError(why, "--point-budget");
+  pipeline::LoadedScene scene = pipeline::LoadedScene::Open(args.scan);
+  const pipeline::ProbeResult p = pipeline::Probe(scene, cam.Camera(), cam.pose, options, args.obstacle);
+  const features::EntropyResult& e = p.entropy;
+  const features::ObstacleCost& o = p.obstacle;
+  const features::EntropyOptions& entropy_options = options.entropy;
+  spdlog::info("rendered {} of {} points ({}), coverage {:.1f} %; entropy + derivatives in {:.2f} ms (first call)",
+               p.drawn, scene.scan().size(), scene.scan().octree ? "LOD" : "every point",
+               100.0 * p.frame.Coverage(), p.entropy_ms);
   if (args.json) {
-    nlohmann::json j;
-    j["entropy"] = e.entropy;
-    j["grad6"] = Array(e.grad6);
-    j["hess6"] = Rows(e.hess6);
-    j["grad5"] = Array(e.grad5);
-    j["hess5"] = Rows(e.hess5);
-    j["obstacle_cost"] = o.cost;
-    j["obstacle_grad6"] = Array(o.grad6);
-    j["obstacles"] = o.points;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", pipeline::ProbeJson(p).dump(2).c_str());
     return 0;
   }
   std::printf(
       "pose            eye (%.4f, %.4f, %.4f), pan %.3f deg, tilt %.3f deg; %dx%d, fx %.2f\n",
       cam.pose.eye.x(), cam.pose.eye.y(), cam.pose.eye.z(), RadToDeg(cam.pose.pan),
       RadToDeg(cam.pose.tilt), cam.intrinsics.width, cam.intrinsics.height, cam.intrinsics.fx);
-  std::printf("coverage        %.1f %% of the pixels show the scene\n", 100.0 * frame.Coverage());
+  std::printf("coverage        %.1f %% of the pixels show the scene\n", 100.0 * p.frame.Coverage());
   std::printf("entropy         %.6f bits (%d bins, %s spline, blur %.2g px, %lld pixels)\n",
               e.entropy, entropy_options.bins, features::ToString(entropy_options.spline),
               entropy_options.blur_sigma, static_cast<long long>(e.pixels));
@@ -158,6 +129,7 @@ void AddProbeCommand(CLI::App* app, Runner* runner) {
       ->capture_default_str();
   cmd->add_option("--threads", args->render.threads, "Render threads (0 = all)")
       ->capture_default_str();
+  AddLodOptions(cmd, &args->scan, &args->lod);
   cmd->callback([args, runner] { *runner = [args] { return RunProbe(*args); }; });
 }
 

@@ -7,10 +7,11 @@
 #include <memory>
 
 #include "app/commands.h"
-#include "app/lod_scan.h"
+#include "autotour/pipeline/loaded_scene.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/local_spacing.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 #include "autotour/io/image_io.h"
 #include "autotour/render/splat_renderer.h"
@@ -19,12 +20,12 @@ namespace autotour::app {
 namespace {
 
 struct RenderArgs {
-  ScanArgs scan;
+  pipeline::ScanSource scan;
   CameraArgs camera;
   std::string output, depth_output, projection = "pinhole";
   render::RenderOptions render;
   bool local_spacing = false;
-  LodArgs lod;
+  render::LodOptions lod;
 };
 
 int RunRender(const RenderArgs& args) {
@@ -32,23 +33,16 @@ int RunRender(const RenderArgs& args) {
   render::RenderOptions options = args.render;
   options.projection = args.projection == "equirect" ? render::Projection::kEquirectangular
                                                      : render::Projection::kPinhole;
-  LodArgs lod = args.lod;
-  lod.no_lod = lod.no_lod || args.local_spacing;  // per-point spacing codes: every point
-  OpenedScan scan = OpenScan(args.scan, lod);
+  pipeline::ScanSource source = args.scan;
+  source.no_lod = source.no_lod || args.local_spacing;  // per-point spacing codes: every point
+  std::string why;
+  if (!args.lod.Check(&why)) throw InputError(why, "--point-budget");
+  pipeline::OpenedScan scan = pipeline::OpenScan(source);
+  if (args.local_spacing) AssignLocalSpacing(scan.spacing.median, &*scan.cloud);
   const Rigid3 cam_from_world = CamFromWorld(cam.pose, cam.frame);
   render::Frame frame;
-  std::size_t drawn = 0;
   const auto t0 = std::chrono::steady_clock::now();
-  if (scan.octree) {
-    render::LodRenderer renderer(options, lod.Options());
-    renderer.Render(*scan.octree, cam_from_world, cam.intrinsics, &frame);
-    drawn = renderer.selection().points;
-  } else {
-    if (args.local_spacing) AssignLocalSpacing(scan.spacing.median, &*scan.cloud);
-    render::SplatRenderer renderer(options);
-    renderer.Render(*scan.cloud, static_cast<float>(scan.spacing.median), cam_from_world, cam.intrinsics, &frame);
-    drawn = scan.cloud->size();
-  }
+  const std::size_t drawn = pipeline::RenderView(scan, cam_from_world, cam.intrinsics, options, args.lod, &frame);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   io::WritePng(args.output, frame.width, frame.height, 3, frame.rgb.data());
   if (!args.depth_output.empty()) {
@@ -80,7 +74,7 @@ void AddRenderCommand(CLI::App* app, Runner* runner) {
                 "Splat size from a per-region density estimate instead of the global spacing "
                 "(helps clouds whose density varies, e.g. overlapping aerial strips); renders every "
                 "point (implies --no-lod)");
-  AddLodOptions(cmd, &args->lod, /*render_options=*/true);
+  AddLodOptions(cmd, &args->scan, &args->lod);
   cmd->add_option("--far", args->render.far, "Ignore points farther than this range (scene units)");
   cmd->add_option("--threads", args->render.threads, "Threads (0 = all)")->capture_default_str();
   cmd->callback([args, runner] { *runner = [args] { return RunRender(*args); }; });

@@ -1,20 +1,20 @@
-#include "app/lod_scan.h"
+#include "autotour/pipeline/open_scan.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "autotour/cloud/octree_cache.h"
 #include "autotour/core/error.h"
 #include "autotour/core/file_arena.h"
 #include "autotour/core/mapped_file.h"
 #include "autotour/core/logging.h"
 
-namespace autotour::app {
+namespace autotour::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
@@ -27,7 +27,10 @@ std::string Hex(std::uint64_t x) {
   return b;
 }
 
-nlohmann::json InfoToJson(const io::ScanInfo& i, const SpacingEstimate& s) {
+nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// The cache's metadata: what reading the scan told (the rest is in the octree itself).
+nlohmann::json CacheMetadata(const io::ScanInfo& i, const SpacingEstimate& s) {
   return {{"path", i.path},
           {"format", i.format},
           {"declared_points", i.declared_points},
@@ -35,12 +38,22 @@ nlohmann::json InfoToJson(const io::ScanInfo& i, const SpacingEstimate& s) {
           {"dropped", i.dropped},
           {"has_color", i.has_color},
           {"color_bits", i.color_bits},
-          {"color_source", static_cast<int>(i.color_source)},
+          {"color_source", ToString(i.color_source)},
           {"warnings", i.warnings},
           {"load_seconds", i.load_seconds},
           {"spacing", s.median},
           {"spacing_p90", s.p90},
           {"spacing_queries", s.queries}};
+}
+
+ColorSource ColorSourceFromJson(const nlohmann::json& j) {
+  if (j.is_number_integer()) return static_cast<ColorSource>(j.get<int>());  // caches before 0.2
+  const std::string name = j.get<std::string>();
+  for (ColorSource c : {ColorSource::kRgb8, ColorSource::kRgb16, ColorSource::kRgbFloat, ColorSource::kIntensity,
+                        ColorSource::kHeightRamp}) {
+    if (name == ToString(c)) return c;
+  }
+  throw std::invalid_argument("unknown color_source '" + name + "'");
 }
 
 void InfoFromJson(const nlohmann::json& j, io::ScanInfo* i, SpacingEstimate* s) {
@@ -51,7 +64,7 @@ void InfoFromJson(const nlohmann::json& j, io::ScanInfo* i, SpacingEstimate* s) 
   i->dropped = j.at("dropped").get<std::uint64_t>();
   i->has_color = j.at("has_color").get<bool>();
   i->color_bits = j.at("color_bits").get<int>();
-  i->color_source = static_cast<ColorSource>(j.at("color_source").get<int>());
+  i->color_source = ColorSourceFromJson(j.at("color_source"));
   i->warnings = j.at("warnings").get<std::vector<std::string>>();
   i->load_seconds = j.at("load_seconds").get<double>();
   s->median = j.at("spacing").get<double>();
@@ -68,22 +81,17 @@ bool WritableDir(const fs::path& dir) {
   return ::access(dir.c_str(), W_OK | X_OK) == 0;
 }
 
-}  // namespace
-
-void AddLodOptions(CLI::App* cmd, LodArgs* args, bool render_options) {
-  cmd->add_flag("--no-lod", args->no_lod,
-                "Render every point brute force instead of through the level-of-detail octree");
-  cmd->add_option("--cache", args->cache_dir,
-                  "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
-                  "when that is not writable)");
-  if (render_options) {
-    cmd->add_option("--point-budget", args->point_budget, "Most points drawn from the LOD octree (0: 16 per image pixel)")
-        ->capture_default_str();
-    cmd->add_option("--lod-spacing-px", args->min_spacing_px,
-                    "Refine an octree node while its point spacing projects wider than this (pixels)")
-        ->capture_default_str();
+void SetBounds(OpenedScan* out) {
+  if (out->octree) {
+    out->box = out->octree->box();
+    out->origin = out->octree->origin();
+  } else {
+    out->box = ComputeBoundingBox(*out->cloud);
+    out->origin = out->cloud->origin;
   }
 }
+
+}  // namespace
 
 std::string CachePath(const std::string& scan_path, const std::string& cache_dir) {
   const fs::path scan = fs::absolute(scan_path).lexically_normal();
@@ -104,11 +112,11 @@ std::string CachePath(const std::string& scan_path, const std::string& cache_dir
   return in_dir(base / "autotour");
 }
 
-OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptions& spacing_options) {
+OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_options) {
+  const ScanSource& lod = args;
   const Clock::time_point start = Clock::now();
   OpenedScan out;
   std::string why;
-  if (!lod.Options().Check(&why)) throw InputError(why, "--point-budget");
   if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
   OctreeCacheKey key;
   if (!lod.no_lod) {
@@ -169,7 +177,7 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
       t0 = Clock::now();
       try {
         CachedOctree c = WriteOctreeCache(out.cache_path, scan.cloud, out.spacing.median, key, lod.octree,
-                                          InfoToJson(scan.info, out.spacing).dump());
+                                          CacheMetadata(scan.info, out.spacing).dump());
         out.octree = std::move(c.octree);
         out.cache_bytes = c.file_bytes;
         out.cache_status = "built (" + why + ")";
@@ -182,16 +190,73 @@ OpenedScan OpenScan(const ScanArgs& args, const LodArgs& lod, const SpacingOptio
       out.build_seconds = Since(t0);
     }
   }
-  if (out.octree) {
-    out.box = out.octree->box();
-    out.origin = out.octree->origin();
-  } else {
-    out.box = ComputeBoundingBox(*out.cloud);
-    out.origin = out.cloud->origin;
-  }
+  SetBounds(&out);
   out.total_seconds = Since(start);
   if (out.cache_status == "loaded") out.info.load_seconds = out.total_seconds;  // no read happened
   return out;
 }
 
-}  // namespace autotour::app
+OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod, const OctreeOptions& octree,
+                     const SpacingOptions& spacing_options) {
+  const Clock::time_point start = Clock::now();
+  std::string why;
+  if (!octree.Check(&why)) throw InputError(why, "octree options");
+  if (cloud.size() == 0) throw InputError("the scan has no points", info.path);
+  OpenedScan out;
+  out.info = std::move(info);
+  Clock::time_point t0 = Clock::now();
+  SpacingOptions so = spacing_options;
+  if (so.threads == 0) so.threads = octree.threads;
+  out.spacing = EstimateSpacing(cloud, so);
+  out.spacing_seconds = Since(t0);
+  if (no_lod) {
+    out.cloud = std::move(cloud);
+    out.cache_status = "off";
+  } else {
+    t0 = Clock::now();
+    out.octree = Octree::Build(std::move(cloud), out.spacing.median, octree);
+    out.build_seconds = Since(t0);
+    out.cache_status = "in memory (not a file)";
+  }
+  SetBounds(&out);
+  out.total_seconds = Since(start);
+  return out;
+}
+
+nlohmann::json ScanJson(const OpenedScan& scan) {
+  const io::ScanInfo& i = scan.info;
+  nlohmann::json lod = nullptr;
+  if (scan.octree) {
+    const OctreeStats stats = scan.octree->Stats();
+    lod = {{"levels", stats.levels},
+           {"nodes", stats.nodes},
+           {"leaves", stats.leaves},
+           {"points_per_level", stats.points_per_level},
+           {"cache", scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
+           {"cache_bytes", scan.cache_bytes},
+           {"cache_status", scan.cache_status},
+           {"build_seconds", scan.build_seconds},
+           {"open_seconds", scan.total_seconds}};
+  }
+  return {{"path", i.path},
+          {"format", i.format},
+          {"points", i.points},
+          {"declared_points", i.declared_points},
+          {"dropped", i.dropped},
+          {"bbox_min", Vec(scan.box.min)},
+          {"bbox_max", Vec(scan.box.max)},
+          {"has_color", i.has_color},
+          {"color_bits", i.color_bits},
+          {"color_source", ToString(i.color_source)},
+          {"origin", Vec(scan.origin)},
+          {"spacing", scan.spacing.median},
+          {"spacing_p90", scan.spacing.p90},
+          {"spacing_queries", scan.spacing.queries},
+          {"load_seconds", i.load_seconds},
+          {"read_seconds", scan.read_seconds},
+          {"spacing_seconds", scan.spacing_seconds},
+          {"warnings", i.warnings},
+          {"lod", lod}};
+}
+
+}  // namespace autotour::pipeline

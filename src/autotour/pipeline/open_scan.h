@@ -1,0 +1,67 @@
+#pragma once
+
+// Opening a scan for rendering and touring: through the LOD octree (default), loaded from its
+// cache when the cache is valid, otherwise read, built and cached; or every point in file order
+// (no_lod). `info`, `render`, `probe`, `explore` and the Python module all open a scan here.
+//
+// Cache location: ScanSource::cache_dir, else beside the scan ("<scan>.atlod") when its directory
+// is writable by its permission bits (also for root), else $XDG_CACHE_HOME/autotour (or
+// ~/.cache/autotour); in a cache directory the name is "<scan file name>-<hash of its absolute
+// path>.atlod". If the cache cannot be written the octree is built in memory (a warning says why)
+// and the run goes on.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "autotour/cloud/octree.h"
+#include "autotour/cloud/point_cloud.h"
+#include "autotour/cloud/spacing.h"
+#include "autotour/io/read_scan.h"
+
+namespace autotour::pipeline {
+
+// Where a scan comes from and how it is read and indexed.
+struct ScanSource {
+  std::string path;
+  io::ReadOptions read;
+  bool no_lod = false;    // every point, brute force, instead of the LOD octree
+  std::string cache_dir;  // empty: the default place (see the top of the file)
+  OctreeOptions octree;
+};
+
+struct OpenedScan {
+  io::ScanInfo info;
+  SpacingEstimate spacing;
+  BoundingBox box;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  std::optional<PointCloud> cloud;  // no_lod
+  std::optional<Octree> octree;     // default
+  std::string cache_path;           // empty when not cached
+  std::uint64_t cache_bytes = 0;
+  std::string cache_status;         // "loaded", "built (<why the cache was not used>)", "in memory", "off"
+  double read_seconds = 0, spacing_seconds = 0, build_seconds = 0, total_seconds = 0;
+  std::size_t size() const { return octree ? octree->size() : cloud ? cloud->size() : 0; }
+};
+
+// Opens the scan file. `spacing_options` change the spacing estimate (and so are part of the cache
+// key). Throws InputError for a missing, unreadable or malformed file.
+OpenedScan OpenScan(const ScanSource& source, const SpacingOptions& spacing_options = {});
+
+// A cloud already in memory (the Python module's Scan.from_arrays): its spacing estimated, its
+// octree built in memory unless `no_lod` (nothing cached). `info.path` names it in messages.
+OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod, const OctreeOptions& octree = {},
+                     const SpacingOptions& spacing_options = {});
+
+// Where the cache of `scan_path` goes (see the top of the file).
+std::string CachePath(const std::string& scan_path, const std::string& cache_dir);
+
+// The scan's description, the one JSON form of `info --json`, of summary.json's "scene" and of the
+// cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,
+// has_color, color_bits, color_source (a name: "file", ...), warnings, load_seconds, spacing,
+// spacing_p90, spacing_queries, spacing_seconds, and "lod" (null without an octree).
+nlohmann::json ScanJson(const OpenedScan& scan);
+
+}  // namespace autotour::pipeline
