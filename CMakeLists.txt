@@ -37,6 +37,8 @@ find_package(spdlog REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 
+# The warnings of the project's own code (linked PRIVATE; exported with the libraries only because
+# static libraries list their private links, so they apply to nothing outside this build).
 add_library(autotour_warnings INTERFACE)
 target_compile_options(autotour_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        -Wnon-virtual-dtor -Wno-unused-parameter)
@@ -53,9 +55,11 @@ endif()
 if(AUTOTOUR_WERROR)
   target_compile_options(autotour_warnings INTERFACE -Werror)
 endif()
+set(AUTOTOUR_ARCH_FLAGS "")
 if(AUTOTOUR_NATIVE)
-  add_compile_options(-march=native)
+  set(AUTOTOUR_ARCH_FLAGS -march=native)
 endif()
+add_compile_options(${AUTOTOUR_ARCH_FLAGS})
 
 # AUTOTOUR_SANITIZE: every target under AddressSanitizer + UndefinedBehaviorSanitizer (any report
 # aborts). AUTOTOUR_FUZZ implies it and adds the libFuzzer targets; one tree then serves both the
@@ -109,3 +113,4 @@ endif()
 if(AUTOTOUR_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+include(cmake/autotour_install.cmake)
