@@ -47,7 +47,7 @@ target_link_libraries(entropy_bench PRIVATE autotour_features autotour_io autoto
 
 # LOD octree (issue 6): quality vs the full render, build throughput, control steps per second.
 add_executable(lod_bench lod_bench.cc)
-target_link_libraries(lod_bench PRIVATE autotour_control autotour_io autotour_warnings)
+target_link_libraries(lod_bench PRIVATE autotour_pipeline autotour_warnings)
 
 # The 1 M / 10 M / 100 M point scans of the LOD benchmark, made from a real scan.
 add_executable(make_big_scan make_big_scan.cc)

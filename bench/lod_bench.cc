@@ -50,6 +50,7 @@
 #include "autotour/features/obstacle.h"
 #include "autotour/io/image_io.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/pipeline/loaded_scene.h"
 #include "autotour/render/lod_traversal.h"
 
 namespace {
@@ -188,6 +189,19 @@ Octree OpenTree(const Args& a, io::Scan* scan) {
   return tree;
 }
 
+// The scan as the tool opens it (pipeline/): through its LOD octree, cached in --cache DIR or
+// built in memory without --cache, or every point with --no-lod.
+pipeline::LoadedScene OpenScene(const Args& a, const std::string& path) {
+  pipeline::ScanSource source;
+  source.path = path;
+  source.no_lod = a.no_lod;
+  source.cache_dir = a.cache;
+  source.octree.threads = a.threads;
+  if (a.no_lod || !a.cache.empty()) return pipeline::LoadedScene::Open(source);
+  io::Scan scan = io::ReadScan(path);
+  return pipeline::LoadedScene(pipeline::OpenCloud(std::move(scan.cloud), scan.info, false, source.octree), source);
+}
+
 // --start X,Y,Z,PAN,TILT (degrees).
 bool ParseStart(const std::string& text, Pose5* start) {
   double pan = 0, tilt = 0;
@@ -321,28 +335,16 @@ int Build(const Args& a) {
 
 int Steps(const Args& a) {
   auto t0 = Clock::now();
-  io::Scan scan;
-  std::optional<Octree> tree;
-  double spacing = 0;
-  if (a.no_lod) {
-    scan = io::ReadScan(a.scan);
-    spacing = EstimateSpacing(scan.cloud).median;
-  } else {
-    tree = OpenTree(a, nullptr);
-    spacing = tree->spacing();
-  }
+  pipeline::LoadedScene loaded = OpenScene(a, a.scan);
   const double load_s = Seconds(t0);
-  features::ObstacleOptions oo;
+  const pipeline::OpenedScan& opened = loaded.scan();
+  const std::optional<Octree>& tree = opened.octree;
+  const features::ObstacleOptions oo;
   t0 = Clock::now();
-  const features::ObstacleField obstacles = tree ? features::ObstacleField(*tree, oo) : features::ObstacleField(scan.cloud, oo);
+  const control::Scene scene =
+      loaded.View({CameraFrame::FromUp(ParseVec(a.up)), Intrinsics::FromFov(320, 240, 60)}, oo);
+  const features::ObstacleField& obstacles = *scene.obstacles;
   const double obstacle_s = Seconds(t0);
-  control::Scene scene;
-  scene.cloud = tree ? nullptr : &scan.cloud;
-  scene.lod = tree ? &*tree : nullptr;
-  scene.spacing = spacing;
-  scene.obstacles = &obstacles;
-  scene.frame = CameraFrame::FromUp(ParseVec(a.up));
-  scene.intrinsics = Intrinsics::FromFov(320, 240, 60);
   control::ExplorerOptions eo;
   eo.steps = a.steps;
   eo.threads = a.threads;
@@ -360,8 +362,6 @@ int Steps(const Args& a) {
     const auto J = CameraTwistFromQDot(start, scene.frame);
     render::RenderOptions ro;
     ro.threads = a.threads;
-    render::LodRenderer lr(ro, eo.lod);
-    render::SplatRenderer sr(ro);
     features::EntropyEvaluator ev(eo.entropy);
     features::EntropyResult er;
     render::Frame fr;
@@ -369,7 +369,7 @@ int Steps(const Args& a) {
     std::int64_t near_points = 0;
     for (int k = 0; k < 20; ++k) {
       auto t = Clock::now();
-      if (tree) lr.Render(*tree, cam, scene.intrinsics, &fr); else sr.Render(scan.cloud, static_cast<float>(spacing), cam, scene.intrinsics, &fr);
+      pipeline::RenderView(opened, cam, scene.intrinsics, ro, eo.lod, &fr);
       r_ms.push_back(1e3 * Seconds(t));
       t = Clock::now();
       ev.Evaluate(fr, scene.intrinsics, J, &er);
@@ -383,7 +383,7 @@ int Steps(const Args& a) {
     std::sort(o_ms.begin(), o_ms.end());
     std::printf("at the start pose: render %.2f ms (%zu points drawn), entropy+derivatives %.2f ms, obstacle query %.2f ms "
                 "(%lld points within the radius)\n",
-                r_ms[10], tree ? lr.selection().points : scan.cloud.size(), e_ms[10], o_ms[10], static_cast<long long>(near_points));
+                r_ms[10], pipeline::RenderView(opened, cam, scene.intrinsics, ro, eo.lod, &fr), e_ms[10], o_ms[10], static_cast<long long>(near_points));
   }
   std::vector<double> step_ms;
   auto last = Clock::now();
@@ -402,7 +402,7 @@ int Steps(const Args& a) {
               last_pose.pan, last_pose.tilt, entropy_sum);
   std::printf("%s (%s, %d threads): %zu points, load %.2f s, obstacle index %.2f s; %d steps in %.2f s = %.1f steps/s; "
               "step median %.2f ms, p90 %.2f ms; termination %s\n",
-              a.scan.c_str(), tree ? "LOD" : "every point", a.threads, tree ? tree->size() : scan.cloud.size(), load_s,
+              a.scan.c_str(), tree ? "LOD" : "every point", a.threads, opened.size(), load_s,
               obstacle_s, s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
               step_ms[step_ms.size() * 9 / 10], s.termination.c_str());
   return 0;
@@ -479,8 +479,7 @@ int Ratio(const Args& a) {
   }
   struct Side {
     std::string scan;
-    std::unique_ptr<Octree> tree;
-    std::unique_ptr<features::ObstacleField> obstacles;
+    std::unique_ptr<pipeline::LoadedScene> loaded;
     control::Scene scene;
     std::vector<double> ms;  // timed steps
     Pose5 last;
@@ -491,15 +490,9 @@ int Ratio(const Args& a) {
   sides[0].scan = a.scan;
   sides[1].scan = a.against;
   for (Side& s : sides) {
-    Args b = a;
-    b.scan = s.scan;
-    s.tree = std::make_unique<Octree>(OpenTree(b, nullptr));
-    s.obstacles = std::make_unique<features::ObstacleField>(*s.tree, features::ObstacleOptions{});
-    s.scene.lod = s.tree.get();
-    s.scene.spacing = s.tree->spacing();
-    s.scene.obstacles = s.obstacles.get();
-    s.scene.frame = CameraFrame::FromUp(ParseVec(a.up));
-    s.scene.intrinsics = Intrinsics::FromFov(320, 240, 60);
+    s.loaded = std::make_unique<pipeline::LoadedScene>(OpenScene(a, s.scan));
+    s.scene = s.loaded->View({CameraFrame::FromUp(ParseVec(a.up)), Intrinsics::FromFov(320, 240, 60)},
+                             features::ObstacleOptions{});
     s.last = start;
   }
   std::mutex mutex;
