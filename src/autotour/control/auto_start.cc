@@ -58,7 +58,7 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   const int max_draws = 100 * o.eyes;
   while (best.eyes < o.eyes && best.drawn < max_draws) {
     ++best.drawn;
-    const Eigen::Vector3d u(UniformUnit(&rng), UniformUnit(&rng), UniformUnit(&rng));
+    const Eigen::Vector3d u = UniformUnitCube(&rng);
     Pose5 q;
     q.eye = box.min + u.cwiseProduct(box.Extent());
     if (!inside(q.eye)) continue;

@@ -64,7 +64,7 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
       for (int attempt = 0; attempt < 32; ++attempt) {
         Eigen::Vector3d u;
         do {
-          u = Eigen::Vector3d(2 * UniformUnit(&rng) - 1, 2 * UniformUnit(&rng) - 1, 2 * UniformUnit(&rng) - 1);
+          u = 2.0 * UniformUnitCube(&rng) - Eigen::Vector3d::Ones();
         } while (u.squaredNorm() > 1.0);
         eye = from.eye + travel * u;
         if ((eye.array() >= box_lo.array()).all() && (eye.array() <= box_hi.array()).all()) break;
