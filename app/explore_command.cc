@@ -353,7 +353,7 @@ int RunLoop(control::Explorer& explorer, const control::ExplorerState& state,
   recorder.Finish(summary);
   const double rate = summary.control_seconds > 0 ? done_here / summary.control_seconds : 0.0;
   spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}",
-               done_here, summary.control_seconds, rate, summary.termination,
+               done_here, summary.control_seconds, rate, control::ToString(summary.termination),
                summary.interrupted ? " (interrupted)" : "", out);
   if (summary.interrupted) {
     spdlog::info("continue it with: autotour explore --resume {}", out);
@@ -473,7 +473,16 @@ int RunResume(const ExploreArgs& args) {
                  previous.value("termination", std::string("?")));
     control::ExplorerSummary summary;
     summary.steps = previous.value("steps", checkpoint.explorer.next_step);
-    summary.termination = previous.value("termination", std::string("steps"));
+    // The loop's own reason, as it wrote it (one of the explorer's names: a summary that says
+    // anything else was not written by this tool).
+    const std::string termination = previous.value("termination", std::string("steps"));
+    const std::optional<control::Termination> reason = control::ParseTermination(termination);
+    if (!reason) {
+      throw InputError("summary.json's termination '" + termination + "' is not one of: " +
+                           JoinNames(control::kTerminationNames, ", "),
+                       summary_path);
+    }
+    summary.termination = *reason;
     summary.phase_switches = previous.value("phase_switches", 0);
     summary.landmarks = checkpoint.explorer.landmarks_total;
     summary.goals = checkpoint.explorer.goals;

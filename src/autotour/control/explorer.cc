@@ -29,6 +29,10 @@ const char* ToString(Leave leave) { return leave == Leave::kFrontier ? "frontier
 
 const char* ToString(Style style) { return style == Style::kFly ? "fly" : "walk"; }
 
+const char* ToString(Termination termination) { return NameOf(kTerminationNames, termination); }
+
+std::optional<Termination> ParseTermination(std::string_view name) { return ValueOf(kTerminationNames, name); }
+
 bool ExplorerOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why != nullptr) *why = m;
@@ -317,7 +321,7 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
 ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& observer,
                               const std::atomic<bool>* stop, const StateObserver& checkpoint) {
   ExplorerSummary summary;
-  summary.termination = "steps";
+  summary.termination = Termination::kSteps;
   summary.steps = state.next_step;
   SceneRenderer views(scene_, options_.render, options_.lod);
   features::EntropyEvaluator entropy(options_.entropy);
@@ -406,7 +410,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = state.next_step; k < options_.steps; ++k) {
     if (stop != nullptr && stop->load()) {
-      summary.termination = "interrupted";
+      summary.termination = Termination::kInterrupted;
       summary.interrupted = true;
       break;
     }
@@ -604,9 +608,9 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     summary.steps = k + 1;
 
     if (!finite) {
-      summary.termination = "numerical failure: the control step was not finite";
+      summary.termination = Termination::kNumericalFailure;
       spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
-                    summary.termination, er.entropy, obstacle.cost);
+                    ToString(summary.termination), er.entropy, obstacle.cost);
       break;
     }
     bool stalled = false;
@@ -657,7 +661,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
                      options_.frontier.candidates);
       } else {
         explored = true;
-        summary.termination = "explored: no free viewpoint within reach shows unseen surface";
+        summary.termination = Termination::kExploredNoGoal;
       }
     }
     if (frontier && options_.explored_window > 0 && k + 1 - explored_mark_step >= options_.explored_window) {
@@ -666,7 +670,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
                             static_cast<double>(std::max<std::size_t>(coverage_map.total(), 1));
       if (gained < options_.explored_gain && !explored) {
         explored = true;
-        summary.termination = "explored: the coverage stopped growing";
+        summary.termination = Termination::kExploredNoGain;
       }
       explored_mark_step = k + 1;
       explored_mark_seen = coverage_map.seen();
@@ -720,16 +724,16 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       checkpoint(next);
     }
     if (done) {
-      summary.termination = stalled ? "converged (stalled: the view stopped changing)" : "converged";
+      summary.termination = stalled ? Termination::kConvergedStalled : Termination::kConverged;
       break;
     }
     if (explored) {
-      spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, summary.termination, 100.0 * coverage_map.fraction());
+      spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, ToString(summary.termination), 100.0 * coverage_map.fraction());
       break;
     }
     if (recovering_steps >= max_recovering_steps) {
-      summary.termination = "empty view: the scan covers less than 1 % of the view even facing it";
-      spdlog::warn("{} (after {} steps)", summary.termination, recovering_steps);
+      summary.termination = Termination::kEmptyView;
+      spdlog::warn("{} (after {} steps)", ToString(summary.termination), recovering_steps);
       break;
     }
     // Stuck in place: in min mode a stall ends the tour; in alternate mode, the poses at the
@@ -755,8 +759,7 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       }
     }
     if (stuck || unchanged) {
-      summary.termination = stuck ? "stalled: the camera stopped moving in both phases"
-                                  : "stalled: the view stopped changing in both phases";
+      summary.termination = stuck ? Termination::kStalledCamera : Termination::kStalledView;
       break;
     }
   }

@@ -11,7 +11,9 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "autotour/camera/intrinsics.h"
@@ -24,6 +26,7 @@
 #include "autotour/control/auto_start.h"
 #include "autotour/control/controller.h"
 #include "autotour/control/frontier.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/render/frame.h"
 #include "autotour/render/lod_traversal.h"
 #include "autotour/render/splat_renderer.h"
@@ -183,12 +186,43 @@ struct RevisitCost {
 RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen::Vector3d>& landmarks,
                             double radius);
 
+// Why a tour ended. Its name (ToString) is summary.json's "termination" and is logged; the names
+// are a contract (docs/outputs.md; `explore --resume` reads them back with ParseTermination).
+enum class Termination {
+  kSteps,             // all the steps done
+  kConverged,         // --mode max: the maximisation converged
+  kConvergedStalled,  // --mode max: the eye and the view stopped changing before it converged
+  kStalledCamera,     // the poses at the last four phase switches within the stall bounds (or
+                      // --mode min: 3 stall windows of stalled steps in a row)
+  kStalledView,       // the entropy within converge_bits through the last four phases
+  kExploredNoGoal,    // the frontier search found no free viewpoint showing unseen surface
+  kExploredNoGain,    // the coverage gained less than explored_gain over explored_window steps
+  kEmptyView,         // the view stayed (almost) empty even facing the scan
+  kNumericalFailure,  // a control step that was not finite (the tour stops at the last finite pose)
+  kInterrupted,       // the stop flag (Ctrl-C)
+};
+inline constexpr EnumName<Termination> kTerminationNames[] = {
+    {Termination::kSteps, "steps"},
+    {Termination::kConverged, "converged"},
+    {Termination::kConvergedStalled, "converged (stalled: the view stopped changing)"},
+    {Termination::kStalledCamera, "stalled: the camera stopped moving in both phases"},
+    {Termination::kStalledView, "stalled: the view stopped changing in both phases"},
+    {Termination::kExploredNoGoal, "explored: no free viewpoint within reach shows unseen surface"},
+    {Termination::kExploredNoGain, "explored: the coverage stopped growing"},
+    {Termination::kEmptyView, "empty view: the scan covers less than 1 % of the view even facing it"},
+    {Termination::kNumericalFailure, "numerical failure: the control step was not finite"},
+    {Termination::kInterrupted, "interrupted"},
+};
+const char* ToString(Termination termination);
+// The termination named `name` (ToString's inverse), nullopt for any other string.
+std::optional<Termination> ParseTermination(std::string_view name);
+
 struct ExplorerSummary {
   int steps = 0;                    // steps done
   int landmarks = 0;                // converged maxima that became landmarks (revisit repulsion)
   int goals = 0;                    // frontier goals chosen (leave phases heading for one)
   int goals_reached = 0;            // of which the camera reached
-  std::string termination;          // "steps", "converged", "stalled", "interrupted", ...
+  Termination termination = Termination::kSteps;
   bool interrupted = false;
   int phase_switches = 0;
   double control_seconds = 0.0;     // wall time of the loop (steps_per_second = steps / this)

@@ -1,5 +1,6 @@
 #include "autotour/control/explorer.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,7 +42,7 @@ TEST(Explorer, MaximisationBringsThePostersIntoView) {
   const ExplorerSummary s = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
   ASSERT_GT(s.steps, 5);
   const double e0 = records.front().entropy, e1 = records.back().entropy;
-  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1, s.termination.c_str());
+  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1, ToString(s.termination));
   EXPECT_GT(e1, e0 + 0.3);
   for (const StepRecord& r : records) {
     // Never roll: the camera x axis (first row of R) stays horizontal.
@@ -230,11 +231,12 @@ TEST(Explorer, AUniformClosedBoxStallsAndSaysSo) {
         ASSERT_TRUE(r.pose.eye.allFinite());
       });
   std::printf("uniform box: %d steps, termination '%s', %d phase switches\n", steps,
-              summary.termination.c_str(), summary.phase_switches);
+              ToString(summary.termination), summary.phase_switches);
   // (The frontier leave phases turn the camera to the box's unseen faces, two cycles of about
   // 250 steps; with the paper's entropy leave it stalls within 400.)
   EXPECT_LT(summary.steps, 700);
-  EXPECT_EQ(summary.termination.rfind("stalled", 0), 0u) << summary.termination;
+  EXPECT_THAT(summary.termination, ::testing::AnyOf(Termination::kStalledCamera, Termination::kStalledView))
+      << ToString(summary.termination);
 }
 
 }  // namespace
@@ -347,7 +349,8 @@ TEST(Explorer, MaximisationComesToRestAtTheMaximum) {
   const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
     flows.push_back(r.flow_mean);
   });
-  ASSERT_EQ(summary.termination.rfind("converged", 0), 0u) << summary.termination;
+  ASSERT_THAT(summary.termination, ::testing::AnyOf(Termination::kConverged, Termination::kConvergedStalled))
+      << ToString(summary.termination);
   ASSERT_GE(flows.size(), static_cast<std::size_t>(o.window));
   double last = 0, peak = 0;
   for (std::size_t i = flows.size() - o.window; i < flows.size(); ++i) last += flows[i] / o.window;
@@ -438,7 +441,7 @@ TEST(Explorer, FrontierLeaveSeesMoreOfTheRoom) {
     const SmoothnessFigures f = t.Figures();
     const double pan = explorer.PanCoverage(start);
     std::printf("leave %s: %d steps (%s), %d goals (%d reached), seen %.3f, pan %.3f, eye turn-backs %.3f, view %.3f\n",
-                ToString(leave), summary.steps, summary.termination.c_str(), summary.goals, summary.goals_reached, seen,
+                ToString(leave), summary.steps, ToString(summary.termination), summary.goals, summary.goals_reached, seen,
                 pan, f.eye_turn_back, f.view_turn_back);
     EXPECT_LE(f.eye_turn_back, 0.02);
     EXPECT_LE(f.view_turn_back, 0.02);
@@ -474,9 +477,10 @@ TEST(Explorer, AnExploredSceneEndsTheTour) {
   const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
     seen = r.surface_seen;
   });
-  std::printf("%d steps: %s, seen %.3f, %d goals\n", summary.steps, summary.termination.c_str(), seen, summary.goals);
+  std::printf("%d steps: %s, seen %.3f, %d goals\n", summary.steps, ToString(summary.termination), seen, summary.goals);
   EXPECT_LT(summary.steps, o.steps);
-  EXPECT_EQ(summary.termination.rfind("explored", 0), 0u) << summary.termination;
+  EXPECT_THAT(summary.termination, ::testing::AnyOf(Termination::kExploredNoGoal, Termination::kExploredNoGain))
+      << ToString(summary.termination);
   EXPECT_GT(seen, 0.8);
 }
 

@@ -430,7 +430,7 @@ control::StepObserver TourRecorder::Observer() {
 void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   AT_CHECK_MSG(!finished_, "Finish called twice");
   SummaryState state;
-  state.termination = summary.termination.empty() ? "steps" : summary.termination;
+  state.termination = control::ToString(summary.termination);
   state.interrupted = summary.interrupted;
   state.finished = true;
   state.control_seconds =

@@ -50,7 +50,7 @@ void RecordSteps(TourRecorder* recorder, int n, const CameraFrame& frame = {}) {
 control::ExplorerSummary Done(int steps, bool interrupted = false) {
   control::ExplorerSummary s;
   s.steps = steps;
-  s.termination = interrupted ? "interrupted" : "steps";
+  s.termination = interrupted ? control::Termination::kInterrupted : control::Termination::kSteps;
   s.interrupted = interrupted;
   s.phase_switches = 3;
   s.control_seconds = 2.0;

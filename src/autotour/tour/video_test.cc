@@ -74,7 +74,7 @@ TEST(Video, RecorderEncodesOneVideoFramePerStep) {
       recorder.Record(testing::SyntheticRecord(k), testing::SyntheticFrame(k, 65, 49));
     control::ExplorerSummary done;
     done.steps = kSteps;
-    done.termination = "steps";
+    done.termination = control::Termination::kSteps;
     recorder.Finish(done);
     EXPECT_EQ(recorder.summary()["files"]["video"], "tour.mp4");
   }
