@@ -318,95 +318,663 @@ ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, 
   return Run(InitialState(start), observer, stop, nullptr);
 }
 
-ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& observer,
-                              const std::atomic<bool>* stop, const StateObserver& checkpoint) {
-  ExplorerSummary summary;
-  summary.termination = Termination::kSteps;
-  summary.steps = state.next_step;
-  SceneRenderer views(scene_, options_.render, options_.lod);
-  features::EntropyEvaluator entropy(options_.entropy);
-  render::Frame frame;
-  features::EntropyResult er;
-  PhaseMachine phases(options_);
-  phases.Restore(state);
-  Pose5 q = state.pose;
-  Vector5d velocity = state.velocity;
-  Vector5d filtered_target = state.filtered_target;
-  double escape_floor = state.escape_floor;
-  features::CoverageMap coverage_map(surface_.get());
-  if (!state.coverage_bits.empty() && !coverage_map.FromHex(state.coverage_bits)) {
+namespace {
+
+// The escape from inside the safety margin (a start in dense geometry): the clearest of the 26
+// directions around the eye, the one whose nearest point is farthest when probed at the safety
+// distance (zero when none is clearer than the eye itself).
+Eigen::Vector3d ClearestDirection(const Pose5& q, double nearest, const features::ObstacleField& obstacles,
+                                  const CameraFrame& frame, double safety_distance, const Eigen::Vector3d& box_lo,
+                                  const Eigen::Vector3d& box_hi) {
+  Eigen::Vector3d best = Eigen::Vector3d::Zero();
+  double clearest = nearest;
+  for (int dx = -1; dx <= 1; ++dx) {
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dz = -1; dz <= 1; ++dz) {
+        if (dx == 0 && dy == 0 && dz == 0) continue;
+        const Eigen::Vector3d dir = Eigen::Vector3d(dx, dy, dz).normalized();
+        Pose5 probe = q;
+        probe.eye = (q.eye + safety_distance * dir).cwiseMax(box_lo).cwiseMin(box_hi);
+        const double d = obstacles.Nearest(CamFromWorld(probe, frame));
+        if (d > clearest) {
+          clearest = d;
+          best = dir;
+        }
+      }
+    }
+  }
+  return best;
+}
+
+// One run of the explorer's loop (Explorer::Run): the loop's state between two steps
+// (ExplorerState, unpacked) and the parts of a step, in the order a step takes them.
+class TourLoop {
+ public:
+  TourLoop(const Scene& scene, const ExplorerOptions& options, const features::SurfaceVoxels* surface,
+           const features::FloorMap& floor_map, const ExplorerState& state, ExplorerSummary* summary);
+
+  // Step k: renders and evaluates the view at the pose, takes the control step, hands the step's
+  // record to `observer`, advances the phase machine and the leave phase, moves the camera and
+  // hands the state after the step to `checkpoint` (if set). Returns why the tour ends after this
+  // step (nullopt: it goes on).
+  std::optional<Termination> Step(int k, const StepObserver& observer, const StateObserver& checkpoint);
+  // The summary's figures of the whole run (phase switches, the coverage map).
+  void Summarise();
+
+ private:
+  // The view at the pose and what the features make of it.
+  struct View {
+    Rigid3 cam_from_world;
+    Eigen::Matrix<double, 6, 5> J;  // cJc (the robot Jacobian)
+    features::ObstacleCost obstacle;
+  };
+  // What the phase machine made of a step.
+  struct PhaseStep {
+    bool done = false;      // --mode max: the tour converged
+    bool stalled = false;   // the stall window stalled
+    Phase before = Phase::kMax;  // the phase before the machine's update
+    bool switched = false;  // the update switched the phase
+    // The step left a converged maximum (it becomes a landmark; the frontier search runs).
+    bool left_max = false;
+  };
+
+  View RenderAndEvaluate();
+  // Step 1's input from the view (Eq. 17/22): the entropy task, the obstacle row, the box and the
+  // camera's dynamics.
+  StepInput ControlInput(const View& view) const;
+  // Inside the safety margin: the escape target (true); just out of it: the dynamics restart
+  // from rest.
+  bool EscapeOrRejoin(StepInput* in);
+  // Walking: the band above the floor beneath the eye (`floor`) that the step keeps to.
+  void KeepToBand(double floor, StepInput* in) const;
+  // Heading for the frontier goal: the whole move left is step 1's direction. Returns the flow
+  // of the move left (px, linearised).
+  double AimAtGoal(StepInput* in) const;
+  // The control step, with the revisit repulsion added to the obstacle row (maximisation) and
+  // dropped again where it would make the step go downhill in entropy.
+  // (The term stays in *in: an empty view's turn below steps from the same input.)
+  StepOutput ControlWithRevisit(StepInput* in, bool inside) const;
+  void WarnIfInsideMargin(int k, const features::ObstacleCost& obstacle);
+  // An (almost) empty view: the step turns towards the scan's centre instead.
+  StepOutput TurnToScan(StepInput* in) const;
+  // Never a NaN pose: a step that is not finite is replaced by standing still (false).
+  bool KeepFinite(StepOutput* out) const;
+  // The eye stays in the scan's box grown by box_margin (the step length reports the step taken).
+  void KeepInBox(StepOutput* out) const;
+  // Walking: the eye follows the floor beneath the next eye into the band above it.
+  void FollowFloor(StepOutput* out) const;
+  // The step's record (the coverage map is updated with the view here).
+  StepRecord Record(int k, const View& view, const StepInput& in, const StepOutput& out, double coverage,
+                    bool recovering, bool to_goal, double goal_remaining, double floor);
+  // The phase machine's step: the leave phase ended by the view or at the goal, then the update.
+  PhaseStep AdvancePhase(const StepOutput& out, double coverage, bool recovering, bool to_goal,
+                         double goal_remaining);
+  // A switch's bookkeeping: the landmark of a converged maximum, the poses and entropy ranges of
+  // the last phases (the stuck tests).
+  void NoteSwitch(const PhaseStep& phase, const Pose5& at, double entropy);
+  // Leaving a converged maximum with the frontier leave: the goal from `from`, or the tour is
+  // explored.
+  std::optional<Termination> ChooseGoal(int k, const Pose5& from, const PhaseStep& phase);
+  // The explored test's block (explored_window steps) ended at step k: did the coverage grow?
+  std::optional<Termination> CheckCoverageGrowth(int k, bool explored);
+  // Moves the camera to the step's next pose (its dynamics state, the smoothness references).
+  void Advance(const StepOutput& out, bool finite, bool recovering);
+  void CountStallsAndEmptyViews(int k, const PhaseStep& phase, bool recovering, double coverage);
+  ExplorerState Save(int next_step) const;
+  // Stuck in place (the alternation no longer moves the camera or changes its view).
+  std::optional<Termination> CheckStuck(const PhaseStep& phase) const;
+
+  TourLoop(const TourLoop&) = delete;  // the view renderers' callbacks hold `this`
+  TourLoop& operator=(const TourLoop&) = delete;
+
+  const Scene& scene_;
+  const ExplorerOptions& options_;
+  ExplorerSummary& summary_;
+  const features::FloorMap& floor_map_;
+  SceneRenderer views_;
+  features::EntropyEvaluator entropy_;
+  render::Frame frame_;
+  features::EntropyResult er_;
+  PhaseMachine phases_;
+  Pose5 q_;
+  const Eigen::Vector3d start_eye_;
+  Vector5d velocity_;
+  Vector5d filtered_target_;
+  double escape_floor_;
+  features::CoverageMap coverage_map_;
+  Vector5d last_direction_;
+  bool has_previous_;
+  Pose5 previous_pose_;
+  // The flow field of the last step (from previous_pose_ to q_), for the flow-field cosine; after a
+  // resume it is computed again from the view at previous_pose_ (the renderer is deterministic).
+  std::vector<Eigen::Vector2f> last_field_, field_;
+  static constexpr int kFieldStride = 4;
+  int stalls_in_a_row_;
+  int recovering_steps_;
+  int max_recovering_steps_ = 0;
+  // The poses at the last phase switches (stall test) and the eyes of the converged maxima
+  // (revisit repulsion).
+  std::deque<Pose5> switch_poses_;
+  // The entropy range of the current phase and of the last four phases (lo, hi): a view that does
+  // not change through two max-min cycles stops the tour as a camera that does not move does.
+  double phase_lo_, phase_hi_;
+  std::deque<Eigen::Vector2d> phase_ranges_;
+  std::vector<Eigen::Vector3d> landmarks_;
+  // The frontier goal of the leave phase (ExplorerOptions::leave) and the explored test's block.
+  const bool frontier_;
+  bool has_goal_;
+  Pose5 goal_;
+  int explored_mark_step_;
+  std::int64_t explored_mark_seen_;
+  // Walking, a frontier goal is in the middle of the band above the floor beneath it.
+  std::function<bool(Eigen::Vector3d*)> walkable_;
+  // The frontier search's small views (their own renderers: the loop's keep their buffers).
+  SceneRenderer search_views_;
+  ViewRenderer render_view_;
+  ControllerOptions controller_options_;
+  BoundingBox box_;
+  double revisit_radius_ = 0.0;
+  bool revisit_ = false;
+  Eigen::Vector3d box_lo_, box_hi_;
+  bool warned_close_ = false;
+};
+
+TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const features::SurfaceVoxels* surface,
+                   const features::FloorMap& floor_map, const ExplorerState& state, ExplorerSummary* summary)
+    : scene_(scene),
+      options_(options),
+      summary_(*summary),
+      floor_map_(floor_map),
+      views_(scene, options.render, options.lod),
+      entropy_(options.entropy),
+      phases_(options),
+      q_(state.pose),
+      start_eye_(state.start_eye),
+      velocity_(state.velocity),
+      filtered_target_(state.filtered_target),
+      escape_floor_(state.escape_floor),
+      coverage_map_(surface),
+      last_direction_(state.last_direction),
+      has_previous_(state.has_previous),
+      previous_pose_(state.previous_pose),
+      stalls_in_a_row_(state.stalls_in_a_row),
+      recovering_steps_(state.recovering_steps),
+      switch_poses_(state.switch_poses.begin(), state.switch_poses.end()),
+      phase_lo_(state.phase_entropy_range.x()),
+      phase_hi_(state.phase_entropy_range.y()),
+      phase_ranges_(state.phase_ranges.begin(), state.phase_ranges.end()),
+      landmarks_(state.landmarks),
+      frontier_(options.mode == Mode::kAlternate && options.leave == Leave::kFrontier),
+      has_goal_(state.has_goal),
+      goal_(state.goal),
+      explored_mark_step_(state.explored_mark_step),
+      explored_mark_seen_(state.explored_mark_seen),
+      search_views_(scene, options.render, options.lod),
+      controller_options_(options.controller) {
+  summary_.steps = state.next_step;
+  summary_.landmarks = state.landmarks_total;
+  summary_.goals = state.goals;
+  summary_.goals_reached = state.goals_reached;
+  phases_.Restore(state);
+  if (!state.coverage_bits.empty() && !coverage_map_.FromHex(state.coverage_bits)) {
     throw InputError("the checkpoint's coverage map does not fit this scan's surface voxels", "state.json");
   }
-  Vector5d last_direction = state.last_direction;
-  bool has_previous = state.has_previous;
-  Pose5 previous_pose = state.previous_pose;
-  // The flow field of the last step (from previous_pose to q), for the flow-field cosine; after a
-  // resume it is computed again from the view at previous_pose (the renderer is deterministic).
-  std::vector<Eigen::Vector2f> last_field, field;
-  constexpr int kFieldStride = 4;
-  if (has_previous) {
-    RenderView(CamFromWorld(previous_pose, scene_.frame), &frame);
-    ReprojectionFlowField(frame, scene_.intrinsics, CamFromWorld(previous_pose, scene_.frame),
-                          CamFromWorld(q, scene_.frame), kFieldStride, &last_field);
+  if (has_previous_) {
+    // The view at the previous pose exactly as the loop rendered it (Explorer::RenderView).
+    SceneRenderer(scene_, options_.render, options_.lod)
+        .Render(CamFromWorld(previous_pose_, scene_.frame), scene_.intrinsics, &frame_);
+    ReprojectionFlowField(frame_, scene_.intrinsics, CamFromWorld(previous_pose_, scene_.frame),
+                          CamFromWorld(q_, scene_.frame), kFieldStride, &last_field_);
   }
-  int stalls_in_a_row = state.stalls_in_a_row;
-  int recovering_steps = state.recovering_steps;
   // Turning round to face the scan takes at most pi / max_turn steps; a view still (almost) empty
   // after that (a scan too small or too far to cover 1 % of the view) ends the tour.
   // With the camera's dynamics the turn builds up at max_accel (about max_accel / fx rad/step^2
   // of angular acceleration): half a turn, accelerating then braking, takes 2 sqrt(pi / a) steps.
-  int max_recovering_steps = static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
+  max_recovering_steps_ = static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
   if (options_.controller.dynamics) {
     const double angular_accel = options_.controller.max_accel / std::max(scene_.intrinsics.fx, 1e-9);
-    max_recovering_steps += static_cast<int>(std::ceil(2.0 * std::sqrt(M_PI / angular_accel)));
+    max_recovering_steps_ += static_cast<int>(std::ceil(2.0 * std::sqrt(M_PI / angular_accel)));
   }
-  // The poses at the last phase switches (stall test) and the eyes of the converged maxima
-  // (revisit repulsion).
-  std::deque<Pose5> switch_poses(state.switch_poses.begin(), state.switch_poses.end());
-  // The entropy range of the current phase and of the last four phases (lo, hi): a view that does
-  // not change through two max-min cycles stops the tour as a camera that does not move does.
-  double phase_lo = state.phase_entropy_range.x(), phase_hi = state.phase_entropy_range.y();
-  std::deque<Eigen::Vector2d> phase_ranges(state.phase_ranges.begin(), state.phase_ranges.end());
-  std::vector<Eigen::Vector3d> landmarks = state.landmarks;
-  summary.landmarks = state.landmarks_total;
-  // The frontier goal of the leave phase (ExplorerOptions::leave) and the explored test's block.
-  const bool frontier = options_.mode == Mode::kAlternate && options_.leave == Leave::kFrontier;
-  bool has_goal = state.has_goal;
-  Pose5 goal = state.goal;
-  summary.goals = state.goals;
-  summary.goals_reached = state.goals_reached;
-  int explored_mark_step = state.explored_mark_step;
-  std::int64_t explored_mark_seen = state.explored_mark_seen;
-  const features::FloorMap& floor_map = *floors_;
-  // Walking, a frontier goal is in the middle of the band above the floor beneath it.
-  std::function<bool(Eigen::Vector3d*)> walkable;
   if (options_.style == Style::kWalk) {
-    walkable = [&](Eigen::Vector3d* eye) {
-      const double f = floor_map.Floor(*eye, options_.walk.step, 0);
+    walkable_ = [this](Eigen::Vector3d* eye) {
+      const double f = floor_map_.Floor(*eye, options_.walk.step, 0);
       if (!std::isfinite(f)) return false;
       const double target = f + 0.5 * (options_.walk.low + options_.walk.high);
-      *eye += (target - floor_map.Height(*eye)) * scene_.frame.up;
+      *eye += (target - floor_map_.Height(*eye)) * scene_.frame.up;
       return true;
     };
   }
-  // The frontier search's small views (their own renderers: the loop's keep their buffers).
-  SceneRenderer search_views(scene_, options_.render, options_.lod);
-  const ViewRenderer render_view = [&](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
-    search_views.Render(cam_from_world, K, f);
+  render_view_ = [this](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
+    search_views_.Render(cam_from_world, K, f);
   };
-  ControllerOptions controller_options = options_.controller;
-  const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
-  const double diagonal = box.Extent().norm();
-  const double revisit_radius = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
-  const bool revisit = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius > 0;
-  if (controller_options.max_step == 0.0) {
+  box_ = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
+  const double diagonal = box_.Extent().norm();
+  revisit_radius_ = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
+  revisit_ = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius_ > 0;
+  if (controller_options_.max_step == 0.0) {
     // Where the view is nearly empty a few far points must move C pixels: bound the step by 5 %
     // of the scan's diagonal (also the step of --flow off).
-    controller_options.max_step = 0.05 * std::max(diagonal, 1e-9);
+    controller_options_.max_step = 0.05 * std::max(diagonal, 1e-9);
   }
-  const Eigen::Vector3d box_lo = box.min.array() - options_.box_margin * diagonal;
-  const Eigen::Vector3d box_hi = box.max.array() + options_.box_margin * diagonal;
-  bool warned_close = false;
+  box_lo_ = box_.min.array() - options_.box_margin * diagonal;
+  box_hi_ = box_.max.array() + options_.box_margin * diagonal;
+}
+
+std::optional<Termination> TourLoop::Step(int k, const StepObserver& observer, const StateObserver& checkpoint) {
+  const View view = RenderAndEvaluate();
+  StepInput in = ControlInput(view);
+  const bool inside = EscapeOrRejoin(&in);
+  // The floor beneath the eye; walking, the band above it the eye stays in.
+  const double floor = floor_map_.Floor(q_.eye, options_.walk.step);
+  KeepToBand(floor, &in);
+  const bool to_goal = has_goal_ && !inside && phases_.phase() == Phase::kMin;
+  const double goal_remaining = to_goal ? AimAtGoal(&in) : 0.0;
+  StepOutput out = ControlWithRevisit(&in, inside);
+  WarnIfInsideMargin(k, view.obstacle);
+  const double coverage = frame_.Coverage();
+  const bool recovering = coverage < 0.01;
+  if (recovering) out = TurnToScan(&in);
+  const bool finite = KeepFinite(&out);
+  KeepInBox(&out);
+  if (options_.style == Style::kWalk && finite && !inside) FollowFloor(&out);
+
+  const StepRecord record = Record(k, view, in, out, coverage, recovering, to_goal, goal_remaining, floor);
+  if (observer) observer(record, frame_);
+  summary_.steps = k + 1;
+  if (!finite) {
+    spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
+                  ToString(Termination::kNumericalFailure), er_.entropy, view.obstacle.cost);
+    return Termination::kNumericalFailure;
+  }
+
+  const PhaseStep phase = AdvancePhase(out, coverage, recovering, to_goal, goal_remaining);
+  NoteSwitch(phase, q_, er_.entropy);
+  if (phases_.phase() != Phase::kMin) has_goal_ = false;  // the leave phase ended
+  std::optional<Termination> explored = ChooseGoal(k, out.next, phase);
+  if (const std::optional<Termination> e = CheckCoverageGrowth(k, explored.has_value())) explored = e;
+  Advance(out, finite, recovering);
+  CountStallsAndEmptyViews(k, phase, recovering, coverage);
+  if (checkpoint) checkpoint(Save(k + 1));
+
+  if (phase.done) return phase.stalled ? Termination::kConvergedStalled : Termination::kConverged;
+  if (explored) {
+    spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, ToString(*explored), 100.0 * coverage_map_.fraction());
+    return explored;
+  }
+  if (recovering_steps_ >= max_recovering_steps_) {
+    spdlog::warn("{} (after {} steps)", ToString(Termination::kEmptyView), recovering_steps_);
+    return Termination::kEmptyView;
+  }
+  return CheckStuck(phase);
+}
+
+TourLoop::View TourLoop::RenderAndEvaluate() {
+  View view;
+  view.cam_from_world = CamFromWorld(q_, scene_.frame);
+  views_.Render(view.cam_from_world, scene_.intrinsics, &frame_);
+  view.J = CameraTwistFromQDot(q_, scene_.frame);
+  entropy_.Evaluate(frame_, scene_.intrinsics, view.J, &er_);
+  if (scene_.obstacles != nullptr) view.obstacle = scene_.obstacles->Evaluate(view.cam_from_world);
+  return view;
+}
+
+StepInput TourLoop::ControlInput(const View& view) const {
+  StepInput in;
+  in.pose = q_;
+  in.frame = scene_.frame;
+  in.intrinsics = scene_.intrinsics;
+  in.view = &frame_;
+  in.grad_neg_entropy = er_.grad5;
+  in.hess_neg_entropy = er_.hess5;
+  in.obstacle_cost = view.obstacle.cost;
+  in.grad_obstacle = view.J.transpose() * view.obstacle.grad6;  // dO/dq = cJc^T dO/dxi (Eq. 22)
+  in.nearest_obstacle =
+      view.obstacle.points > 0 ? view.obstacle.nearest : std::numeric_limits<double>::infinity();
+  in.flow_metric = FlowMetric(frame_, scene_.intrinsics, view.J);
+  in.eye_min = box_lo_;
+  in.eye_max = box_hi_;
+  in.objective = phases_.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
+  in.velocity = velocity_;
+  in.filtered_target = filtered_target_;
+  in.flow_share = phases_.FlowShare();
+  return in;
+}
+
+bool TourLoop::EscapeOrRejoin(StepInput* in) {
+  const bool inside = scene_.obstacles != nullptr && in->nearest_obstacle < controller_options_.safety_distance;
+  if (inside) {
+    // Inside the safety margin (a start in dense geometry): escape towards the clearest of 26
+    // directions (the nearest point farthest at the safety distance), a tenth of the safety
+    // distance a step, never closer to a point than half the distance it had on entering the
+    // margin (a fixed floor: no sequence of steps can creep through a surface).
+    if (!std::isfinite(escape_floor_)) escape_floor_ = 0.5 * in->nearest_obstacle;  // entering the margin
+    const Eigen::Vector3d best = ClearestDirection(q_, in->nearest_obstacle, *scene_.obstacles, scene_.frame,
+                                                   controller_options_.safety_distance, box_lo_, box_hi_);
+    in->target_override = true;
+    in->escape = true;
+    in->escape_floor = escape_floor_;
+    in->target.setZero();
+    in->target.head<3>() = 0.1 * controller_options_.safety_distance * best;
+  } else if (std::isfinite(escape_floor_)) {
+    // Out of the margin: the escape's velocity (in scene units, not image speed) is dropped and
+    // the camera's dynamics start again from rest.
+    escape_floor_ = std::numeric_limits<double>::infinity();
+    velocity_.setZero();
+    filtered_target_.setZero();
+    in->velocity.setZero();
+    in->filtered_target.setZero();
+  }
+  return inside;
+}
+
+void TourLoop::KeepToBand(double floor, StepInput* in) const {
+  if (std::isfinite(floor) && options_.style == Style::kWalk) {
+    in->band_lo = floor + options_.walk.low;
+    in->band_hi = floor + options_.walk.high;
+  }
+}
+
+double TourLoop::AimAtGoal(StepInput* in) const {
+  // Heading for the frontier goal: step 1's direction is the whole move left (eye, pan,
+  // tilt together, so that the view turns as the eye travels), step 2 regulates it to C and
+  // brakes in time: at most sqrt(2 a D) px for D px left, a the camera's max_accel (it stops
+  // at the goal with the deceleration its dynamics allow).
+  in->to_goal = true;
+  in->goal = goal_.ToVector() - q_.ToVector();
+  in->goal[3] = std::remainder(in->goal[3], 2 * M_PI);
+  const double goal_remaining = std::sqrt(std::max(in->goal.dot(in->flow_metric * in->goal), 0.0));
+  in->goal_flow = std::min(controller_options_.flow, std::sqrt(2.0 * controller_options_.max_accel * goal_remaining));
+  return goal_remaining;
+}
+
+StepOutput TourLoop::ControlWithRevisit(StepInput* in, bool inside) const {
+  StepInput without_revisit;
+  bool revisiting = false;
+  if (revisit_ && !inside && phases_.phase() == Phase::kMax && !landmarks_.empty()) {
+    // Stacked with the obstacles in the row of Eq. 17 (the same first-order law drives the
+    // sum to zero): V pushes the eye away from the maxima already visited.
+    const RevisitCost v = EvaluateRevisit(q_.eye, landmarks_, revisit_radius_);
+    if (v.near > 0) {
+      without_revisit = *in;
+      revisiting = true;
+      in->obstacle_cost += options_.revisit_weight * v.cost;
+      in->grad_obstacle.head<3>() += options_.revisit_weight * v.grad;  // q = (eye, pan, tilt)
+    }
+  }
+  StepOutput out = ControlStep(*in, controller_options_, scene_.obstacles);
+  if (revisiting && phases_.in_phase() >= options_.window && out.delta.dot(in->grad_neg_entropy) >= 0.0) {
+    // For the first window of a maximisation phase the revisit term pushes the camera out of the
+    // old maximum's basin; after that it is a preference among the ways up, never a reason to go
+    // down: when the step it produces would not raise the entropy (to first order), it is dropped.
+    out = ControlStep(without_revisit, controller_options_, scene_.obstacles);
+  }
+  return out;
+}
+
+void TourLoop::WarnIfInsideMargin(int k, const features::ObstacleCost& obstacle) {
+  if (obstacle.points > 0 && obstacle.nearest < controller_options_.safety_distance && !warned_close_) {
+    // Inside dense geometry: the safety clamp keeps every step short until the eye is out.
+    spdlog::warn("step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} points "
+                 "within the obstacle radius): steps stay short until it is out",
+                 k, obstacle.nearest, controller_options_.safety_distance, obstacle.points);
+    warned_close_ = true;
+  }
+}
+
+StepOutput TourLoop::TurnToScan(StepInput* in) const {
+  // Nothing to see, hence no gradient: turn towards the scan's centre, through the camera's
+  // dynamics, braking and safety like any other step (ControlStep with a given target).
+  const Pose5 facing = TurnTowards(q_, box_.Center(), scene_.frame, controller_options_.max_turn);
+  const Eigen::Vector3d escape_translation = in->target.head<3>();  // non-zero only when escaping
+  in->target_override = true;
+  in->target = facing.ToVector() - q_.ToVector();
+  if (in->escape) in->target.head<3>() = escape_translation;
+  return ControlStep(*in, controller_options_, scene_.obstacles);
+}
+
+bool TourLoop::KeepFinite(StepOutput* out) const {
+  // A step that is not finite (a degenerate view the safeguards missed) ends the tour at the
+  // last finite pose.
+  const bool finite = out->next.ToVector().allFinite() && std::isfinite(out->flow_mean) &&
+                      std::isfinite(out->step_length);
+  if (!finite) {
+    out->next = q_;
+    out->flow_mean = 0.0;
+    out->step_length = 0.0;
+  }
+  return finite;
+}
+
+void TourLoop::KeepInBox(StepOutput* out) const {
+  const Eigen::Vector3d unclamped = out->next.eye;
+  out->next.eye = out->next.eye.cwiseMax(box_lo_.cwiseMin(q_.eye)).cwiseMin(box_hi_.cwiseMax(q_.eye));
+  if (out->next.eye != unclamped) out->step_length = (out->next.eye - q_.eye).norm();
+}
+
+void TourLoop::FollowFloor(StepOutput* out) const {
+  // Walking: the floor beneath the next eye may be lower or higher than the one beneath this
+  // eye (a step, a slope, a scan's noise): the eye follows it into the band above it, by at
+  // most a tenth of the band a step (a smooth climb or descent), where that keeps the safety
+  // distance.
+  const double next_floor = floor_map_.Floor(out->next.eye, options_.walk.step);
+  if (!std::isfinite(next_floor)) return;
+  const double h = floor_map_.Height(out->next.eye);
+  const double lo = next_floor + options_.walk.low, hi = next_floor + options_.walk.high;
+  const double rate = 0.1 * (options_.walk.high - options_.walk.low);
+  const double dh = h < lo ? std::min(lo - h, rate) : h > hi ? -std::min(h - hi, rate) : 0.0;
+  if (dh == 0.0) return;
+  Pose5 moved = out->next;
+  moved.eye += dh * scene_.frame.up;
+  if (scene_.obstacles == nullptr ||
+      scene_.obstacles->Nearest(CamFromWorld(moved, scene_.frame)) >= controller_options_.safety_distance) {
+    out->next = moved;
+    out->step_length = (out->next.eye - q_.eye).norm();
+  }
+}
+
+StepRecord TourLoop::Record(int k, const View& view, const StepInput& in, const StepOutput& out, double coverage,
+                            bool recovering, bool to_goal, double goal_remaining, double floor) {
+  const features::ObstacleCost& obstacle = view.obstacle;
+  StepRecord record;
+  record.step = k;
+  record.phase = phases_.phase();
+  record.pose = q_;
+  record.cam_from_world = view.cam_from_world;
+  record.entropy = er_.entropy;
+  record.obstacle_cost = obstacle.cost;
+  record.obstacles = obstacle.points;
+  record.nearest_obstacle = obstacle.points > 0 ? obstacle.nearest : (scene_.obstacles ? scene_.obstacles->options().radius : 0.0);
+  record.flow_mean = out.flow_mean;
+  record.step_length = out.step_length;
+  record.diagnostics = out.diagnostics;
+  record.coverage = coverage;
+  record.recovering = recovering;
+  record.next_pose = out.next;
+  record.to_goal = to_goal && !recovering;
+  if (std::isfinite(floor)) record.above_floor = floor_map_.Height(q_.eye) - floor;
+  record.goal_flow = goal_remaining;
+  coverage_map_.Update(frame_, scene_.intrinsics, view.cam_from_world);
+  record.surface_seen = coverage_map_.fraction();
+  record.surface_seen_voxels = coverage_map_.seen();
+  // Smoothness: this step's flow field against the last one's, its eye move against the last
+  // one, its raw direction against the last one (in the image-motion metric).
+  ReprojectionFlowField(frame_, scene_.intrinsics, view.cam_from_world, CamFromWorld(out.next, scene_.frame),
+                        kFieldStride, &field_);
+  if (has_previous_) {
+    record.flow_cosine = FlowFieldCosine(last_field_, field_);
+    record.move_angle = MoveAngle(q_.eye - previous_pose_.eye, out.next.eye - q_.eye);
+  }
+  const Matrix5d& M = in.flow_metric;
+  const double a = out.direction.dot(M * out.direction), b = last_direction_.dot(M * last_direction_);
+  if (a > 0 && b > 0) record.direction_cosine = std::clamp(out.direction.dot(M * last_direction_) / std::sqrt(a * b), -1.0, 1.0);
+  return record;
+}
+
+TourLoop::PhaseStep TourLoop::AdvancePhase(const StepOutput& out, double coverage, bool recovering, bool to_goal,
+                                           double goal_remaining) {
+  if (coverage < options_.min_coverage && !to_goal) phases_.LeaveMinimisation();
+  if (to_goal && goal_remaining < 0.5) {
+    // At the goal (less than half a pixel of image motion left): maximise from here.
+    phases_.LeaveMinimisation();
+    ++summary_.goals_reached;
+  }
+  PhaseStep phase;
+  phase.before = phases_.phase();
+  const int switches_before = phases_.switches();
+  // The convergence test reads the speed the control law asks for: with the camera's dynamics
+  // the camera's own speed lags behind it (from rest it builds up over several steps).
+  const double asked = controller_options_.dynamics ? out.target_flow : out.flow_mean;
+  phases_.NoteFlow(out.flow_mean);
+  phase.done = !recovering && phases_.Update(er_.entropy, asked, out.flow_mean, q_, &phase.stalled, to_goal);
+  phase.switched = phases_.switches() != switches_before;
+  phase.left_max = phase.before == Phase::kMax && phases_.phase() == Phase::kMin;
+  return phase;
+}
+
+void TourLoop::NoteSwitch(const PhaseStep& phase, const Pose5& at, double entropy) {
+  if (revisit_ && phase.left_max) {
+    std::erase_if(landmarks_, [&](const Eigen::Vector3d& m) { return (m - at.eye).norm() < 0.5 * revisit_radius_; });
+    landmarks_.push_back(at.eye);
+    if (static_cast<int>(landmarks_.size()) > options_.revisit_memory) landmarks_.erase(landmarks_.begin());
+    ++summary_.landmarks;
+  }
+  phase_lo_ = std::min(phase_lo_, entropy);
+  phase_hi_ = std::max(phase_hi_, entropy);
+  if (phase.switched) {
+    switch_poses_.push_back(at);
+    if (switch_poses_.size() > 4) switch_poses_.pop_front();
+    phase_ranges_.emplace_back(phase_lo_, phase_hi_);
+    if (phase_ranges_.size() > 4) phase_ranges_.pop_front();
+    phase_lo_ = std::numeric_limits<double>::infinity();
+    phase_hi_ = -std::numeric_limits<double>::infinity();
+  }
+}
+
+std::optional<Termination> TourLoop::ChooseGoal(int k, const Pose5& from, const PhaseStep& phase) {
+  if (!frontier_ || !phase.left_max) return std::nullopt;
+  // Leaving a converged maximum: where next? (from the pose the step takes the camera to)
+  const FrontierGoal g = FindFrontierGoal(from, scene_.frame, coverage_map_, render_view_, scene_.obstacles,
+                                          controller_options_.safety_distance, box_.min, box_.max,
+                                          scene_.intrinsics, controller_options_.flow, options_.frontier,
+                                          0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1), walkable_);
+  if (!g.found) return Termination::kExploredNoGoal;
+  has_goal_ = true;
+  goal_ = g.pose;
+  ++summary_.goals;
+  spdlog::info("step {}: heading for a view {:.3g} away that shows {} unseen surface voxels (about {:.0f} steps; "
+               "{} of {} candidates free)", k, g.distance, g.gain, g.steps, g.free_candidates,
+               options_.frontier.candidates);
+  return std::nullopt;
+}
+
+std::optional<Termination> TourLoop::CheckCoverageGrowth(int k, bool explored) {
+  if (!frontier_ || options_.explored_window <= 0 || k + 1 - explored_mark_step_ < options_.explored_window) {
+    return std::nullopt;
+  }
+  // The explored test's block is over: did the coverage map grow enough?
+  const double gained = static_cast<double>(coverage_map_.seen() - explored_mark_seen_) /
+                        static_cast<double>(std::max<std::size_t>(coverage_map_.total(), 1));
+  explored_mark_step_ = k + 1;
+  explored_mark_seen_ = coverage_map_.seen();
+  if (gained < options_.explored_gain && !explored) return Termination::kExploredNoGain;
+  return std::nullopt;
+}
+
+void TourLoop::Advance(const StepOutput& out, bool finite, bool recovering) {
+  previous_pose_ = q_;
+  has_previous_ = true;
+  velocity_ = finite ? Vector5d(out.next.ToVector() - q_.ToVector()) : Vector5d::Zero();
+  filtered_target_ = finite && out.filtered_target.allFinite() ? out.filtered_target : Vector5d::Zero();
+  if (!recovering) last_direction_ = out.direction;
+  std::swap(last_field_, field_);
+  q_ = out.next;
+}
+
+void TourLoop::CountStallsAndEmptyViews(int k, const PhaseStep& phase, bool recovering, double coverage) {
+  // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
+  // stall switches the phase and clears the window; only a full window that did not stall
+  // resets the count).
+  if (phase.stalled) {
+    ++stalls_in_a_row_;
+  } else if (phases_.stall_window_full()) {
+    stalls_in_a_row_ = 0;
+  }
+  if (recovering && recovering_steps_ == 0) {
+    spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
+                 100.0 * coverage);
+  }
+  recovering_steps_ = recovering ? recovering_steps_ + 1 : 0;
+}
+
+ExplorerState TourLoop::Save(int next_step) const {
+  ExplorerState next;
+  next.next_step = next_step;
+  next.pose = q_;
+  next.start_eye = start_eye_;
+  next.stalls_in_a_row = stalls_in_a_row_;
+  next.recovering_steps = recovering_steps_;
+  next.switch_poses.assign(switch_poses_.begin(), switch_poses_.end());
+  next.phase_entropy_range = {phase_lo_, phase_hi_};
+  next.phase_ranges.assign(phase_ranges_.begin(), phase_ranges_.end());
+  next.landmarks = landmarks_;
+  next.landmarks_total = summary_.landmarks;
+  next.velocity = velocity_;
+  next.filtered_target = filtered_target_;
+  next.escape_floor = escape_floor_;
+  next.coverage_bits = coverage_map_.ToHex();
+  next.has_goal = has_goal_;
+  next.goal = goal_;
+  next.goals = summary_.goals;
+  next.goals_reached = summary_.goals_reached;
+  next.explored_mark_step = explored_mark_step_;
+  next.explored_mark_seen = explored_mark_seen_;
+  next.last_direction = last_direction_;
+  next.has_previous = has_previous_;
+  next.previous_pose = previous_pose_;
+  phases_.Save(&next);
+  return next;
+}
+
+std::optional<Termination> TourLoop::CheckStuck(const PhaseStep& phase) const {
+  // Stuck in place: in min mode a stall ends the tour; in alternate mode, the poses at the
+  // last four phase switches (two max-min cycles) all within the stall distance and turn of
+  // each other mean the alternation no longer moves the camera.
+  bool stuck = options_.mode == Mode::kMinimise && stalls_in_a_row_ >= 3 * options_.stall_window;
+  bool unchanged = false;
+  if (phase.switched) {
+    stuck = switch_poses_.size() == 4;
+    for (const Pose5& p : switch_poses_) {
+      stuck = stuck && (p.eye - switch_poses_.front().eye).norm() < options_.stall_distance &&
+              std::hypot(p.pan - switch_poses_.front().pan, p.tilt - switch_poses_.front().tilt) < kStallTurn;
+    }
+    // Or the camera moves but the view never changes (a uniform scene, no gradient anywhere):
+    // the entropy stayed within converge_bits through the last two max-min cycles.
+    if (phase_ranges_.size() == 4) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const Eigen::Vector2d& r : phase_ranges_) {
+        lo = std::min(lo, r.x());
+        hi = std::max(hi, r.y());
+      }
+      unchanged = hi - lo <= options_.converge_bits;
+    }
+  }
+  if (stuck) return Termination::kStalledCamera;
+  if (unchanged) return Termination::kStalledView;
+  return std::nullopt;
+}
+
+void TourLoop::Summarise() {
+  summary_.phase_switches = phases_.switches();
+  SummariseCoverage(coverage_map_, start_eye_, &summary_);
+}
+
+}  // namespace
+
+ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& observer,
+                              const std::atomic<bool>* stop, const StateObserver& checkpoint) {
+  ExplorerSummary summary;
+  summary.termination = Termination::kSteps;
+  TourLoop loop(scene_, options_, surface_.get(), *floors_, state, &summary);
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = state.next_step; k < options_.steps; ++k) {
     if (stop != nullptr && stop->load()) {
@@ -414,357 +982,12 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
       summary.interrupted = true;
       break;
     }
-    const Rigid3 cam_from_world = CamFromWorld(q, scene_.frame);
-    views.Render(cam_from_world, scene_.intrinsics, &frame);
-    const Eigen::Matrix<double, 6, 5> J = CameraTwistFromQDot(q, scene_.frame);
-    entropy.Evaluate(frame, scene_.intrinsics, J, &er);
-    features::ObstacleCost obstacle;
-    if (scene_.obstacles != nullptr) obstacle = scene_.obstacles->Evaluate(cam_from_world);
-
-    StepInput in;
-    in.pose = q;
-    in.frame = scene_.frame;
-    in.intrinsics = scene_.intrinsics;
-    in.view = &frame;
-    in.grad_neg_entropy = er.grad5;
-    in.hess_neg_entropy = er.hess5;
-    in.obstacle_cost = obstacle.cost;
-    in.grad_obstacle = J.transpose() * obstacle.grad6;  // dO/dq = cJc^T dO/dxi (Eq. 22)
-    in.nearest_obstacle = obstacle.points > 0 ? obstacle.nearest : std::numeric_limits<double>::infinity();
-    in.flow_metric = FlowMetric(frame, scene_.intrinsics, J);
-    in.eye_min = box_lo;
-    in.eye_max = box_hi;
-    in.objective = phases.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
-    in.velocity = velocity;
-    in.filtered_target = filtered_target;
-    in.flow_share = phases.FlowShare();
-    const bool inside = scene_.obstacles != nullptr && in.nearest_obstacle < controller_options.safety_distance;
-    if (inside) {
-      // Inside the safety margin (a start in dense geometry): escape towards the clearest of 26
-      // directions (the nearest point farthest at the safety distance), a tenth of the safety
-      // distance a step, never closer to a point than half the distance it had on entering the
-      // margin (a fixed floor: no sequence of steps can creep through a surface).
-      if (!std::isfinite(escape_floor)) escape_floor = 0.5 * in.nearest_obstacle;  // entering the margin
-      Eigen::Vector3d best = Eigen::Vector3d::Zero();
-      double clearest = in.nearest_obstacle;
-      for (int dx = -1; dx <= 1; ++dx) {
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dz = -1; dz <= 1; ++dz) {
-            if (dx == 0 && dy == 0 && dz == 0) continue;
-            const Eigen::Vector3d dir = Eigen::Vector3d(dx, dy, dz).normalized();
-            Pose5 probe = q;
-            probe.eye = (q.eye + controller_options.safety_distance * dir).cwiseMax(box_lo).cwiseMin(box_hi);
-            const double d = scene_.obstacles->Nearest(CamFromWorld(probe, scene_.frame));
-            if (d > clearest) {
-              clearest = d;
-              best = dir;
-            }
-          }
-        }
-      }
-      in.target_override = true;
-      in.escape = true;
-      in.escape_floor = escape_floor;
-      in.target.setZero();
-      in.target.head<3>() = 0.1 * controller_options.safety_distance * best;
-    } else if (std::isfinite(escape_floor)) {
-      // Out of the margin: the escape's velocity (in scene units, not image speed) is dropped and
-      // the camera's dynamics start again from rest.
-      escape_floor = std::numeric_limits<double>::infinity();
-      velocity.setZero();
-      filtered_target.setZero();
-      in.velocity.setZero();
-      in.filtered_target.setZero();
-    }
-    double goal_remaining = 0.0;  // px: the flow of the whole move left to the goal (linearised)
-    // The floor beneath the eye; walking, the band above it the eye stays in.
-    const double floor = floor_map.Floor(q.eye, options_.walk.step);
-    if (std::isfinite(floor) && options_.style == Style::kWalk) {
-      in.band_lo = floor + options_.walk.low;
-      in.band_hi = floor + options_.walk.high;
-    }
-    const bool to_goal = has_goal && !inside && phases.phase() == Phase::kMin;
-    if (to_goal) {
-      // Heading for the frontier goal: step 1's direction is the whole move left (eye, pan,
-      // tilt together, so that the view turns as the eye travels), step 2 regulates it to C and
-      // brakes in time: at most sqrt(2 a D) px for D px left, a the camera's max_accel (it stops
-      // at the goal with the deceleration its dynamics allow).
-      in.to_goal = true;
-      in.goal = goal.ToVector() - q.ToVector();
-      in.goal[3] = std::remainder(in.goal[3], 2 * M_PI);
-      goal_remaining = std::sqrt(std::max(in.goal.dot(in.flow_metric * in.goal), 0.0));
-      in.goal_flow = std::min(controller_options.flow, std::sqrt(2.0 * controller_options.max_accel * goal_remaining));
-    }
-    StepInput without_revisit;
-    bool revisiting = false;
-    if (revisit && !inside && phases.phase() == Phase::kMax && !landmarks.empty()) {
-      // Stacked with the obstacles in the row of Eq. 17 (the same first-order law drives the
-      // sum to zero): V pushes the eye away from the maxima already visited.
-      const RevisitCost v = EvaluateRevisit(q.eye, landmarks, revisit_radius);
-      if (v.near > 0) {
-        without_revisit = in;
-        revisiting = true;
-        in.obstacle_cost += options_.revisit_weight * v.cost;
-        in.grad_obstacle.head<3>() += options_.revisit_weight * v.grad;  // q = (eye, pan, tilt)
-      }
-    }
-    StepOutput out = ControlStep(in, controller_options, scene_.obstacles);
-    if (revisiting && phases.in_phase() >= options_.window && out.delta.dot(in.grad_neg_entropy) >= 0.0) {
-      // For the first window of a maximisation phase the revisit term pushes the camera out of the
-      // old maximum's basin; after that it is a preference among the ways up, never a reason to go
-      // down: when the step it produces would not raise the entropy (to first order), it is dropped.
-      out = ControlStep(without_revisit, controller_options, scene_.obstacles);
-    }
-    if (obstacle.points > 0 && obstacle.nearest < controller_options.safety_distance && !warned_close) {
-      // Inside dense geometry: the safety clamp keeps every step short until the eye is out.
-      spdlog::warn("step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} points "
-                   "within the obstacle radius): steps stay short until it is out",
-                   k, obstacle.nearest, controller_options.safety_distance, obstacle.points);
-      warned_close = true;
-    }
-    const double coverage = frame.Coverage();
-    const bool recovering = coverage < 0.01;
-    if (recovering) {
-      // Nothing to see, hence no gradient: turn towards the scan's centre, through the camera's
-      // dynamics, braking and safety like any other step (ControlStep with a given target).
-      const Pose5 facing = TurnTowards(q, box.Center(), scene_.frame, controller_options.max_turn);
-      const Eigen::Vector3d escape_translation = in.target.head<3>();  // non-zero only when escaping
-      in.target_override = true;
-      in.target = facing.ToVector() - q.ToVector();
-      if (in.escape) in.target.head<3>() = escape_translation;
-      out = ControlStep(in, controller_options, scene_.obstacles);
-    }
-    // Never a NaN pose: a step that is not finite (a degenerate view the safeguards missed) ends
-    // the tour at the last finite pose.
-    const bool finite = out.next.ToVector().allFinite() && std::isfinite(out.flow_mean) &&
-                        std::isfinite(out.step_length);
-    if (!finite) {
-      out.next = q;
-      out.flow_mean = 0.0;
-      out.step_length = 0.0;
-    }
-    // Keep the eye near the scan (the step length reports the step actually taken).
-    const Eigen::Vector3d unclamped = out.next.eye;
-    out.next.eye = out.next.eye.cwiseMax(box_lo.cwiseMin(q.eye)).cwiseMin(box_hi.cwiseMax(q.eye));
-    if (out.next.eye != unclamped) out.step_length = (out.next.eye - q.eye).norm();
-    if (options_.style == Style::kWalk && finite && !inside) {
-      // Walking: the floor beneath the next eye may be lower or higher than the one beneath this
-      // eye (a step, a slope, a scan's noise): the eye follows it into the band above it, by at
-      // most a tenth of the band a step (a smooth climb or descent), where that keeps the safety
-      // distance.
-      const double next_floor = floor_map.Floor(out.next.eye, options_.walk.step);
-      if (std::isfinite(next_floor)) {
-        const double h = floor_map.Height(out.next.eye);
-        const double lo = next_floor + options_.walk.low, hi = next_floor + options_.walk.high;
-        const double rate = 0.1 * (options_.walk.high - options_.walk.low);
-        const double dh = h < lo ? std::min(lo - h, rate) : h > hi ? -std::min(h - hi, rate) : 0.0;
-        if (dh != 0.0) {
-          Pose5 moved = out.next;
-          moved.eye += dh * scene_.frame.up;
-          if (scene_.obstacles == nullptr ||
-              scene_.obstacles->Nearest(CamFromWorld(moved, scene_.frame)) >= controller_options.safety_distance) {
-            out.next = moved;
-            out.step_length = (out.next.eye - q.eye).norm();
-          }
-        }
-      }
-    }
-
-    StepRecord record;
-    record.step = k;
-    record.phase = phases.phase();
-    record.pose = q;
-    record.cam_from_world = cam_from_world;
-    record.entropy = er.entropy;
-    record.obstacle_cost = obstacle.cost;
-    record.obstacles = obstacle.points;
-    record.nearest_obstacle = obstacle.points > 0 ? obstacle.nearest : (scene_.obstacles ? scene_.obstacles->options().radius : 0.0);
-    record.flow_mean = out.flow_mean;
-    record.step_length = out.step_length;
-    record.diagnostics = out.diagnostics;
-    record.coverage = coverage;
-    record.recovering = recovering;
-    record.next_pose = out.next;
-    record.to_goal = to_goal && !recovering;
-    if (std::isfinite(floor)) record.above_floor = floor_map.Height(q.eye) - floor;
-    record.goal_flow = goal_remaining;
-    coverage_map.Update(frame, scene_.intrinsics, cam_from_world);
-    record.surface_seen = coverage_map.fraction();
-    record.surface_seen_voxels = coverage_map.seen();
-    // Smoothness: this step's flow field against the last one's, its eye move against the last
-    // one, its raw direction against the last one (in the image-motion metric).
-    ReprojectionFlowField(frame, scene_.intrinsics, cam_from_world, CamFromWorld(out.next, scene_.frame), kFieldStride,
-                          &field);
-    if (has_previous) {
-      record.flow_cosine = FlowFieldCosine(last_field, field);
-      record.move_angle = MoveAngle(q.eye - previous_pose.eye, out.next.eye - q.eye);
-    }
-    {
-      const Matrix5d& M = in.flow_metric;
-      const double a = out.direction.dot(M * out.direction), b = last_direction.dot(M * last_direction);
-      if (a > 0 && b > 0) record.direction_cosine = std::clamp(out.direction.dot(M * last_direction) / std::sqrt(a * b), -1.0, 1.0);
-    }
-    if (observer) observer(record, frame);
-    summary.steps = k + 1;
-
-    if (!finite) {
-      summary.termination = Termination::kNumericalFailure;
-      spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
-                    ToString(summary.termination), er.entropy, obstacle.cost);
-      break;
-    }
-    bool stalled = false;
-    if (coverage < options_.min_coverage && !to_goal) phases.LeaveMinimisation();
-    if (to_goal && goal_remaining < 0.5) {
-      // At the goal (less than half a pixel of image motion left): maximise from here.
-      phases.LeaveMinimisation();
-      ++summary.goals_reached;
-    }
-    const Phase phase_before = phases.phase();
-    const int switches_before = phases.switches();
-    // The convergence test reads the speed the control law asks for: with the camera's dynamics
-    // the camera's own speed lags behind it (from rest it builds up over several steps).
-    const double asked = controller_options.dynamics ? out.target_flow : out.flow_mean;
-    phases.NoteFlow(out.flow_mean);
-    const bool done = !recovering && phases.Update(er.entropy, asked, out.flow_mean, q, &stalled, to_goal);
-    const Pose5 q_before = q;
-    if (revisit && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
-      std::erase_if(landmarks, [&](const Eigen::Vector3d& m) { return (m - q.eye).norm() < 0.5 * revisit_radius; });
-      landmarks.push_back(q.eye);
-      if (static_cast<int>(landmarks.size()) > options_.revisit_memory) landmarks.erase(landmarks.begin());
-      ++summary.landmarks;
-    }
-    phase_lo = std::min(phase_lo, er.entropy);
-    phase_hi = std::max(phase_hi, er.entropy);
-    if (phases.switches() != switches_before) {
-      switch_poses.push_back(q_before);
-      if (switch_poses.size() > 4) switch_poses.pop_front();
-      phase_ranges.emplace_back(phase_lo, phase_hi);
-      if (phase_ranges.size() > 4) phase_ranges.pop_front();
-      phase_lo = std::numeric_limits<double>::infinity();
-      phase_hi = -std::numeric_limits<double>::infinity();
-    }
-    bool explored = false;
-    if (phases.phase() != Phase::kMin) has_goal = false;  // the leave phase ended
-    if (frontier && phase_before == Phase::kMax && phases.phase() == Phase::kMin) {
-      // Leaving a converged maximum: where next? (from the pose the step takes the camera to)
-      const FrontierGoal g = FindFrontierGoal(out.next, scene_.frame, coverage_map, render_view, scene_.obstacles,
-                                              controller_options.safety_distance, box.min, box.max,
-                                              scene_.intrinsics, controller_options.flow, options_.frontier,
-                                              0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1), walkable);
-      if (g.found) {
-        has_goal = true;
-        goal = g.pose;
-        ++summary.goals;
-        spdlog::info("step {}: heading for a view {:.3g} away that shows {} unseen surface voxels (about {:.0f} steps; "
-                     "{} of {} candidates free)", k, g.distance, g.gain, g.steps, g.free_candidates,
-                     options_.frontier.candidates);
-      } else {
-        explored = true;
-        summary.termination = Termination::kExploredNoGoal;
-      }
-    }
-    if (frontier && options_.explored_window > 0 && k + 1 - explored_mark_step >= options_.explored_window) {
-      // The explored test's block is over: did the coverage map grow enough?
-      const double gained = static_cast<double>(coverage_map.seen() - explored_mark_seen) /
-                            static_cast<double>(std::max<std::size_t>(coverage_map.total(), 1));
-      if (gained < options_.explored_gain && !explored) {
-        explored = true;
-        summary.termination = Termination::kExploredNoGain;
-      }
-      explored_mark_step = k + 1;
-      explored_mark_seen = coverage_map.seen();
-    }
-    previous_pose = q;
-    has_previous = true;
-    velocity = finite ? Vector5d(out.next.ToVector() - q.ToVector()) : Vector5d::Zero();
-    filtered_target = finite && out.filtered_target.allFinite() ? out.filtered_target : Vector5d::Zero();
-    if (!recovering) last_direction = out.direction;
-    std::swap(last_field, field);
-    q = out.next;
-    // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
-    // stall switches the phase and clears the window; only a full window that did not stall
-    // resets the count).
-    if (stalled) {
-      ++stalls_in_a_row;
-    } else if (phases.stall_window_full()) {
-      stalls_in_a_row = 0;
-    }
-    if (recovering && recovering_steps == 0) {
-      spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
-                   100.0 * coverage);
-    }
-    recovering_steps = recovering ? recovering_steps + 1 : 0;
-    if (checkpoint) {
-      ExplorerState next;
-      next.next_step = k + 1;
-      next.pose = q;
-      next.start_eye = state.start_eye;
-      next.stalls_in_a_row = stalls_in_a_row;
-      next.recovering_steps = recovering_steps;
-      next.switch_poses.assign(switch_poses.begin(), switch_poses.end());
-      next.phase_entropy_range = {phase_lo, phase_hi};
-      next.phase_ranges.assign(phase_ranges.begin(), phase_ranges.end());
-      next.landmarks = landmarks;
-      next.landmarks_total = summary.landmarks;
-      next.velocity = velocity;
-      next.filtered_target = filtered_target;
-      next.escape_floor = escape_floor;
-      next.coverage_bits = coverage_map.ToHex();
-      next.has_goal = has_goal;
-      next.goal = goal;
-      next.goals = summary.goals;
-      next.goals_reached = summary.goals_reached;
-      next.explored_mark_step = explored_mark_step;
-      next.explored_mark_seen = explored_mark_seen;
-      next.last_direction = last_direction;
-      next.has_previous = has_previous;
-      next.previous_pose = previous_pose;
-      phases.Save(&next);
-      checkpoint(next);
-    }
-    if (done) {
-      summary.termination = stalled ? Termination::kConvergedStalled : Termination::kConverged;
-      break;
-    }
-    if (explored) {
-      spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, ToString(summary.termination), 100.0 * coverage_map.fraction());
-      break;
-    }
-    if (recovering_steps >= max_recovering_steps) {
-      summary.termination = Termination::kEmptyView;
-      spdlog::warn("{} (after {} steps)", ToString(summary.termination), recovering_steps);
-      break;
-    }
-    // Stuck in place: in min mode a stall ends the tour; in alternate mode, the poses at the
-    // last four phase switches (two max-min cycles) all within the stall distance and turn of
-    // each other mean the alternation no longer moves the camera.
-    bool stuck = options_.mode == Mode::kMinimise && stalls_in_a_row >= 3 * options_.stall_window;
-    bool unchanged = false;
-    if (phases.switches() != switches_before) {
-      stuck = switch_poses.size() == 4;
-      for (const Pose5& p : switch_poses) {
-        stuck = stuck && (p.eye - switch_poses.front().eye).norm() < options_.stall_distance &&
-                std::hypot(p.pan - switch_poses.front().pan, p.tilt - switch_poses.front().tilt) < kStallTurn;
-      }
-      // Or the camera moves but the view never changes (a uniform scene, no gradient anywhere):
-      // the entropy stayed within converge_bits through the last two max-min cycles.
-      if (phase_ranges.size() == 4) {
-        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-        for (const Eigen::Vector2d& r : phase_ranges) {
-          lo = std::min(lo, r.x());
-          hi = std::max(hi, r.y());
-        }
-        unchanged = hi - lo <= options_.converge_bits;
-      }
-    }
-    if (stuck || unchanged) {
-      summary.termination = stuck ? Termination::kStalledCamera : Termination::kStalledView;
+    if (const std::optional<Termination> end = loop.Step(k, observer, checkpoint)) {
+      summary.termination = *end;
       break;
     }
   }
-  summary.phase_switches = phases.switches();
-  SummariseCoverage(coverage_map, state.start_eye, &summary);
+  loop.Summarise();
   summary.control_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }
