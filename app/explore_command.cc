@@ -35,6 +35,7 @@
 #include "app/lod_scan.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/explorer.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 #include "autotour/features/obstacle.h"
@@ -193,12 +194,10 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
     *steps_given = true;
   }
   if (args.mode_flag->count() > 0) {
-    config.explorer.mode = args.mode == "max"   ? control::Mode::kMaximise
-                           : args.mode == "min" ? control::Mode::kMinimise
-                                                : control::Mode::kAlternate;
+    config.explorer.mode = ValueOrThrow(control::kModeNames, args.mode, "--mode");
   }
   if (args.style_flag->count() > 0) {
-    config.explorer.style = args.style == "walk" ? control::Style::kWalk : control::Style::kFly;
+    config.explorer.style = ValueOrThrow(control::kStyleNames, args.style, "--style");
   }
   if (args.flow_flag->count() > 0) {
     if (args.flow == "off") {
@@ -475,14 +474,9 @@ int RunResume(const ExploreArgs& args) {
     summary.steps = previous.value("steps", checkpoint.explorer.next_step);
     // The loop's own reason, as it wrote it (one of the explorer's names: a summary that says
     // anything else was not written by this tool).
-    const std::string termination = previous.value("termination", std::string("steps"));
-    const std::optional<control::Termination> reason = control::ParseTermination(termination);
-    if (!reason) {
-      throw InputError("summary.json's termination '" + termination + "' is not one of: " +
-                           JoinNames(control::kTerminationNames, ", "),
-                       summary_path);
-    }
-    summary.termination = *reason;
+    summary.termination = ValueOrThrow(control::kTerminationNames,
+                                       previous.value("termination", std::string("steps")),
+                                       summary_path + ": termination");
     summary.phase_switches = previous.value("phase_switches", 0);
     summary.landmarks = checkpoint.explorer.landmarks_total;
     summary.goals = checkpoint.explorer.goals;
@@ -640,12 +634,12 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                       "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
                       "shows the most unseen surface, and again; ends by itself when the scan is explored; "
                       "config leave: entropy for the paper's minimisation)")
-          ->check(CLI::IsMember({"max", "min", "alternate"}));
+          ->check(CLI::IsMember(NameList(control::kModeNames)));
   args->style_flag =
       cmd->add_option("--style", args->style,
                       "fly (default: anywhere in free space) or walk: the eye stays walk.low..walk.high (default "
                       "1.2..1.9 scene units) above the floor beneath it, as a visitor sees a building")
-          ->check(CLI::IsMember({"fly", "walk"}));
+          ->check(CLI::IsMember(NameList(control::kStyleNames)));
   args->flow_flag = cmd->add_option("--flow", args->flow,
                                     "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
                                     "camera dynamics, the paper's uncontrolled step (Fig. 8)");

@@ -13,6 +13,7 @@
 #include "app/commands.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/logging.h"
 #include "autotour/features/entropy.h"
 #include "autotour/features/obstacle.h"
@@ -26,8 +27,8 @@ struct ProbeArgs {
   CameraArgs camera;
   features::EntropyOptions entropy;
   features::ObstacleOptions obstacle;
-  std::string spline = "cubic";
-  std::string hessian = "second-order-image";
+  std::string spline = features::ToString(features::EntropyOptions{}.spline);
+  std::string hessian = features::ToString(features::EntropyOptions{}.hessian);
   render::RenderOptions render;
   bool json = false;
 };
@@ -66,12 +67,8 @@ int RunProbe(const ProbeArgs& args) {
   const io::Scan scan = io::ReadScan(args.scan.path, args.scan.read);
   const CameraSetup cam = ResolveCamera(args.camera);
   features::EntropyOptions entropy_options = args.entropy;
-  entropy_options.spline = args.spline == "quadratic" ? features::SplineOrder::kQuadratic
-                                                      : features::SplineOrder::kCubic;
-  entropy_options.hessian = args.hessian == "probability" ? features::HessianTerms::kProbability
-                            : args.hessian == "first-order-image"
-                                ? features::HessianTerms::kFirstOrderImage
-                                : features::HessianTerms::kSecondOrderImage;
+  entropy_options.spline = ValueOrThrow(features::kSplineOrderNames, args.spline, "--spline");
+  entropy_options.hessian = ValueOrThrow(features::kHessianTermsNames, args.hessian, "--hessian");
   std::string why;
   if (!entropy_options.Check(&why)) throw InputError(why, "entropy options");
   if (!args.obstacle.Check(&why)) throw InputError(why, "--radius/--voxel");
@@ -143,13 +140,13 @@ void AddProbeCommand(CLI::App* app, Runner* runner) {
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_option("--bins", args->entropy.bins, "Histogram bins Nc (Eq. 2)")->capture_default_str();
   cmd->add_option("--spline", args->spline, "Histogram B-spline: quadratic or cubic")
-      ->check(CLI::IsMember({"quadratic", "cubic"}))
+      ->check(CLI::IsMember(NameList(features::kSplineOrderNames)))
       ->capture_default_str();
   cmd->add_option("--blur", args->entropy.blur_sigma, "Gaussian pre-blur sigma, pixels (0 = none)")
       ->capture_default_str();
   cmd->add_option("--hessian", args->hessian,
                   "Hessian terms: second-order-image, first-order-image or probability")
-      ->check(CLI::IsMember({"second-order-image", "first-order-image", "probability"}))
+      ->check(CLI::IsMember(NameList(features::kHessianTermsNames)))
       ->capture_default_str();
   cmd->add_option("--radius", args->obstacle.radius, "Obstacle radius, scene units")
       ->capture_default_str();

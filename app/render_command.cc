@@ -11,6 +11,7 @@
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/local_spacing.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/logging.h"
 #include "autotour/io/image_io.h"
 #include "autotour/render/splat_renderer.h"
@@ -27,11 +28,14 @@ struct RenderArgs {
   LodArgs lod;
 };
 
+// The names of --projection (render::Projection has no names of its own yet).
+constexpr EnumName<render::Projection> kProjectionNames[] = {{render::Projection::kPinhole, "pinhole"},
+                                                             {render::Projection::kEquirectangular, "equirect"}};
+
 int RunRender(const RenderArgs& args) {
   const CameraSetup cam = ResolveCamera(args.camera);
   render::RenderOptions options = args.render;
-  options.projection = args.projection == "equirect" ? render::Projection::kEquirectangular
-                                                     : render::Projection::kPinhole;
+  options.projection = ValueOrThrow(kProjectionNames, args.projection, "--projection");
   LodArgs lod = args.lod;
   lod.no_lod = lod.no_lod || args.local_spacing;  // per-point spacing codes: every point
   OpenedScan scan = OpenScan(args.scan, lod);
@@ -70,7 +74,7 @@ void AddRenderCommand(CLI::App* app, Runner* runner) {
   cmd->add_option("-o,--output", args->output, "Output PNG")->required();
   cmd->add_option("--depth", args->depth_output, "Also write the depth (scene units, +inf on background) as PFM");
   cmd->add_option("--projection", args->projection, "pinhole or equirect (360 degrees around the eye)")
-      ->check(CLI::IsMember({"pinhole", "equirect"}))
+      ->check(CLI::IsMember(NameList(kProjectionNames)))
       ->capture_default_str();
   cmd->add_option("--splat-scale", args->render.splat_scale, "Splat side as a multiple of the point spacing")
       ->capture_default_str();

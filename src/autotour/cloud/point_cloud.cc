@@ -4,16 +4,7 @@
 
 namespace autotour {
 
-const char* ToString(ColorSource source) {
-  switch (source) {
-    case ColorSource::kRgb8: return "rgb8";
-    case ColorSource::kRgb16: return "rgb16";
-    case ColorSource::kRgbFloat: return "rgb-float";
-    case ColorSource::kIntensity: return "intensity";
-    case ColorSource::kHeightRamp: return "height-ramp";
-  }
-  return "unknown";
-}
+const char* ToString(ColorSource source) { return NameOf(kColorSourceNames, source, "unknown"); }
 
 BoundingBox ComputeBoundingBox(const PointCloud& cloud) {
   BoundingBox box;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "autotour/core/enum_names.h"
 #include "autotour/core/file_arena.h"
 
 namespace autotour {
@@ -43,6 +44,11 @@ enum class ColorSource {
   kHeightRamp  // no RGB and no intensity: a colour ramp over height (a documented fallback)
 };
 
+// Their names (summary.json's and `info`'s color_source; core/enum_names.h).
+inline constexpr EnumName<ColorSource> kColorSourceNames[] = {
+    {ColorSource::kRgb8, "rgb8"},           {ColorSource::kRgb16, "rgb16"},
+    {ColorSource::kRgbFloat, "rgb-float"},  {ColorSource::kIntensity, "intensity"},
+    {ColorSource::kHeightRamp, "height-ramp"}};
 const char* ToString(ColorSource source);
 
 struct PointCloud {

@@ -14,20 +14,17 @@
 
 namespace autotour::control {
 
-const char* ToString(Mode mode) {
-  switch (mode) {
-    case Mode::kMaximise: return "max";
-    case Mode::kMinimise: return "min";
-    case Mode::kAlternate: return "alternate";
-  }
-  return "?";
-}
+const char* ToString(Mode mode) { return NameOf(kModeNames, mode); }
+std::optional<Mode> ParseMode(std::string_view name) { return ValueOf(kModeNames, name); }
 
-const char* ToString(Phase phase) { return phase == Phase::kMax ? "max" : "min"; }
+const char* ToString(Phase phase) { return NameOf(kPhaseNames, phase); }
+std::optional<Phase> ParsePhase(std::string_view name) { return ValueOf(kPhaseNames, name); }
 
-const char* ToString(Leave leave) { return leave == Leave::kFrontier ? "frontier" : "entropy"; }
+const char* ToString(Leave leave) { return NameOf(kLeaveNames, leave); }
+std::optional<Leave> ParseLeave(std::string_view name) { return ValueOf(kLeaveNames, name); }
 
-const char* ToString(Style style) { return style == Style::kFly ? "fly" : "walk"; }
+const char* ToString(Style style) { return NameOf(kStyleNames, style); }
+std::optional<Style> ParseStyle(std::string_view name) { return ValueOf(kStyleNames, name); }
 
 const char* ToString(Termination termination) { return NameOf(kTerminationNames, termination); }
 

@@ -33,18 +33,34 @@
 
 namespace autotour::control {
 
+// Each enum's names (the config file, the CLI, the outputs) are its table below: ToString writes
+// them, Parse<Enum> reads them back (nullopt for any other string), NameList / JoinNames list them.
+
+// The entropy task (--mode, config "mode").
 enum class Mode { kMaximise, kMinimise, kAlternate };
+inline constexpr EnumName<Mode> kModeNames[] = {
+    {Mode::kMaximise, "max"}, {Mode::kMinimise, "min"}, {Mode::kAlternate, "alternate"}};
+const char* ToString(Mode mode);
+std::optional<Mode> ParseMode(std::string_view name);
+// The phase of a step: "max" / "min" (metrics.csv's phase column, the checkpoint).
 enum class Phase { kMax, kMin };
+inline constexpr EnumName<Phase> kPhaseNames[] = {{Phase::kMax, "max"}, {Phase::kMin, "min"}};
+const char* ToString(Phase phase);
+std::optional<Phase> ParsePhase(std::string_view name);
 // How the leave half of an alternate tour's cycle (phase "min") leaves a converged maximum: by
 // minimising the entropy (the paper, Sec. 3.4), or by heading for the viewpoint the frontier
 // search chooses, the one that sees the most surface not seen yet (frontier.h; the default).
 enum class Leave { kFrontier, kEntropy };
+inline constexpr EnumName<Leave> kLeaveNames[] = {{Leave::kFrontier, "frontier"}, {Leave::kEntropy, "entropy"}};
 const char* ToString(Leave leave);
+std::optional<Leave> ParseLeave(std::string_view name);
 // How the camera moves: flying anywhere in free space (the paper), or walking: the eye stays in a
 // band of heights above the floor beneath it (features/floor_map.h), as a person visiting a
 // building sees it (issue 19).
 enum class Style { kFly, kWalk };
+inline constexpr EnumName<Style> kStyleNames[] = {{Style::kFly, "fly"}, {Style::kWalk, "walk"}};
 const char* ToString(Style style);
+std::optional<Style> ParseStyle(std::string_view name);
 struct WalkOptions {
   double low = 1.2;   // the eye at least this far above the floor beneath it, scene units
   double high = 1.9;  // and at most this far
@@ -52,9 +68,6 @@ struct WalkOptions {
   // step, a platform); higher, it is furniture standing on the main floor (features/floor_map.h).
   double step = 0.5;
 };
-const char* ToString(Mode mode);
-const char* ToString(Phase phase);  // "max" / "min" (metrics.csv's phase column)
-
 struct ExplorerOptions {
   Mode mode = Mode::kAlternate;
   int steps = 500;                 // control steps to run

@@ -14,6 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include "autotour/core/error.h"
+
 namespace autotour {
 
 template <typename E>
@@ -58,6 +60,14 @@ std::string JoinNames(const EnumName<E> (&table)[N], std::string_view separator 
     joined += e.name;
   }
   return joined;
+}
+
+// The value named `name` in `table`; throws InputError("'name' is not one of: a, b, c", where)
+// when none is (a CLI flag's or a file's value).
+template <typename E, std::size_t N>
+E ValueOrThrow(const EnumName<E> (&table)[N], std::string_view name, const std::string& where) {
+  if (const std::optional<E> value = ValueOf(table, name)) return *value;
+  throw InputError("'" + std::string(name) + "' is not one of: " + JoinNames(table, ", "), where);
 }
 
 }  // namespace autotour

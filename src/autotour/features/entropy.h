@@ -72,13 +72,16 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "autotour/camera/intrinsics.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/camera/se3.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/features/image_gradient.h"
 #include "autotour/render/frame.h"
 
@@ -92,8 +95,12 @@ using TwistFromQDot = Eigen::Matrix<double, 6, 5>;
 // paper's "second order B-spline" and ViSP's BSPLINE_THIRD_ORDER (ViSP counts coefficients).
 enum class SplineOrder { kQuadratic = 2, kCubic = 3 };
 
+// Names of the splines (config "entropy.spline", probe --spline; core/enum_names.h).
+inline constexpr EnumName<SplineOrder> kSplineOrderNames[] = {{SplineOrder::kQuadratic, "quadratic"},
+                                                              {SplineOrder::kCubic, "cubic"}};
 // Name of a spline ("quadratic", "cubic").
 const char* ToString(SplineOrder order);
+inline std::optional<SplineOrder> ParseSplineOrder(std::string_view name) { return ValueOf(kSplineOrderNames, name); }
 
 // phi(t) (centred B-spline of the degree `order`, integral 1, support |t| < (degree + 1)/2).
 double BSpline(SplineOrder order, double t);
@@ -109,8 +116,16 @@ enum class HessianTerms {
   kSecondOrderImage,  // Eq. 11 with Eq. 12, H_I reduced to L_u^T nabla^2 I L_u (default)
 };
 
+// Names of the Hessian choices (config "entropy.hessian", probe --hessian; core/enum_names.h).
+inline constexpr EnumName<HessianTerms> kHessianTermsNames[] = {
+    {HessianTerms::kProbability, "probability"},
+    {HessianTerms::kFirstOrderImage, "first-order-image"},
+    {HessianTerms::kSecondOrderImage, "second-order-image"}};
 // Name of a Hessian choice ("probability", "first-order-image", "second-order-image").
 const char* ToString(HessianTerms terms);
+inline std::optional<HessianTerms> ParseHessianTerms(std::string_view name) {
+  return ValueOf(kHessianTermsNames, name);
+}
 
 struct EntropyOptions {
   // Nc: number of histogram bins over 0..255 (Eq. 2), in [2, 256]. ViSP's MI uses 8. 16: a

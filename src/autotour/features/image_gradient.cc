@@ -7,15 +7,9 @@
 
 namespace autotour::features {
 
-const char* ToString(GradientFilter filter) {
-  switch (filter) {
-    case GradientFilter::kCentral: return "central";
-    case GradientFilter::kSobel: return "sobel";
-    case GradientFilter::kScharr: return "scharr";
-    case GradientFilter::kGaussianDerivative: return "gaussian-derivative";
-  }
-  return "?";
-}
+const char* ToString(GradientFilter filter) { return NameOf(kGradientFilterNames, filter); }
+
+std::optional<GradientFilter> ParseGradientFilter(std::string_view name) { return ValueOf(kGradientFilterNames, name); }
 
 bool GradientOptions::Check(std::string* why) const {
   if (!(blur_sigma >= 0.0 && blur_sigma <= 10.0)) {

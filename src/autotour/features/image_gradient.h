@@ -46,16 +46,27 @@
 // Workspace: ImageGradientFilter keeps its kernel and intermediate buffer, and Compute() reuses
 // the output vectors (no allocation once the image size is stable; none inside pixel loops).
 
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include "autotour/core/enum_names.h"
 
 namespace autotour::features {
 
 // The derivative stencil applied after the pre-blur (see the top of this file).
 enum class GradientFilter { kCentral, kSobel, kScharr, kGaussianDerivative };
 
+// Names of the filters (config "entropy.filter"; core/enum_names.h).
+inline constexpr EnumName<GradientFilter> kGradientFilterNames[] = {
+    {GradientFilter::kCentral, "central"},
+    {GradientFilter::kSobel, "sobel"},
+    {GradientFilter::kScharr, "scharr"},
+    {GradientFilter::kGaussianDerivative, "gaussian-derivative"}};
 // Name of a filter ("central", "sobel", "scharr", "gaussian-derivative").
 const char* ToString(GradientFilter filter);
+std::optional<GradientFilter> ParseGradientFilter(std::string_view name);
 
 struct GradientOptions {
   // Standard deviation of the Gaussian pre-blur, pixels; 0 = no blur. At most 10.

@@ -85,9 +85,11 @@ nlohmann::json StatisticsToJson(const TourStatistics& s) {
 
 control::Phase PhaseFromJson(const nlohmann::json& j, const char* key, const std::string& where) {
   const nlohmann::json& v = Key(j, key, where);
-  if (v == "max") return control::Phase::kMax;
-  if (v == "min") return control::Phase::kMin;
-  throw InputError(fmt::format("checkpoint: '{}' must be \"max\" or \"min\"", key), where);
+  if (v.is_string()) {
+    if (const std::optional<control::Phase> phase = control::ParsePhase(v.get<std::string>())) return *phase;
+  }
+  throw InputError(fmt::format("checkpoint: '{}' must be \"{}\"", key, JoinNames(control::kPhaseNames, "\" or \"")),
+                   where);
 }
 
 TourStatistics StatisticsFromJson(const nlohmann::json& j, const std::string& w) {

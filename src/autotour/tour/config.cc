@@ -6,8 +6,10 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
+#include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 
 namespace autotour::tour {
@@ -76,26 +78,20 @@ ConfigOption Boolean(std::string key, std::string help, Access access) {
   return o;
 }
 
-// An enum with its values and their names (the modules' own ToString names).
-template <typename E, typename Access>
-ConfigOption Choice(std::string key, std::string help,
-                    std::vector<std::pair<E, std::string>> values, Access access) {
-  std::string unit;
-  for (const auto& [value, name] : values) unit += (unit.empty() ? "" : "|") + name;
+// An enum with the table of its names (the module's own, next to the enum: core/enum_names.h).
+template <typename E, std::size_t N, typename Access>
+ConfigOption Choice(std::string key, std::string help, const EnumName<E> (&names)[N], Access access) {
+  const std::string unit = JoinNames(names);
   ConfigOption o{key, unit, std::move(help), nullptr, nullptr};
-  o.get = [access, values](const TourConfig& c) {
-    for (const auto& [value, name] : values) {
-      if (value == access(c)) return json(name);
-    }
-    return json(nullptr);
+  o.get = [access, &names](const TourConfig& c) {
+    const char* name = NameOf(names, static_cast<E>(access(c)), nullptr);
+    return name != nullptr ? json(name) : json(nullptr);
   };
-  o.set = [access, key, values, unit](const json& v, TourConfig* c, const std::string& where) {
+  o.set = [access, key, &names, unit](const json& v, TourConfig* c, const std::string& where) {
     if (v.is_string()) {
-      for (const auto& [value, name] : values) {
-        if (v == name) {
-          access(*c) = value;
-          return;
-        }
+      if (const std::optional<E> value = ValueOf(names, v.get<std::string>())) {
+        access(*c) = *value;
+        return;
       }
     }
     WrongType(key, ("one of " + unit).c_str(), v, where);
@@ -112,7 +108,7 @@ std::vector<ConfigOption> MakeOptions() {
   // control::ExplorerOptions.
   o.push_back(Choice<Mode>(
       "mode", "entropy task: maximise, minimise, or alternate the two phases (Sec. 3.4)",
-      {{Mode::kMaximise, "max"}, {Mode::kMinimise, "min"}, {Mode::kAlternate, "alternate"}},
+      control::kModeNames,
       [](auto& c) -> auto& { return c.explorer.mode; }));
   o.push_back(Integer(
       "steps", "steps", "control steps to run (--steps)",
@@ -169,7 +165,7 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Choice<control::Style>(
       "style", "how the camera moves: fly (anywhere in free space, the paper) or walk (the eye within "
       "walk.low..walk.high above the floor beneath it) (--style)",
-      {{control::Style::kFly, "fly"}, {control::Style::kWalk, "walk"}},
+      control::kStyleNames,
       [](auto& c) -> auto& { return c.explorer.style; }));
   o.push_back(Real(
       "walk.low", "scene units", "walk style: the eye at least this far above the floor beneath it",
@@ -184,7 +180,7 @@ std::vector<ConfigOption> MakeOptions() {
   o.push_back(Choice<control::Leave>(
       "leave", "alternate mode: how the leave phase (\"min\") leaves a converged maximum: heading for "
       "the free viewpoint that shows the most unseen surface, or minimising the entropy (the paper)",
-      {{control::Leave::kFrontier, "frontier"}, {control::Leave::kEntropy, "entropy"}},
+      control::kLeaveNames,
       [](auto& c) -> auto& { return c.explorer.leave; }));
   o.push_back(Integer(
       "frontier.candidates", "eyes", "candidate viewpoints the frontier search scores (cube maps)",
@@ -281,25 +277,18 @@ std::vector<ConfigOption> MakeOptions() {
       [](auto& c) -> auto& { return c.explorer.entropy.bins; }));
   o.push_back(Choice<SplineOrder>(
       "entropy.spline", "B-spline kernel of the histogram",
-      {{SplineOrder::kQuadratic, features::ToString(SplineOrder::kQuadratic)},
-       {SplineOrder::kCubic, features::ToString(SplineOrder::kCubic)}},
+      features::kSplineOrderNames,
       [](auto& c) -> auto& { return c.explorer.entropy.spline; }));
   o.push_back(Real(
       "entropy.blur_sigma", "px", "Gaussian pre-blur of the luminance (0 = none)",
       [](auto& c) -> auto& { return c.explorer.entropy.blur_sigma; }));
   o.push_back(Choice<GradientFilter>(
       "entropy.filter", "image derivative stencil",
-      {{GradientFilter::kCentral, features::ToString(GradientFilter::kCentral)},
-       {GradientFilter::kSobel, features::ToString(GradientFilter::kSobel)},
-       {GradientFilter::kScharr, features::ToString(GradientFilter::kScharr)},
-       {GradientFilter::kGaussianDerivative,
-        features::ToString(GradientFilter::kGaussianDerivative)}},
+      features::kGradientFilterNames,
       [](auto& c) -> auto& { return c.explorer.entropy.filter; }));
   o.push_back(Choice<HessianTerms>(
       "entropy.hessian", "terms of Eq. 11-12 kept in the Hessian",
-      {{HessianTerms::kProbability, features::ToString(HessianTerms::kProbability)},
-       {HessianTerms::kFirstOrderImage, features::ToString(HessianTerms::kFirstOrderImage)},
-       {HessianTerms::kSecondOrderImage, features::ToString(HessianTerms::kSecondOrderImage)}},
+      features::kHessianTermsNames,
       [](auto& c) -> auto& { return c.explorer.entropy.hessian; }));
   o.push_back(Integer(
       "entropy.border", "px", "pixels left out at each image side (-1 = the blur radius)",

@@ -3,10 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 #include "tests/test_utils.h"
 
@@ -150,6 +152,45 @@ TEST(Config, CheckReportsTheSection) {
   c.obstacles.radius = 0;
   EXPECT_FALSE(c.Check(&why));
   EXPECT_THAT(why, ::testing::StartsWith("obstacles: "));
+}
+
+// Every enum an option names has one table of names (core/enum_names.h): ToString and Parse<Enum>
+// agree with it both ways, and a config file takes exactly those names.
+template <typename E, std::size_t N, typename ToName, typename Parse>
+void ExpectNamesRoundTrip(const EnumName<E> (&table)[N], ToName to_name, Parse parse) {
+  for (const EnumName<E>& e : table) {
+    EXPECT_STREQ(to_name(e.value), e.name);
+    EXPECT_EQ(parse(e.name), std::optional<E>(e.value)) << e.name;
+  }
+  EXPECT_EQ(parse("no such name"), std::nullopt);
+}
+
+TEST(Config, EnumNamesRoundTrip) {
+  using namespace control;
+  ExpectNamesRoundTrip(kModeNames, [](Mode v) { return ToString(v); }, ParseMode);
+  ExpectNamesRoundTrip(kPhaseNames, [](Phase v) { return ToString(v); }, ParsePhase);
+  ExpectNamesRoundTrip(kLeaveNames, [](Leave v) { return ToString(v); }, ParseLeave);
+  ExpectNamesRoundTrip(kStyleNames, [](Style v) { return ToString(v); }, ParseStyle);
+  ExpectNamesRoundTrip(kTerminationNames, [](Termination v) { return ToString(v); }, ParseTermination);
+  ExpectNamesRoundTrip(features::kSplineOrderNames, [](features::SplineOrder v) { return features::ToString(v); },
+                       features::ParseSplineOrder);
+  ExpectNamesRoundTrip(features::kHessianTermsNames, [](features::HessianTerms v) { return features::ToString(v); },
+                       features::ParseHessianTerms);
+  ExpectNamesRoundTrip(features::kGradientFilterNames,
+                       [](features::GradientFilter v) { return features::ToString(v); }, features::ParseGradientFilter);
+  for (const EnumName<Mode>& e : kModeNames) {
+    TourConfig c;
+    ApplyConfigJson(json{{"mode", e.name}}, &c, "cfg.json");
+    EXPECT_EQ(c.explorer.mode, e.value);
+  }
+  EXPECT_EQ(ValueOrThrow(kStyleNames, "walk", "--style"), Style::kWalk);
+  try {
+    ValueOrThrow(kStyleNames, "run", "--style");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.message(), "'run' is not one of: fly, walk");
+    EXPECT_EQ(e.where(), "--style");
+  }
 }
 
 }  // namespace

@@ -245,8 +245,7 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metri
     const auto& d = diagnostics.rows[static_cast<std::size_t>(k)];
     control::StepRecord r;
     r.step = k;
-    r.phase = m[static_cast<std::size_t>(metrics.Column("phase"))] == "min" ? control::Phase::kMin
-                                                                           : control::Phase::kMax;
+    r.phase = control::ParsePhase(m[static_cast<std::size_t>(metrics.Column("phase"))]).value_or(control::Phase::kMax);
     r.entropy = number(m, metrics, "entropy");
     r.obstacle_cost = number(m, metrics, "obstacle_cost");
     r.obstacles = static_cast<std::int64_t>(number(m, metrics, "obstacles"));
