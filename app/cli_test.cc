@@ -35,10 +35,8 @@ struct Result {
   std::string out, err;
 };
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using testing::CountLines;
+using testing::ReadFile;
 
 // Runs the autotour binary (AUTOTOUR_BINARY, set by CMake) with a shell-quoted argument string,
 // after the shell command `prefix` when given (e.g. "ulimit -d 131072 && ").
@@ -46,11 +44,10 @@ Result RunAutotour(const std::string& args, const std::string& prefix = "") {
   const std::string dir = testing::MakeTempDir();
   const std::string cmd = prefix + std::string(AUTOTOUR_BINARY) + " " + args + " >" + dir +
                           "/out 2>" + dir + "/err </dev/null";
-  const int status = std::system(cmd.c_str());
   Result r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = ReadAll(dir + "/out");
-  r.err = ReadAll(dir + "/err");
+  r.exit_code = testing::RunShell(cmd);
+  r.out = ReadFile(dir + "/out");
+  r.err = ReadFile(dir + "/err");
   return r;
 }
 
@@ -231,14 +228,6 @@ const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";
 
 std::string Room() { return Quote(testing::SourcePath("data/sample/room.ply")); }
 
-int CountLines(const std::string& path) {
-  std::ifstream in(path);
-  int n = 0;
-  std::string line;
-  while (std::getline(in, line)) ++n;
-  return n;
-}
-
 int CountFiles(const std::string& dir, const std::string& extension) {
   int n = 0;
   std::error_code ec;
@@ -252,7 +241,7 @@ bool HaveProgram(const char* name) {
 }
 
 nlohmann::json ReadJson(const std::string& path) {
-  return nlohmann::json::parse(ReadAll(path), nullptr, /*allow_exceptions=*/false);
+  return nlohmann::json::parse(ReadFile(path), nullptr, /*allow_exceptions=*/false);
 }
 
 TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
@@ -270,7 +259,7 @@ TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
   EXPECT_EQ(CountLines(out + "/diagnostics.csv"), kSteps + 1);
   EXPECT_EQ(CountFiles(out + "/frames", ".png"), kSteps);
   EXPECT_THAT(
-      ReadAll(out + "/metrics.csv"),
+      ReadFile(out + "/metrics.csv"),
       // The contract's columns first, in order (DESIGN.md), then the appended ones
       // (docs/outputs.md).
       ::testing::StartsWith("step,phase,entropy,obstacle_cost,obstacles,flow_mean,step_length,"
@@ -284,7 +273,7 @@ TEST(CliExplore, WritesEveryFileWithConsistentLineCounts) {
   EXPECT_EQ(summary["scene"]["points"], 284665);
   EXPECT_EQ(summary["options"]["steps"], kSteps);
   EXPECT_EQ(summary["options"]["camera"]["width"], 160);
-  EXPECT_THAT(ReadAll(out + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  EXPECT_THAT(ReadFile(out + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
   if (video) {
     EXPECT_TRUE(std::filesystem::exists(out + "/tour.mp4"));
   }
@@ -331,7 +320,7 @@ TEST(CliExplore, ExistingOutputDirectoryIsRefused) {
   ExpectInputError(
       RunAutotour("explore " + Room() + " " + kRoomStart + " --steps 2 --out " + Quote(out)), out,
       "--force");
-  EXPECT_EQ(ReadAll(out + "/summary.json"), "{\"mine\": true}\n");
+  EXPECT_EQ(ReadFile(out + "/summary.json"), "{\"mine\": true}\n");
   // --force replaces it.
   const Result r = RunAutotour("explore " + Room() + " " + kRoomStart +
                                " --steps 2 --size 80x60 --out " + Quote(out) + " --force");
@@ -365,14 +354,14 @@ TEST(CliExplore, NoStartNoOutNoStepsNeeded) {
   const Result first = RunAutotour("explore " + Room() + " --steps 2", cd);
   ASSERT_EQ(first.exit_code, 0) << first.err;
   EXPECT_THAT(first.err, ::testing::HasSubstr("start (auto)"));
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(cwd + "/room.tour/summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(cwd + "/room.tour/summary.json"));
   EXPECT_TRUE(summary["options"]["camera"]["start"]["auto"].is_object());
   EXPECT_EQ(summary["steps"].get<int>(), 2);
   const Result second = RunAutotour("explore " + Room() + " --steps 2 --start auto", cd);
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_TRUE(std::filesystem::exists(cwd + "/room.tour-2/summary.json"));
   // The same seed, the same start.
-  const nlohmann::json again = nlohmann::json::parse(ReadAll(cwd + "/room.tour-2/summary.json"));
+  const nlohmann::json again = nlohmann::json::parse(ReadFile(cwd + "/room.tour-2/summary.json"));
   EXPECT_EQ(again["options"]["camera"]["start"]["eye"], summary["options"]["camera"]["start"]["eye"]);
   const Result config = RunAutotour("explore --print-config");
   ASSERT_EQ(config.exit_code, 0);
@@ -450,12 +439,12 @@ TEST(CliExplore, CtrlCStopsCleanlyWithValidFiles) {
        "--steps", "100000", "--size", "80x60", "--out", out, "--frames", "--report"},
       logs);
   ASSERT_GT(pid, 0);
-  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 5)) << ReadAll(logs + "/err");
+  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 5)) << ReadFile(logs + "/err");
   ASSERT_EQ(::kill(pid, SIGINT), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
   ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
-  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadAll(logs + "/err");  // 128 + SIGINT: documented
+  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadFile(logs + "/err");  // 128 + SIGINT: documented
   const nlohmann::json summary = ReadJson(out + "/summary.json");
   ASSERT_TRUE(summary.is_object());
   EXPECT_EQ(summary["interrupted"], true);
@@ -477,7 +466,7 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
        "--steps", "100000", "--size", "80x60", "--out", out, "--frames"},
       logs);
   ASSERT_GT(pid, 0);
-  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 30)) << ReadAll(logs + "/err");
+  ASSERT_TRUE(WaitForLines(out + "/trajectory.tum", 30)) << ReadFile(logs + "/err");
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -487,8 +476,8 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
   EXPECT_EQ(summary["interrupted"], true);
   EXPECT_EQ(summary["finished"], false);
   // Whole lines only; the files may differ by the one step being written at the kill.
-  const std::string tum = ReadAll(out + "/trajectory.tum");
-  const std::string metrics = ReadAll(out + "/metrics.csv");
+  const std::string tum = ReadFile(out + "/trajectory.tum");
+  const std::string metrics = ReadFile(out + "/metrics.csv");
   ASSERT_FALSE(tum.empty());
   EXPECT_EQ(tum.back(), '\n');
   EXPECT_EQ(metrics.back(), '\n');
@@ -552,9 +541,9 @@ int ExpectConsistentOutputs(const std::string& out) {
   if (!summary.is_object() || !state.is_object()) return -1;
   EXPECT_EQ(summary["finished"], false);
   EXPECT_EQ(summary["interrupted"], true);
-  const std::string tum = ReadAll(out + "/trajectory.tum");
-  const std::string metrics = ReadAll(out + "/metrics.csv");
-  const std::string diagnostics = ReadAll(out + "/diagnostics.csv");
+  const std::string tum = ReadFile(out + "/trajectory.tum");
+  const std::string metrics = ReadFile(out + "/metrics.csv");
+  const std::string diagnostics = ReadFile(out + "/diagnostics.csv");
   for (const std::string* s : {&tum, &metrics, &diagnostics}) {
     if (!s->empty()) {
       EXPECT_EQ(s->back(), '\n') << "a line file ends with a partial line";
@@ -587,7 +576,7 @@ int ExpectConsistentOutputs(const std::string& out) {
   // Frames: complete PNGs only (each appears by rename), one per step at most.
   for (const auto& e : fs::directory_iterator(out + "/frames")) {
     if (e.path().extension() != ".png") continue;
-    const std::string png = ReadAll(e.path().string());
+    const std::string png = ReadFile(e.path().string());
     EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << e.path();
     EXPECT_LT(std::stoi(e.path().stem().string()), steps) << e.path();
   }
@@ -607,12 +596,12 @@ std::string JoinQuoted(const std::vector<std::string>& args) {
 
 void ExpectSameTour(const std::string& a, const std::string& b) {
   for (const char* f : {"trajectory.tum", "metrics.csv", "diagnostics.csv"}) {
-    EXPECT_EQ(ReadAll(a + "/" + f), ReadAll(b + "/" + f)) << f << " differs";
+    EXPECT_EQ(ReadFile(a + "/" + f), ReadFile(b + "/" + f)) << f << " differs";
   }
   int frames = 0;
   for (const auto& e : fs::directory_iterator(a + "/frames")) {
     const std::string other = b + "/frames/" + e.path().filename().string();
-    EXPECT_EQ(ReadAll(e.path().string()), ReadAll(other)) << other;
+    EXPECT_EQ(ReadFile(e.path().string()), ReadFile(other)) << other;
     ++frames;
   }
   EXPECT_EQ(frames, CountFiles(b + "/frames", ".png"));
@@ -644,11 +633,11 @@ TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
     const pid_t pid = SpawnAutotour(args, root);
     ASSERT_GT(pid, 0);
     ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", round == 0 ? kill1 : kill2))
-        << ReadAll(root + "/err");
+        << ReadFile(root + "/err");
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-    ASSERT_TRUE(WIFSIGNALED(status)) << "the tour ended before the kill: " << ReadAll(root + "/err");
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the tour ended before the kill: " << ReadFile(root + "/err");
     const int checkpoint = ExpectConsistentOutputs(part);
     std::printf("kill %d at >= %d steps: checkpoint at step %d, %d trajectory lines\n", round + 1,
                 round == 0 ? kill1 : kill2, checkpoint, CountLines(part + "/trajectory.tum"));
@@ -690,13 +679,13 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   if (video) args.push_back("--video");
   const pid_t pid = SpawnAutotour(args, root);
   ASSERT_GT(pid, 0);
-  ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", 40)) << ReadAll(root + "/err");
+  ASSERT_TRUE(WaitForLinesFast(part + "/trajectory.tum", 40)) << ReadFile(root + "/err");
   ASSERT_EQ(::kill(pid, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 143);
-  EXPECT_THAT(ReadAll(root + "/err"), ::testing::HasSubstr("--resume"));
+  EXPECT_THAT(ReadFile(root + "/err"), ::testing::HasSubstr("--resume"));
   const nlohmann::json stopped = ReadJson(part + "/summary.json");
   EXPECT_EQ(stopped["termination"], "interrupted");
   EXPECT_LT(stopped["steps"].get<int>(), kSteps);
@@ -704,7 +693,7 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   const Result resumed = RunAutotour("explore --resume " + Quote(part));
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   ExpectSameTour(full, part);
-  EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  EXPECT_THAT(ReadFile(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
   if (video) {
     const nlohmann::json summary = ReadJson(part + "/summary.json");
     EXPECT_EQ(summary["files"]["video"], "tour.mp4");
@@ -741,13 +730,13 @@ TEST(CliResume, KillDuringVideoEncodingIsFinishedByResume) {
   bool encoding = false;
   for (int i = 0; i < 600 && !encoding; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    encoding = !ReadAll(started).empty();
+    encoding = !ReadFile(started).empty();
   }
-  ASSERT_TRUE(encoding) << "the stand-in encoder never started: " << ReadAll(root + "/err");
+  ASSERT_TRUE(encoding) << "the stand-in encoder never started: " << ReadFile(root + "/err");
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ::kill(std::stoi(ReadAll(started)), SIGKILL);  // the orphaned stand-in
+  ::kill(std::stoi(ReadFile(started)), SIGKILL);  // the orphaned stand-in
   const nlohmann::json stopped = ReadJson(part + "/summary.json");
   EXPECT_EQ(stopped["finished"], false);
   EXPECT_EQ(stopped["interrupted"], false);
@@ -762,7 +751,7 @@ TEST(CliResume, KillDuringVideoEncodingIsFinishedByResume) {
   EXPECT_EQ(summary["files"]["video"], "tour.mp4");
   EXPECT_EQ(summary["files"]["video_frames"], kSteps);
   EXPECT_GT(fs::file_size(part + "/tour.mp4"), 1000u);
-  EXPECT_THAT(ReadAll(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
+  EXPECT_THAT(ReadFile(part + "/report.html"), ::testing::HasSubstr("id=\"entropy-plot\""));
   ExpectInputError(RunAutotour("explore --resume " + Quote(part)), part, "nothing to resume");
 }
 

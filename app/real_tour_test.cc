@@ -26,17 +26,13 @@
 namespace autotour {
 namespace {
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using testing::ReadFile;
 
 // Runs `autotour explore` and returns its exit code (stderr kept in DIR/log).
 int Explore(const std::string& scene, const std::string& args, const std::string& out) {
   const std::string cmd = std::string(AUTOTOUR_BINARY) + " explore '" + scene + "' " + args +
                           " --out '" + out + "' >'" + out + ".log' 2>&1 </dev/null";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return testing::RunShell(cmd);
 }
 
 struct MetricsRow {
@@ -119,8 +115,8 @@ TEST_P(MaximisationOnRealScans, GainsEntropyAndConverges) {
   ASSERT_EQ(Explore(scene,
                     std::string("--mode max --steps 300 --up ") + s.up + " --start " + s.pose, out),
             0)
-      << ReadAll(out + ".log");
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+      << ReadFile(out + ".log");
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const double first = summary["statistics"]["entropy"]["first"],
                last = summary["statistics"]["entropy"]["last"];
   const std::string termination = summary["termination"];
@@ -173,8 +169,8 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   }
   ASSERT_EQ(Explore(scene, std::string("--mode alternate --steps 1500 --up ") + s.up + " --start " + s.pose + config, out),
             0)
-      << ReadAll(out + ".log");
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+      << ReadFile(out + ".log");
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const nlohmann::json& f = summary["smoothness"];
   // Exploration (docs/control.md, "Coverage"): the tour sees at least twice the surface a
   // 360-degree pan at its start sees; where the pan alone sees more than 45 % (the aerial autzen
@@ -229,7 +225,7 @@ TEST(AlternateOnRealScans, KitchenLongTourVisitsSeveralAreas) {
   const std::string out = testing::MakeTempDir() + "/tour";
   ASSERT_EQ(Explore(scene, "--mode alternate --steps 2000 --up 0,-1,0 --start 0,0,0.5,89,-28", out),
             0)
-      << ReadAll(out + ".log");
+      << ReadFile(out + ".log");
   const std::vector<MetricsRow> rows = ReadMetrics(out + "/metrics.csv");
   ASSERT_EQ(rows.size(), 2000u);
   int max_phases = 0, min_phases = 0;
@@ -246,7 +242,7 @@ TEST(AlternateOnRealScans, KitchenLongTourVisitsSeveralAreas) {
     for (const Eigen::Vector3d& a : areas) fresh = fresh && (m - a).norm() > 1.0;
     if (fresh) areas.push_back(m);
   }
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   std::printf(
       "kitchen alternate: %d max and %d min phases, %zu maxima in %zu distinct areas, %.1f m "
       "travelled, %s\n",
@@ -289,8 +285,8 @@ TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
     scene = shared;
   }
   const std::string out = testing::MakeTempDir() + "/tour";
-  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0) << ReadAll(out + ".log");
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0) << ReadFile(out + ".log");
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const nlohmann::json& start = summary["options"]["camera"]["start"];
   ASSERT_TRUE(start["auto"].is_object()) << start.dump();
   const nlohmann::json& a = start["auto"];
@@ -339,7 +335,7 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
   AT_SHARED_DATA_OR_SKIP(scene, c.scene);
   const std::string out = testing::MakeTempDir() + "/tour";
   ASSERT_EQ(Explore(scene, std::string("--style walk --mode alternate --steps 1500 --up ") + c.up, out), 0)
-      << ReadAll(out + ".log");
+      << ReadFile(out + ".log");
   const tour::CsvTable diagnostics = tour::ReadCsv(out + "/diagnostics.csv");
   const int column = diagnostics.Column("above_floor");
   ASSERT_GE(column, 0);
@@ -353,7 +349,7 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
     lo = std::min(lo, a);
     hi = std::max(hi, a);
   }
-  const nlohmann::json summary = nlohmann::json::parse(ReadAll(out + "/summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const nlohmann::json& f = summary["smoothness"];
   std::printf("%s walking: %d steps (%s), above the floor %.3f..%.3f, %.4f of the steps in 1.2..1.9; turn-backs %.4f / "
               "%.4f, flow cosine median %.3f; surface seen %.3f\n",

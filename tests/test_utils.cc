@@ -1,5 +1,6 @@
 #include "tests/test_utils.h"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -46,6 +47,51 @@ std::string WriteTempFile(const std::string& name, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   return path;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+int CountLines(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  std::string line;
+  while (std::getline(in, line)) ++n;
+  return n;
+}
+
+int RunShell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+Eigen::Vector3d RandomVector(double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  return {u(TestRng()), u(TestRng()), u(TestRng())};
+}
+
+Eigen::Vector3d RandomUnitVector() {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Vector3d v;
+  do {
+    v = Eigen::Vector3d(n(TestRng()), n(TestRng()), n(TestRng()));
+  } while (v.norm() < 1e-3);
+  return v.normalized();
+}
+
+double Mean(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x / static_cast<double>(v.size());
+  return m;
+}
+
+double CoefficientOfVariation(const std::vector<double>& v) {
+  const double m = Mean(v);
+  double var = 0;
+  for (double x : v) var += (x - m) * (x - m) / static_cast<double>(v.size());
+  return std::sqrt(var) / m;
 }
 
 Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,

@@ -14,6 +14,9 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
+
+#include "autotour/core/error.h"
 
 namespace autotour::testing {
 
@@ -51,6 +54,34 @@ std::string SourcePath(const std::string& relative);
 std::string MakeTempDir();
 // Writes bytes to a file, returning its path in a fresh temp dir.
 std::string WriteTempFile(const std::string& name, const std::string& bytes);
+// The bytes of a file ("" when it cannot be read).
+std::string ReadFile(const std::string& path);
+// The lines of a text file (a last line without its newline counts).
+int CountLines(const std::string& path);
+// Runs a shell command (std::system) and returns its exit code, or 128 + the signal that ended it
+// (the shell's convention).
+int RunShell(const std::string& command);
+
+// Calls f, expects it to throw an InputError, and returns that error (for its message and where).
+template <typename F>
+InputError ExpectInputError(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no InputError thrown";
+  return InputError("none");
+}
+
+// A vector with coordinates uniform in [-scale, scale], and a uniformly random unit vector, both
+// from TestRng().
+Eigen::Vector3d RandomVector(double scale);
+Eigen::Vector3d RandomUnitVector();
+
+// The mean of v and its coefficient of variation (standard deviation / mean, population).
+double Mean(const std::vector<double>& v);
+double CoefficientOfVariation(const std::vector<double>& v);
 
 template <typename T>
 inline constexpr T kTolerance = T(10) * std::numeric_limits<T>::epsilon();

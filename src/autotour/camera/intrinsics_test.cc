@@ -22,16 +22,7 @@ constexpr double kTol = kTolerance<double>;
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 
 // Calls f, expects an InputError, and returns it.
-template <typename F>
-InputError ExpectInputError(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no InputError thrown";
-  return InputError("none");
-}
+using testing::ExpectInputError;
 
 TEST(Intrinsics, FromFovFollowsTheConvention) {
   const Intrinsics k = Intrinsics::FromFov(320, 240, 60.0);

@@ -35,33 +35,14 @@ constexpr double kTol = kTolerance<double>;
 // units): truncation h^2 |f'''| / 6 and rounding eps |f| / h are both ~ 1e-10 at most.
 constexpr double kFiniteDiffTol = 1e-8;
 
-template <typename F>
-InputError ExpectInputError(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no InputError thrown";
-  return InputError("none");
-}
+using testing::ExpectInputError;
 
 double Uniform(double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(TestRng());
 }
 
-Eigen::Vector3d RandomVector(double scale) {
-  return {Uniform(-scale, scale), Uniform(-scale, scale), Uniform(-scale, scale)};
-}
-
-Eigen::Vector3d RandomUnitVector() {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d v;
-  do {
-    v = Eigen::Vector3d(n(TestRng()), n(TestRng()), n(TestRng()));
-  } while (v.norm() < 1e-3);
-  return v.normalized();
-}
+using testing::RandomUnitVector;
+using testing::RandomVector;
 
 Pose5 MakePose(const Eigen::Vector3d& eye, double pan_deg, double tilt_deg) {
   Pose5 q;

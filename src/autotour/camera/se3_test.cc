@@ -37,19 +37,8 @@ const std::vector<double>& TestAngles() {
   return angles;
 }
 
-Eigen::Vector3d RandomUnitVector() {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d v;
-  do {
-    v = Eigen::Vector3d(n(TestRng()), n(TestRng()), n(TestRng()));
-  } while (v.norm() < 1e-3);
-  return v.normalized();
-}
-
-Eigen::Vector3d RandomVector(double scale) {
-  std::uniform_real_distribution<double> u(-scale, scale);
-  return {u(TestRng()), u(TestRng()), u(TestRng())};
-}
+using testing::RandomUnitVector;
+using testing::RandomVector;
 
 // A random rigid transform with rotation angle below max_angle and translation in [-5, 5]^3.
 Rigid3 RandomRigid(double max_angle = kPi - 1e-3) {

@@ -124,13 +124,7 @@ TEST(Explorer, CorridorWithPillarsKeepsTheSafetyDistance) {
   EXPECT_LT(records[20].obstacles, records.front().obstacles);
 }
 
-double CoefficientOfVariation(const std::vector<double>& v) {
-  double m = 0;
-  for (double x : v) m += x / v.size();
-  double var = 0;
-  for (double x : v) var += (x - m) * (x - m) / v.size();
-  return std::sqrt(var) / m;
-}
+using autotour::testing::CoefficientOfVariation;
 
 // Paper Fig. 8: with flow regulation the mean optical flow per step is nearly constant in the
 // minimisation phase and clearly steadier than without. With the camera's dynamics the flow

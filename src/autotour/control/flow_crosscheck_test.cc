@@ -15,6 +15,7 @@
 
 #include "autotour/control/control_test_scenes.h"
 #include "autotour/control/explorer.h"
+#include "tests/test_utils.h"
 
 #if AUTOTOUR_HAVE_OPENCV
 #include <opencv2/core.hpp>
@@ -126,17 +127,8 @@ StepFlow MeasureStep(const Step& a, const Step& b) {
   return s;
 }
 
-double Mean(const std::vector<double>& v) {
-  double m = 0;
-  for (double x : v) m += x / static_cast<double>(v.size());
-  return m;
-}
-double CoefficientOfVariation(const std::vector<double>& v) {
-  const double m = Mean(v);
-  double var = 0;
-  for (double x : v) var += (x - m) * (x - m) / static_cast<double>(v.size());
-  return std::sqrt(var) / m;
-}
+using autotour::testing::CoefficientOfVariation;
+using autotour::testing::Mean;
 double Median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];

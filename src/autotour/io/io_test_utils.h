@@ -1,10 +1,11 @@
 #pragma once
 
-// Test-only helpers shared by the reader tests: PDAL's utm17 reference points and the InputError
-// expectation.
+// Test-only helpers shared by the reader tests: PDAL's utm17 reference points, the InputError
+// expectation and the warnings test.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <string>
 
@@ -55,6 +56,12 @@ inline void ExpectInputError(const std::string& path, const std::string& needle,
         << "message '" << e.message() << "' does not contain '" << needle << "'";
     EXPECT_EQ(e.where(), path);
   }
+}
+
+// True when one of the scan's warnings contains `needle`.
+inline bool HasWarning(const Scan& scan, const std::string& needle) {
+  return std::any_of(scan.info.warnings.begin(), scan.info.warnings.end(),
+                     [&](const std::string& w) { return w.find(needle) != std::string::npos; });
 }
 
 }  // namespace autotour::io::reader_testing

@@ -29,6 +29,7 @@ namespace {
 
 using testing::WriteTempFile;
 using testing::SourcePath;
+using reader_testing::HasWarning;
 
 static_assert(std::endian::native == std::endian::little,
               "the synthetic files are written with memcpy, i.e. in host (little) endian order");
@@ -68,11 +69,6 @@ void ExpectRgb(const Scan& s, std::size_t i, int r, int g, int b) {
   EXPECT_EQ(p.b, b) << "blue of point " << i;
 }
 
-bool HasWarning(const Scan& s, const std::string& text) {
-  return std::any_of(s.info.warnings.begin(), s.info.warnings.end(),
-                     [&](const std::string& w) { return w.find(text) != std::string::npos; });
-}
-
 // The message of the InputError that reading `path` throws ("" when nothing is thrown).
 std::string ReadError(const std::string& path, const ReadOptions& options = {}) {
   try {
@@ -83,10 +79,6 @@ std::string ReadError(const std::string& path, const ReadOptions& options = {}) 
   return "";
 }
 
-std::string FileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 template <typename T>
 T Get(const std::string& s, std::size_t at) {
@@ -98,7 +90,7 @@ T Get(const std::string& s, std::size_t at) {
 // A deliberately naive reference decoder (header fields at their spec offsets, one point at a
 // time), used to check *every* point the reader returns, not just the documented samples.
 void ExpectMatchesReferenceDecode(const Scan& s, const std::string& path) {
-  const std::string b = FileBytes(path);
+  const std::string b = testing::ReadFile(path);
   ASSERT_GE(b.size(), 227u);
   const int minor = static_cast<std::uint8_t>(b[25]);
   const auto offset = Get<std::uint32_t>(b, 96);

@@ -16,13 +16,10 @@ namespace {
 using testing::WriteTempFile;
 using reader_testing::ExpectInputError;
 using reader_testing::ExpectUtm17;
+using reader_testing::HasWarning;
 using reader_testing::kUtm17;
 
 
-bool HasWarning(const Scan& s, const std::string& needle) {
-  return std::any_of(s.info.warnings.begin(), s.info.warnings.end(),
-                     [&](const std::string& w) { return w.find(needle) != std::string::npos; });
-}
 
 // ---- Peer text files (PDAL)
 // ----------------------------------------------------------------------

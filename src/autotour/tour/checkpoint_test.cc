@@ -117,19 +117,16 @@ TEST(Checkpoint, OptionsHashDependsOnEveryValue) {
   EXPECT_EQ(OptionsHash({{"flow", 3.0}}).size(), 16u);
 }
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using autotour::testing::ReadFile;
 
 TEST(TruncateToLines, KeepsWholeLinesAndCountsTheRest) {
   const std::string f = autotour::testing::WriteTempFile("lines.txt", "a\nbb\nccc\ndd");
   EXPECT_EQ(TruncateToLines(f, 2), 2);  // "ccc\n" and the partial "dd"
-  EXPECT_EQ(Slurp(f), "a\nbb\n");
+  EXPECT_EQ(ReadFile(f), "a\nbb\n");
   EXPECT_EQ(TruncateToLines(f, 2), 0);
   EXPECT_THROW(TruncateToLines(f, 3), InputError);
   EXPECT_EQ(TruncateToLines(f, 0), 2);
-  EXPECT_EQ(Slurp(f), "");
+  EXPECT_EQ(ReadFile(f), "");
 }
 
 }  // namespace

@@ -14,10 +14,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using autotour::testing::ReadFile;
 
 void Touch(const fs::path& p, const std::string& text = "x") { std::ofstream(p) << text; }
 
@@ -40,7 +37,7 @@ TEST(OutputDir, RefusesANonEmptyDirectoryWithOneLine) {
     EXPECT_THAT(e.message(), ::testing::HasSubstr("--force"));
     EXPECT_EQ(FormatInputError(e).find('\n'), std::string::npos);
   }
-  EXPECT_EQ(Slurp(dir + "/metrics.csv"), "precious");
+  EXPECT_EQ(ReadFile(dir + "/metrics.csv"), "precious");
 }
 
 TEST(OutputDir, ForceRemovesOnlyOurOwnEntries) {
@@ -69,7 +66,7 @@ TEST(OutputDir, AtomicWriteReplacesAndLeavesNoTemporary) {
   const std::string path = dir + "/summary.json";
   WriteFileAtomic(path, "{\"a\": 1}\n");
   WriteFileAtomic(path, "{\"a\": 2}\n");
-  EXPECT_EQ(Slurp(path), "{\"a\": 2}\n");
+  EXPECT_EQ(ReadFile(path), "{\"a\": 2}\n");
   EXPECT_FALSE(fs::exists(path + ".tmp"));
   EXPECT_THROW(WriteFileAtomic(dir + "/missing/x.json", "{}"), InputError);
 }
@@ -81,11 +78,11 @@ TEST(OutputDir, LineFileAppendsWholeLines) {
     f.Append("a,b\n");
     f.Append("1,2\n3,4\n");
     // Readable at once, before the file is closed (no user-space buffer).
-    EXPECT_EQ(Slurp(dir + "/lines.txt"), "a,b\n1,2\n3,4\n");
+    EXPECT_EQ(ReadFile(dir + "/lines.txt"), "a,b\n1,2\n3,4\n");
     LineFile moved = std::move(f);
     moved.Append("5,6\n");
   }
-  EXPECT_EQ(Slurp(dir + "/lines.txt"), "a,b\n1,2\n3,4\n5,6\n");
+  EXPECT_EQ(ReadFile(dir + "/lines.txt"), "a,b\n1,2\n3,4\n5,6\n");
 }
 
 }  // namespace

@@ -24,13 +24,7 @@ using testing::SyntheticRecord;
 // Precision of the printed files (trajectory.h, metrics.h).
 constexpr double kPrinted = 1e-5;
 
-int CountLines(const std::string& path) {
-  std::ifstream in(path);
-  int n = 0;
-  std::string line;
-  while (std::getline(in, line)) ++n;
-  return n;
-}
+using autotour::testing::CountLines;
 
 RunInfo Info(int planned, const CameraFrame& frame = {}) {
   RunInfo info;
