@@ -124,13 +124,13 @@ class PhaseMachine {
     if (phase_ == Phase::kMin && o_.mode == Mode::kAlternate) Switch(Phase::kMax);
   }
 
-  // `flow` is the flow the control law asked for, `actual` the flow of the step taken.
   // The flow of every step taken, recovering or not (the settling test reads the last window).
   void NoteFlow(double actual) {
     actual_.push_back(actual);
     if (static_cast<int>(actual_.size()) > o_.window) actual_.pop_front();
   }
 
+  // `flow` is the flow the control law asked for, `actual` the flow of the step taken.
   // `heading`: the leave phase is heading for a frontier goal (it ends when the explorer says the
   // goal is reached, after frontier.max_steps, or on a stall; not on the entropy it left).
   bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled, bool heading = false) {
