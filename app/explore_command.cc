@@ -34,6 +34,7 @@
 #include "app/commands.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/control/explorer.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 #include "autotour/pipeline/run_tour.h"
@@ -173,12 +174,10 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
     *steps_given = true;
   }
   if (args.mode_flag->count() > 0) {
-    config.explorer.mode = args.mode == "max"   ? control::Mode::kMaximise
-                           : args.mode == "min" ? control::Mode::kMinimise
-                                                : control::Mode::kAlternate;
+    config.explorer.mode = ValueOrThrow(control::kModeNames, args.mode, "--mode");
   }
   if (args.style_flag->count() > 0) {
-    config.explorer.style = args.style == "walk" ? control::Style::kWalk : control::Style::kFly;
+    config.explorer.style = ValueOrThrow(control::kStyleNames, args.style, "--style");
   }
   if (args.flow_flag->count() > 0) {
     if (args.flow == "off") {
@@ -259,7 +258,7 @@ int RunWithProgress(const std::function<pipeline::TourResult(const pipeline::Tou
   const int done_here = summary.steps - result.first_step;
   const double rate = summary.control_seconds > 0 ? done_here / summary.control_seconds : 0.0;
   spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}", done_here,
-               summary.control_seconds, rate, summary.termination, summary.interrupted ? " (interrupted)" : "",
+               summary.control_seconds, rate, control::ToString(summary.termination), summary.interrupted ? " (interrupted)" : "",
                result.out);
   if (summary.interrupted) {
     spdlog::info("continue it with: autotour explore --resume {}", result.out);
@@ -339,12 +338,12 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                       "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
                       "shows the most unseen surface, and again; ends by itself when the scan is explored; "
                       "config leave: entropy for the paper's minimisation)")
-          ->check(CLI::IsMember({"max", "min", "alternate"}));
+          ->check(CLI::IsMember(NameList(control::kModeNames)));
   args->style_flag =
       cmd->add_option("--style", args->style,
                       "fly (default: anywhere in free space) or walk: the eye stays walk.low..walk.high (default "
                       "1.2..1.9 scene units) above the floor beneath it, as a visitor sees a building")
-          ->check(CLI::IsMember({"fly", "walk"}));
+          ->check(CLI::IsMember(NameList(control::kStyleNames)));
   args->flow_flag = cmd->add_option("--flow", args->flow,
                                     "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
                                     "camera dynamics, the paper's uncontrolled step (Fig. 8)");

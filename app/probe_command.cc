@@ -14,6 +14,7 @@
 #include "app/commands.h"
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/logging.h"
 #include "autotour/features/entropy.h"
 #include "autotour/features/obstacle.h"
@@ -28,8 +29,8 @@ struct ProbeArgs {
   CameraArgs camera;
   features::EntropyOptions entropy;
   features::ObstacleOptions obstacle;
-  std::string spline = "cubic";
-  std::string hessian = "second-order-image";
+  std::string spline = features::ToString(features::EntropyOptions{}.spline);
+  std::string hessian = features::ToString(features::EntropyOptions{}.hessian);
   render::RenderOptions render;
   render::LodOptions lod;
   bool json = false;
@@ -56,11 +57,8 @@ int RunProbe(const ProbeArgs& args) {
   // What the explorer's options would be: the view is rendered and evaluated as a tour does.
   control::ExplorerOptions options;
   options.entropy = args.entropy;
-  options.entropy.spline = args.spline == "quadratic" ? features::SplineOrder::kQuadratic
-                                                      : features::SplineOrder::kCubic;
-  options.entropy.hessian = args.hessian == "probability"         ? features::HessianTerms::kProbability
-                            : args.hessian == "first-order-image" ? features::HessianTerms::kFirstOrderImage
-                                                                  : features::HessianTerms::kSecondOrderImage;
+  options.entropy.spline = ValueOrThrow(features::kSplineOrderNames, args.spline, "--spline");
+  options.entropy.hessian = ValueOrThrow(features::kHessianTermsNames, args.hessian, "--hessian");
   options.render = args.render;
   options.lod = args.lod;
   std::string why;
@@ -114,13 +112,13 @@ void AddProbeCommand(CLI::App* app, Runner* runner) {
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_option("--bins", args->entropy.bins, "Histogram bins Nc (Eq. 2)")->capture_default_str();
   cmd->add_option("--spline", args->spline, "Histogram B-spline: quadratic or cubic")
-      ->check(CLI::IsMember({"quadratic", "cubic"}))
+      ->check(CLI::IsMember(NameList(features::kSplineOrderNames)))
       ->capture_default_str();
   cmd->add_option("--blur", args->entropy.blur_sigma, "Gaussian pre-blur sigma, pixels (0 = none)")
       ->capture_default_str();
   cmd->add_option("--hessian", args->hessian,
                   "Hessian terms: second-order-image, first-order-image or probability")
-      ->check(CLI::IsMember({"second-order-image", "first-order-image", "probability"}))
+      ->check(CLI::IsMember(NameList(features::kHessianTermsNames)))
       ->capture_default_str();
   cmd->add_option("--radius", args->obstacle.radius, "Obstacle radius, scene units")
       ->capture_default_str();

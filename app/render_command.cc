@@ -12,6 +12,7 @@
 #include "autotour/cloud/local_spacing.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/core/error.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/core/logging.h"
 #include "autotour/io/image_io.h"
 #include "autotour/render/splat_renderer.h"
@@ -28,11 +29,14 @@ struct RenderArgs {
   render::LodOptions lod;
 };
 
+// The names of --projection (render::Projection has no names of its own yet).
+constexpr EnumName<render::Projection> kProjectionNames[] = {{render::Projection::kPinhole, "pinhole"},
+                                                             {render::Projection::kEquirectangular, "equirect"}};
+
 int RunRender(const RenderArgs& args) {
   const CameraSetup cam = ResolveCamera(args.camera);
   render::RenderOptions options = args.render;
-  options.projection = args.projection == "equirect" ? render::Projection::kEquirectangular
-                                                     : render::Projection::kPinhole;
+  options.projection = ValueOrThrow(kProjectionNames, args.projection, "--projection");
   pipeline::ScanSource source = args.scan;
   source.no_lod = source.no_lod || args.local_spacing;  // per-point spacing codes: every point
   std::string why;
@@ -64,7 +68,7 @@ void AddRenderCommand(CLI::App* app, Runner* runner) {
   cmd->add_option("-o,--output", args->output, "Output PNG")->required();
   cmd->add_option("--depth", args->depth_output, "Also write the depth (scene units, +inf on background) as PFM");
   cmd->add_option("--projection", args->projection, "pinhole or equirect (360 degrees around the eye)")
-      ->check(CLI::IsMember({"pinhole", "equirect"}))
+      ->check(CLI::IsMember(NameList(kProjectionNames)))
       ->capture_default_str();
   cmd->add_option("--splat-scale", args->render.splat_scale, "Splat side as a multiple of the point spacing")
       ->capture_default_str();

@@ -404,7 +404,7 @@ int Steps(const Args& a) {
               "step median %.2f ms, p90 %.2f ms; termination %s\n",
               a.scan.c_str(), tree ? "LOD" : "every point", a.threads, opened.size(), load_s,
               obstacle_s, s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
-              step_ms[step_ms.size() * 9 / 10], s.termination.c_str());
+              step_ms[step_ms.size() * 9 / 10], control::ToString(s.termination));
   return 0;
 }
 

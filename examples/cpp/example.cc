@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
       }
     };
     const at::pipeline::TourResult tour = at::pipeline::RunTour(scene, request, callbacks);
-    std::printf("done: %d steps, termination %s\n", tour.summary.steps, tour.summary.termination.c_str());
+    std::printf("done: %d steps, termination %s\n", tour.summary.steps, at::control::ToString(tour.summary.termination));
     return 0;
   } catch (const at::InputError& e) {
     std::fprintf(stderr, "autotour_example: error: %s\n", at::FormatInputError(e).c_str());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
 #include "autotour/features/coverage.h"
@@ -309,7 +310,10 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
                  previous.value("termination", std::string("?")));
     control::ExplorerSummary& summary = result.summary;
     summary.steps = previous.value("steps", checkpoint.explorer.next_step);
-    summary.termination = previous.value("termination", std::string("steps"));
+    // The loop's own reason, as it wrote it (one of the explorer's names: a summary that says
+    // anything else was not written by this tool).
+    summary.termination = ValueOrThrow(control::kTerminationNames, previous.value("termination", std::string("steps")),
+                                       summary_path + ": termination");
     summary.phase_switches = previous.value("phase_switches", 0);
     summary.landmarks = checkpoint.explorer.landmarks_total;
     summary.goals = checkpoint.explorer.goals;

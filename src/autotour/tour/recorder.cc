@@ -245,8 +245,7 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metri
     const auto& d = diagnostics.rows[static_cast<std::size_t>(k)];
     control::StepRecord r;
     r.step = k;
-    r.phase = m[static_cast<std::size_t>(metrics.Column("phase"))] == "min" ? control::Phase::kMin
-                                                                           : control::Phase::kMax;
+    r.phase = control::ParsePhase(m[static_cast<std::size_t>(metrics.Column("phase"))]).value_or(control::Phase::kMax);
     r.entropy = number(m, metrics, "entropy");
     r.obstacle_cost = number(m, metrics, "obstacle_cost");
     r.obstacles = static_cast<std::int64_t>(number(m, metrics, "obstacles"));
@@ -430,7 +429,7 @@ control::StepObserver TourRecorder::Observer() {
 void TourRecorder::Finish(const control::ExplorerSummary& summary) {
   AT_CHECK_MSG(!finished_, "Finish called twice");
   SummaryState state;
-  state.termination = summary.termination.empty() ? "steps" : summary.termination;
+  state.termination = control::ToString(summary.termination);
   state.interrupted = summary.interrupted;
   state.finished = true;
   state.control_seconds =

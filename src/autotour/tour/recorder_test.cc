@@ -24,13 +24,7 @@ using testing::SyntheticRecord;
 // Precision of the printed files (trajectory.h, metrics.h).
 constexpr double kPrinted = 1e-5;
 
-int CountLines(const std::string& path) {
-  std::ifstream in(path);
-  int n = 0;
-  std::string line;
-  while (std::getline(in, line)) ++n;
-  return n;
-}
+using autotour::testing::CountLines;
 
 RunInfo Info(int planned, const CameraFrame& frame = {}) {
   RunInfo info;
@@ -50,7 +44,7 @@ void RecordSteps(TourRecorder* recorder, int n, const CameraFrame& frame = {}) {
 control::ExplorerSummary Done(int steps, bool interrupted = false) {
   control::ExplorerSummary s;
   s.steps = steps;
-  s.termination = interrupted ? "interrupted" : "steps";
+  s.termination = interrupted ? control::Termination::kInterrupted : control::Termination::kSteps;
   s.interrupted = interrupted;
   s.phase_switches = 3;
   s.control_seconds = 2.0;
