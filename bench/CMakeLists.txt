@@ -45,6 +45,13 @@ endif()
 add_executable(entropy_bench entropy_bench.cc)
 target_link_libraries(entropy_bench PRIVATE autotour_features autotour_io autotour_warnings)
 
+# The entropy studies behind docs/entropy.md (measurements printed as tables, not assertions).
+add_executable(entropy_studies entropy_studies.cc)
+target_link_libraries(entropy_studies PRIVATE autotour_features autotour_io autotour_synth
+                      autotour_warnings)
+target_compile_definitions(entropy_studies PRIVATE
+  AUTOTOUR_DEFAULT_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+
 # LOD octree (issue 6): quality vs the full render, build throughput, control steps per second.
 add_executable(lod_bench lod_bench.cc)
 target_link_libraries(lod_bench PRIVATE autotour_control autotour_io autotour_warnings)
