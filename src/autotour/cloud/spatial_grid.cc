@@ -1,6 +1,5 @@
 #include "autotour/cloud/spatial_grid.h"
 
-#include <bit>
 
 #include "autotour/core/error.h"
 
@@ -108,55 +107,34 @@ SpatialGrid::SpatialGrid(const PointCloud& cloud, const SpatialGridOptions& opti
   }
 
   // Hashed: packed key per point, an open-addressing table of occupied cells counting its
-  // points (grown at load 1/2), run starts by prefix over the slots, scatter.
-  std::vector<std::uint64_t> key_of(n, kEmptyKey);
-  std::size_t capacity = std::bit_ceil(std::max<std::size_t>(1024, finite / 2));
-  table_.assign(capacity, Slot{});
-  mask_ = capacity - 1;
-  auto insert = [&](std::uint64_t key, std::uint32_t count) {
-    std::size_t s = HashKey(key) & mask_;
-    while (table_[s].key != kEmptyKey && table_[s].key != key) s = (s + 1) & mask_;
-    if (table_[s].key == kEmptyKey) {
-      table_[s].key = key;
-      ++occupied_;
-    }
-    table_[s].count += count;
-  };
+  // points (cloud/cell_hash.h: grown at load 1/2), run starts by prefix over the slots, scatter.
+  std::vector<std::uint64_t> key_of(n, kEmptyCellKey);
+  table_.Reset(std::max<std::size_t>(1024, finite / 2));
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = cloud.points[i];
     if (!is_finite(p)) continue;
     const auto c = coords(p);
     const std::uint64_t key = PackKey(c[0], c[1], c[2]);
     key_of[i] = key;
-    if (2 * (occupied_ + 1) > table_.size()) {
-      std::vector<Slot> old = std::move(table_);
-      table_.assign(2 * old.size(), Slot{});
-      mask_ = table_.size() - 1;
-      occupied_ = 0;
-      for (const Slot& slot : old) {
-        if (slot.key != kEmptyKey) insert(slot.key, slot.count);
-      }
-    }
-    insert(key, 1);
+    ++table_[key].count;
   }
+  occupied_ = table_.size();
   std::uint32_t running = 0;
-  for (Slot& slot : table_) {
-    slot.begin = running;
-    running += slot.count;
-    slot.count = 0;  // refilled by the scatter
-  }
+  table_.ForEach([&](std::uint64_t, CellRun& run) {
+    run.begin = running;
+    running += run.count;
+    run.count = 0;  // refilled by the scatter
+  });
   for (std::size_t i = 0; i < n; ++i) {
-    if (key_of[i] == kEmptyKey) continue;
-    std::size_t s = HashKey(key_of[i]) & mask_;
-    while (table_[s].key != key_of[i]) s = (s + 1) & mask_;
-    Slot& slot = table_[s];
-    indices_[slot.begin + slot.count++] = static_cast<std::uint32_t>(i);
+    if (key_of[i] == kEmptyCellKey) continue;
+    CellRun& run = *table_.Find(key_of[i]);
+    indices_[run.begin + run.count++] = static_cast<std::uint32_t>(i);
   }
 }
 
 std::size_t SpatialGrid::memory_bytes() const {
   return indices_.capacity() * sizeof(std::uint32_t) +
-         cell_start_.capacity() * sizeof(std::uint32_t) + table_.capacity() * sizeof(Slot);
+         cell_start_.capacity() * sizeof(std::uint32_t) + table_.memory_bytes();
 }
 
 std::size_t SpatialGrid::RadiusSearch(const Eigen::Vector3d& center_in_world, double radius,
@@ -245,7 +223,7 @@ std::optional<SpatialGrid::Neighbor> SpatialGrid::Nearest(const Eigen::Vector3d&
       return std::pair<const std::uint32_t*, const std::uint32_t*>(base + cell_start_[c],
                                                                    base + cell_start_[c + 1]);
     }
-    const Slot* slot = FindSlot(PackKey(i, j, k));
+    const CellRun* slot = table_.Find(PackKey(i, j, k));
     if (slot == nullptr) return std::pair<const std::uint32_t*, const std::uint32_t*>(base, base);
     return std::pair<const std::uint32_t*, const std::uint32_t*>(base + slot->begin,
                                                                  base + slot->begin + slot->count);
@@ -256,17 +234,13 @@ std::optional<SpatialGrid::Neighbor> SpatialGrid::Nearest(const Eigen::Vector3d&
   };
   // Every occupied cell of a hashed grid, nearest first is not needed: bounded work M.
   auto scan_all_slots = [&]() {
-    constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kKeyBits) - 1;
-    for (const Slot& slot : table_) {
-      if (slot.key == kEmptyKey) continue;
-      const std::int64_t c[3] = {static_cast<std::int64_t>(slot.key & kAxisMask),
-                                 static_cast<std::int64_t>((slot.key >> kKeyBits) & kAxisMask),
-                                 static_cast<std::int64_t>(slot.key >> (2 * kKeyBits))};
+    table_.ForEach([&](std::uint64_t key, const CellRun& run) {
+      const std::array<std::int64_t, 3> c = UnpackCellKey(key);
       double lb2 = 0.0;
       for (int a = 0; a < 3; ++a) lb2 += std::pow(slab(c[a], a).first, 2);
-      if (lb2 * (1.0 - kRadiusMargin) > best2) continue;
-      scan(indices_.data() + slot.begin, indices_.data() + slot.begin + slot.count);
-    }
+      if (lb2 * (1.0 - kRadiusMargin) > best2) return;
+      scan(indices_.data() + run.begin, indices_.data() + run.begin + run.count);
+    });
     return result();
   };
 

@@ -48,6 +48,7 @@
 #include <string>
 #include <vector>
 
+#include "autotour/cloud/cell_hash.h"
 #include "autotour/cloud/point_cloud.h"
 
 namespace autotour {
@@ -155,15 +156,13 @@ class SpatialGrid {
   std::size_t memory_bytes() const;
 
  private:
-  // One occupied cell of the hashed table: packed (i, j, k) and its run [begin, begin + count).
-  struct Slot {
-    std::uint64_t key = kEmptyKey;
+  // The run [begin, begin + count) of one occupied cell of the hashed table (cloud/cell_hash.h,
+  // keyed by the packed (i, j, k)).
+  struct CellRun {
     std::uint32_t begin = 0;
     std::uint32_t count = 0;
   };
-  static constexpr std::uint64_t kEmptyKey = ~std::uint64_t{0};
-  static constexpr int kKeyBits = 21;  // bits per axis in a packed key
-  static constexpr std::int64_t kMaxCellsPerAxis = (std::int64_t{1} << kKeyBits) - 1;
+  static constexpr std::int64_t kMaxCellsPerAxis = (std::int64_t{1} << kCellKeyBits) - 1;
   static constexpr double kRadiusMargin = 1e-12;  // relative margin on r^2 (see the top)
   // Points fetched ahead when a run is read through the index: the points of a cell are scattered
   // in memory unless the scan is spatially ordered, so this keeps several cache misses in flight.
@@ -174,28 +173,10 @@ class SpatialGrid {
     if (e - b > kPrefetch) __builtin_prefetch(points + b[kPrefetch]);
   }
 
-  // The hashed table's key of cell (i, j, k): i | j << 21 | k << 42 (each in [0, 2^21)).
+  // The hashed table's key of cell (i, j, k) (each in [0, 2^21)).
   static std::uint64_t PackKey(std::int64_t i, std::int64_t j, std::int64_t k) {
-    return static_cast<std::uint64_t>(i) | (static_cast<std::uint64_t>(j) << kKeyBits) |
-           (static_cast<std::uint64_t>(k) << (2 * kKeyBits));
-  }
-  // Slot hash of a packed key (murmur3's 64-bit finaliser).
-  static std::size_t HashKey(std::uint64_t k) {
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdULL;
-    k ^= k >> 33;
-    k *= 0xc4ceb9fe1a85ec53ULL;
-    k ^= k >> 33;
-    return static_cast<std::size_t>(k);
-  }
-  // The slot of an occupied cell, or nullptr.
-  const Slot* FindSlot(std::uint64_t key) const {
-    std::size_t s = HashKey(key) & mask_;
-    while (table_[s].key != kEmptyKey) {
-      if (table_[s].key == key) return &table_[s];
-      s = (s + 1) & mask_;
-    }
-    return nullptr;
+    return PackCellKey(static_cast<std::uint64_t>(i), static_cast<std::uint64_t>(j),
+                       static_cast<std::uint64_t>(k));
   }
   // Unclamped cell coordinate of x along axis a, as a double (may be out of range or huge).
   double RawCell(double x, int a) const { return std::floor((x - lo_[a]) * inv_h_); }
@@ -218,8 +199,7 @@ class SpatialGrid {
   const PointCloud* cloud_ = nullptr;
   std::vector<std::uint32_t> indices_;            // point indices grouped by cell
   std::vector<std::uint32_t> cell_start_;         // dense: run starts, nx*ny*nz + 1 entries
-  std::vector<Slot> table_;                       // hashed: open-addressing table of occupied cells
-  std::size_t mask_ = 0;                          // hashed: table_.size() - 1
+  CellHashTable<CellRun> table_;                  // hashed: the runs of the occupied cells
   Eigen::Vector3d lo_ = Eigen::Vector3d::Zero();  // local min corner of the finite points
   Eigen::Vector3d hi_ = Eigen::Vector3d::Zero();  // local max corner of the finite points
   double h_ = 0.0;                                // cell side
@@ -245,7 +225,9 @@ void SpatialGrid::ForRowSegment(std::int64_t i0, std::int64_t i1, std::int64_t j
     return;
   }
   for (std::int64_t i = i0; i <= i1; ++i) {
-    if (const Slot* s = FindSlot(PackKey(i, j, k))) fn(base + s->begin, base + s->begin + s->count);
+    if (const CellRun* s = table_.Find(PackKey(i, j, k))) {
+      fn(base + s->begin, base + s->begin + s->count);
+    }
   }
 }
 
@@ -296,26 +278,22 @@ void SpatialGrid::VisitRadius(const Eigen::Vector3d& q, double radius, Inside&& 
   if (hashed_ && static_cast<double>(i_hi - i_lo + 1) * static_cast<double>(j1 - j0 + 1) *
                          static_cast<double>(k1 - k0 + 1) >
                      static_cast<double>(occupied_)) {
-    constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kKeyBits) - 1;
-    for (const Slot& slot : table_) {
-      if (slot.key == kEmptyKey) continue;
-      const std::int64_t c[3] = {static_cast<std::int64_t>(slot.key & kAxisMask),
-                                 static_cast<std::int64_t>((slot.key >> kKeyBits) & kAxisMask),
-                                 static_cast<std::int64_t>(slot.key >> (2 * kKeyBits))};
+    table_.ForEach([&](std::uint64_t key, const CellRun& run) {
+      const std::array<std::int64_t, 3> c = UnpackCellKey(key);
       double dmin2 = 0.0, dmax2 = 0.0;
       for (int a = 0; a < 3; ++a) {
         const auto [dmin, dmax] = slab(c[a], a);
         dmin2 += dmin * dmin;
         dmax2 += dmax * dmax;
       }
-      if (dmin2 > r2_out) continue;
-      const std::uint32_t* b = indices_.data() + slot.begin;
+      if (dmin2 > r2_out) return;
+      const std::uint32_t* b = indices_.data() + run.begin;
       if (dmax2 <= r2_in) {
-        inside(b, b + slot.count);
+        inside(b, b + run.count);
       } else {
-        boundary(b, b + slot.count);
+        boundary(b, b + run.count);
       }
-    }
+    });
     return;
   }
   for (std::int64_t k = k0; k <= k1; ++k) {
@@ -396,15 +374,10 @@ void SpatialGrid::ForEachCell(Fn&& fn) const {
     }
     return;
   }
-  constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kKeyBits) - 1;
-  for (const Slot& slot : table_) {
-    if (slot.key != kEmptyKey) {
-      fn(std::span<const std::uint32_t>(base + slot.begin, base + slot.begin + slot.count),
-         std::array<std::int64_t, 3>{static_cast<std::int64_t>(slot.key & kAxisMask),
-                                     static_cast<std::int64_t>((slot.key >> kKeyBits) & kAxisMask),
-                                     static_cast<std::int64_t>(slot.key >> (2 * kKeyBits))});
-    }
-  }
+  table_.ForEach([&](std::uint64_t key, const CellRun& run) {
+    fn(std::span<const std::uint32_t>(base + run.begin, base + run.begin + run.count),
+       UnpackCellKey(key));
+  });
 }
 
 }  // namespace autotour
