@@ -4,6 +4,8 @@
 #include <cmath>
 #include <vector>
 
+#include "autotour/cloud/cell_hash.h"
+
 namespace autotour {
 
 std::uint8_t EncodeSpacing(double spacing) {
@@ -16,59 +18,6 @@ double DecodeSpacing(std::uint8_t code) {
   return code == 0 ? 0.0 : kSpacingCodeBase * std::exp2(code / 8.0);
 }
 
-namespace {
-
-// Growable open-addressing map from a 63-bit cell key to a count.
-class CellCounts {
- public:
-  explicit CellCounts(std::size_t expected) { Rehash(std::max<std::size_t>(1024, 2 * expected)); }
-  std::uint32_t& operator[](std::uint64_t key) {
-    if (4 * (size_ + 1) > 3 * keys_.size()) Rehash(2 * keys_.size());
-    std::size_t slot = Slot(key);
-    while (keys_[slot] != kEmpty && keys_[slot] != key) slot = (slot + 1) & mask_;
-    if (keys_[slot] == kEmpty) {
-      keys_[slot] = key;
-      ++size_;
-    }
-    return counts_[slot];
-  }
-  std::uint32_t Find(std::uint64_t key) const {
-    std::size_t slot = Slot(key);
-    while (keys_[slot] != kEmpty) {
-      if (keys_[slot] == key) return counts_[slot];
-      slot = (slot + 1) & mask_;
-    }
-    return 0;
-  }
-
- private:
-  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
-  std::size_t Slot(std::uint64_t k) const {
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdULL;
-    k ^= k >> 33;
-    return static_cast<std::size_t>(k) & mask_;
-  }
-  void Rehash(std::size_t capacity) {
-    std::size_t cap = 1;
-    while (cap < capacity) cap *= 2;
-    std::vector<std::uint64_t> old_keys = std::move(keys_);
-    std::vector<std::uint32_t> old_counts = std::move(counts_);
-    keys_.assign(cap, kEmpty);
-    counts_.assign(cap, 0);
-    mask_ = cap - 1;
-    size_ = 0;
-    for (std::size_t i = 0; i < old_keys.size(); ++i) {
-      if (old_keys[i] != kEmpty) (*this)[old_keys[i]] = old_counts[i];
-    }
-  }
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::uint32_t> counts_;
-  std::size_t mask_ = 0, size_ = 0;
-};
-
-}  // namespace
-
 void AssignLocalSpacing(double global_spacing, PointCloud* cloud, const LocalSpacingOptions& options) {
   if (cloud->empty()) return;
   if (!(global_spacing > 0)) {
@@ -80,17 +29,18 @@ void AssignLocalSpacing(double global_spacing, PointCloud* cloud, const LocalSpa
   Eigen::Array3f lo = Eigen::Array3f::Constant(std::numeric_limits<float>::infinity());
   for (const Point& p : cloud->points) lo = lo.min(Eigen::Array3f(p.x, p.y, p.z));
   auto key_of = [&](const Point& p) {
-    const auto i = static_cast<std::uint64_t>((p.x - lo.x()) * inv_h) & 0x1fffff;
-    const auto j = static_cast<std::uint64_t>((p.y - lo.y()) * inv_h) & 0x1fffff;
-    const auto k = static_cast<std::uint64_t>((p.z - lo.z()) * inv_h) & 0x1fffff;
-    return i | (j << 21) | (k << 42);
+    const auto i = static_cast<std::uint64_t>((p.x - lo.x()) * inv_h) & kCellAxisMask;
+    const auto j = static_cast<std::uint64_t>((p.y - lo.y()) * inv_h) & kCellAxisMask;
+    const auto k = static_cast<std::uint64_t>((p.z - lo.z()) * inv_h) & kCellAxisMask;
+    return PackCellKey(i, j, k);
   };
-  CellCounts counts(cloud->size() / 32);
+  // Points per occupied cell (cloud/cell_hash.h).
+  CellHashTable<std::uint32_t> counts(std::max<std::size_t>(1024, 2 * (cloud->size() / 32)));
   for (const Point& p : cloud->points) ++counts[key_of(p)];
   // Raw spacing per point h / sqrt(n); the median over points calibrates the scale.
   std::vector<float> raw(cloud->size());
   for (std::size_t i = 0; i < cloud->size(); ++i) {
-    raw[i] = h / std::sqrt(static_cast<float>(counts.Find(key_of(cloud->points[i]))));
+    raw[i] = h / std::sqrt(static_cast<float>(*counts.Find(key_of(cloud->points[i]))));
   }
   std::vector<float> sample;
   const std::size_t stride = std::max<std::size_t>(1, raw.size() / 100000);

@@ -8,6 +8,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "autotour/cloud/cell_hash.h"
 #include "autotour/core/parallel.h"
 
 namespace autotour {
@@ -15,16 +16,12 @@ namespace {
 
 using Vec3 = Eigen::Vector3f;
 
-// Open-addressing table from a 64-bit cell key to a run of query indices.
+// The query indices of each cell (a 64-bit cell key), as runs of one array sorted by key, found
+// through a cell hash table (cloud/cell_hash.h).
 class CellTable {
  public:
   void Build(const std::vector<std::pair<std::uint64_t, int>>& entries) {
-    std::size_t cap = 16;
-    while (cap < 2 * entries.size()) cap *= 2;
-    mask_ = cap - 1;
-    keys_.assign(cap, kEmpty);
-    begin_.assign(cap, 0);
-    count_.assign(cap, 0);
+    table_.Reset(std::max<std::size_t>(16, 2 * entries.size()));
     std::vector<std::pair<std::uint64_t, int>> sorted = entries;
     std::sort(sorted.begin(), sorted.end());
     ids_.resize(sorted.size());
@@ -32,45 +29,34 @@ class CellTable {
     for (std::size_t i = 0; i < sorted.size();) {
       std::size_t j = i;
       while (j < sorted.size() && sorted[j].first == sorted[i].first) ++j;
-      std::size_t slot = Hash(sorted[i].first) & mask_;
-      while (keys_[slot] != kEmpty) slot = (slot + 1) & mask_;
-      keys_[slot] = sorted[i].first;
-      begin_[slot] = static_cast<int>(i);
-      count_[slot] = static_cast<int>(j - i);
+      table_[sorted[i].first] = Run{static_cast<int>(i), static_cast<int>(j - i)};
       i = j;
     }
   }
   // Returns [first, last) of the query ids in the cell, or an empty range.
   std::pair<const int*, const int*> Find(std::uint64_t key) const {
-    std::size_t slot = Hash(key) & mask_;
-    while (keys_[slot] != kEmpty) {
-      if (keys_[slot] == key) {
-        const int* b = ids_.data() + begin_[slot];
-        return {b, b + count_[slot]};
-      }
-      slot = (slot + 1) & mask_;
-    }
-    return {nullptr, nullptr};
+    const Run* run = table_.Find(key);
+    if (run == nullptr) return {nullptr, nullptr};
+    const int* b = ids_.data() + run->begin;
+    return {b, b + run->count};
   }
 
  private:
-  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
-  static std::size_t Hash(std::uint64_t k) {
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdULL;
-    k ^= k >> 33;
-    return static_cast<std::size_t>(k);
-  }
-  std::size_t mask_ = 0;
-  std::vector<std::uint64_t> keys_;
-  std::vector<int> begin_, count_, ids_;
+  struct Run {
+    int begin = 0;
+    int count = 0;
+  };
+  CellHashTable<Run> table_;
+  std::vector<int> ids_;
 };
 
+// The key of cell (i, j, k), coordinates biased by 2^20 (cells may be negative) and wrapped to
+// 21 bits.
 std::uint64_t CellKey(std::int64_t i, std::int64_t j, std::int64_t k) {
   constexpr std::int64_t kBias = 1 << 20;
-  return (static_cast<std::uint64_t>(i + kBias) & 0x1fffff) |
-         ((static_cast<std::uint64_t>(j + kBias) & 0x1fffff) << 21) |
-         ((static_cast<std::uint64_t>(k + kBias) & 0x1fffff) << 42);
+  return PackCellKey(static_cast<std::uint64_t>(i + kBias) & kCellAxisMask,
+                     static_cast<std::uint64_t>(j + kBias) & kCellAxisMask,
+                     static_cast<std::uint64_t>(k + kBias) & kCellAxisMask);
 }
 
 // The points as Vec3, whether a sample (vector<Vec3>) or the cloud itself (span<const Point>,
