@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 
+#include "autotour/cloud/cell_hash.h"
 #include "autotour/core/error.h"
 
 namespace autotour::features {
@@ -17,7 +18,7 @@ bool CoverageOptions::Check(std::string* why) const {
 }
 
 namespace {
-constexpr std::uint64_t kAxis = (1u << 21) - 1;  // 21 bits a coordinate
+constexpr std::uint64_t kAxis = kCellAxisMask;  // 21 bits a coordinate (cloud/cell_hash.h)
 }  // namespace
 
 void SurfaceVoxels::Init(const BoundingBox& box, const CoverageOptions& o) {
@@ -33,8 +34,8 @@ void SurfaceVoxels::Init(const BoundingBox& box, const CoverageOptions& o) {
 std::uint64_t SurfaceVoxels::Key(const Eigen::Vector3d& x) const {
   const Eigen::Vector3d g = (x - lo_) / voxel_;
   if (!(g.array() >= 0).all() || !(g.array() < static_cast<double>(kAxis)).all()) return ~0ull;
-  return static_cast<std::uint64_t>(g.x()) | (static_cast<std::uint64_t>(g.y()) << 21) |
-         (static_cast<std::uint64_t>(g.z()) << 42);
+  return PackCellKey(static_cast<std::uint64_t>(g.x()), static_cast<std::uint64_t>(g.y()),
+                     static_cast<std::uint64_t>(g.z()));
 }
 
 void SurfaceVoxels::Finish(std::vector<std::uint64_t> keys) {

@@ -21,8 +21,10 @@ namespace obstacle_internal {
 // Distances below kMinDistance * radius count as that distance (see the top of obstacle.cc).
 constexpr double kMinDistance = 1e-6;
 
-// Voxel sums keyed by packed lattice coordinates (+1, so that 0 marks an empty slot), in an
-// open-addressing hash table; iteration in slot order (deterministic).
+// The sums of one voxel's points: its key, the packed lattice coordinates x-major plus one
+// (PackCellKey(z, y, x) + 1, cloud/cell_hash.h: the + 1 once marked empty slots and stays, as the
+// slot order of obstacle_octree.cc's VoxelTable, hence the order of the cost's sum, hashes it),
+// the sums of their coordinates and their count.
 struct VoxelSum {
   std::uint64_t key = 0;
   double x = 0, y = 0, z = 0;

@@ -11,6 +11,7 @@
 #include <span>
 #include <vector>
 
+#include "autotour/cloud/cell_hash.h"
 #include "autotour/core/error.h"
 #include "autotour/features/obstacle.h"
 #include "autotour/features/obstacle_internal.h"
@@ -22,49 +23,34 @@ using obstacle_internal::kMinDistance;
 using obstacle_internal::NodeVoxels;
 using obstacle_internal::VoxelSum;
 
+// Voxel sums by key, merged as they are added: a cell hash table (cloud/cell_hash.h) with
+// Fibonacci hashing, whose slot order (the order ForEach gives the voxels in, hence the order of
+// the cost's sum) is the one this field has always summed in.
 class VoxelTable {
  public:
-  void Reset(std::size_t expected) {
-    bits_ = 6;
-    while ((std::size_t{1} << bits_) < 2 * expected + 64) ++bits_;
-    slots_.assign(std::size_t{1} << bits_, VoxelSum{});
-    used_ = 0;
-  }
+  // Empties the table, sized for `expected` voxels.
+  void Reset(std::size_t expected) { table_.Reset(2 * expected + 64); }
   void Add(std::uint64_t key, double x, double y, double z, std::uint32_t count) {
-    if (2 * (used_ + 1) > slots_.size()) Grow();
-    const std::size_t mask = slots_.size() - 1;
-    std::size_t i = static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> (64 - bits_));
-    while (slots_[i].key != 0 && slots_[i].key != key) i = (i + 1) & mask;
-    VoxelSum& s = slots_[i];
-    if (s.key == 0) {
-      s.key = key;
-      ++used_;
-    }
+    Sums& s = table_[key];
     s.x += x;
     s.y += y;
     s.z += z;
     s.count += count;
   }
+  // Calls fn(const VoxelSum&) for every voxel, in slot order.
   template <typename Fn>
   void ForEach(Fn&& fn) const {
-    for (const VoxelSum& s : slots_) {
-      if (s.key != 0) fn(s);
-    }
+    table_.ForEach([&](std::uint64_t key, const Sums& s) {
+      fn(VoxelSum{key, s.x, s.y, s.z, s.count});
+    });
   }
 
  private:
-  void Grow() {
-    std::vector<VoxelSum> old;
-    old.swap(slots_);
-    ++bits_;
-    slots_.assign(std::size_t{1} << bits_, VoxelSum{});
-    used_ = 0;
-    for (const VoxelSum& s : old) {
-      if (s.key != 0) Add(s.key, s.x, s.y, s.z, s.count);
-    }
-  }
-  std::vector<VoxelSum> slots_;
-  std::size_t bits_ = 6, used_ = 0;
+  struct Sums {
+    double x = 0, y = 0, z = 0;
+    std::uint32_t count = 0;
+  };
+  CellHashTable<Sums, FibonacciCellSlot> table_;
 };
 
 // The nearest point of one octree node to `e` (cloud coordinates), lowering *nearest2 (squared
@@ -244,15 +230,16 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     auto key_of = [&](const Point& p) {
       auto cell = [&](float x, int a) {
         return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) &
-               0x1fffff;
+               kCellAxisMask;
       };
-      return ((cell(p.x, 0) << 42) | (cell(p.y, 1) << 21) | cell(p.z, 2)) + 1;
+      // x in the high bits (the lists sort by x first, below); the + 1 is part of the hashed value.
+      return PackCellKey(cell(p.z, 2), cell(p.y, 1), cell(p.x, 0)) + 1;
     };
     auto centre_distance2 = [&](std::uint64_t key) {
       const std::uint64_t k = key - 1;
       const double c[3] = {lattice[0] + (static_cast<double>(k >> 42) + 0.5) * v,
-                           lattice[1] + (static_cast<double>((k >> 21) & 0x1fffff) + 0.5) * v,
-                           lattice[2] + (static_cast<double>(k & 0x1fffff) + 0.5) * v};
+                           lattice[1] + (static_cast<double>((k >> 21) & kCellAxisMask) + 0.5) * v,
+                           lattice[2] + (static_cast<double>(k & kCellAxisMask) + 0.5) * v};
       return (Eigen::Vector3d(c[0], c[1], c[2]) - e).squaredNorm();
     };
     // A voxel with a point within reach has its centre within reach + half its diagonal.
@@ -338,7 +325,8 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
         auto it = std::lower_bound(sums.begin(), sums.end(), (x0 << 42) + 1,
                                    [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
         for (; it != sums.end() && it->key <= end_key; ++it) {
-          const std::uint64_t key = it->key - 1, y = (key >> 21) & 0x1fffff, z = key & 0x1fffff;
+          const std::uint64_t key = it->key - 1;
+          const std::uint64_t y = (key >> 21) & kCellAxisMask, z = key & kCellAxisMask;
           if (y < y0 || y > y1 || z < z0 || z > z1 || centre_distance2(it->key) > keep2) continue;
           table.Add(it->key, it->x, it->y, it->z, it->count);
         }
