@@ -36,7 +36,7 @@
 // the sampled G'' normalised to sum 0 and sum o^2 G''_o = 2 (exact on quadratics); for the other
 // filters, the second and cross central differences of B, [1 -2 1] and
 // (B(u+1,v+1) - B(u+1,v-1) - B(u-1,v+1) + B(u-1,v-1)) / 4 (also exact on quadratics). Units:
-// grey levels per pixel^2. The entropy Hessian's image term (entropy.h) uses them.
+// grey levels per pixel^2. The entropy Hessian's image term (entropy_model.h) uses them.
 //
 // Borders: the blur replicates the edge pixels (clamp-to-edge); the derivative at the first and
 // last column (row) is the one-sided difference B(1) - B(0) (resp. B(W-1) - B(W-2)), and the

@@ -2,7 +2,8 @@
 
 // Obstacle avoidance cost of the paper (Eq. 3) and its gradient (Eq. 14), over the scan points
 // within a radius of the camera centre, from a spatial index of the cloud (no copy of the points).
-// (Interface fixed here; see obstacle.cc for the implementation and its normalisation.)
+// (Interface fixed here; see obstacle.cc for the implementation and its normalisation, and
+// obstacle_octree.cc for the octree back end.)
 
 #include <Eigen/Core>
 #include <cstdint>
