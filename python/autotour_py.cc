@@ -221,8 +221,12 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
     throw InputError("xyz must be an N x 3 array, not " + (shape.empty() ? std::string("a scalar") : shape), name);
   }
   const py::ssize_t n = xyz.shape(0);
+  // (A default-constructed array_t is an empty array, not a null handle: the pointers below say
+  // which colours were given.)
   py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> rgb8;
   py::array_t<double, py::array::c_style | py::array::forcecast> rgbf;
+  const std::uint8_t* c8 = nullptr;
+  const double* cf = nullptr;
   if (!rgb.is_none()) {
     py::array a = py::array::ensure(rgb);
     if (!a) throw InputError("rgb must be an array", name);
@@ -232,8 +236,10 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
     const char kind = a.dtype().kind();
     if (kind == 'f') {
       rgbf = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+      cf = rgbf.data();
     } else if (a.dtype().is(py::dtype::of<std::uint8_t>())) {
       rgb8 = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>::ensure(a);
+      c8 = rgb8.data();
     } else {
       throw InputError("rgb must be uint8 (0..255) or float (0..1), not " + std::string(py::str(a.dtype())), name);
     }
@@ -244,8 +250,6 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
   io::ReadOptions read;
   read.drop_invalid = drop_invalid;
   const double* p = xyz.data();
-  const std::uint8_t* c8 = rgb8 ? rgb8.data() : nullptr;
-  const double* cf = rgbf ? rgbf.data() : nullptr;
   std::optional<std::shared_ptr<Scan>> out;
   {
     py::gil_scoped_release release;

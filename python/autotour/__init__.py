@@ -176,8 +176,8 @@ class Tour:
     """A recorded tour (docs/outputs.md), read from its directory `out`:
 
     trajectory  N x 8 float64 array, the rows of trajectory.tum: time tx ty tz qx qy qz qw
-    metrics     dict of the columns of metrics.csv, each a NumPy array (float64; "phase" and other
-                text columns as str arrays)
+    metrics     dict of the columns of metrics.csv, each a NumPy array (float64, NaN for an empty
+                cell; "phase" and other text columns as str arrays)
     summary     dict of summary.json
     out         the directory
     steps, termination, interrupted: from the run (summary.json says the same)
@@ -224,7 +224,8 @@ class Tour:
             for i, name in enumerate(header):
                 values = [r[i] for r in body]
                 try:
-                    columns[name] = _np.array([float(v) for v in values], dtype=_np.float64)
+                    # An empty cell is a value the step does not have (NaN, e.g. flow_cosine at step 0).
+                    columns[name] = _np.array([float(v) if v != "" else _np.nan for v in values], dtype=_np.float64)
                 except ValueError:
                     columns[name] = _np.array(values, dtype=str)
             self._metrics = columns
