@@ -7,7 +7,10 @@ packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libc
           libgmock-dev ffmpeg clang libclang-rt-14-dev
           # test-only: OpenCV's Farneback flow for the independent check of the regulated optical
           # flow (flow_crosscheck_tests); the library and the tool never link it.
-          libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev)
+          libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev
+          # the Python module (python/, AUTOTOUR_PYTHON) and its tests: pybind11, the headers of
+          # Debian's python3, NumPy (the module's arrays) and pytest (ctest -L python).
+          pybind11-dev python3-dev python3-numpy python3-pytest)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libopen3d-dev libnanoflann-dev)
 fi

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The installed package as an outside project sees it (ctest: InstallAndBuildExample):
 #   cmake --install BUILD --prefix P; examples/cpp configured and built against P with
-#   find_package(autotour); its 100-step tour equals the installed tool's, byte for byte.
+#   find_package(autotour); its 100-step tour equals the installed tool's, byte for byte; and, when
+#   the build made the Python module, `import autotour` from P's site-packages alone.
 # Usage: tests/install_test.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$(cd "$1" && pwd)
@@ -42,4 +43,29 @@ grep -q "^done: 100 steps" "$tmp/example.log" || fail "the tour did not run 100 
   fail "autotour explore"
 cmp "$tmp/out/tour/trajectory.tum" "$tmp/cli/trajectory.tum" || fail "the example's trajectory differs from the tool's"
 [[ $(wc -l <"$tmp/cli/trajectory.tum") -ge 100 ]] || fail "short trajectory"
-echo "install_test: OK (installed into $prefix, example built and run, trajectory equal to the tool's)"
+
+# The Python module, when this build made one (python/CMakeLists.txt): installed under the prefix
+# and importable from there alone. The build tree is not moved away (ctest may run the Python tests
+# beside this one): PYTHONPATH names only the prefix, and the module has no run path into the build.
+python_note=""
+if compgen -G "$build/python/autotour/_autotour*.so" >/dev/null; then
+  python=$(sed -n 's/^Python3_EXECUTABLE:[A-Z]*=//p' "$build/CMakeCache.txt")
+  site=$(sed -n 's/^AUTOTOUR_PYTHON_INSTALL_DIR:[A-Z]*=//p' "$build/CMakeCache.txt")
+  [[ "$site" == /* ]] || site="$prefix/$site"
+  module=$(compgen -G "$site/autotour/_autotour*.so" | head -1) || fail "no Python module in $site/autotour"
+  [[ -f "$site/autotour/__init__.py" ]] || fail "no $site/autotour/__init__.py"
+  if readelf -d "$module" | grep -E "R(UN)?PATH" | grep -q "$build"; then fail "the module's run path names the build"; fi
+  (cd "$tmp" && env -u PYTHONHOME PYTHONPATH="$site" PYTHONNOUSERSITE=1 "$python" -c '
+import sys, autotour
+assert autotour.__file__.startswith(sys.argv[1]), autotour.__file__
+assert autotour._autotour.__file__.startswith(sys.argv[1]), autotour._autotour.__file__
+scan = autotour.read_scan(sys.argv[2])
+rgb, depth = scan.render((1, 1, 1.5, 30, -10))
+assert rgb.shape == (240, 320, 3)
+print(autotour.__version__)' "$site" "$tmp/room.ply") >"$tmp/python.log" 2>&1 ||
+    { cat "$tmp/python.log"; fail "import autotour from $site"; }
+  [[ "$(tail -1 "$tmp/python.log")" == "$("$prefix/bin/autotour" --version | sed 's/^autotour //')" ]] ||
+    fail "the installed module's version is not the tool's"
+  python_note=", Python module imported from $site"
+fi
+echo "install_test: OK (installed into $prefix, example built and run, trajectory equal to the tool's$python_note)"
