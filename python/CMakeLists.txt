@@ -43,7 +43,13 @@ set(AUTOTOUR_PYTHON_INSTALL_DIR
 install(TARGETS _autotour LIBRARY DESTINATION ${AUTOTOUR_PYTHON_INSTALL_DIR}/autotour)
 install(FILES autotour/__init__.py DESTINATION ${AUTOTOUR_PYTHON_INSTALL_DIR}/autotour)
 
-if(AUTOTOUR_BUILD_TESTS)
+# The tests need NumPy (the module's arrays) and pytest in that interpreter.
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE _autotour_py_test_deps
+                OUTPUT_QUIET ERROR_QUIET)
+if(AUTOTOUR_BUILD_TESTS AND NOT _autotour_py_test_deps EQUAL 0)
+  message(WARNING "autotour: the Python tests are not registered: ${Python3_EXECUTABLE} cannot import numpy "
+                  "and pytest (Debian: python3-numpy python3-pytest, scripts/install_deps.sh installs them)")
+elseif(AUTOTOUR_BUILD_TESTS)
   # pytest's cache stays out of the source tree (-p no:cacheprovider).
   set(env "PYTHONPATH=${AUTOTOUR_PYTHON_DIR}" "AUTOTOUR_BINARY=$<TARGET_FILE:autotour>"
           "AUTOTOUR_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "PYTHONDONTWRITEBYTECODE=1")

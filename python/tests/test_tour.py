@@ -211,3 +211,18 @@ def test_ctrl_c_stops_the_tour_cleanly(tmp_path, room):
     steps = summary["steps"]
     assert 3 <= steps < 3000
     check_outputs(str(out), steps, interrupted=True)
+
+
+def test_callback_may_render_but_not_probe_the_touring_scan(tmp_path, scan):
+    views = []
+
+    def callback(record):
+        views.append(scan.render(record["pose"], size=(32, 24))[0])  # reads the scan only
+        if record["step"] == 2:
+            scan.probe(record["pose"])  # would wait for the tour's own lock
+
+    with pytest.raises(autotour.InputError, match="busy with a tour on this thread"):
+        scan.explore(start=(1, 1, 1.5, 30, -10), steps=10, out=tmp_path / "t", callback=callback)
+    assert len(views) == 3 and views[0].shape == (24, 32, 3)
+    check_outputs(str(tmp_path / "t"), 3, interrupted=True)
+    assert scan.probe((1, 1, 1.5, 30, -10))["entropy"] > 0  # the lock was given back
