@@ -537,7 +537,7 @@ PYBIND11_MODULE(_autotour, m) {
     }
   });
 
-  m.def("set_log_level", [](const std::string& level) {
+  m.def("set_log_level", [](const std::string& level) {  // see autotour.set_log_level
     if (level == "quiet") {
       at::SetLogLevel(at::LogLevel::kQuiet);
     } else if (level == "warn") {
@@ -549,25 +549,29 @@ PYBIND11_MODULE(_autotour, m) {
     } else {
       throw at::InputError("log level must be 'quiet', 'warn', 'info' or 'debug', not '" + level + "'", "level");
     }
-  });
+  }, "Sets what the library logs on stderr: quiet, warn, info or debug");
 
-  py::class_<Scan, std::shared_ptr<Scan>>(m, "Scan")
-      .def("info", &Info)
-      .def("__len__", [](const Scan& s) { return s.scan().size(); })
+  py::class_<Scan, std::shared_ptr<Scan>>(m, "Scan", "A scan opened for views, probes and tours (autotour.Scan wraps it)")
+      .def("info", &Info, "The dict of `autotour info --json` (pipeline::ScanJson)")
+      .def("__len__", [](const Scan& s) { return s.scan().size(); }, "The number of points")
       .def("render", &Render, py::arg("pose"), py::arg("size"), py::arg("fov"), py::arg("intrinsics"), py::arg("up"),
            py::arg("projection"), py::arg("splat_scale"), py::arg("fill_levels"), py::arg("point_budget"),
-           py::arg("lod_spacing_px"), py::arg("far"), py::arg("threads"))
+           py::arg("lod_spacing_px"), py::arg("far"), py::arg("threads"),
+           "(rgb uint8 HxWx3, depth float32 HxW) as `autotour render` (see autotour.Scan.render)")
       .def("probe", &Probe, py::arg("pose"), py::arg("size"), py::arg("fov"), py::arg("intrinsics"), py::arg("up"),
            py::arg("bins"), py::arg("spline"), py::arg("blur"), py::arg("hessian"), py::arg("radius"),
-           py::arg("voxel"), py::arg("point_budget"), py::arg("lod_spacing_px"), py::arg("threads"))
+           py::arg("voxel"), py::arg("point_budget"), py::arg("lod_spacing_px"), py::arg("threads"),
+           "The dict of `autotour probe --json` (see autotour.Scan.probe)")
       .def("explore", &Explore, py::arg("start"), py::arg("steps"), py::arg("mode"), py::arg("out"),
            py::arg("callback"), py::arg("options"), py::arg("force"), py::arg("size"), py::arg("fov"),
-           py::arg("intrinsics"), py::arg("up"), py::arg("seed"));
+           py::arg("intrinsics"), py::arg("up"), py::arg("seed"),
+           "Runs a tour into `out` (see autotour.Scan.explore); returns out, steps, termination, interrupted, start, "
+           "planned_steps");
   m.def("read_scan", &ReadScan, py::arg("path"), py::arg("drop_invalid"), py::arg("strict"), py::arg("no_lod"),
-        py::arg("cache"));
+        py::arg("cache"), "Opens a scan file (see autotour.read_scan)");
   m.def("from_arrays", &FromArrays, py::arg("xyz"), py::arg("rgb"), py::arg("name"), py::arg("drop_invalid"),
-        py::arg("no_lod"));
-  m.def("resume", &Resume, py::arg("dir"), py::arg("threads"));
+        py::arg("no_lod"), "A scan of NumPy points (see autotour.Scan.from_arrays)");
+  m.def("resume", &Resume, py::arg("dir"), py::arg("threads"), "Continues a stopped tour (see autotour.resume)");
 
   // The defaults of the CLI's options, so that the Python signatures cannot drift from them.
   const at::render::RenderOptions render;
