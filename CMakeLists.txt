@@ -108,6 +108,9 @@ add_subdirectory(src/autotour/tour)
 add_subdirectory(src/autotour/pipeline)
 add_subdirectory(app)
 add_subdirectory(tools)
+# python/ writes build/python/module.env when this configuration builds the module (read by
+# tests/install_test.sh); a module of an earlier configuration must not count.
+file(REMOVE ${PROJECT_BINARY_DIR}/python/module.env)
 if(AUTOTOUR_PYTHON)
   add_subdirectory(python)
 endif()

@@ -42,6 +42,9 @@ set(AUTOTOUR_PYTHON_INSTALL_DIR
     CACHE STRING "Where `cmake --install` puts the Python package autotour (relative: under the prefix)")
 install(TARGETS _autotour LIBRARY DESTINATION ${AUTOTOUR_PYTHON_INSTALL_DIR}/autotour)
 install(FILES autotour/__init__.py DESTINATION ${AUTOTOUR_PYTHON_INSTALL_DIR}/autotour)
+# What tests/install_test.sh needs to import the installed module (shell assignments).
+file(WRITE ${AUTOTOUR_PYTHON_DIR}/module.env
+     "python='${Python3_EXECUTABLE}'\nsite='${AUTOTOUR_PYTHON_INSTALL_DIR}'\n")
 
 # The tests need NumPy (the module's arrays) and pytest in that interpreter.
 execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE _autotour_py_test_deps

@@ -37,18 +37,12 @@ namespace {
 
 py::object ToPython(const nlohmann::json& j) {
   switch (j.type()) {
-    case nlohmann::json::value_t::null:
-      return py::none();
-    case nlohmann::json::value_t::boolean:
-      return py::bool_(j.get<bool>());
-    case nlohmann::json::value_t::number_integer:
-      return py::int_(j.get<std::int64_t>());
-    case nlohmann::json::value_t::number_unsigned:
-      return py::int_(j.get<std::uint64_t>());
-    case nlohmann::json::value_t::number_float:
-      return py::float_(j.get<double>());
-    case nlohmann::json::value_t::string:
-      return py::str(j.get_ref<const std::string&>());
+    case nlohmann::json::value_t::null: return py::none();
+    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer: return py::int_(j.get<std::int64_t>());
+    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<std::uint64_t>());
+    case nlohmann::json::value_t::number_float: return py::float_(j.get<double>());
+    case nlohmann::json::value_t::string: return py::str(j.get_ref<const std::string&>());
     case nlohmann::json::value_t::array: {
       py::list list;
       for (const auto& v : j) list.append(ToPython(v));
@@ -59,8 +53,7 @@ py::object ToPython(const nlohmann::json& j) {
       for (auto it = j.begin(); it != j.end(); ++it) dict[py::str(it.key())] = ToPython(it.value());
       return dict;
     }
-    default:
-      throw InternalError("a JSON value of an unexpected type");
+    default: throw InternalError("a JSON value of an unexpected type");
   }
 }
 
@@ -88,7 +81,8 @@ nlohmann::json ToJson(const py::handle& v, const std::string& key) {
   if (py::hasattr(v, "__index__")) return v.attr("__index__")().cast<std::int64_t>();
   if (py::hasattr(v, "__float__")) return v.attr("__float__")().cast<double>();
   throw InputError("option '" + key + "' has a value of Python type " +
-                       std::string(py::str(v.get_type().attr("__name__"))) + ", which is not a JSON value",
+                       std::string(py::str(v.get_type().attr("__name__"))) +
+                       ", which is not a JSON value",
                    "explore options");
 }
 
@@ -97,13 +91,15 @@ nlohmann::json ToJson(const py::handle& v, const std::string& key) {
 // (x, y, z, pan_deg, tilt_deg) as the CLI's --pose: degrees, |tilt| < 90, then ClampTilt.
 Pose5 PoseFrom(const std::vector<double>& p, const std::string& where) {
   if (p.size() != 5) {
-    throw InputError("a pose is 5 numbers (x, y, z, pan_deg, tilt_deg), got " + std::to_string(p.size()), where);
+    throw InputError(
+        "a pose is 5 numbers (x, y, z, pan_deg, tilt_deg), got " + std::to_string(p.size()), where);
   }
   for (double v : p) {
     if (!std::isfinite(v)) throw InputError("a pose's numbers must be finite", where);
   }
   if (!(std::abs(p[4]) < 90.0)) {
-    throw InputError("tilt must be strictly between -90 and 90 degrees, got " + fmt::format("{}", p[4]) +
+    throw InputError("tilt must be strictly between -90 and 90 degrees, got " +
+                         fmt::format("{}", p[4]) +
                          " (at +-90 the view direction is parallel to up)",
                      where);
   }
@@ -116,17 +112,20 @@ Pose5 PoseFrom(const std::vector<double>& p, const std::string& where) {
 
 // The camera of `size`, `fov` (degrees) or `intrinsics` (fx, fy, cx, cy), `up`: ResolveCamera's.
 pipeline::Camera CameraFrom(const std::pair<int, int>& size, double fov_deg,
-                            const std::optional<std::vector<double>>& intrinsics, const std::vector<double>& up) {
+                            const std::optional<std::vector<double>>& intrinsics,
+                            const std::vector<double>& up) {
   if (up.size() != 3) throw InputError("up is 3 numbers (ux, uy, uz)", "up");
   pipeline::Camera camera;
   camera.frame = CameraFrame::FromUp(Eigen::Vector3d(up[0], up[1], up[2]), "up");
-  if (size.first < 1 || size.second < 1 || size.first > kMaxImageSide || size.second > kMaxImageSide) {
-    throw InputError(fmt::format("expected (W, H) with 1 <= W, H <= {}, got ({}, {})", kMaxImageSide, size.first,
-                                 size.second),
+  if (size.first < 1 || size.second < 1 || size.first > kMaxImageSide ||
+      size.second > kMaxImageSide) {
+    throw InputError(fmt::format("expected (W, H) with 1 <= W, H <= {}, got ({}, {})",
+                                 kMaxImageSide, size.first, size.second),
                      "size");
   }
   if (intrinsics) {
-    if (intrinsics->size() != 4) throw InputError("intrinsics are 4 numbers (fx, fy, cx, cy)", "intrinsics");
+    if (intrinsics->size() != 4)
+      throw InputError("intrinsics are 4 numbers (fx, fy, cx, cy)", "intrinsics");
     Intrinsics& k = camera.intrinsics;
     k.width = size.first;
     k.height = size.second;
@@ -135,7 +134,8 @@ pipeline::Camera CameraFrom(const std::pair<int, int>& size, double fov_deg,
     k.cx = (*intrinsics)[2];
     k.cy = (*intrinsics)[3];
   } else {
-    if (!(fov_deg > 0 && fov_deg < 180)) throw InputError("field of view must be in (0, 180) degrees", "fov");
+    if (!(fov_deg > 0 && fov_deg < 180))
+      throw InputError("field of view must be in (0, 180) degrees", "fov");
     camera.intrinsics = Intrinsics::FromFov(size.first, size.second, fov_deg);
   }
   std::string why;
@@ -161,8 +161,10 @@ class Scan {
   // probes or tours the same scan would wait for itself: refused instead.
   std::unique_lock<std::mutex> Lock() {
     if (owner_.load() == std::this_thread::get_id()) {
-      throw InputError("this scan is busy with a tour on this thread: a tour's callback cannot probe or explore it",
-                       "callback");
+      throw InputError(
+          "this scan is busy with a tour on this thread: a tour's callback cannot probe or explore "
+          "it",
+          "callback");
     }
     std::unique_lock<std::mutex> lock(mutex_);
     owner_.store(std::this_thread::get_id());
@@ -213,12 +215,16 @@ std::shared_ptr<Scan> ReadScan(const std::string& path, bool drop_invalid, bool 
 // Points from NumPy: xyz (N x 3, float32/float64, world coordinates), rgb (N x 3: uint8 0..255,
 // or float 0..1 as Open3D's colours; None: the readers' height ramp). The points go through the
 // readers' CloudBuilder: the same origin policy, the same checks and error for NaN/Inf.
-std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | py::array::forcecast>& xyz,
-                                 const py::object& rgb, const std::string& name, bool drop_invalid, bool no_lod) {
+std::shared_ptr<Scan> FromArrays(
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& xyz,
+    const py::object& rgb, const std::string& name, bool drop_invalid, bool no_lod) {
   if (xyz.ndim() != 2 || xyz.shape(1) != 3) {
     std::string shape;
-    for (py::ssize_t i = 0; i < xyz.ndim(); ++i) shape += (i > 0 ? " x " : "") + std::to_string(xyz.shape(i));
-    throw InputError("xyz must be an N x 3 array, not " + (shape.empty() ? std::string("a scalar") : shape), name);
+    for (py::ssize_t i = 0; i < xyz.ndim(); ++i)
+      shape += (i > 0 ? " x " : "") + std::to_string(xyz.shape(i));
+    throw InputError(
+        "xyz must be an N x 3 array, not " + (shape.empty() ? std::string("a scalar") : shape),
+        name);
   }
   const py::ssize_t n = xyz.shape(0);
   // (A default-constructed array_t is an empty array, not a null handle: the pointers below say
@@ -231,7 +237,8 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
     py::array a = py::array::ensure(rgb);
     if (!a) throw InputError("rgb must be an array", name);
     if (a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) != n) {
-      throw InputError(fmt::format("rgb must be an N x 3 array with N = {} (the rows of xyz)", n), name);
+      throw InputError(fmt::format("rgb must be an N x 3 array with N = {} (the rows of xyz)", n),
+                       name);
     }
     const char kind = a.dtype().kind();
     if (kind == 'f') {
@@ -241,7 +248,9 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
       rgb8 = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>::ensure(a);
       c8 = rgb8.data();
     } else {
-      throw InputError("rgb must be uint8 (0..255) or float (0..1), not " + std::string(py::str(a.dtype())), name);
+      throw InputError(
+          "rgb must be uint8 (0..255) or float (0..1), not " + std::string(py::str(a.dtype())),
+          name);
     }
   }
   io::Scan scan;
@@ -285,7 +294,8 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
                                              : ColorSource::kHeightRamp;
     io::FinishScan(&builder, io::IntensityVector{});
     io::ScanInfo info = scan.info;
-    pipeline::OpenedScan opened = pipeline::OpenCloud(std::move(scan.cloud), std::move(info), no_lod);
+    pipeline::OpenedScan opened =
+        pipeline::OpenCloud(std::move(scan.cloud), std::move(info), no_lod);
     pipeline::ScanSource source;  // path empty: not a file
     source.no_lod = no_lod;
     source.read = read;
@@ -295,7 +305,9 @@ std::shared_ptr<Scan> FromArrays(const py::array_t<double, py::array::c_style | 
   return *out;
 }
 
-py::dict Info(const Scan& scan) { return ToPython(pipeline::ScanJson(scan.scan())).cast<py::dict>(); }
+py::dict Info(const Scan& scan) {
+  return ToPython(pipeline::ScanJson(scan.scan())).cast<py::dict>();
+}
 
 // A NumPy array over a vector that the array owns (moved into a capsule: no copy).
 template <typename T>
@@ -307,17 +319,20 @@ py::array OwningArray(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
 
 // One view as `autotour render` renders it (RenderOptions' and LodOptions' defaults unless
 // given): (rgb uint8 H x W x 3, depth float32 H x W, +inf on background).
-py::tuple Render(const Scan& scan, const std::vector<double>& pose, const std::pair<int, int>& size, double fov,
-                 const std::optional<std::vector<double>>& intrinsics, const std::vector<double>& up,
-                 const std::string& projection, double splat_scale, int fill_levels, std::size_t point_budget,
-                 double lod_spacing_px, double far, int threads) {
+py::tuple Render(const Scan& scan, const std::vector<double>& pose, const std::pair<int, int>& size,
+                 double fov, const std::optional<std::vector<double>>& intrinsics,
+                 const std::vector<double>& up, const std::string& projection, double splat_scale,
+                 int fill_levels, std::size_t point_budget, double lod_spacing_px, double far,
+                 int threads) {
   const pipeline::Camera camera = CameraFrom(size, fov, intrinsics, up);
   const Pose5 q = PoseFrom(pose, "pose");
   render::RenderOptions options;
   if (projection != "pinhole" && projection != "equirect") {
-    throw InputError("projection must be 'pinhole' or 'equirect', not '" + projection + "'", "projection");
+    throw InputError("projection must be 'pinhole' or 'equirect', not '" + projection + "'",
+                     "projection");
   }
-  options.projection = projection == "equirect" ? render::Projection::kEquirectangular : render::Projection::kPinhole;
+  options.projection = projection == "equirect" ? render::Projection::kEquirectangular
+                                                : render::Projection::kPinhole;
   options.splat_scale = splat_scale;
   options.fill_levels = fill_levels;
   options.far = far;
@@ -330,17 +345,20 @@ py::tuple Render(const Scan& scan, const std::vector<double>& pose, const std::p
   render::Frame frame;
   {
     py::gil_scoped_release release;
-    pipeline::RenderView(scan.scan(), CamFromWorld(q, camera.frame), camera.intrinsics, options, lod, &frame);
+    pipeline::RenderView(scan.scan(), CamFromWorld(q, camera.frame), camera.intrinsics, options,
+                         lod, &frame);
   }
   const py::ssize_t h = frame.height, w = frame.width;
-  return py::make_tuple(OwningArray(std::move(frame.rgb), {h, w, 3}), OwningArray(std::move(frame.depth), {h, w}));
+  return py::make_tuple(OwningArray(std::move(frame.rgb), {h, w, 3}),
+                        OwningArray(std::move(frame.depth), {h, w}));
 }
 
 // What `autotour probe --json` prints for the same pose and options.
-py::dict Probe(Scan& scan, const std::vector<double>& pose, const std::pair<int, int>& size, double fov,
-               const std::optional<std::vector<double>>& intrinsics, const std::vector<double>& up, int bins,
-               const std::string& spline, double blur, const std::string& hessian, double radius, double voxel,
-               std::size_t point_budget, double lod_spacing_px, int threads) {
+py::dict Probe(Scan& scan, const std::vector<double>& pose, const std::pair<int, int>& size,
+               double fov, const std::optional<std::vector<double>>& intrinsics,
+               const std::vector<double>& up, int bins, const std::string& spline, double blur,
+               const std::string& hessian, double radius, double voxel, std::size_t point_budget,
+               double lod_spacing_px, int threads) {
   const pipeline::Camera camera = CameraFrom(size, fov, intrinsics, up);
   const Pose5 q = PoseFrom(pose, "pose");
   control::ExplorerOptions options;
@@ -348,7 +366,8 @@ py::dict Probe(Scan& scan, const std::vector<double>& pose, const std::pair<int,
   if (spline != "cubic" && spline != "quadratic") {
     throw InputError("spline must be 'quadratic' or 'cubic', not '" + spline + "'", "spline");
   }
-  options.entropy.spline = spline == "quadratic" ? features::SplineOrder::kQuadratic : features::SplineOrder::kCubic;
+  options.entropy.spline =
+      spline == "quadratic" ? features::SplineOrder::kQuadratic : features::SplineOrder::kCubic;
   options.entropy.blur_sigma = blur;
   if (hessian == "probability") {
     options.entropy.hessian = features::HessianTerms::kProbability;
@@ -357,9 +376,10 @@ py::dict Probe(Scan& scan, const std::vector<double>& pose, const std::pair<int,
   } else if (hessian == "second-order-image") {
     options.entropy.hessian = features::HessianTerms::kSecondOrderImage;
   } else {
-    throw InputError("hessian must be 'second-order-image', 'first-order-image' or 'probability', not '" + hessian +
-                         "'",
-                     "hessian");
+    throw InputError(
+        "hessian must be 'second-order-image', 'first-order-image' or 'probability', not '" +
+            hessian + "'",
+        "hessian");
   }
   options.render.threads = threads;
   options.lod.point_budget = point_budget;
@@ -403,9 +423,11 @@ py::dict StepDict(const control::StepRecord& r) {
 // `options` (TourConfig keys, nested or dotted) applied over the defaults, then steps and mode.
 // `callback(step_dict)` after each step; False stops the tour. Ctrl-C stops it cleanly too, and
 // KeyboardInterrupt is raised once its outputs are written. Returns what RunTour returns.
-py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps, const std::optional<std::string>& mode,
-                 const std::string& out, const py::object& callback, const py::dict& options, bool force,
-                 const std::pair<int, int>& size, double fov, const std::optional<std::vector<double>>& intrinsics,
+py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
+                 const std::optional<std::string>& mode, const std::string& out,
+                 const py::object& callback, const py::dict& options, bool force,
+                 const std::pair<int, int>& size, double fov,
+                 const std::optional<std::vector<double>>& intrinsics,
                  const std::vector<double>& up, std::uint64_t seed) {
   pipeline::TourRequest request;
   tour::TourConfig& config = request.config;
@@ -426,7 +448,8 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps, 
   std::string why;
   if (!config.Check(&why)) throw InputError(why, "explore options");
   request.camera = CameraFrom(size, fov, intrinsics, up);
-  if (!start.is_none() && !(py::isinstance<py::str>(start) && start.cast<std::string>() == "auto")) {
+  if (!start.is_none() &&
+      !(py::isinstance<py::str>(start) && start.cast<std::string>() == "auto")) {
     if (py::isinstance<py::str>(start)) {
       throw InputError("start must be None, 'auto' or (x, y, z, pan_deg, tilt_deg), not '" +
                            start.cast<std::string>() + "'",
@@ -441,11 +464,14 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps, 
   request.scan = source;
   // The spacing estimate is part of the scan: options that change it need the scan read again
   // (a file), which RunTour(request) does; points given as arrays keep the default estimate.
-  const bool same_spacing = config.spacing.queries == scan.spacing().queries && config.spacing.seed == scan.spacing().seed;
+  const bool same_spacing = config.spacing.queries == scan.spacing().queries &&
+                            config.spacing.seed == scan.spacing().seed;
   if (!same_spacing && !scan.from_file()) {
-    throw InputError("spacing.* options change the spacing estimate of the points, fixed when Scan.from_arrays made "
-                     "the scan; leave them at their defaults",
-                     "explore options");
+    throw InputError(
+        "spacing.* options change the spacing estimate of the points, fixed when Scan.from_arrays "
+        "made "
+        "the scan; leave them at their defaults",
+        "explore options");
   }
 
   std::atomic<bool> stop{false};
@@ -473,7 +499,8 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps, 
   {
     py::gil_scoped_release release;
     const ScanLock lock(scan);
-    result = same_spacing ? pipeline::RunTour(scan.scene(), request, callbacks) : pipeline::RunTour(request, callbacks);
+    result = same_spacing ? pipeline::RunTour(scan.scene(), request, callbacks)
+                          : pipeline::RunTour(request, callbacks);
   }
   if (error) throw std::move(*error);
   py::dict d;
@@ -523,7 +550,9 @@ py::dict Resume(const std::string& dir, std::optional<int> threads) {
 PYBIND11_MODULE(_autotour, m) {
   using namespace autotour::python;
   namespace at = autotour;
-  m.doc() = "autotour's C++ core; use the package `autotour` (python/autotour/__init__.py, docs/python.md)";
+  m.doc() =
+      "autotour's C++ core; use the package `autotour` (python/autotour/__init__.py, "
+      "docs/python.md)";
   m.attr("__version__") = at::kVersion;
 
   static py::exception<at::InputError> input_error(m, "InputError", PyExc_ValueError);
@@ -537,41 +566,51 @@ PYBIND11_MODULE(_autotour, m) {
     }
   });
 
-  m.def("set_log_level", [](const std::string& level) {  // see autotour.set_log_level
-    if (level == "quiet") {
-      at::SetLogLevel(at::LogLevel::kQuiet);
-    } else if (level == "warn") {
-      at::SetLogLevel(at::LogLevel::kWarn);
-    } else if (level == "info") {
-      at::SetLogLevel(at::LogLevel::kInfo);
-    } else if (level == "debug") {
-      at::SetLogLevel(at::LogLevel::kDebug);
-    } else {
-      throw at::InputError("log level must be 'quiet', 'warn', 'info' or 'debug', not '" + level + "'", "level");
-    }
-  }, "Sets what the library logs on stderr: quiet, warn, info or debug");
+  m.def(
+      "set_log_level",
+      [](const std::string& level) {  // see autotour.set_log_level
+        if (level == "quiet") {
+          at::SetLogLevel(at::LogLevel::kQuiet);
+        } else if (level == "warn") {
+          at::SetLogLevel(at::LogLevel::kWarn);
+        } else if (level == "info") {
+          at::SetLogLevel(at::LogLevel::kInfo);
+        } else if (level == "debug") {
+          at::SetLogLevel(at::LogLevel::kDebug);
+        } else {
+          throw at::InputError(
+              "log level must be 'quiet', 'warn', 'info' or 'debug', not '" + level + "'", "level");
+        }
+      },
+      "Sets what the library logs on stderr: quiet, warn, info or debug");
 
-  py::class_<Scan, std::shared_ptr<Scan>>(m, "Scan", "A scan opened for views, probes and tours (autotour.Scan wraps it)")
+  py::class_<Scan, std::shared_ptr<Scan>>(
+      m, "Scan", "A scan opened for views, probes and tours (autotour.Scan wraps it)")
       .def("info", &Info, "The dict of `autotour info --json` (pipeline::ScanJson)")
-      .def("__len__", [](const Scan& s) { return s.scan().size(); }, "The number of points")
-      .def("render", &Render, py::arg("pose"), py::arg("size"), py::arg("fov"), py::arg("intrinsics"), py::arg("up"),
-           py::arg("projection"), py::arg("splat_scale"), py::arg("fill_levels"), py::arg("point_budget"),
-           py::arg("lod_spacing_px"), py::arg("far"), py::arg("threads"),
+      .def(
+          "__len__", [](const Scan& s) { return s.scan().size(); }, "The number of points")
+      .def("render", &Render, py::arg("pose"), py::arg("size"), py::arg("fov"),
+           py::arg("intrinsics"), py::arg("up"), py::arg("projection"), py::arg("splat_scale"),
+           py::arg("fill_levels"), py::arg("point_budget"), py::arg("lod_spacing_px"),
+           py::arg("far"), py::arg("threads"),
            "(rgb uint8 HxWx3, depth float32 HxW) as `autotour render` (see autotour.Scan.render)")
-      .def("probe", &Probe, py::arg("pose"), py::arg("size"), py::arg("fov"), py::arg("intrinsics"), py::arg("up"),
-           py::arg("bins"), py::arg("spline"), py::arg("blur"), py::arg("hessian"), py::arg("radius"),
-           py::arg("voxel"), py::arg("point_budget"), py::arg("lod_spacing_px"), py::arg("threads"),
-           "The dict of `autotour probe --json` (see autotour.Scan.probe)")
+      .def("probe", &Probe, py::arg("pose"), py::arg("size"), py::arg("fov"), py::arg("intrinsics"),
+           py::arg("up"), py::arg("bins"), py::arg("spline"), py::arg("blur"), py::arg("hessian"),
+           py::arg("radius"), py::arg("voxel"), py::arg("point_budget"), py::arg("lod_spacing_px"),
+           py::arg("threads"), "The dict of `autotour probe --json` (see autotour.Scan.probe)")
       .def("explore", &Explore, py::arg("start"), py::arg("steps"), py::arg("mode"), py::arg("out"),
-           py::arg("callback"), py::arg("options"), py::arg("force"), py::arg("size"), py::arg("fov"),
-           py::arg("intrinsics"), py::arg("up"), py::arg("seed"),
-           "Runs a tour into `out` (see autotour.Scan.explore); returns out, steps, termination, interrupted, start, "
+           py::arg("callback"), py::arg("options"), py::arg("force"), py::arg("size"),
+           py::arg("fov"), py::arg("intrinsics"), py::arg("up"), py::arg("seed"),
+           "Runs a tour into `out` (see autotour.Scan.explore); returns out, steps, termination, "
+           "interrupted, start, "
            "planned_steps");
-  m.def("read_scan", &ReadScan, py::arg("path"), py::arg("drop_invalid"), py::arg("strict"), py::arg("no_lod"),
-        py::arg("cache"), "Opens a scan file (see autotour.read_scan)");
-  m.def("from_arrays", &FromArrays, py::arg("xyz"), py::arg("rgb"), py::arg("name"), py::arg("drop_invalid"),
-        py::arg("no_lod"), "A scan of NumPy points (see autotour.Scan.from_arrays)");
-  m.def("resume", &Resume, py::arg("dir"), py::arg("threads"), "Continues a stopped tour (see autotour.resume)");
+  m.def("read_scan", &ReadScan, py::arg("path"), py::arg("drop_invalid"), py::arg("strict"),
+        py::arg("no_lod"), py::arg("cache"), "Opens a scan file (see autotour.read_scan)");
+  m.def("from_arrays", &FromArrays, py::arg("xyz"), py::arg("rgb"), py::arg("name"),
+        py::arg("drop_invalid"), py::arg("no_lod"),
+        "A scan of NumPy points (see autotour.Scan.from_arrays)");
+  m.def("resume", &Resume, py::arg("dir"), py::arg("threads"),
+        "Continues a stopped tour (see autotour.resume)");
 
   // The defaults of the CLI's options, so that the Python signatures cannot drift from them.
   const at::render::RenderOptions render;

@@ -48,9 +48,10 @@ cmp "$tmp/out/tour/trajectory.tum" "$tmp/cli/trajectory.tum" || fail "the exampl
 # and importable from there alone. The build tree is not moved away (ctest may run the Python tests
 # beside this one): PYTHONPATH names only the prefix, and the module has no run path into the build.
 python_note=""
-if compgen -G "$build/python/autotour/_autotour*.so" >/dev/null; then
-  python=$(sed -n 's/^Python3_EXECUTABLE:[A-Z]*=//p' "$build/CMakeCache.txt")
-  site=$(sed -n 's/^AUTOTOUR_PYTHON_INSTALL_DIR:[A-Z]*=//p' "$build/CMakeCache.txt")
+if [[ -f "$build/python/module.env" ]]; then
+  python="" site=""
+  # shellcheck disable=SC1091
+  source "$build/python/module.env"  # python=..., site=... (python/CMakeLists.txt)
   [[ "$site" == /* ]] || site="$prefix/$site"
   module=$(compgen -G "$site/autotour/_autotour*.so" | head -1) || fail "no Python module in $site/autotour"
   [[ -f "$site/autotour/__init__.py" ]] || fail "no $site/autotour/__init__.py"
