@@ -3,7 +3,8 @@
 # outside project does
 #   find_package(autotour CONFIG REQUIRED)
 #   target_link_libraries(x PRIVATE autotour::autotour)
-# (examples/cpp; tests/install_test.sh builds it against an installed tree).
+# (examples/cpp; tests/install_test.sh builds it against an installed tree). The Python module,
+# when built, installs itself into P/lib/pythonX.Y/site-packages/autotour (python/CMakeLists.txt).
 #
 # The public headers are those the umbrella header src/autotour/autotour.h includes, directly or
 # through other project headers: that closure is computed here from the #include lines, so a
