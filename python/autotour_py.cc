@@ -428,12 +428,14 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
                  const py::object& callback, const py::dict& options, bool force,
                  const std::pair<int, int>& size, double fov,
                  const std::optional<std::vector<double>>& intrinsics,
-                 const std::vector<double>& up, std::uint64_t seed) {
+                 const std::vector<double>& up, std::optional<std::uint64_t> seed) {
   pipeline::TourRequest request;
   tour::TourConfig& config = request.config;
   // The options first, so that steps and mode given as arguments win (as the CLI's flags do).
   tour::ApplyConfigJson(ToJson(options, ""), &config, "explore options");
   if (steps) config.explorer.steps = *steps;
+  // seed as the CLI's --seed: the spacing estimate's sample and the automatic start.
+  if (seed) config.spacing.seed = *seed;
   if (mode) {
     if (*mode == "max") {
       config.explorer.mode = control::Mode::kMaximise;
@@ -457,7 +459,7 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
     }
     request.start = PoseFrom(start.cast<std::vector<double>>(), "start");
   }
-  request.auto_start.seed = seed;
+  request.auto_start.seed = seed.value_or(1);  // the CLI's default
   request.out = out;
   request.force = force;
   const pipeline::ScanSource& source = scan.scene().source();
@@ -468,9 +470,8 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
                             config.spacing.seed == scan.spacing().seed;
   if (!same_spacing && !scan.from_file()) {
     throw InputError(
-        "spacing.* options change the spacing estimate of the points, fixed when Scan.from_arrays "
-        "made "
-        "the scan; leave them at their defaults",
+        "seed and the spacing.* options change the spacing estimate of the points, fixed when "
+        "Scan.from_arrays made the scan: leave them at their defaults (seed None or 1)",
         "explore options");
   }
 

@@ -128,10 +128,12 @@ class Scan:
                                 float(lod_spacing_px), int(threads))
 
     def explore(self, start=None, steps=None, mode="alternate", out=None, callback=None, force=False,
-                size=(320, 240), fov=60.0, up=(0, 0, 1), intrinsics=None, seed=1, config=None, **options):
+                size=(320, 240), fov=60.0, up=(0, 0, 1), intrinsics=None, seed=None, config=None, **options):
         """Runs a tour on this scan, as `autotour explore` does, and returns its Tour.
 
-        start: None or "auto" (the automatic start, deterministic for `seed`) or
+        seed: as the CLI's --seed, the seed of the point-spacing sample (spacing.seed, which reads
+        the scan again when it changes) and of the automatic start (None: 1, spacing.seed as the
+        options say). start: None or "auto" (the automatic start, deterministic for `seed`) or
         (x, y, z, pan_deg, tilt_deg). steps: the control steps (None: the default cap of 3000; an
         alternate tour ends by itself once the scan is explored). mode: "max", "min" or
         "alternate". out: the output directory (empty or new, unless force); None: a temporary
@@ -160,7 +162,7 @@ class Scan:
         try:
             result = self._core.explore(start_arg, None if steps is None else int(steps), mode, _os.fspath(out),
                                         callback, merged, bool(force), tuple(size), float(fov),
-                                        _opt_list(intrinsics), _pose(up), int(seed))
+                                        _opt_list(intrinsics), _pose(up), None if seed is None else int(seed))
         except BaseException:
             if tmp is not None:
                 tmp.cleanup()

@@ -64,6 +64,16 @@ def test_tour_with_options_equals_cli(binary, tmp_path, room, scan):
     assert tour.summary["options"]["mode"] == "max"
 
 
+def test_seed_is_the_clis(binary, tmp_path, room, scan):
+    # --seed changes the spacing estimate's sample too: the scan is read again for this tour.
+    run_cli(binary, "explore", room, "--steps", 5, "--seed", 3, "--out", tmp_path / "cli", "--no-video", "--no-report")
+    tour = scan.explore(steps=5, seed=3, out=tmp_path / "py")
+    assert read(tmp_path / "py" / "trajectory.tum") == read(tmp_path / "cli" / "trajectory.tum")
+    cli = json.load(open(tmp_path / "cli" / "summary.json"))
+    assert tour.summary["options"]["spacing"]["seed"] == 3
+    assert tour.summary["scene"]["spacing"] == cli["scene"]["spacing"]
+
+
 def test_options_as_config_dict_and_dotted_keys(tmp_path, scan):
     tour = scan.explore(start=(1, 1, 1.5, 30, -10), steps=3, out=tmp_path / "a",
                         config={"controller": {"flow": 2.5}, "entropy.bins": 24}, **{"obstacles.radius": 0.8})
@@ -226,3 +236,11 @@ def test_callback_may_render_but_not_probe_the_touring_scan(tmp_path, scan):
     assert len(views) == 3 and views[0].shape == (24, 32, 3)
     check_outputs(str(tmp_path / "t"), 3, interrupted=True)
     assert scan.probe((1, 1, 1.5, 30, -10))["entropy"] > 0  # the lock was given back
+
+
+def test_arrays_scan_refuses_another_spacing_seed(tmp_path):
+    from test_scan import random_cloud
+    xyz, rgb = random_cloud(n=5000)
+    scan = autotour.Scan.from_arrays(xyz, rgb)
+    with pytest.raises(autotour.InputError, match=r"seed and the spacing\.\* options"):
+        scan.explore(start=(2, 1.5, 1.2, 20, -5), steps=1, out=tmp_path / "t", seed=3)
