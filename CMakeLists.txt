@@ -19,6 +19,7 @@ option(AUTOTOUR_WITH_OPENCV "Look for OpenCV, for the test-only Farneback flow c
 option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native)" ON)
 option(AUTOTOUR_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
 option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scripts/fuzz.sh)" OFF)
+option(AUTOTOUR_PYTHON "Build the Python module in python/ (needs pybind11 and Python 3 development files)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -107,6 +108,12 @@ add_subdirectory(src/autotour/tour)
 add_subdirectory(src/autotour/pipeline)
 add_subdirectory(app)
 add_subdirectory(tools)
+# python/ writes build/python/module.env when this configuration builds the module (read by
+# tests/install_test.sh); a module of an earlier configuration must not count.
+file(REMOVE ${PROJECT_BINARY_DIR}/python/module.env)
+if(AUTOTOUR_PYTHON)
+  add_subdirectory(python)
+endif()
 if(AUTOTOUR_FUZZ)
   add_subdirectory(fuzz)
 endif()
