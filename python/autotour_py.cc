@@ -507,7 +507,7 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
   py::dict d;
   d["out"] = result.out;
   d["steps"] = result.summary.steps;
-  d["termination"] = result.summary.termination;
+  d["termination"] = control::ToString(result.summary.termination);
   d["interrupted"] = result.summary.interrupted;
   d["start"] = py::make_tuple(result.start.eye.x(), result.start.eye.y(), result.start.eye.z(),
                               RadToDeg(result.start.pan), RadToDeg(result.start.tilt));
@@ -540,7 +540,7 @@ py::dict Resume(const std::string& dir, std::optional<int> threads) {
   py::dict d;
   d["out"] = result.out;
   d["steps"] = result.summary.steps;
-  d["termination"] = result.summary.termination;
+  d["termination"] = control::ToString(result.summary.termination);
   d["interrupted"] = result.summary.interrupted;
   return d;
 }

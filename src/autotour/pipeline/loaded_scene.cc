@@ -30,6 +30,7 @@ nlohmann::json Rows(const auto& m) {
 struct LoadedScene::State {
   OpenedScan scan;
   ScanSource source;
+  SpacingOptions spacing;
   std::optional<features::ObstacleOptions> obstacle_options;
   std::unique_ptr<features::ObstacleField> obstacles;
   double obstacle_seconds = 0.0;
@@ -39,13 +40,15 @@ struct LoadedScene::State {
 LoadedScene LoadedScene::Open(const ScanSource& source, const SpacingOptions& spacing) {
   OpenedScan scan = OpenScan(source, spacing);
   if (scan.size() == 0) throw InputError("the scan has no points", source.path);
-  return LoadedScene(std::move(scan), source);
+  return LoadedScene(std::move(scan), source, spacing);
 }
 
-LoadedScene::LoadedScene(OpenedScan scan, ScanSource source) : s_(std::make_unique<State>()) {
+LoadedScene::LoadedScene(OpenedScan scan, ScanSource source, const SpacingOptions& spacing)
+    : s_(std::make_unique<State>()) {
   if (scan.size() == 0) throw InputError("the scan has no points", scan.info.path);
   s_->scan = std::move(scan);
   s_->source = std::move(source);
+  s_->spacing = spacing;
 }
 
 LoadedScene::LoadedScene(LoadedScene&&) noexcept = default;
@@ -54,6 +57,7 @@ LoadedScene::~LoadedScene() = default;
 
 const OpenedScan& LoadedScene::scan() const { return s_->scan; }
 const ScanSource& LoadedScene::source() const { return s_->source; }
+const SpacingOptions& LoadedScene::spacing_options() const { return s_->spacing; }
 double LoadedScene::obstacle_seconds() const { return s_->obstacle_seconds; }
 
 const features::ObstacleField& LoadedScene::Obstacles(const features::ObstacleOptions& options) {

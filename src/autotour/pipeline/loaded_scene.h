@@ -31,15 +31,20 @@ class LoadedScene {
   // Opens the scan file (open_scan.h); InputError for a bad file or a scan without points.
   static LoadedScene Open(const ScanSource& source, const SpacingOptions& spacing = {});
   // A scan already opened (OpenCloud for points in memory). `source` records where it came from
-  // (path empty: not a file).
-  LoadedScene(OpenedScan scan, ScanSource source);
+  // (path empty: not a file), `spacing` the options its spacing was estimated with.
+  LoadedScene(OpenedScan scan, ScanSource source, const SpacingOptions& spacing = {});
   LoadedScene(LoadedScene&&) noexcept;
   LoadedScene& operator=(LoadedScene&&) noexcept;
   ~LoadedScene();
 
   const OpenedScan& scan() const;
   const ScanSource& source() const;
+  // The options the spacing estimate was made with (a tour with other spacing options needs the
+  // scan opened again: RunTour refuses it).
+  const SpacingOptions& spacing_options() const;
   // The obstacle field for `options`, built on first use and kept while the options stay the same.
+  // Not thread-safe, and asking for other options replaces the field that scenes from View point
+  // to: one tour or probe at a time per LoadedScene (views, RenderView, may run concurrently).
   const features::ObstacleField& Obstacles(const features::ObstacleOptions& options);
   // The time the last obstacle index took to build.
   double obstacle_seconds() const;

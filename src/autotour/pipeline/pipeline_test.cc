@@ -166,6 +166,16 @@ TEST(RunTour, StoppedByItsCallerAndResumedIsTheTourInOneGo) {
   EXPECT_THROW(RunTour(SmallTour(root + "/whole", 5)), InputError);
 }
 
+TEST(RunTour, RefusesSpacingOptionsTheSceneWasNotOpenedWith) {
+  const std::string root = testing::MakeTempDir();
+  LoadedScene scene = LoadedScene::Open(RoomSource());
+  TourRequest r = SmallTour(root + "/a", 2);
+  r.config.spacing.seed = 7;
+  EXPECT_THROW(RunTour(scene, r), InputError);
+  r.config.spacing.seed = 1;
+  EXPECT_EQ(RunTour(scene, r).summary.steps, 2);
+}
+
 TEST(RunTour, AutomaticStartIsRecorded) {
   const std::string root = testing::MakeTempDir();
   TourRequest r = SmallTour(root + "/auto", 3);

@@ -203,6 +203,16 @@ TourResult RunTour(const TourRequest& request, const TourCallbacks& callbacks) {
 
 TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCallbacks& callbacks) {
   CheckRequest(request);
+  // The spacing estimate (splat size, LOD) was made when the scan was opened: a tour recorded with
+  // other spacing options would not be the one its summary.json describes.
+  const SpacingOptions& opened = scene.spacing_options();
+  if (opened.queries != request.config.spacing.queries || opened.seed != request.config.spacing.seed) {
+    throw InputError(fmt::format("the scan was opened with spacing.queries {} and spacing.seed {}, the tour asks for {} "
+                                 "and {}: open it again with the tour's spacing options",
+                                 opened.queries, opened.seed, request.config.spacing.queries,
+                                 request.config.spacing.seed),
+                     "spacing options");
+  }
   const tour::TourConfig& config = request.config;
   control::Explorer explorer(scene.View(request.camera, config.obstacles), config.explorer);
   TourResult result;

@@ -63,7 +63,7 @@ struct TourResult {
 };
 
 // Runs the tour of `request` on a scene already loaded, writing into request.out. Throws
-// InputError for invalid options, an output directory that is not empty (without force), a
+// InputError for invalid options, spacing options other than those the scene was opened with, an output directory that is not empty (without force), a
 // missing ffmpeg for the video, or when no automatic start is found.
 TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCallbacks& callbacks = {});
 // The same, opening request.scan first (after the checks that need no scan, so that a bad output
