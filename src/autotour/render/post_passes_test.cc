@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "autotour/render/splat_renderer.h"
+#include "autotour/render/post_passes.h"
 #include "tests/test_utils.h"
 
 namespace autotour::render {

@@ -33,6 +33,7 @@
 #include "autotour/camera/se3.h"
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/render/frame.h"
+#include "autotour/render/post_passes.h"
 
 namespace autotour::render {
 
@@ -99,15 +100,5 @@ class SplatRenderer {
   std::vector<std::vector<std::uint64_t>> keys_;  // one z-buffer per thread, reused
   std::vector<std::array<float, 256>> size_lut_;  // per thread: splat size factor per spacing code
 };
-
-// Clears pixels that look through a gap of a nearer surface (RenderOptions::see_through_band).
-void RemoveSeeThrough(int radius, double band, Frame* frame, int threads = 1);
-
-// Fills the sampling gaps of a frame in place (depth-aware pull-push over `levels` levels);
-// pixels reached only above that level stay background. Exposed for tests.
-void FillHoles(int levels, Frame* frame, int threads = 1);
-
-// Recomputes luminance from rgb (Y = 0.299 R + 0.587 G + 0.114 B).
-void ComputeLuminance(Frame* frame);
 
 }  // namespace autotour::render
