@@ -16,7 +16,19 @@ option(AUTOTOUR_BUILD_TESTS "Build the unit tests" ON)
 option(AUTOTOUR_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(AUTOTOUR_BENCH_PEERS "Look for the benchmarks' optional peers (Open3D, nanoflann)" ON)
 option(AUTOTOUR_WITH_OPENCV "Look for OpenCV, for the test-only Farneback flow check" ON)
-option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native)" ON)
+# The instruction set everything is compiled for. The default, x86-64-v3 (AVX2, FMA, BMI2: Intel
+# since 2013, AMD since 2015), keeps Eigen's AVX2 code and runs on any such CPU; the splat kernels
+# for AVX2 and AVX-512 are compiled beside it with their own flags and chosen at run time
+# (src/autotour/render/splat_kernels.h), so -DAUTOTOUR_ARCH=x86-64-v2 (or "" for the compiler's
+# default) still splats with AVX-512 where the CPU has it. Empty on other architectures.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(AUTOTOUR_X86_64 ON)
+  set(AUTOTOUR_ARCH "x86-64-v3" CACHE STRING "Target ISA: -march=<this> (x86-64, x86-64-v2, x86-64-v3, ...)")
+else()
+  set(AUTOTOUR_X86_64 OFF)
+  set(AUTOTOUR_ARCH "" CACHE STRING "Target ISA: -march=<this> (empty: the compiler's default)")
+endif()
+option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native instead of AUTOTOUR_ARCH): a local build, not for packages" OFF)
 option(AUTOTOUR_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
 option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scripts/fuzz.sh)" OFF)
 
@@ -40,12 +52,16 @@ find_package(Threads REQUIRED)
 add_library(autotour_warnings INTERFACE)
 target_compile_options(autotour_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        -Wnon-virtual-dtor -Wno-unused-parameter)
-# GCC 12 with -march=native on AVX-512 machines warns falsely from its own avx512fintrin.h
-# wherever Eigen vectorises (GCC bug 105593, fixed in 13).
+# GCC 12 compiling for AVX-512 warns falsely from its own avx512fintrin.h (GCC bug 105593, fixed
+# in 13): wherever Eigen vectorises with AUTOTOUR_NATIVE on an AVX-512 machine, and in the AVX-512
+# splat kernel always (src/autotour/render/CMakeLists.txt turns both warnings off for that file).
+# -Wmaybe-uninitialized stays off everywhere with GCC 12, as when -march=native was the default,
+# since what else it would report with -Werror has not been looked at.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   target_compile_options(autotour_warnings INTERFACE -Wno-maybe-uninitialized)
   # With -fsanitize=address the same headers also trip -Wuninitialized ("__m512d __Y = __Y",
-  # 113 times in scripts/sanitize.sh's build); it must come after -Wall, hence here.
+  # 113 times in scripts/sanitize.sh's build with -march=native); it must come after -Wall, hence
+  # here.
   if(AUTOTOUR_SANITIZE AND AUTOTOUR_NATIVE)
     target_compile_options(autotour_warnings INTERFACE -Wno-uninitialized)
   endif()
@@ -55,6 +71,8 @@ if(AUTOTOUR_WERROR)
 endif()
 if(AUTOTOUR_NATIVE)
   add_compile_options(-march=native)
+elseif(AUTOTOUR_ARCH)
+  add_compile_options(-march=${AUTOTOUR_ARCH})
 endif()
 
 # AUTOTOUR_SANITIZE: every target under AddressSanitizer + UndefinedBehaviorSanitizer (any report

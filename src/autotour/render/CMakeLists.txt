@@ -1,5 +1,26 @@
+# The pinhole kernels (splat_kernels.h): the scalar one at the build's baseline ISA; on x86-64 also
+# the AVX2 and AVX-512 ones, each compiled with its own ISA flags whatever AUTOTOUR_ARCH and chosen
+# at run time by the CPU (splat_kernels.cc). Those two files follow the rule stated in
+# splat_kernels.h (intrinsics and internal functions only), or baseline code could end up running
+# their instructions.
+set(_render_kernels splat_kernel_scalar.cc)
+if(AUTOTOUR_X86_64)
+  list(APPEND _render_kernels splat_kernel_avx2.cc splat_kernel_avx512.cc)
+  set_source_files_properties(splat_kernel_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  # GCC 12 warns falsely from its own avx512fintrin.h (GCC bug 105593, fixed in 13), and with
+  # -fsanitize=address also -Wuninitialized ("__m512d __Y = __Y"); these options come after the
+  # target's -Wall.
+  set(_gcc_before_13 "$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>")
+  set_source_files_properties(splat_kernel_avx512.cc PROPERTIES COMPILE_OPTIONS
+    "-mavx512f;-mavx512vl;-mavx2;-mfma;$<${_gcc_before_13}:-Wno-maybe-uninitialized>;$<${_gcc_before_13}:-Wno-uninitialized>")
+endif()
+
 autotour_module(render
-  SOURCES frame.cc splat_renderer.cc post_passes.cc lod_traversal.cc
+  SOURCES frame.cc splat_renderer.cc ${_render_kernels} splat_kernels.cc splat_equirect.cc post_passes.cc
+          lod_traversal.cc
   DEPS autotour_camera autotour_cloud
   TESTS splat_renderer_test.cc post_passes_test.cc lod_traversal_test.cc
   TEST_DEPS autotour_io)
+if(AUTOTOUR_X86_64)
+  target_compile_definitions(autotour_render PRIVATE AUTOTOUR_X86_KERNELS=1)
+endif()

@@ -39,6 +39,13 @@ namespace autotour::render {
 
 enum class Projection { kPinhole, kEquirectangular };
 
+// The pinhole splatting kernel (splat_kernels.h). The vector kernels give the same z-buffer bits;
+// the scalar one rounds the projection differently, so a few pixels near splat edges may show
+// another point of the same surface. kAuto: the AUTOTOUR_KERNEL environment variable (scalar,
+// avx2, avx512) if set, else the fastest kernel this CPU runs, chosen once per process.
+enum class SplatKernel { kAuto, kScalar, kAvx2, kAvx512 };
+const char* ToString(SplatKernel kernel);
+
 struct RenderOptions {
   Projection projection = Projection::kPinhole;
   // Multiplier of the spacing-based splat side; 1.0 draws squares as wide as the spacing. Jittered
@@ -58,6 +65,8 @@ struct RenderOptions {
   double near = 1e-3;             // points closer than this (scene units) are not drawn
   double far = std::numeric_limits<double>::infinity();  // nor farther than this (range)
   int threads = 0;                // 0 = all hardware threads
+  // Forces a pinhole kernel (tests, benchmarks); one this build or CPU lacks fails Check.
+  SplatKernel kernel = SplatKernel::kAuto;
   bool Check(std::string* why) const;
 };
 
@@ -91,11 +100,14 @@ class SplatRenderer {
 
   const RenderOptions& options() const { return options_; }
   const RenderTimings& timings() const { return timings_; }
+  // The pinhole kernel this renderer uses (options().kernel, or what kAuto chose).
+  SplatKernel kernel() const { return kernel_; }
 
  private:
   void Resolve(std::span<const Point> points, const Rigid3& cam_from_world,
                const Eigen::Vector3d& origin, Frame* frame);
   RenderOptions options_;
+  SplatKernel kernel_;
   RenderTimings timings_;
   std::vector<std::vector<std::uint64_t>> keys_;  // one z-buffer per thread, reused
   std::vector<std::array<float, 256>> size_lut_;  // per thread: splat size factor per spacing code
