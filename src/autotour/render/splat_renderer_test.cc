@@ -10,8 +10,10 @@
 #include <random>
 
 #include "autotour/camera/pose5.h"
+#include "autotour/cloud/local_spacing.h"
 #include "autotour/io/lzf.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/render/splat_kernels.h"
 #include "tests/test_utils.h"
 
 namespace autotour::render {
@@ -138,8 +140,17 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
   o.fill_levels = 0;
   o.see_through_band = 0;
   const float spacing = 0.025f;  // k = 1.5 * 0.025 * 128 = 4.8: side 3 at 1.5, 2 at 2.5, 1 at 5.5
-  for (const int threads : {1, 2}) {
+  // The vector kernels (the scalar one rounds pixel centres as floor(u + 1/2): splat_kernels.h).
+  std::vector<SplatKernel> kernels;
+  for (const SplatKernel k : {SplatKernel::kAvx2, SplatKernel::kAvx512}) {
+    if (KernelRuns(k)) kernels.push_back(k);
+  }
+  if (kernels.empty()) GTEST_SKIP() << "this CPU runs no vector splat kernel";
+  for (const int run : {0, 1, 2, 3}) {
+    const SplatKernel kernel = kernels[run % 2 == 0 ? 0 : kernels.size() - 1];
+    const int threads = 1 + run / 2;
     o.threads = threads;
+    o.kernel = kernel;
     Frame f;
     SplatRenderer(o).Render(cloud, spacing, Identity(), K, &f);
     // The reference.
@@ -177,10 +188,87 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
     std::size_t covered = 0;
     for (std::size_t i = 0; i < f.pixels(); ++i) {
       const std::uint32_t expected = ref[i] == ~std::uint64_t{0} ? kNoPoint : static_cast<std::uint32_t>(ref[i] & 0xffffffffu);
-      ASSERT_EQ(f.point_id[i], expected) << "pixel " << i << ", " << threads << " threads";
+      ASSERT_EQ(f.point_id[i], expected) << "pixel " << i << ", " << threads << " threads, kernel " << ToString(kernel);
       covered += expected != kNoPoint;
     }
     EXPECT_GT(covered, f.pixels() * 9 / 10);
+  }
+}
+
+// The same scene through every kernel this CPU runs (splat_kernels.h): a slanted wall (splat
+// sides 1 to 7 across it, one point in 5 with its own spacing code) behind a near square, seen
+// from a rotated pose; 320,011 points, so that every kernel leaves a tail to its narrower
+// fallback (AVX-512 to AVX2, AVX2 to scalar). The
+// vector kernels draw the same keys, so their frames are the same bytes after every pass. The
+// scalar kernel rounds the projection otherwise (the compiler's FMA contraction, floor(u + 1/2)):
+// in its z-buffer a splat may move by a pixel, so a few pixels show a neighbouring point; at
+// nearly all of those the depth is that of the same surface (within the depth band), and the
+// rest lie on the square's outline.
+TEST(SplatRenderer, AllKernelsDrawTheSameImage) {
+  const Intrinsics K = Intrinsics::FromFov(320, 240, 60);
+  PointCloud scene;
+  std::mt19937_64 rng(testing::kTestSeed);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const std::uint8_t own_code = EncodeSpacing(0.02);
+  for (int i = 0; i < 300'001; ++i) {  // wall: x in [-3, 3], z from 1.2 (left) to 4.8 (right)
+    const float x = -3.0f + 6.0f * unit(rng), y = -2.0f + 4.0f * unit(rng);
+    scene.points.push_back(Point{x, y, 3.0f + 0.6f * x, static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(i >> 8), 90,
+                                 static_cast<std::uint8_t>(i % 5 == 0 ? own_code : 0)});
+  }
+  for (int i = 0; i < 20'010; ++i) {  // the near square
+    scene.points.push_back(Point{-0.4f + 0.5f * unit(rng), -0.3f + 0.5f * unit(rng), 1.0f + 0.01f * unit(rng), 250,
+                                 static_cast<std::uint8_t>(i), 0, 0});
+  }
+  Rigid3 pose = Identity();
+  pose.rotation = (Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.1, Eigen::Vector3d::UnitX()))
+                      .toRotationMatrix();
+  pose.translation = Eigen::Vector3d(0.05, -0.02, 0.1);
+  const float spacing = 0.012f;
+  auto render = [&](SplatKernel kernel, bool post_passes, int threads) {
+    RenderOptions o;
+    o.kernel = kernel;
+    o.threads = threads;
+    if (!post_passes) {
+      o.fill_levels = 0;
+      o.see_through_band = 0;
+    }
+    Frame f;
+    SplatRenderer renderer(o);
+    EXPECT_EQ(renderer.kernel(), kernel);
+    renderer.Render(scene, spacing, pose, K, &f);
+    return f;
+  };
+  std::vector<SplatKernel> vector_kernels;
+  for (const SplatKernel k : {SplatKernel::kAvx2, SplatKernel::kAvx512}) {
+    if (KernelRuns(k)) vector_kernels.push_back(k);
+  }
+  for (const int threads : {1, 2}) {
+    for (const bool post_passes : {false, true}) {
+      const Frame scalar = render(SplatKernel::kScalar, post_passes, threads);
+      for (const SplatKernel k : vector_kernels) {
+        const Frame f = render(k, post_passes, threads);
+        SCOPED_TRACE(::testing::Message() << ToString(k) << ", " << threads << " threads, post passes " << post_passes);
+        if (k != vector_kernels.front()) {
+          const Frame first = render(vector_kernels.front(), post_passes, threads);
+          EXPECT_EQ(f.point_id, first.point_id);
+          EXPECT_EQ(f.rgb, first.rgb);
+          EXPECT_EQ(f.source, first.source);
+          EXPECT_EQ(std::memcmp(f.depth.data(), first.depth.data(), f.pixels() * sizeof(float)), 0);
+        }
+        if (post_passes) continue;
+        std::size_t covered = 0, other_point = 0, other_surface = 0;
+        for (std::size_t i = 0; i < f.pixels(); ++i) {
+          covered += f.point_id[i] != kNoPoint;
+          if (f.point_id[i] == scalar.point_id[i]) continue;
+          ++other_point;
+          const float a = f.depth[i], b = scalar.depth[i];
+          if (!(std::abs(a - b) <= static_cast<float>(RenderOptions{}.depth_band) * std::min(a, b))) ++other_surface;
+        }
+        EXPECT_GT(covered, f.pixels() * 9 / 10);
+        EXPECT_LT(other_point, f.pixels() / 500);  // 25 of 76,800 when written
+        EXPECT_LE(other_surface, 10u);             // of the square's ~600-pixel outline; 1 when written
+      }
+    }
   }
 }
 
