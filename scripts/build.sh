@@ -5,7 +5,8 @@
 # The quick start and the test command share this one configuration, so running one after the
 # other compiles nothing twice. Arguments are ninja targets (none: everything), e.g.
 #   scripts/build.sh autotour        # the tool alone (what scripts/quickstart.sh needs)
-# Extra configure options: AUTOTOUR_CMAKE_ARGS="-DAUTOTOUR_NATIVE=OFF" scripts/build.sh
+# Extra configure options: AUTOTOUR_CMAKE_ARGS="-DAUTOTOUR_ARCH=x86-64-v2" scripts/build.sh (the
+# default is x86-64-v3; -DAUTOTOUR_NATIVE=ON tunes for this machine's CPU instead).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
