@@ -11,8 +11,16 @@ if(AUTOTOUR_X86_64)
   # -fsanitize=address also -Wuninitialized ("__m512d __Y = __Y"); these options come after the
   # target's -Wall.
   set(_gcc_before_13 "$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>")
-  set_source_files_properties(splat_kernel_avx512.cc PROPERTIES COMPILE_OPTIONS
-    "-mavx512f;-mavx512vl;-mavx2;-mfma;$<${_gcc_before_13}:-Wno-maybe-uninitialized>;$<${_gcc_before_13}:-Wno-uninitialized>")
+  # Tuned for AMD Zen (scheduling only: the instructions stay AVX-512F/VL). With GCC 12's generic
+  # or Intel tunings the kernel splats the render_bench view 13 % slower on the project's machine
+  # (AMD EPYC, Zen 5: 17.6 ms against 15.2 with -mtune=znver1, 2 or 3; bench/RESULTS.md), where
+  # the old -march=native build tuned for znver3. A native build keeps its own tuning.
+  set(_avx512_options -mavx512f -mavx512vl -mavx2 -mfma $<${_gcc_before_13}:-Wno-maybe-uninitialized>
+      $<${_gcc_before_13}:-Wno-uninitialized>)
+  if(NOT AUTOTOUR_NATIVE)
+    list(APPEND _avx512_options -mtune=znver3)
+  endif()
+  set_source_files_properties(splat_kernel_avx512.cc PROPERTIES COMPILE_OPTIONS "${_avx512_options}")
 endif()
 
 autotour_module(render
