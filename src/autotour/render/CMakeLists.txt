@@ -12,9 +12,9 @@ if(AUTOTOUR_X86_64)
   # target's -Wall.
   set(_gcc_before_13 "$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>")
   # Tuned for AMD Zen (scheduling only: the instructions stay AVX-512F/VL). With GCC 12's generic
-  # or Intel tunings the kernel splats the render_bench view 13 % slower on the project's machine
-  # (AMD EPYC, Zen 5: 17.6 ms against 15.2 with -mtune=znver1, 2 or 3; bench/RESULTS.md), where
-  # the old -march=native build tuned for znver3. A native build keeps its own tuning.
+  # or Intel tunings the kernel splats the render_bench view 14 % slower on the project's machine
+  # (AMD EPYC, Zen 5: 17.75 ms against 15.58; znver1, 2 and 3 alike; bench/RESULTS.md), where the
+  # old -march=native build tuned for znver3. A native build keeps its own tuning.
   set(_avx512_options -mavx512f -mavx512vl -mavx2 -mfma $<${_gcc_before_13}:-Wno-maybe-uninitialized>
       $<${_gcc_before_13}:-Wno-uninitialized>)
   if(NOT AUTOTOUR_NATIVE)
