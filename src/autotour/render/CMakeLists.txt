@@ -33,7 +33,7 @@ if(AUTOTOUR_X86_64)
   target_compile_definitions(autotour_render PRIVATE AUTOTOUR_X86_KERNELS=1)
 endif()
 if(AUTOTOUR_X86_64 AND AUTOTOUR_BUILD_TESTS)
-  add_test(NAME SplatKernels.IsaFilesDefineNoWeakSymbols
+  add_test(NAME SplatKernels.IsaFilesDefineNoWeakFunctions
            COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:autotour_render>,|>"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_isa_objects.cmake)
 endif()

@@ -21,8 +21,10 @@
 // template that gets instantiated (std::min, std::floor, std::bit_cast, ...; use the builtins).
 // An inline function or template instantiated there is emitted as a weak symbol compiled with
 // AVX-512 (or AVX2), and the linker keeps one copy of each: it may keep that one for the baseline
-// code too, which then runs AVX-512 instructions on CPUs without them. Declarations (Point, the
-// headers' inline functions left unused) emit nothing.
+// code too, which then runs AVX-512 instructions on CPUs without them. Nor any namespace-scope
+// object with dynamic initialisation: its initialiser would run them at every program's start.
+// Declarations (Point, the headers' inline functions left unused) emit nothing. The ctest
+// SplatKernels.IsaFilesDefineNoWeakFunctions checks the two objects (check_isa_objects.cmake).
 
 #include <cstddef>
 #include <cstdint>
