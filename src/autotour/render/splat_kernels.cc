@@ -44,7 +44,7 @@ bool KernelRuns(SplatKernel kernel) {
 
 namespace {
 
-// What kAuto stands for in this process: AUTOTOUR_KERNEL if set, else the fastest kernel that runs.
+// What kAuto stands for in this process: AUTOTOUR_KERNEL if set, else the widest kernel that runs.
 SplatKernel AutoKernel() {
   const char* forced = std::getenv("AUTOTOUR_KERNEL");
   SplatKernel kernel = SplatKernel::kScalar;
@@ -70,7 +70,7 @@ SplatKernel AutoKernel() {
     kernel = SplatKernel::kAvx2;
   }
   spdlog::debug("render: pinhole splatting kernel {} ({})", ToString(kernel),
-                forced != nullptr && *forced != '\0' ? "AUTOTOUR_KERNEL" : "the fastest this CPU runs");
+                forced != nullptr && *forced != '\0' ? "AUTOTOUR_KERNEL" : "the widest this CPU runs");
   return kernel;
 }
 

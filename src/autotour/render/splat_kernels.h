@@ -74,7 +74,7 @@ void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first
 bool KernelRuns(SplatKernel kernel);
 
 // The kernel a renderer asking for `requested` uses: itself if not kAuto; for kAuto, the
-// AUTOTOUR_KERNEL environment variable (scalar, avx2 or avx512) if set, else the fastest this CPU
+// AUTOTOUR_KERNEL environment variable (scalar, avx2 or avx512) if set, else the widest this CPU
 // runs. Decided (and logged at debug level) once per process; throws InputError if
 // AUTOTOUR_KERNEL names an unknown kernel or one this CPU cannot run.
 SplatKernel ChoosePinholeKernel(SplatKernel requested);

@@ -27,7 +27,7 @@ bool RenderOptions::Check(std::string* why) const {
   if (!(see_through_band >= 0)) return fail("see_through_band must be >= 0");
   if (!(depth_band >= 0)) return fail("depth_band must be >= 0");
   if (threads < 0) return fail("threads must be >= 0");
-  if (!KernelRuns(kernel)) return fail("kernel: this build or this CPU does not have it (KernelRuns)");
+  if (!KernelRuns(kernel)) return fail("kernel: not in this build or not supported by this CPU");
   return true;
 }
 

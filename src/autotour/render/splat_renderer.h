@@ -42,7 +42,8 @@ enum class Projection { kPinhole, kEquirectangular };
 // The pinhole splatting kernel (splat_kernels.h). The vector kernels give the same z-buffer bits;
 // the scalar one rounds the projection differently, so a few pixels near splat edges may show
 // another point of the same surface. kAuto: the AUTOTOUR_KERNEL environment variable (scalar,
-// avx2, avx512) if set, else the fastest kernel this CPU runs, chosen once per process.
+// avx2, avx512) if set, else the widest kernel this CPU runs (AVX-512, AVX2, scalar), chosen once
+// per process.
 enum class SplatKernel { kAuto, kScalar, kAvx2, kAvx512 };
 const char* ToString(SplatKernel kernel);
 
