@@ -1,22 +1,22 @@
 // End-to-end tests of the `autotour` binary: exit codes and the one-line error contract
 // ("autotour: error: <what> (<file>)", exit 2) for every kind of bad input, and the JSON of info.
 
+#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <cmath>
 #include <random>
 #include <sstream>
 #include <string>
@@ -67,7 +67,8 @@ void ExpectInputError(const Result& r, const std::string& file, const std::strin
 }
 
 TEST(Cli, MissingFile) {
-  ExpectInputError(RunAutotour("info /nonexistent/scan.ply"), "/nonexistent/scan.ply", "no such file");
+  ExpectInputError(RunAutotour("info /nonexistent/scan.ply"), "/nonexistent/scan.ply",
+                   "no such file");
 }
 
 TEST(Cli, Directory) {
@@ -87,9 +88,11 @@ TEST(Cli, UnknownFormat) {
 
 TEST(Cli, GarbageBytes) {
   std::string bytes(4096, '\0');
-  for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * 2654435761u) >> 13);
+  for (std::size_t i = 0; i < bytes.size(); ++i)
+    bytes[i] = static_cast<char>((i * 2654435761u) >> 13);
   for (const char* name : {"g.ply", "g.las", "g.pcd", "g.xyz", "g.pts"}) {
-    const std::string f = testing::WriteTempFile(name, (std::string(name) == "g.ply" ? "ply\n" : "") + bytes);
+    const std::string f =
+        testing::WriteTempFile(name, (std::string(name) == "g.ply" ? "ply\n" : "") + bytes);
     ExpectInputError(RunAutotour("info " + Quote(f)), f);
   }
 }
@@ -122,7 +125,8 @@ TEST(Cli, HeaderLyingAboutCounts) {
 
 TEST(Cli, NonFiniteCoordinates) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const std::string f1 = testing::WriteTempFile("nan.ply", PlyWithPoints(2, {{1, 2, 3}, {nan, 0, 0}}));
+  const std::string f1 =
+      testing::WriteTempFile("nan.ply", PlyWithPoints(2, {{1, 2, 3}, {nan, 0, 0}}));
   ExpectInputError(RunAutotour("info " + Quote(f1)), f1, "non-finite");
   const std::string f2 = testing::WriteTempFile("inf.xyz", "1 2 3\n4 inf 6\n");
   ExpectInputError(RunAutotour("info " + Quote(f2)), f2, "non-finite");
@@ -188,7 +192,8 @@ TEST(Cli, LodCacheIsBuiltLoadedAndRebuilt) {
   r = RunAutotour("info --json " + scene + cache);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   j = nlohmann::json::parse(r.out);
-  EXPECT_NE(j["lod"]["cache_status"].get<std::string>().find("corrupt"), std::string::npos) << j["lod"];
+  EXPECT_NE(j["lod"]["cache_status"].get<std::string>().find("corrupt"), std::string::npos)
+      << j["lod"];
   r = RunAutotour("info --json --no-lod " + scene);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(nlohmann::json::parse(r.out)["lod"].is_null());
@@ -362,7 +367,8 @@ TEST(CliExplore, NoStartNoOutNoStepsNeeded) {
   EXPECT_TRUE(std::filesystem::exists(cwd + "/room.tour-2/summary.json"));
   // The same seed, the same start.
   const nlohmann::json again = nlohmann::json::parse(ReadFile(cwd + "/room.tour-2/summary.json"));
-  EXPECT_EQ(again["options"]["camera"]["start"]["eye"], summary["options"]["camera"]["start"]["eye"]);
+  EXPECT_EQ(again["options"]["camera"]["start"]["eye"],
+            summary["options"]["camera"]["start"]["eye"]);
   const Result config = RunAutotour("explore --print-config");
   ASSERT_EQ(config.exit_code, 0);
   EXPECT_THAT(config.out, ::testing::HasSubstr("\"steps\": 3000"));
@@ -372,11 +378,12 @@ TEST(CliExplore, NoStartNoOutNoStepsNeeded) {
 // and its report without being asked; --no-video / --no-report skip them; from a script (the
 // other tests) only what is asked is written.
 TEST(CliExplore, AnInteractiveTerminalGetsTheVideoAndTheReport) {
-  if (std::system("command -v script >/dev/null 2>&1") != 0) GTEST_SKIP() << "SKIPPED LOUDLY: no util-linux script";
+  if (std::system("command -v script >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "SKIPPED LOUDLY: no util-linux script";
   const std::string dir = testing::MakeTempDir();
   auto run = [&](const std::string& name, const std::string& flags) {
-    const std::string inner = std::string(AUTOTOUR_BINARY) + " explore " + Room() + " " + kRoomStart +
-                              " --steps 5 --out " + dir + "/" + name + " " + flags;
+    const std::string inner = std::string(AUTOTOUR_BINARY) + " explore " + Room() + " " +
+                              kRoomStart + " --steps 5 --out " + dir + "/" + name + " " + flags;
     const std::string cmd = "script -qec \"" + inner + "\" /dev/null >/dev/null 2>&1 </dev/null";
     return std::system(cmd.c_str());
   };
@@ -396,8 +403,9 @@ TEST(Cli, UnknownCommandAndFlagsAfterTheCommand) {
   EXPECT_THAT(unknown.err, ::testing::HasSubstr("unknown command 'frobnicate'"));
   EXPECT_THAT(unknown.err, ::testing::HasSubstr("info, render, probe, explore"));
   EXPECT_EQ(std::count(unknown.err.begin(), unknown.err.end(), '\n'), 1);
-  const Result quiet = RunAutotour("render " + Room() + " " + std::string("--pose 1,2.5,1.6,0,0 -o ") +
-                                   Quote(testing::MakeTempDir() + "/v.png") + " -q");
+  const Result quiet =
+      RunAutotour("render " + Room() + " " + std::string("--pose 1,2.5,1.6,0,0 -o ") +
+                  Quote(testing::MakeTempDir() + "/v.png") + " -q");
   EXPECT_EQ(quiet.exit_code, 0) << quiet.err;
   EXPECT_TRUE(quiet.err.empty()) << quiet.err;
 }
@@ -486,7 +494,6 @@ TEST(CliExplore, KilledRunLeavesValidFilesThatSayItDidNotFinish) {
   EXPECT_LE(summary["steps"].get<int>(), CountLines(out + "/trajectory.tum"));
 }
 
-
 // A comma-separated file with a header line (the project's own files need no quoting).
 namespace tour_csv {
 struct Table {
@@ -564,7 +571,8 @@ int ExpectConsistentOutputs(const std::string& out) {
     EXPECT_FALSE(lines.empty()) << name << " has no header";
     if (lines.empty()) continue;
     const auto commas = std::count(lines[0].begin(), lines[0].end(), ',');
-    for (const std::string& l : lines) EXPECT_EQ(std::count(l.begin(), l.end(), ','), commas) << name;
+    for (const std::string& l : lines)
+      EXPECT_EQ(std::count(l.begin(), l.end(), ','), commas) << name;
     // The trajectory line of a step is written first: at most one line ahead.
     const int rows = static_cast<int>(lines.size()) - 1;
     EXPECT_TRUE(rows == steps || rows == steps - 1) << name << ": " << rows << " vs " << steps;
@@ -584,8 +592,12 @@ int ExpectConsistentOutputs(const std::string& out) {
 }
 
 std::vector<std::string> TourArgs(const std::string& out, int steps) {
-  return {"explore", testing::SourcePath("data/sample/room.ply"), "--start", "1.0,2.5,1.6,0,0",
-          "--steps", std::to_string(steps), "--size", "80x60", "--out", out, "--frames"};
+  return {"explore", testing::SourcePath("data/sample/room.ply"),
+          "--start", "1.0,2.5,1.6,0,0",
+          "--steps", std::to_string(steps),
+          "--size",  "80x60",
+          "--out",   out,
+          "--frames"};
 }
 
 std::string JoinQuoted(const std::vector<std::string>& args) {
@@ -637,7 +649,8 @@ TEST(CliResume, KilledTwiceAtRandomStepsResumesToTheUninterruptedTour) {
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-    ASSERT_TRUE(WIFSIGNALED(status)) << "the tour ended before the kill: " << ReadFile(root + "/err");
+    ASSERT_TRUE(WIFSIGNALED(status))
+        << "the tour ended before the kill: " << ReadFile(root + "/err");
     const int checkpoint = ExpectConsistentOutputs(part);
     std::printf("kill %d at >= %d steps: checkpoint at step %d, %d trajectory lines\n", round + 1,
                 round == 0 ? kill1 : kill2, checkpoint, CountLines(part + "/trajectory.tum"));
@@ -669,7 +682,8 @@ TEST(CliResume, SigtermThenResumeGivesTheSameTour) {
   const std::string root = testing::MakeTempDir();
   const std::string full = root + "/full", part = root + "/part";
   const bool video = HaveProgram("ffmpeg");
-  if (!video) std::fprintf(stderr, "SKIPPED LOUDLY: ffmpeg absent, the resumed video not checked\n");
+  if (!video)
+    std::fprintf(stderr, "SKIPPED LOUDLY: ffmpeg absent, the resumed video not checked\n");
   std::vector<std::string> args = TourArgs(full, kSteps);
   args.push_back("--report");
   if (video) args.push_back("--video");
@@ -718,7 +732,8 @@ TEST(CliResume, KillDuringVideoEncodingIsFinishedByResume) {
   ASSERT_EQ(RunAutotour(JoinQuoted(args)).exit_code, 0);
   fs::create_directories(bin);
   const std::string started = root + "/encoder.pid";
-  std::ofstream(bin + "/ffmpeg") << "#!/bin/sh\necho $$ > " << Quote(started) << "\nexec sleep 60\n";
+  std::ofstream(bin + "/ffmpeg") << "#!/bin/sh\necho $$ > " << Quote(started)
+                                 << "\nexec sleep 60\n";
   fs::permissions(bin + "/ffmpeg", fs::perms::owner_all);
   const std::string path = std::getenv("PATH") != nullptr ? std::getenv("PATH") : "/usr/bin:/bin";
   ::setenv("PATH", (bin + ":" + path).c_str(), 1);
@@ -784,7 +799,6 @@ TEST(CliResume, RefusesWhatItCannotContinue) {
   ExpectInputError(RunAutotour("explore --resume " + Quote(out)), out, "same tour");
 }
 
-
 // A binary PLY of `points` with per-point colours.
 std::string WritePly(const std::string& name, const std::vector<std::array<float, 3>>& points,
                      const std::function<std::array<std::uint8_t, 3>(std::size_t)>& colour) {
@@ -814,9 +828,10 @@ Tour RunTour(const std::string& scene, const std::string& start, int steps,
              const std::string& extra = "") {
   Tour t;
   t.out = testing::MakeTempDir() + "/tour";
-  t.result = RunAutotour("explore " + Quote(scene) + " --start " + start + " --steps " +
-                         std::to_string(steps) + " --out " + Quote(t.out) + " " +
-                         (extra.find("--size") == std::string::npos ? "--size 80x60 " : "") + extra);
+  t.result =
+      RunAutotour("explore " + Quote(scene) + " --start " + start + " --steps " +
+                  std::to_string(steps) + " --out " + Quote(t.out) + " " +
+                  (extra.find("--size") == std::string::npos ? "--size 80x60 " : "") + extra);
   EXPECT_EQ(t.result.exit_code, 0) << t.result.err;
   t.summary = ReadJson(t.out + "/summary.json");
   EXPECT_TRUE(t.summary.is_object());
@@ -870,7 +885,8 @@ TEST(CliDegenerate, ScanOfCollinearPoints) {
   std::vector<std::array<float, 3>> line;
   for (int i = 0; i < 2000; ++i) line.push_back({0.005f * i, 0.0f, 0.0f});
   const std::string scene = WritePly("line.ply", line, [](std::size_t i) {
-    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 7), 40, static_cast<std::uint8_t>(255 - i)};
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 7), 40,
+                                       static_cast<std::uint8_t>(255 - i)};
   });
   const Tour t = RunTour(scene, "5,0,0,180,0", 100);
   EXPECT_GT(t.summary["steps"].get<int>(), 0);
@@ -893,7 +909,8 @@ std::string UniformWall() {
 TEST(CliDegenerate, UniformWallStallsAndStops) {
   const Tour t = RunTour(UniformWall(), "2,0,1.5,0,0", 400);
   // Either stall: the camera stops, or it moves without the (uniform) view ever changing.
-  EXPECT_EQ(t.summary["termination"].get<std::string>().rfind("stalled: the ", 0), 0u) << t.summary["termination"];
+  EXPECT_EQ(t.summary["termination"].get<std::string>().rfind("stalled: the ", 0), 0u)
+      << t.summary["termination"];
   EXPECT_THAT(t.summary["termination"].get<std::string>(), ::testing::EndsWith("in both phases"));
   EXPECT_LT(t.summary["steps"].get<int>(), 400);
 }
@@ -936,7 +953,8 @@ TEST(CliDegenerate, StartInsideDenseGeometry) {
     if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 0.25f) ball.push_back({p[0], p[1], 1.0f + p[2]});
   }
   const std::string scene = WritePly("ball.ply", ball, [](std::size_t i) {
-    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 13), static_cast<std::uint8_t>(i * 29),
+    return std::array<std::uint8_t, 3>{static_cast<std::uint8_t>(i * 13),
+                                       static_cast<std::uint8_t>(i * 29),
                                        static_cast<std::uint8_t>(i * 71)};
   });
   const Tour t = RunTour(scene, "0,0,1,0,0", 40);
@@ -962,7 +980,6 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
   }
 }
 
-
 // A scan that does not fit in memory is refused with its size before the point array is
 // allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
 // under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
@@ -987,7 +1004,6 @@ TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
   EXPECT_FALSE(fs::exists(out));  // refused before the output directory was made
   fs::remove(scan);
 }
-
 
 // Out of core: the LOD build keeps the point array in file-backed memory beside the cache
 // (core/file_arena.h), which `ulimit -d` (private writable memory) does not count. A PLY of 10 M

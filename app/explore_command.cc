@@ -27,8 +27,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "app/commands.h"
@@ -55,9 +55,9 @@ struct ExploreArgs {
   CameraArgs camera;
   int steps = 0;
   std::string out;
-  std::string mode;  // max|min|alternate
+  std::string mode;   // max|min|alternate
   std::string style;  // fly|walk
-  std::string flow;  // C or "off"
+  std::string flow;   // C or "off"
   bool frames = false, video = false, report = false;
   bool no_video = false, no_report = false;
   std::string config_file;
@@ -66,11 +66,12 @@ struct ExploreArgs {
   int threads = 0;
   double fps = 25.0;
   bool force = false;
-  std::string resume;           // --resume DIR
+  std::string resume;             // --resume DIR
   const CLI::App* cmd = nullptr;  // the subcommand (which flags were given)
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
-                    *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr, *style_flag = nullptr;
+                    *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr,
+                    *style_flag = nullptr;
 };
 
 // The signal that stopped the tour (0 = none) and the flag Explorer::Run polls.
@@ -213,7 +214,9 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
       if (tour::FindProgram("ffmpeg")) {
         config.recording.video = true;
       } else {
-        spdlog::warn("no ffmpeg on PATH: no video (scripts/install_deps.sh installs it; --no-video silences this)");
+        spdlog::warn(
+            "no ffmpeg on PATH: no video (scripts/install_deps.sh installs it; --no-video silences "
+            "this)");
       }
     }
     if (!args.no_report && !file_sets_report) config.recording.report = true;
@@ -229,7 +232,8 @@ tour::TourConfig ResolveConfig(const ExploreArgs& args, bool* steps_given) {
 
 // Runs `run` (RunTour or ResumeTour) under the stop signals with the progress bar; returns the exit
 // code (0 finished, 128 + signal when stopped by SIGINT/SIGTERM).
-int RunWithProgress(const std::function<pipeline::TourResult(const pipeline::TourCallbacks&)>& run) {
+int RunWithProgress(
+    const std::function<pipeline::TourResult(const pipeline::TourCallbacks&)>& run) {
   const bool log_progress = spdlog::default_logger()->should_log(spdlog::level::info);
   std::optional<Progress> progress;
   pipeline::TourResult result;
@@ -258,8 +262,8 @@ int RunWithProgress(const std::function<pipeline::TourResult(const pipeline::Tou
   const int done_here = summary.steps - result.first_step;
   const double rate = summary.control_seconds > 0 ? done_here / summary.control_seconds : 0.0;
   spdlog::info("{} steps in {:.1f} s ({:.1f} steps/s), termination: {}{}; outputs in {}", done_here,
-               summary.control_seconds, rate, control::ToString(summary.termination), summary.interrupted ? " (interrupted)" : "",
-               result.out);
+               summary.control_seconds, rate, control::ToString(summary.termination),
+               summary.interrupted ? " (interrupted)" : "", result.out);
   if (summary.interrupted) {
     spdlog::info("continue it with: autotour explore --resume {}", result.out);
     return 128 + (stop_signal != 0 ? stop_signal : SIGINT);
@@ -273,14 +277,16 @@ int RunResume(const ExploreArgs& args) {
   for (const CLI::Option* o : args.cmd->get_options()) {
     const std::string name = o->get_name();
     if (o->count() == 0 || name == "--resume" || name == "--threads" || name == "--help") continue;
-    throw InputError(name + " cannot be combined with --resume (the tour continues with the "
-                            "options it was started with; only --threads may be given)",
+    throw InputError(name +
+                         " cannot be combined with --resume (the tour continues with the "
+                         "options it was started with; only --threads may be given)",
                      name);
   }
   pipeline::ResumeOverrides overrides;
   if (args.threads_flag->count() > 0) overrides.threads = args.threads;
-  return RunWithProgress(
-      [&](const pipeline::TourCallbacks& callbacks) { return pipeline::ResumeTour(args.resume, overrides, callbacks); });
+  return RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
+    return pipeline::ResumeTour(args.resume, overrides, callbacks);
+  });
 }
 
 int RunExplore(const ExploreArgs& args) {
@@ -308,8 +314,9 @@ int RunExplore(const ExploreArgs& args) {
   request.config_file = args.config_file;
   if (args.out.empty()) spdlog::info("no --out: writing the tour into {}", request.out);
   if (!steps_given) spdlog::info("no --steps: at most {} steps", request.config.explorer.steps);
-  return RunWithProgress(
-      [&](const pipeline::TourCallbacks& callbacks) { return pipeline::RunTour(request, callbacks); });
+  return RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
+    return pipeline::RunTour(request, callbacks);
+  });
 }
 
 }  // namespace
@@ -325,39 +332,47 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   // Required for a tour, but not for --print-config: checked in RunExplore.
   cmd->get_option("SCENE")->required(false);
   cmd->get_option("--start")->required(false)->description(
-      "Start pose X,Y,Z (scene units),PAN,TILT (degrees), or auto (the default): a free place inside the scan with "
+      "Start pose X,Y,Z (scene units),PAN,TILT (degrees), or auto (the default): a free place "
+      "inside the scan with "
       "the richest view of 512 candidates (32 eyes, 8 pans, 2 tilts) (deterministic for a --seed)");
-  args->steps_flag = cmd->add_option(
-      "--steps", args->steps,
-      "Control steps to run (N >= 0; default: at most 3000, an alternate tour ends by itself when the scan is explored)");
+  args->steps_flag = cmd->add_option("--steps", args->steps,
+                                     "Control steps to run (N >= 0; default: at most 3000, an "
+                                     "alternate tour ends by itself when the scan is explored)");
   cmd->add_option("--out", args->out,
-                  "Output directory (refused if not empty, unless --force; default: SCENE's name + .tour in the "
+                  "Output directory (refused if not empty, unless --force; default: SCENE's name + "
+                  ".tour in the "
                   "current directory, numbered -2, -3, ... when that exists)");
   args->mode_flag =
-      cmd->add_option("--mode", args->mode,
-                      "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
-                      "shows the most unseen surface, and again; ends by itself when the scan is explored; "
-                      "config leave: entropy for the paper's minimisation)")
+      cmd->add_option(
+             "--mode", args->mode,
+             "Entropy task: max, min or alternate (default: maximise, then leave for the view that "
+             "shows the most unseen surface, and again; ends by itself when the scan is explored; "
+             "config leave: entropy for the paper's minimisation)")
           ->check(CLI::IsMember(NameList(control::kModeNames)));
   args->style_flag =
-      cmd->add_option("--style", args->style,
-                      "fly (default: anywhere in free space) or walk: the eye stays walk.low..walk.high (default "
-                      "1.2..1.9 scene units) above the floor beneath it, as a visitor sees a building")
+      cmd->add_option(
+             "--style", args->style,
+             "fly (default: anywhere in free space) or walk: the eye stays walk.low..walk.high "
+             "(default "
+             "1.2..1.9 scene units) above the floor beneath it, as a visitor sees a building")
           ->check(CLI::IsMember(NameList(control::kStyleNames)));
-  args->flow_flag = cmd->add_option("--flow", args->flow,
-                                    "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
-                                    "camera dynamics, the paper's uncontrolled step (Fig. 8)");
+  args->flow_flag = cmd->add_option(
+      "--flow", args->flow,
+      "Mean optical flow C in pixels per step (default 3), or 'off': no step 2 and no "
+      "camera dynamics, the paper's uncontrolled step (Fig. 8)");
   cmd->add_flag("--frames", args->frames, "Write every frame to DIR/frames/NNNNNN.png");
   cmd->add_flag("--video", args->video, "Encode DIR/tour.mp4 (H.264, needs ffmpeg)");
   cmd->add_flag("--report", args->report, "Write DIR/report.html (one offline page)");
-  cmd->add_flag("--no-video", args->no_video,
-                "No video (in an interactive terminal a tour writes its video and its report by default)");
+  cmd->add_flag(
+      "--no-video", args->no_video,
+      "No video (in an interactive terminal a tour writes its video and its report by default)");
   cmd->add_flag("--no-report", args->no_report, "No report (see --no-video)");
   cmd->add_option("--config", args->config_file, "JSON file of options (see --print-config)");
   cmd->add_flag("--print-config", args->print_config,
                 "Print every option (value, default, unit) as commented JSON and exit");
   args->seed_flag =
-      cmd->add_option("--seed", args->seed, "Seed of the point-spacing sample and of the automatic start (default 1)");
+      cmd->add_option("--seed", args->seed,
+                      "Seed of the point-spacing sample and of the automatic start (default 1)");
   args->threads_flag = cmd->add_option("--threads", args->threads, "Rendering threads (0 = all)");
   args->fps_flag = cmd->add_option("--fps", args->fps,
                                    "Frames per second of trajectory time and video (default 25)");

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
-#include "autotour/pipeline/open_scan.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/pipeline/open_scan.h"
 
 namespace autotour::app {
 namespace {
@@ -32,7 +32,8 @@ int RunInfo(const InfoCommandArgs& args) {
   std::printf("file        %s\n", info.path.c_str());
   std::printf("format      %s\n", info.format.c_str());
   std::printf("points      %llu", static_cast<unsigned long long>(info.points));
-  if (info.dropped > 0) std::printf(" (%llu non-finite dropped)", static_cast<unsigned long long>(info.dropped));
+  if (info.dropped > 0)
+    std::printf(" (%llu non-finite dropped)", static_cast<unsigned long long>(info.dropped));
   if (info.declared_points != 0 && info.declared_points != info.points + info.dropped) {
     std::printf(" (header declares %llu)", static_cast<unsigned long long>(info.declared_points));
   }
@@ -40,7 +41,8 @@ int RunInfo(const InfoCommandArgs& args) {
   std::printf("bbox max    %.6f %.6f %.6f\n", box.max.x(), box.max.y(), box.max.z());
   std::printf("extent      %.4f x %.4f x %.4f\n", ext.x(), ext.y(), ext.z());
   if (info.has_color) {
-    std::printf("colour      yes, %d-bit in the file (%s)\n", info.color_bits, ToString(info.color_source));
+    std::printf("colour      yes, %d-bit in the file (%s)\n", info.color_bits,
+                ToString(info.color_source));
   } else {
     std::printf("colour      no (fallback: %s)\n", ToString(info.color_source));
   }
@@ -50,8 +52,8 @@ int RunInfo(const InfoCommandArgs& args) {
   std::printf("load time   %.3f s\n", info.load_seconds);
   if (scan.octree) {
     const OctreeStats stats = scan.octree->Stats();
-    std::printf("lod         %d levels, %zu nodes (%zu leaves), points per level", stats.levels, stats.nodes,
-                stats.leaves);
+    std::printf("lod         %d levels, %zu nodes (%zu leaves), points per level", stats.levels,
+                stats.nodes, stats.leaves);
     for (const std::size_t n : stats.points_per_level) std::printf(" %zu", n);
     std::printf("\n");
     if (!scan.cache_path.empty()) {

@@ -15,7 +15,8 @@
 namespace autotour::app {
 
 void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
-  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")->required();
+  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")
+      ->required();
   cmd->add_flag("--drop-invalid", source->read.drop_invalid,
                 "Drop points with NaN/Inf coordinates instead of rejecting the file");
   cmd->add_flag("--strict", source->read.strict,
@@ -29,10 +30,12 @@ void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptio
                   "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
                   "when that is not writable)");
   if (lod != nullptr) {
-    cmd->add_option("--point-budget", lod->point_budget, "Most points drawn from the LOD octree (0: 16 per image pixel)")
+    cmd->add_option("--point-budget", lod->point_budget,
+                    "Most points drawn from the LOD octree (0: 16 per image pixel)")
         ->capture_default_str();
-    cmd->add_option("--lod-spacing-px", lod->min_spacing_px,
-                    "Refine an octree node while its point spacing projects wider than this (pixels)")
+    cmd->add_option(
+           "--lod-spacing-px", lod->min_spacing_px,
+           "Refine an octree node while its point spacing projects wider than this (pixels)")
         ->capture_default_str();
   }
 }
@@ -66,8 +69,10 @@ int main(int argc, char** argv) {
       names += (names.empty() ? "" : ", ") + sub->get_name();
     }
     if (!known) {
-      std::fprintf(stderr, "autotour: error: unknown command '%s' (the commands: %s; run 'autotour --help')\n",
-                   argv[1], names.c_str());
+      std::fprintf(
+          stderr,
+          "autotour: error: unknown command '%s' (the commands: %s; run 'autotour --help')\n",
+          argv[1], names.c_str());
       return 2;
     }
   }

@@ -66,13 +66,16 @@ int RunProbe(const ProbeArgs& args) {
   if (!args.obstacle.Check(&why)) throw InputError(why, "--radius/--voxel");
   if (!args.lod.Check(&why)) throw InputError(why, "--point-budget");
   pipeline::LoadedScene scene = pipeline::LoadedScene::Open(args.scan);
-  const pipeline::ProbeResult p = pipeline::Probe(scene, cam.Camera(), cam.pose, options, args.obstacle);
+  const pipeline::ProbeResult p =
+      pipeline::Probe(scene, cam.Camera(), cam.pose, options, args.obstacle);
   const features::EntropyResult& e = p.entropy;
   const features::ObstacleCost& o = p.obstacle;
   const features::EntropyOptions& entropy_options = options.entropy;
-  spdlog::info("rendered {} of {} points ({}), coverage {:.1f} %; entropy + derivatives in {:.2f} ms (first call)",
-               p.drawn, scene.scan().size(), scene.scan().octree ? "LOD" : "every point",
-               100.0 * p.frame.Coverage(), p.entropy_ms);
+  spdlog::info(
+      "rendered {} of {} points ({}), coverage {:.1f} %; entropy + derivatives in {:.2f} ms (first "
+      "call)",
+      p.drawn, scene.scan().size(), scene.scan().octree ? "LOD" : "every point",
+      100.0 * p.frame.Coverage(), p.entropy_ms);
   if (args.json) {
     std::printf("%s\n", pipeline::ProbeJson(p).dump(2).c_str());
     return 0;

@@ -52,7 +52,10 @@ std::vector<MetricsRow> ReadMetrics(const std::string& path) {
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
     if (f.size() < 12) continue;
-    rows.push_back({f[1], std::stod(f[2]), {std::stod(f[7]), std::stod(f[8]), std::stod(f[9])}, std::stod(f[5])});
+    rows.push_back({f[1],
+                    std::stod(f[2]),
+                    {std::stod(f[7]), std::stod(f[8]), std::stod(f[9])},
+                    std::stod(f[5])});
   }
   return rows;
 }
@@ -161,13 +164,17 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   const std::string dir = testing::MakeTempDir(), out = dir + "/tour";
   // The reach of the coverage figures: 4 m in the sample room, 8 m in the cathedral (issue 14),
   // else the default (45 % of the scan's diagonal).
-  const bool room = std::string(s.name) == "sample_room", cathedral = std::string(s.name) == "cathedral_nave";
+  const bool room = std::string(s.name) == "sample_room",
+             cathedral = std::string(s.name) == "cathedral_nave";
   std::string config;
   if (room || cathedral) {
     config = " --config '" + dir + "/reach.json'";
     std::ofstream(dir + "/reach.json") << "{\"coverage\": {\"reach\": " << (room ? 4 : 8) << "}}\n";
   }
-  ASSERT_EQ(Explore(scene, std::string("--mode alternate --steps 1500 --up ") + s.up + " --start " + s.pose + config, out),
+  ASSERT_EQ(Explore(scene,
+                    std::string("--mode alternate --steps 1500 --up ") + s.up + " --start " +
+                        s.pose + config,
+                    out),
             0)
       << ReadFile(out + ".log");
   const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
@@ -178,18 +185,20 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   // The sample room: at least 70 % of its surface seen within 4 m, of the whole room and of the
   // part within 4 m of the start; the cathedral: at least 35 % of its surface within 8 m of the
   // start (the nave around it; of the whole cathedral, 10 %: docs/control.md "Coverage").
-  const double seen = summary["statistics"]["surface_seen"], pan = summary["scene"]["surface_voxels"]["pan_at_start"];
-  std::printf("%s: surface seen %.3f, a 360-degree pan at the start %.3f (x %.2f); %d frontier goals, %s\n", s.name,
-              seen, pan, seen / std::max(pan, 1e-9), summary["frontier"]["goals"].get<int>(),
-              summary["termination"].get<std::string>().c_str());
+  const double seen = summary["statistics"]["surface_seen"],
+               pan = summary["scene"]["surface_voxels"]["pan_at_start"];
+  std::printf(
+      "%s: surface seen %.3f, a 360-degree pan at the start %.3f (x %.2f); %d frontier goals, %s\n",
+      s.name, seen, pan, seen / std::max(pan, 1e-9), summary["frontier"]["goals"].get<int>(),
+      summary["termination"].get<std::string>().c_str());
   if (pan <= 0.45) {
     EXPECT_GE(seen, 2.0 * pan);
   } else {
     EXPECT_GE(seen, pan + 0.5 * (1.0 - pan));
   }
   const double near = summary["near_start"]["fraction"];
-  std::printf("%s: %.3f of the %lld surface voxels within the reach of the start seen\n", s.name, near,
-              static_cast<long long>(summary["near_start"]["voxels"].get<std::int64_t>()));
+  std::printf("%s: %.3f of the %lld surface voxels within the reach of the start seen\n", s.name,
+              near, static_cast<long long>(summary["near_start"]["voxels"].get<std::int64_t>()));
   if (room) {
     EXPECT_GE(seen, 0.70);
     EXPECT_GE(near, 0.70);
@@ -197,10 +206,13 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
   if (cathedral) {
     EXPECT_GE(near, 0.35);
   }
-  std::printf("%s: %d steps (%s), eye turn-backs %.4f of %d, view %.4f of %d, flow cosine median %.3f, %.4f below 0\n",
-              s.name, summary["steps"].get<int>(), summary["termination"].get<std::string>().c_str(),
-              f["eye_turn_back"].get<double>(), f["eye_pairs"].get<int>(), f["view_turn_back"].get<double>(),
-              f["view_pairs"].get<int>(), f["flow_cosine_median"].get<double>(), f["flow_cosine_negative"].get<double>());
+  std::printf(
+      "%s: %d steps (%s), eye turn-backs %.4f of %d, view %.4f of %d, flow cosine median %.3f, "
+      "%.4f below 0\n",
+      s.name, summary["steps"].get<int>(), summary["termination"].get<std::string>().c_str(),
+      f["eye_turn_back"].get<double>(), f["eye_pairs"].get<int>(),
+      f["view_turn_back"].get<double>(), f["view_pairs"].get<int>(),
+      f["flow_cosine_median"].get<double>(), f["flow_cosine_negative"].get<double>());
   EXPECT_GT(f["eye_pairs"].get<int>(), 100);
   EXPECT_LE(f["eye_turn_back"].get<double>(), 0.02);
   EXPECT_LE(f["view_turn_back"].get<double>(), 0.02);
@@ -212,11 +224,13 @@ TEST_P(SmoothToursOnRealScans, AlternateTourDoesNotShake) {
 std::vector<Start> SmoothStarts() {
   std::vector<Start> starts = {Start{"sample_room", "sample", "0,0,1", "1,2.5,1.6,0,0"}};
   for (const Start& s : RealScanStarts()) starts.push_back(s);
-  starts.push_back(Start{"cathedral_nave", "cathedral_sibenik/sibenik.ply", "0,0,1", "-17,0,1.6,0,5"});
+  starts.push_back(
+      Start{"cathedral_nave", "cathedral_sibenik/sibenik.ply", "0,0,1", "-17,0,1.6,0,5"});
   return starts;
 }
 
-INSTANTIATE_TEST_SUITE_P(Starts, SmoothToursOnRealScans, ::testing::ValuesIn(SmoothStarts()), StartName);
+INSTANTIATE_TEST_SUITE_P(Starts, SmoothToursOnRealScans, ::testing::ValuesIn(SmoothStarts()),
+                         StartName);
 
 // Sec. 3.4: a long alternate tour of the kitchen. Both phases appear several times, and the
 // maxima it converges to lie in several distinct areas (more than 1 m apart).
@@ -285,12 +299,14 @@ TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
     scene = shared;
   }
   const std::string out = testing::MakeTempDir() + "/tour";
-  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0) << ReadFile(out + ".log");
+  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0)
+      << ReadFile(out + ".log");
   const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const nlohmann::json& start = summary["options"]["camera"]["start"];
   ASSERT_TRUE(start["auto"].is_object()) << start.dump();
   const nlohmann::json& a = start["auto"];
-  const Eigen::Vector3d eye(start["eye"][0].get<double>(), start["eye"][1].get<double>(), start["eye"][2].get<double>());
+  const Eigen::Vector3d eye(start["eye"][0].get<double>(), start["eye"][1].get<double>(),
+                            start["eye"][2].get<double>());
   const nlohmann::json& s = summary["scene"];
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(eye[i], s["bbox_min"][i].get<double>());
@@ -298,9 +314,11 @@ TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
   }
   const std::vector<MetricsRow> rows = ReadMetrics(out + "/metrics.csv");
   ASSERT_FALSE(rows.empty());
-  std::printf("%s: start (%.3f, %.3f, %.3f), entropy %.3f bits (median of %d views %.3f), %d eyes of %d drawn\n", c.name,
-              eye.x(), eye.y(), eye.z(), a["entropy"].get<double>(), a["views"].get<int>(),
-              a["entropy_median"].get<double>(), a["eyes"].get<int>(), a["drawn"].get<int>());
+  std::printf(
+      "%s: start (%.3f, %.3f, %.3f), entropy %.3f bits (median of %d views %.3f), %d eyes of %d "
+      "drawn\n",
+      c.name, eye.x(), eye.y(), eye.z(), a["entropy"].get<double>(), a["views"].get<int>(),
+      a["entropy_median"].get<double>(), a["eyes"].get<int>(), a["drawn"].get<int>());
   EXPECT_NEAR(rows[0].entropy, a["entropy"].get<double>(), 1e-5);
   EXPECT_GT(a["entropy"].get<double>(), a["entropy_median"].get<double>());
   EXPECT_GE(summary["statistics"]["nearest_obstacle_min"].get<double>(), 0.3 - 1e-9);
@@ -309,11 +327,13 @@ TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
 INSTANTIATE_TEST_SUITE_P(
     Scans, AutoStartOnRealScans,
     ::testing::Values(ScanUpCase{"sample_room", "sample", "0,0,1"},
-                      ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0.025,-0.881,-0.473"},
+                      ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
+                                 "0.025,-0.881,-0.473"},
                       ScanUpCase{"office1", "indoor_office_kinect/office1_finite.ply", "0,-1,0"},
                       ScanUpCase{"lion", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1"},
                       ScanUpCase{"autzen", "urban_autzen_trim/autzen_trim.las", "0,0,1"},
-                      ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las", "0,0,1"},
+                      ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las",
+                                 "0,0,1"},
                       ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
     ScanUpName);
 
@@ -334,7 +354,9 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
   const ScanUpCase& c = GetParam();
   AT_SHARED_DATA_OR_SKIP(scene, c.scene);
   const std::string out = testing::MakeTempDir() + "/tour";
-  ASSERT_EQ(Explore(scene, std::string("--style walk --mode alternate --steps 1500 --up ") + c.up, out), 0)
+  ASSERT_EQ(
+      Explore(scene, std::string("--style walk --mode alternate --steps 1500 --up ") + c.up, out),
+      0)
       << ReadFile(out + ".log");
   const tour::CsvTable diagnostics = tour::ReadCsv(out + "/diagnostics.csv");
   const int column = diagnostics.Column("above_floor");
@@ -342,7 +364,8 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
   int rows = 0, inside = 0;
   double lo = 1e300, hi = -1e300;
   for (const std::vector<std::string>& fields : diagnostics.rows) {
-    ASSERT_FALSE(fields[static_cast<std::size_t>(column)].empty()) << "no floor beneath at row " << rows;
+    ASSERT_FALSE(fields[static_cast<std::size_t>(column)].empty())
+        << "no floor beneath at row " << rows;
     const double a = std::stod(fields[static_cast<std::size_t>(column)]);
     ++rows;
     inside += a >= 1.2 - 1e-6 && a <= 1.9 + 1e-6;
@@ -351,11 +374,14 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
   }
   const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   const nlohmann::json& f = summary["smoothness"];
-  std::printf("%s walking: %d steps (%s), above the floor %.3f..%.3f, %.4f of the steps in 1.2..1.9; turn-backs %.4f / "
-              "%.4f, flow cosine median %.3f; surface seen %.3f\n",
-              c.name, rows, summary["termination"].get<std::string>().c_str(), lo, hi,
-              static_cast<double>(inside) / rows, f["eye_turn_back"].get<double>(), f["view_turn_back"].get<double>(),
-              f["flow_cosine_median"].get<double>(), summary["statistics"]["surface_seen"].get<double>());
+  std::printf(
+      "%s walking: %d steps (%s), above the floor %.3f..%.3f, %.4f of the steps in 1.2..1.9; "
+      "turn-backs %.4f / "
+      "%.4f, flow cosine median %.3f; surface seen %.3f\n",
+      c.name, rows, summary["termination"].get<std::string>().c_str(), lo, hi,
+      static_cast<double>(inside) / rows, f["eye_turn_back"].get<double>(),
+      f["view_turn_back"].get<double>(), f["flow_cosine_median"].get<double>(),
+      summary["statistics"]["surface_seen"].get<double>());
   EXPECT_GT(rows, 100);
   EXPECT_GE(static_cast<double>(inside) / rows, 0.99);
   EXPECT_GE(lo, 1.2 - 0.25);
@@ -368,7 +394,8 @@ TEST_P(WalkOnRealScans, TheEyeStaysInTheBandAboveTheFloor) {
 
 INSTANTIATE_TEST_SUITE_P(
     Scans, WalkOnRealScans,
-    ::testing::Values(ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply", "0.025,-0.881,-0.473"},
+    ::testing::Values(ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
+                                 "0.025,-0.881,-0.473"},
                       ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
     ScanUpName);
 

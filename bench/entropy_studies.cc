@@ -443,14 +443,13 @@ struct Study {
   const char* name;
   void (*run)();
 };
-const Study kStudies[] = {
-    {"cosine-against-step-and-settings", CosineAgainstStepAndSettings},
-    {"hessians", Hessians},
-    {"sweeps", Sweeps},
-    {"silhouette-model", SilhouetteModel},
-    {"plane-views", PlaneViews},
-    {"candidates", Candidates},
-    {"six-dof-steps", SixDofSteps}};
+const Study kStudies[] = {{"cosine-against-step-and-settings", CosineAgainstStepAndSettings},
+                          {"hessians", Hessians},
+                          {"sweeps", Sweeps},
+                          {"silhouette-model", SilhouetteModel},
+                          {"plane-views", PlaneViews},
+                          {"candidates", Candidates},
+                          {"six-dof-steps", SixDofSteps}};
 
 }  // namespace
 }  // namespace autotour::features

@@ -20,8 +20,8 @@
 #include "autotour/io/ply_writer.h"
 #include "autotour/io/read_scan.h"
 #ifdef AUTOTOUR_HAVE_OPEN3D
-#include <open3d/io/PointCloudIO.h>
 #include <open3d/geometry/PointCloud.h>
+#include <open3d/io/PointCloudIO.h>
 #endif
 
 namespace {
@@ -45,8 +45,13 @@ std::string MakeFile(const std::string& dir, std::size_t n) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-50.f, 50.f);
   for (auto& p : cloud.points) {
-    p = autotour::Point{u(rng), u(rng), u(rng) * 0.1f, static_cast<std::uint8_t>(rng()),
-                        static_cast<std::uint8_t>(rng()), static_cast<std::uint8_t>(rng()), 0};
+    p = autotour::Point{u(rng),
+                        u(rng),
+                        u(rng) * 0.1f,
+                        static_cast<std::uint8_t>(rng()),
+                        static_cast<std::uint8_t>(rng()),
+                        static_cast<std::uint8_t>(rng()),
+                        0};
   }
   autotour::io::WritePly(cloud, path);
   return path;
@@ -59,9 +64,12 @@ int main(int argc, char** argv) {
   int reps = 5;
   std::string dir = "bench/data";
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--points")) n = std::strtoull(argv[i + 1], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--data")) dir = argv[i + 1];
+    if (!std::strcmp(argv[i], "--points"))
+      n = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--reps"))
+      reps = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--data"))
+      dir = argv[i + 1];
   }
   const std::string path = MakeFile(dir, n);
   const double mb = static_cast<double>(std::filesystem::file_size(path)) / 1e6;
@@ -103,11 +111,14 @@ int main(int argc, char** argv) {
   if (!t_o3d.empty()) {
     const double d = Median(t_o3d);
     std::printf("| Open3D ReadPointCloud | %.3f | %.0f | %.2f |\n", d, mb / d, d / o);
-    std::printf("\nautotour is %.1fx faster than Open3D and takes %.2fx the time of fread (%zu points, %.0f MB, %d reps)\n",
-                d / o, o / f, n, mb, reps);
+    std::printf(
+        "\nautotour is %.1fx faster than Open3D and takes %.2fx the time of fread (%zu points, "
+        "%.0f MB, %d reps)\n",
+        d / o, o / f, n, mb, reps);
   } else {
     std::printf("\n(Open3D not built in: run scripts/install_deps.sh --bench and reconfigure)\n");
-    std::printf("autotour takes %.2fx the time of fread (%zu points, %.0f MB, %d reps)\n", o / f, n, mb, reps);
+    std::printf("autotour takes %.2fx the time of fread (%zu points, %.0f MB, %d reps)\n", o / f, n,
+                mb, reps);
   }
   return 0;
 }

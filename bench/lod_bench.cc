@@ -11,7 +11,8 @@
 //       full control steps (render, entropy with derivatives, obstacles, flow regulation) of the
 //       explorer at 320x240: steps/s and per-step wall time, and the last pose (two builds that
 //       print the same one took the same path).
-//   lod_bench ratio SCAN --against SCAN2 --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads T]
+//   lod_bench ratio SCAN --against SCAN2 --start X,Y,Z,PAN,TILT [--up X,Y,Z] [--steps N] [--threads
+//   T]
 //           [--block B] [--warm W]
 //       the tours of `steps` on both scans in one process, in turns of B steps (default 30; two
 //       threads pass a baton, only one runs at a time), the first W steps of each turn (default
@@ -28,14 +29,14 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
-#include <memory>
-#include <mutex>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <random>
 #include <string>
@@ -57,7 +58,9 @@ namespace {
 
 using namespace autotour;
 using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // A /proc/self/status value in MiB ("RssAnon:", "VmHWM:"), or -1.
 double StatusMiB(const char* key) {
@@ -77,15 +80,16 @@ double StatusMiB(const char* key) {
 // every 20 ms while it lives; peak() is the largest sample.
 class AnonSampler {
  public:
-  AnonSampler() : thread_([this] {
-      while (!stop_) {
-        double v = StatusMiB("RssAnon:");
-        double p = peak_.load();
-        while (v > p && !peak_.compare_exchange_weak(p, v)) {
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-    }) {}
+  AnonSampler()
+      : thread_([this] {
+          while (!stop_) {
+            double v = StatusMiB("RssAnon:");
+            double p = peak_.load();
+            while (v > p && !peak_.compare_exchange_weak(p, v)) {
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          }
+        }) {}
   ~AnonSampler() {
     stop_ = true;
     thread_.join();
@@ -169,7 +173,10 @@ struct Args {
 // The octree of the scan from the cache in --cache DIR (built there if missing or stale), or
 // built in memory without --cache. Reads the scan only when `cloud` is non-null or it must build.
 Octree OpenTree(const Args& a, io::Scan* scan) {
-  const std::string path = a.cache.empty() ? "" : a.cache + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
+  const std::string path =
+      a.cache.empty()
+          ? ""
+          : a.cache + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
   const OctreeCacheKey key{FingerprintScan(a.scan), 0};
   OctreeOptions options;
   options.threads = a.threads;
@@ -183,8 +190,9 @@ Octree OpenTree(const Args& a, io::Scan* scan) {
   }
   io::Scan local = io::ReadScan(a.scan);
   const double spacing = EstimateSpacing(local.cloud).median;
-  Octree tree = path.empty() ? Octree::Build(local.cloud, spacing, options)
-                             : WriteOctreeCache(path, local.cloud, spacing, key, options, "").octree;
+  Octree tree = path.empty()
+                    ? Octree::Build(local.cloud, spacing, options)
+                    : WriteOctreeCache(path, local.cloud, spacing, key, options, "").octree;
   if (scan != nullptr) *scan = std::move(local);
   return tree;
 }
@@ -199,13 +207,15 @@ pipeline::LoadedScene OpenScene(const Args& a, const std::string& path) {
   source.octree.threads = a.threads;
   if (a.no_lod || !a.cache.empty()) return pipeline::LoadedScene::Open(source);
   io::Scan scan = io::ReadScan(path);
-  return pipeline::LoadedScene(pipeline::OpenCloud(std::move(scan.cloud), scan.info, false, source.octree), source);
+  return pipeline::LoadedScene(
+      pipeline::OpenCloud(std::move(scan.cloud), scan.info, false, source.octree), source);
 }
 
 // --start X,Y,Z,PAN,TILT (degrees).
 bool ParseStart(const std::string& text, Pose5* start) {
   double pan = 0, tilt = 0;
-  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf,%lf", &start->eye.x(), &start->eye.y(), &start->eye.z(), &pan, &tilt) != 5) {
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf,%lf", &start->eye.x(), &start->eye.y(),
+                  &start->eye.z(), &pan, &tilt) != 5) {
     return false;
   }
   start->pan = pan * std::numbers::pi / 180;
@@ -218,8 +228,9 @@ int Quality(const Args& a) {
   auto t0 = Clock::now();
   const Octree tree = OpenTree(a, &scan);
   const double spacing = tree.spacing();
-  std::printf("%s: %zu points, spacing %.4g, octree %zu nodes, %d levels, opened in %.2f s\n", a.scan.c_str(),
-              scan.cloud.size(), spacing, tree.nodes().size(), tree.Stats().levels, Seconds(t0));
+  std::printf("%s: %zu points, spacing %.4g, octree %zu nodes, %d levels, opened in %.2f s\n",
+              a.scan.c_str(), scan.cloud.size(), spacing, tree.nodes().size(), tree.Stats().levels,
+              Seconds(t0));
   const BoundingBox box = ComputeBoundingBox(scan.cloud);
   const CameraFrame frame = CameraFrame::FromUp(ParseVec(a.up));
   const Intrinsics K = Intrinsics::FromFov(320, 240, 60);
@@ -237,7 +248,9 @@ int Quality(const Args& a) {
   while (static_cast<int>(psnr.size()) < a.poses && tries < 100 * a.poses) {
     ++tries;
     Pose5 q;
-    q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng)));
+    q.eye = box.min + (box.max - box.min)
+                          .cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng),
+                                                        0.15 + 0.7 * u(rng)));
     q.pan = 2 * std::numbers::pi * u(rng);
     q.tilt = 0.6 * (u(rng) - 0.5);
     const Rigid3 cam = CamFromWorld(q, frame);
@@ -262,11 +275,13 @@ int Quality(const Args& a) {
       io::WritePng(base + "_full.png", fb.width, fb.height, 3, fb.rgb.data());
     }
     const render::RenderTimings& rt = lod.renderer().timings();
-    std::printf("pose %2zu eye %.2f %.2f %.2f: PSNR %.2f dB, dE %+.4f bits, drawn %.0f (%zu nodes%s), cov %.3f/%.3f; "
-                "LOD ms: select %.2f splat %.2f merge %.2f resolve %.2f fill %.2f\n",
-                psnr.size() - 1, q.eye.x(), q.eye.y(), q.eye.z(), psnr.back(), dent.back(), drawn.back(),
-                lod.selection().nodes, lod.selection().budget_reached ? ", budget" : "", fa.Coverage(), fb.Coverage(),
-                lod.select_ms(), rt.splat_ms, rt.merge_ms, rt.resolve_ms, rt.fill_ms);
+    std::printf(
+        "pose %2zu eye %.2f %.2f %.2f: PSNR %.2f dB, dE %+.4f bits, drawn %.0f (%zu nodes%s), cov "
+        "%.3f/%.3f; "
+        "LOD ms: select %.2f splat %.2f merge %.2f resolve %.2f fill %.2f\n",
+        psnr.size() - 1, q.eye.x(), q.eye.y(), q.eye.z(), psnr.back(), dent.back(), drawn.back(),
+        lod.selection().nodes, lod.selection().budget_reached ? ", budget" : "", fa.Coverage(),
+        fb.Coverage(), lod.select_ms(), rt.splat_ms, rt.merge_ms, rt.resolve_ms, rt.fill_ms);
   }
   auto mean = [](const std::vector<double>& v) {
     double s = 0;
@@ -278,27 +293,40 @@ int Quality(const Args& a) {
   for (double p : psnr) mse.push_back(255.0 * 255.0 / std::pow(10.0, p / 10.0));
   std::vector<double> sorted = psnr;
   std::sort(sorted.begin(), sorted.end());
-  std::printf("PSNR of the mean MSE over the poses %.2f dB; PSNR 10th percentile %.2f dB, median %.2f dB; poses >= 30 dB: %zu of %zu\n",
-              10.0 * std::log10(255.0 * 255.0 / mean(mse)), sorted[sorted.size() / 10], sorted[sorted.size() / 2],
-              static_cast<std::size_t>(std::count_if(psnr.begin(), psnr.end(), [](double p) { return p >= 30.0; })), psnr.size());
+  std::printf(
+      "PSNR of the mean MSE over the poses %.2f dB; PSNR 10th percentile %.2f dB, median %.2f dB; "
+      "poses >= 30 dB: %zu of %zu\n",
+      10.0 * std::log10(255.0 * 255.0 / mean(mse)), sorted[sorted.size() / 10],
+      sorted[sorted.size() / 2],
+      static_cast<std::size_t>(
+          std::count_if(psnr.begin(), psnr.end(), [](double p) { return p >= 30.0; })),
+      psnr.size());
   std::vector<double> sb = blurred;
   std::sort(sb.begin(), sb.end());
-  std::printf("luminance PSNR after the entropy's 2 px blur: mean %.2f dB, min %.2f dB, median %.2f dB; poses >= 30 dB: %zu of %zu\n",
-              mean(blurred), sb.front(), sb[sb.size() / 2],
-              static_cast<std::size_t>(std::count_if(blurred.begin(), blurred.end(), [](double p) { return p >= 30.0; })),
-              blurred.size());
-  std::printf("SUMMARY %zu poses: PSNR mean %.2f dB min %.2f dB; |dE| mean %.4f max %.4f bits; drawn mean %.0f of %zu; "
-              "render LOD %.1f ms, full %.1f ms (mean)\n",
-              psnr.size(), mean(psnr), *std::min_element(psnr.begin(), psnr.end()), mean(abs_dent),
-              *std::max_element(abs_dent.begin(), abs_dent.end()), mean(drawn), tree.size(), mean(lod_ms), mean(full_ms));
+  std::printf(
+      "luminance PSNR after the entropy's 2 px blur: mean %.2f dB, min %.2f dB, median %.2f dB; "
+      "poses >= 30 dB: %zu of %zu\n",
+      mean(blurred), sb.front(), sb[sb.size() / 2],
+      static_cast<std::size_t>(
+          std::count_if(blurred.begin(), blurred.end(), [](double p) { return p >= 30.0; })),
+      blurred.size());
+  std::printf(
+      "SUMMARY %zu poses: PSNR mean %.2f dB min %.2f dB; |dE| mean %.4f max %.4f bits; drawn mean "
+      "%.0f of %zu; "
+      "render LOD %.1f ms, full %.1f ms (mean)\n",
+      psnr.size(), mean(psnr), *std::min_element(psnr.begin(), psnr.end()), mean(abs_dent),
+      *std::max_element(abs_dent.begin(), abs_dent.end()), mean(drawn), tree.size(), mean(lod_ms),
+      mean(full_ms));
   return 0;
 }
 
 int Build(const Args& a) {
   const AnonSampler anon;
-  const std::string dir = a.cache.empty() ? std::filesystem::temp_directory_path().string() : a.cache;
+  const std::string dir =
+      a.cache.empty() ? std::filesystem::temp_directory_path().string() : a.cache;
   io::ReadOptions read;
-  if (!a.heap) read.point_storage = std::make_shared<FileArena>(std::filesystem::absolute(dir).string());
+  if (!a.heap)
+    read.point_storage = std::make_shared<FileArena>(std::filesystem::absolute(dir).string());
   auto t0 = Clock::now();
   io::Scan scan = io::ReadScan(a.scan, read);
   const double read_s = Seconds(t0);
@@ -308,7 +336,8 @@ int Build(const Args& a) {
   so.threads = a.threads;
   const SpacingEstimate spacing = EstimateSpacing(scan.cloud, so);
   const double spacing_s = Seconds(t0);
-  const std::string path = dir + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
+  const std::string path =
+      dir + "/" + std::filesystem::path(a.scan).filename().string() + ".bench.atlod";
   OctreeCacheKey key{FingerprintScan(a.scan), 0};
   OctreeOptions options;
   options.threads = a.threads;
@@ -318,18 +347,23 @@ int Build(const Args& a) {
     const CachedOctree c = WriteOctreeCache(path, scan.cloud, spacing.median, key, options, "");
     const double build_s = Seconds(t0);
     const OctreeStats s = c.octree.Stats();
-    std::printf("%s: %zu points (%s); read %.2f s, spacing %.2f s (median %.9g, p90 %.9g); LOD build into the cache "
-                "%.2f s = %.2f M points/s (%zu nodes, %d levels, %.0f MiB); peak RSS %.0f MiB before the build, "
-                "%.0f MiB after; peak RssAnon %.1f MiB after the read, %.0f MiB at the end (point array %.0f MiB)\n",
-                a.scan.c_str(), scan.cloud.size(), a.heap ? "heap" : "file arena", read_s, spacing_s, spacing.median,
-                spacing.p90, build_s, scan.cloud.size() / build_s / 1e6, s.nodes, s.levels,
-                static_cast<double>(c.file_bytes) / (1 << 20), rss_before, PeakRssMiB(), anon_read, anon.peak(),
-                static_cast<double>(scan.cloud.size() * sizeof(Point)) / (1 << 20));
+    std::printf(
+        "%s: %zu points (%s); read %.2f s, spacing %.2f s (median %.9g, p90 %.9g); LOD build into "
+        "the cache "
+        "%.2f s = %.2f M points/s (%zu nodes, %d levels, %.0f MiB); peak RSS %.0f MiB before the "
+        "build, "
+        "%.0f MiB after; peak RssAnon %.1f MiB after the read, %.0f MiB at the end (point array "
+        "%.0f MiB)\n",
+        a.scan.c_str(), scan.cloud.size(), a.heap ? "heap" : "file arena", read_s, spacing_s,
+        spacing.median, spacing.p90, build_s, scan.cloud.size() / build_s / 1e6, s.nodes, s.levels,
+        static_cast<double>(c.file_bytes) / (1 << 20), rss_before, PeakRssMiB(), anon_read,
+        anon.peak(), static_cast<double>(scan.cloud.size() * sizeof(Point)) / (1 << 20));
   }
   t0 = Clock::now();
   std::string why;
   const auto loaded = LoadOctreeCache(path, key, options, &why);
-  std::printf("reload (validate + map): %.3f s%s\n", Seconds(t0), loaded ? "" : (" FAILED: " + why).c_str());
+  std::printf("reload (validate + map): %.3f s%s\n", Seconds(t0),
+              loaded ? "" : (" FAILED: " + why).c_str());
   return 0;
 }
 
@@ -356,7 +390,8 @@ int Steps(const Args& a) {
     std::fprintf(stderr, "bad --start\n");
     return 2;
   }
-  // Breakdown at the start pose: render, entropy with derivatives, one obstacle query (medians of 20).
+  // Breakdown at the start pose: render, entropy with derivatives, one obstacle query (medians of
+  // 20).
   {
     const Rigid3 cam = CamFromWorld(start, scene.frame);
     const auto J = CameraTwistFromQDot(start, scene.frame);
@@ -381,35 +416,38 @@ int Steps(const Args& a) {
     std::sort(r_ms.begin(), r_ms.end());
     std::sort(e_ms.begin(), e_ms.end());
     std::sort(o_ms.begin(), o_ms.end());
-    std::printf("at the start pose: render %.2f ms (%zu points drawn), entropy+derivatives %.2f ms, obstacle query %.2f ms "
-                "(%lld points within the radius)\n",
-                r_ms[10], pipeline::RenderView(opened, cam, scene.intrinsics, ro, eo.lod, &fr), e_ms[10], o_ms[10], static_cast<long long>(near_points));
+    std::printf(
+        "at the start pose: render %.2f ms (%zu points drawn), entropy+derivatives %.2f ms, "
+        "obstacle query %.2f ms "
+        "(%lld points within the radius)\n",
+        r_ms[10], pipeline::RenderView(opened, cam, scene.intrinsics, ro, eo.lod, &fr), e_ms[10],
+        o_ms[10], static_cast<long long>(near_points));
   }
   std::vector<double> step_ms;
   auto last = Clock::now();
   Pose5 last_pose = start;
   double entropy_sum = 0;
-  const control::ExplorerSummary s = explorer.Run(start, [&](const control::StepRecord& r, const render::Frame&) {
-    last_pose = r.pose;
-    entropy_sum += r.entropy;
-    const auto now = Clock::now();
-    step_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
-    last = now;
-  });
+  const control::ExplorerSummary s =
+      explorer.Run(start, [&](const control::StepRecord& r, const render::Frame&) {
+        last_pose = r.pose;
+        entropy_sum += r.entropy;
+        const auto now = Clock::now();
+        step_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
+        last = now;
+      });
   std::sort(step_ms.begin(), step_ms.end());
   // The path, to check that two builds took the same one (a timing compares like with like).
-  std::printf("last pose %.9f %.9f %.9f %.9f %.9f, entropy sum %.9f\n", last_pose.eye.x(), last_pose.eye.y(), last_pose.eye.z(),
-              last_pose.pan, last_pose.tilt, entropy_sum);
-  std::printf("%s (%s, %d threads): %zu points, load %.2f s, obstacle index %.2f s; %d steps in %.2f s = %.1f steps/s; "
-              "step median %.2f ms, p90 %.2f ms; termination %s\n",
-              a.scan.c_str(), tree ? "LOD" : "every point", a.threads, opened.size(), load_s,
-              obstacle_s, s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
-              step_ms[step_ms.size() * 9 / 10], control::ToString(s.termination));
+  std::printf("last pose %.9f %.9f %.9f %.9f %.9f, entropy sum %.9f\n", last_pose.eye.x(),
+              last_pose.eye.y(), last_pose.eye.z(), last_pose.pan, last_pose.tilt, entropy_sum);
+  std::printf(
+      "%s (%s, %d threads): %zu points, load %.2f s, obstacle index %.2f s; %d steps in %.2f s = "
+      "%.1f steps/s; "
+      "step median %.2f ms, p90 %.2f ms; termination %s\n",
+      a.scan.c_str(), tree ? "LOD" : "every point", a.threads, opened.size(), load_s, obstacle_s,
+      s.steps, s.control_seconds, s.steps / s.control_seconds, step_ms[step_ms.size() / 2],
+      step_ms[step_ms.size() * 9 / 10], control::ToString(s.termination));
   return 0;
 }
-
-
-
 
 // Render time alone, for comparing renderer builds side by side: --poses views (the --start pose,
 // then random poses with coverage >= 0.3), each rendered --reps times; per view the median.
@@ -435,7 +473,9 @@ int Views(const Args& a) {
         return 2;
       }
     } else {
-      q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng)));
+      q.eye = box.min + (box.max - box.min)
+                            .cwiseProduct(Eigen::Vector3d(0.15 + 0.7 * u(rng), 0.15 + 0.7 * u(rng),
+                                                          0.15 + 0.7 * u(rng)));
       q.pan = 2 * std::numbers::pi * u(rng);
       q.tilt = 0.6 * (u(rng) - 0.5);
     }
@@ -459,12 +499,14 @@ int Views(const Args& a) {
     points += lod.selection().points;
     ++poses;
   }
-  std::printf("%d views of %s: render %.2f ms per view (mean of the medians of %d; selection %.2f, splatting %.2f), "
-              "%.0f points drawn per view\n", poses, a.scan.c_str(), sum / poses, a.reps, sum_select / poses, sum_splat / poses,
-              static_cast<double>(points) / poses);
+  std::printf(
+      "%d views of %s: render %.2f ms per view (mean of the medians of %d; selection %.2f, "
+      "splatting %.2f), "
+      "%.0f points drawn per view\n",
+      poses, a.scan.c_str(), sum / poses, a.reps, sum_select / poses, sum_splat / poses,
+      static_cast<double>(points) / poses);
   return 0;
 }
-
 
 // Two tours in turns: see the top of the file.
 int Ratio(const Args& a) {
@@ -491,8 +533,9 @@ int Ratio(const Args& a) {
   sides[1].scan = a.against;
   for (Side& s : sides) {
     s.loaded = std::make_unique<pipeline::LoadedScene>(OpenScene(a, s.scan));
-    s.scene = s.loaded->View({CameraFrame::FromUp(ParseVec(a.up)), Intrinsics::FromFov(320, 240, 60)},
-                             features::ObstacleOptions{});
+    s.scene =
+        s.loaded->View({CameraFrame::FromUp(ParseVec(a.up)), Intrinsics::FromFov(320, 240, 60)},
+                       features::ObstacleOptions{});
     s.last = start;
   }
   std::mutex mutex;
@@ -523,7 +566,8 @@ int Ratio(const Args& a) {
     auto last = Clock::now();
     explorer.Run(start, [&](const control::StepRecord& r, const render::Frame&) {
       const auto now = Clock::now();
-      if (s.steps % a.block >= a.warm) s.ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
+      if (s.steps % a.block >= a.warm)
+        s.ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
       ++s.steps;
       s.last = r.pose;
       s.entropy_sum += r.entropy;
@@ -543,12 +587,15 @@ int Ratio(const Args& a) {
     return v.empty() ? 0.0 : v[v.size() / 2];
   };
   for (const Side& s : sides) {
-    std::printf("%s: %d steps (%zu timed), step median %.2f ms; last pose %.9f %.9f %.9f %.9f %.9f, entropy sum %.9f\n",
-                s.scan.c_str(), s.steps, s.ms.size(), median(s.ms), s.last.eye.x(), s.last.eye.y(), s.last.eye.z(), s.last.pan,
-                s.last.tilt, s.entropy_sum);
+    std::printf(
+        "%s: %d steps (%zu timed), step median %.2f ms; last pose %.9f %.9f %.9f %.9f %.9f, "
+        "entropy sum %.9f\n",
+        s.scan.c_str(), s.steps, s.ms.size(), median(s.ms), s.last.eye.x(), s.last.eye.y(),
+        s.last.eye.z(), s.last.pan, s.last.tilt, s.entropy_sum);
   }
-  std::printf("step median ratio %.3f (%d-step tours in turns of %d steps, %d untimed; %d threads)\n", median(sides[0].ms) / median(sides[1].ms), a.steps,
-              a.block, a.warm, a.threads);
+  std::printf(
+      "step median ratio %.3f (%d-step tours in turns of %d steps, %d untimed; %d threads)\n",
+      median(sides[0].ms) / median(sides[1].ms), a.steps, a.block, a.warm, a.threads);
   return 0;
 }
 
@@ -556,7 +603,9 @@ int Ratio(const Args& a) {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: lod_bench quality|build|steps SCAN [options] (see the top of lod_bench.cc)\n");
+    std::fprintf(
+        stderr,
+        "usage: lod_bench quality|build|steps SCAN [options] (see the top of lod_bench.cc)\n");
     return 2;
   }
   Args a;
@@ -571,23 +620,40 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (f == "--up") a.up = next();
-    else if (f == "--poses") a.poses = std::stoi(next());
-    else if (f == "--budget") a.budget = std::stoul(next());
-    else if (f == "--px") a.px = std::stod(next());
-    else if (f == "--dump") a.dump = next();
-    else if (f == "--cache") a.cache = next();
-    else if (f == "--threads") a.threads = std::stoi(next());
-    else if (f == "--start") a.start = next();
-    else if (f == "--against") a.against = next();
-    else if (f == "--block") a.block = std::stoi(next());
-    else if (f == "--warm") a.warm = std::stoi(next());
-    else if (f == "--steps") a.steps = std::stoi(next());
-    else if (f == "--reps") a.reps = std::stoi(next());
-    else if (f == "--no-lod") a.no_lod = true;
-    else if (f == "--leave") a.leave = next();
-    else if (f == "--heap") a.heap = true;
-    else if (f == "--max-splat") a.max_splat = std::stoi(next());
+    if (f == "--up")
+      a.up = next();
+    else if (f == "--poses")
+      a.poses = std::stoi(next());
+    else if (f == "--budget")
+      a.budget = std::stoul(next());
+    else if (f == "--px")
+      a.px = std::stod(next());
+    else if (f == "--dump")
+      a.dump = next();
+    else if (f == "--cache")
+      a.cache = next();
+    else if (f == "--threads")
+      a.threads = std::stoi(next());
+    else if (f == "--start")
+      a.start = next();
+    else if (f == "--against")
+      a.against = next();
+    else if (f == "--block")
+      a.block = std::stoi(next());
+    else if (f == "--warm")
+      a.warm = std::stoi(next());
+    else if (f == "--steps")
+      a.steps = std::stoi(next());
+    else if (f == "--reps")
+      a.reps = std::stoi(next());
+    else if (f == "--no-lod")
+      a.no_lod = true;
+    else if (f == "--leave")
+      a.leave = next();
+    else if (f == "--heap")
+      a.heap = true;
+    else if (f == "--max-splat")
+      a.max_splat = std::stoi(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", f.c_str());
       return 2;

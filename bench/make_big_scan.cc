@@ -21,7 +21,9 @@
 int main(int argc, char** argv) {
   using namespace autotour;
   if (argc < 5) {
-    std::fprintf(stderr, "usage: make_big_scan SOURCE OUT.ply --points N [--tiles NX,NZ] [--densify D] [--jitter J] [--gap G]\n");
+    std::fprintf(stderr,
+                 "usage: make_big_scan SOURCE OUT.ply --points N [--tiles NX,NZ] [--densify D] "
+                 "[--jitter J] [--gap G]\n");
     return 2;
   }
   const std::string source = argv[1], out = argv[2];
@@ -30,11 +32,16 @@ int main(int argc, char** argv) {
   double jitter = 0.01, gap = 0.5;
   for (int i = 3; i + 1 < argc; i += 2) {
     const std::string f = argv[i], v = argv[i + 1];
-    if (f == "--points") n = std::stoull(v);
-    else if (f == "--tiles") std::sscanf(v.c_str(), "%d,%d", &nx, &nz);
-    else if (f == "--densify") densify = std::stoi(v);
-    else if (f == "--jitter") jitter = std::stod(v);
-    else if (f == "--gap") gap = std::stod(v);
+    if (f == "--points")
+      n = std::stoull(v);
+    else if (f == "--tiles")
+      std::sscanf(v.c_str(), "%d,%d", &nx, &nz);
+    else if (f == "--densify")
+      densify = std::stoi(v);
+    else if (f == "--jitter")
+      jitter = std::stod(v);
+    else if (f == "--gap")
+      gap = std::stod(v);
     else {
       std::fprintf(stderr, "unknown option %s\n", f.c_str());
       return 2;
@@ -43,9 +50,11 @@ int main(int argc, char** argv) {
   const io::Scan scan = io::ReadScan(source);
   const BoundingBox box = ComputeBoundingBox(scan.cloud);
   const Eigen::Vector3d ext = box.Extent();
-  const std::uint64_t candidates = static_cast<std::uint64_t>(nx) * nz * densify * scan.cloud.size();
+  const std::uint64_t candidates =
+      static_cast<std::uint64_t>(nx) * nz * densify * scan.cloud.size();
   if (n == 0 || n > candidates) {
-    std::fprintf(stderr, "--points must be in 1..%llu (tiles x densify x source)\n", static_cast<unsigned long long>(candidates));
+    std::fprintf(stderr, "--points must be in 1..%llu (tiles x densify x source)\n",
+                 static_cast<unsigned long long>(candidates));
     return 2;
   }
   std::FILE* f = std::fopen(out.c_str(), "wb");
@@ -53,11 +62,14 @@ int main(int argc, char** argv) {
     std::perror(out.c_str());
     return 2;
   }
-  std::fprintf(f,
-               "ply\nformat binary_little_endian 1.0\ncomment made by autotour bench/make_big_scan from %s: "
-               "%dx%d tiles, densify %d, jitter %g\nelement vertex %llu\nproperty float x\nproperty float y\n"
-               "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
-               source.c_str(), nx, nz, densify, jitter, static_cast<unsigned long long>(n));
+  std::fprintf(
+      f,
+      "ply\nformat binary_little_endian 1.0\ncomment made by autotour bench/make_big_scan from %s: "
+      "%dx%d tiles, densify %d, jitter %g\nelement vertex %llu\nproperty float x\nproperty float "
+      "y\n"
+      "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar "
+      "blue\nend_header\n",
+      source.c_str(), nx, nz, densify, jitter, static_cast<unsigned long long>(n));
   std::mt19937_64 rng(20261213u);
   std::uniform_real_distribution<float> u(-0.5f, 0.5f);
   std::vector<unsigned char> buf;
@@ -99,7 +111,9 @@ int main(int argc, char** argv) {
     std::perror(out.c_str());
     return 2;
   }
-  std::printf("%s: %llu points (%dx%d tiles of %zu, densify %d), extent %.2f x %.2f x %.2f per tile\n", out.c_str(),
-              static_cast<unsigned long long>(written), nx, nz, scan.cloud.size(), densify, ext.x(), ext.y(), ext.z());
+  std::printf(
+      "%s: %llu points (%dx%d tiles of %zu, densify %d), extent %.2f x %.2f x %.2f per tile\n",
+      out.c_str(), static_cast<unsigned long long>(written), nx, nz, scan.cloud.size(), densify,
+      ext.x(), ext.y(), ext.z());
   return written == n ? 0 : 3;
 }

@@ -24,7 +24,9 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -56,8 +58,10 @@ int main(int argc, char** argv) {
   int reps = 15;
   std::string shared = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
+    if (!std::strcmp(argv[i], "--reps"))
+      reps = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--shared"))
+      shared = argv[i + 1];
   }
   using namespace autotour;
   const std::string cathedral = shared + "/cathedral_sibenik/sibenik.ply";
@@ -71,7 +75,8 @@ int main(int argc, char** argv) {
     scene = "sibenik.ply (6.0 M points), nave start (-17, 0, 1.6) pan 0 tilt 5";
   } else {
     const PointCloud room = io::ReadScan("data/sample/room.ply").cloud;
-    while (cloud.size() < 6'000'000) cloud.points.insert(cloud.points.end(), room.points.begin(), room.points.end());
+    while (cloud.size() < 6'000'000)
+      cloud.points.insert(cloud.points.end(), room.points.begin(), room.points.end());
     pose.eye = {0.8, 2.5, 1.6};
     scene = "data/sample/room.ply tiled to 6 M points, pose (0.8, 2.5, 1.6) pan 0 tilt 0";
   }
@@ -97,12 +102,15 @@ int main(int argc, char** argv) {
   // A 1 M-point view: the first million points (the file is shuffled: a uniform subsample).
   PointCloud million;
   million.origin = cloud.origin;
-  million.points.assign(cloud.points.begin(), cloud.points.begin() + std::min<std::size_t>(cloud.size(), 1'000'000));
+  million.points.assign(cloud.points.begin(),
+                        cloud.points.begin() + std::min<std::size_t>(cloud.size(), 1'000'000));
   std::vector<double> full1m, fill1m, splat1m, merge1m, resolve1m;
   for (int r = 0; r < reps; ++r) {
     const auto t0 = Clock::now();
-    r2.Render(million, static_cast<float>(spacing * std::sqrt(static_cast<double>(cloud.size()) / million.size())),
-              cam_from_world, K, &frame);
+    r2.Render(
+        million,
+        static_cast<float>(spacing * std::sqrt(static_cast<double>(cloud.size()) / million.size())),
+        cam_from_world, K, &frame);
     full1m.push_back(Ms(t0));
     fill1m.push_back(r2.timings().fill_ms);
     splat1m.push_back(r2.timings().splat_ms);
@@ -111,15 +119,23 @@ int main(int argc, char** argv) {
   }
   const double n = static_cast<double>(cloud.size());
   const double s1 = Median(stream1), s2 = Median(stream2), p1 = Median(splat1), p2 = Median(splat2);
-  std::printf("scene: %s; 320x240, 60 deg; %u hardware threads; median of %d runs\n\n", scene.c_str(),
-              std::thread::hardware_concurrency(), reps);
-  std::printf("| measurement | threads | ms | M points/s | M points/s per core | ratio to bandwidth bound |\n|---|---|---|---|---|---|\n");
-  std::printf("| streaming read of the points (bound) | 1 | %.2f | %.0f | %.0f | 1.00 |\n", s1, n / s1 / 1e3, n / s1 / 1e3);
-  std::printf("| streaming read of the points (bound) | 2 | %.2f | %.0f | %.0f | 1.00 |\n", s2, n / s2 / 1e3, n / s2 / 2e3);
-  std::printf("| splatting (project + z-buffer) | 1 | %.2f | %.0f | %.0f | %.2f |\n", p1, n / p1 / 1e3, n / p1 / 1e3, s1 / p1);
-  std::printf("| splatting (project + z-buffer) | 2 | %.2f | %.0f | %.0f | %.2f |\n", p2, n / p2 / 1e3, n / p2 / 2e3, s2 / p2);
-  std::printf("\n1 M-point view at 320x240, 2 threads, everything included (splat, merge, resolve, hole filling, luminance): "
-              "%.2f ms (splat %.2f, merge %.2f, resolve %.2f, hole filling + luminance %.2f ms)\n", Median(full1m),
-              Median(splat1m), Median(merge1m), Median(resolve1m), Median(fill1m));
+  std::printf("scene: %s; 320x240, 60 deg; %u hardware threads; median of %d runs\n\n",
+              scene.c_str(), std::thread::hardware_concurrency(), reps);
+  std::printf(
+      "| measurement | threads | ms | M points/s | M points/s per core | ratio to bandwidth bound "
+      "|\n|---|---|---|---|---|---|\n");
+  std::printf("| streaming read of the points (bound) | 1 | %.2f | %.0f | %.0f | 1.00 |\n", s1,
+              n / s1 / 1e3, n / s1 / 1e3);
+  std::printf("| streaming read of the points (bound) | 2 | %.2f | %.0f | %.0f | 1.00 |\n", s2,
+              n / s2 / 1e3, n / s2 / 2e3);
+  std::printf("| splatting (project + z-buffer) | 1 | %.2f | %.0f | %.0f | %.2f |\n", p1,
+              n / p1 / 1e3, n / p1 / 1e3, s1 / p1);
+  std::printf("| splatting (project + z-buffer) | 2 | %.2f | %.0f | %.0f | %.2f |\n", p2,
+              n / p2 / 1e3, n / p2 / 2e3, s2 / p2);
+  std::printf(
+      "\n1 M-point view at 320x240, 2 threads, everything included (splat, merge, resolve, hole "
+      "filling, luminance): "
+      "%.2f ms (splat %.2f, merge %.2f, resolve %.2f, hole filling + luminance %.2f ms)\n",
+      Median(full1m), Median(splat1m), Median(merge1m), Median(resolve1m), Median(fill1m));
   return sink == 12345.f ? 1 : 0;
 }

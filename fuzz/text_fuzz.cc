@@ -1,5 +1,6 @@
 // libFuzzer target: the text reader (XYZ, PTS, CSV) on arbitrary bytes (see reader_fuzz.h for
-// what counts as a finding). Bits 1-2 of the last byte pick the extension the reader sees. Seeds: fuzz/seeds/text/ and ../shared/data/peer_pdal/text/ (scripts/fuzz.sh).
+// what counts as a finding). Bits 1-2 of the last byte pick the extension the reader sees. Seeds:
+// fuzz/seeds/text/ and ../shared/data/peer_pdal/text/ (scripts/fuzz.sh).
 
 #include "fuzz/reader_fuzz.h"
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test command (what CI runs). Installs what is missing, builds build/ with warnings as errors
+# The test command (what CI runs). Installs what is missing, checks the formatting of the C++ files
+# (scripts/check_format.sh, the committed .clang-format), builds build/ with warnings as errors
 # in the configuration a newcomer gets (scripts/build.sh: optional benchmark peers off, even where
 # installed) and runs every test (ctest). The shared real scans in ../shared/data are used when
 # present; tests that need them are skipped loudly otherwise.
@@ -9,6 +10,8 @@
 # build-san/, clang). AUTOTOUR_SANITIZE=0 skips the sanitizers (a quick local run; CI runs them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/install_deps.sh
+scripts/check_format.sh
 scripts/build.sh
 (cd build && ctest --output-on-failure -j2 --timeout 600)
 scripts/build_variants.sh

@@ -34,9 +34,9 @@ std::string MakeTempDir() {
   for (char& c : name) {
     if (c == '/') c = '_';
   }
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("autotour_test_" + std::to_string(::getpid()) + "_" +
-                    std::to_string(counter++) + "_" + name);
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("autotour_test_" + std::to_string(::getpid()) +
+                                                "_" + std::to_string(counter++) + "_" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();

@@ -40,12 +40,12 @@ std::mt19937_64& TestRng();
 // Root of ../shared/data (env AUTOTOUR_SHARED_DATA overrides), or nullopt when it is absent.
 std::optional<std::string> SharedDataDir();
 // Absolute path of a file under the shared data; the test is skipped (loudly) when it is absent.
-#define AT_SHARED_DATA_OR_SKIP(var, relative)                                          \
-  std::string var;                                                                     \
-  do {                                                                                 \
-    auto dir__ = ::autotour::testing::SharedDataDir();                                 \
-    if (!dir__) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";            \
-    var = *dir__ + "/" + (relative);                                                   \
+#define AT_SHARED_DATA_OR_SKIP(var, relative)                               \
+  std::string var;                                                          \
+  do {                                                                      \
+    auto dir__ = ::autotour::testing::SharedDataDir();                      \
+    if (!dir__) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent"; \
+    var = *dir__ + "/" + (relative);                                        \
   } while (0)
 
 // Path of a file in the project's source tree (e.g. "data/sample/room.ply").

@@ -18,7 +18,8 @@ double DecodeSpacing(std::uint8_t code) {
   return code == 0 ? 0.0 : kSpacingCodeBase * std::exp2(code / 8.0);
 }
 
-void AssignLocalSpacing(double global_spacing, PointCloud* cloud, const LocalSpacingOptions& options) {
+void AssignLocalSpacing(double global_spacing, PointCloud* cloud,
+                        const LocalSpacingOptions& options) {
   if (cloud->empty()) return;
   if (!(global_spacing > 0)) {
     for (Point& p : cloud->points) p.spacing_code = 0;

@@ -30,6 +30,7 @@ struct LocalSpacingOptions {
 
 // Sets spacing_code of every point. `global_spacing` is the median nearest-neighbour distance
 // (EstimateSpacing); if it is 0 (degenerate cloud), all codes are set to 0.
-void AssignLocalSpacing(double global_spacing, PointCloud* cloud, const LocalSpacingOptions& options = {});
+void AssignLocalSpacing(double global_spacing, PointCloud* cloud,
+                        const LocalSpacingOptions& options = {});
 
 }  // namespace autotour

@@ -22,7 +22,8 @@ TEST(AssignLocalSpacing, FollowsDensityAcrossRegions) {
   for (int j = 0; j < 300; ++j)
     for (int i = 0; i < 300; ++i) c.points.push_back(Point{i * 0.01f, j * 0.01f, 0.f, 0, 0, 0, 0});
   for (int j = 0; j < 100; ++j)
-    for (int i = 0; i < 100; ++i) c.points.push_back(Point{10.f + i * 0.03f, j * 0.03f, 0.f, 0, 0, 0, 0});
+    for (int i = 0; i < 100; ++i)
+      c.points.push_back(Point{10.f + i * 0.03f, j * 0.03f, 0.f, 0, 0, 0, 0});
   AssignLocalSpacing(0.01, &c);
   // Median point is in the dense plane (90 % of the points): calibrated to 1 cm there.
   EXPECT_NEAR(DecodeSpacing(c.points[150 * 300 + 150].spacing_code), 0.01, 0.0015);

@@ -115,9 +115,9 @@ class Builder {
 
   // Builds the subtree of [b, e) into `tree`, returning its index there. With `tasks` non-null
   // (the top levels), nodes of at most task_points points become tasks instead.
-  std::int64_t Build(std::vector<BuildNode>* tree, std::uint64_t b, std::uint64_t e, const float lo[3],
-                     float side, int level, ThreadState* ts, std::vector<Task>* tasks,
-                     std::uint64_t task_points) {
+  std::int64_t Build(std::vector<BuildNode>* tree, std::uint64_t b, std::uint64_t e,
+                     const float lo[3], float side, int level, ThreadState* ts,
+                     std::vector<Task>* tasks, std::uint64_t task_points) {
     const auto index = static_cast<std::int64_t>(tree->size());
     BuildNode node{};
     std::copy(lo, lo + 3, node.lo);
@@ -128,7 +128,8 @@ class Builder {
     std::fill(node.child, node.child + 8, -1);
     tree->push_back(node);
     if (tasks != nullptr && e - b <= task_points && e - b > options_.leaf_points) {
-      tasks->push_back(Task{index, {lo[0], lo[1], lo[2]}, side, b, e, static_cast<std::uint8_t>(level)});
+      tasks->push_back(
+          Task{index, {lo[0], lo[1], lo[2]}, side, b, e, static_cast<std::uint8_t>(level)});
       return index;
     }
     std::uint64_t counts[9];
@@ -143,7 +144,8 @@ class Builder {
       if (counts[c] == 0) continue;
       const float child_lo[3] = {lo[0] + ((c & 1) ? half : 0.0f), lo[1] + ((c & 2) ? half : 0.0f),
                                  lo[2] + ((c & 4) ? half : 0.0f)};
-      const std::int64_t ci = Build(tree, at, at + counts[c], child_lo, half, level + 1, ts, tasks, task_points);
+      const std::int64_t ci =
+          Build(tree, at, at + counts[c], child_lo, half, level + 1, ts, tasks, task_points);
       (*tree)[index].child[c] = ci;  // tree 0 or the same task tree: index within `tree`
       at += counts[c];
     }
@@ -174,11 +176,13 @@ void Octree::RootCube(std::span<const Point> points, Eigen::Vector3f* lo, float*
   const float extent = (mx - mn).maxCoeff();
   const float magnitude = std::max(mn.abs().maxCoeff(), mx.abs().maxCoeff());
   *lo = mn.matrix();
-  *side = extent > 0 ? extent * (1.0f + 1e-5f) + magnitude * 1e-6f : std::max(1.0f, magnitude * 1e-6f);
+  *side =
+      extent > 0 ? extent * (1.0f + 1e-5f) + magnitude * 1e-6f : std::max(1.0f, magnitude * 1e-6f);
 }
 
-std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eigen::Vector3f& cube_lo,
-                                             float cube_side, const OctreeOptions& options) {
+std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points,
+                                             const Eigen::Vector3f& cube_lo, float cube_side,
+                                             const OctreeOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InputError(why, "octree options");
   AT_CHECK(cube_side > 0);
@@ -190,7 +194,8 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
   const float lo[3] = {cube_lo.x(), cube_lo.y(), cube_lo.z()};
   // Top levels serially until the nodes are small enough to share out (16 tasks a thread).
   const std::uint64_t task_points =
-      threads > 1 ? std::max<std::uint64_t>(options.leaf_points, points.size() / (16 * threads)) : 0;
+      threads > 1 ? std::max<std::uint64_t>(options.leaf_points, points.size() / (16 * threads))
+                  : 0;
   builder.Build(&trees[0], 0, points.size(), lo, cube_side, 0, &top_state,
                 threads > 1 ? &tasks : nullptr, task_points);
   // Largest tasks first, taken dynamically.
@@ -211,18 +216,22 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
   });
   // Task roots replace their placeholders in tree 0.
   auto ref = [](std::size_t tree, std::int64_t index) {
-    return static_cast<std::int64_t>((static_cast<std::uint64_t>(tree) << 32) | static_cast<std::uint64_t>(index));
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(tree) << 32) |
+                                     static_cast<std::uint64_t>(index));
   };
   std::vector<std::int64_t> placeholder_task(trees[0].size(), -1);
-  for (std::size_t t = 0; t < tasks.size(); ++t) placeholder_task[static_cast<std::size_t>(tasks[t].ref)] = static_cast<std::int64_t>(t);
+  for (std::size_t t = 0; t < tasks.size(); ++t)
+    placeholder_task[static_cast<std::size_t>(tasks[t].ref)] = static_cast<std::int64_t>(t);
   auto resolve = [&](std::size_t tree, std::int64_t index) -> std::int64_t {
     if (tree == 0 && placeholder_task[static_cast<std::size_t>(index)] >= 0) {
-      return ref(1 + static_cast<std::size_t>(placeholder_task[static_cast<std::size_t>(index)]), 0);
+      return ref(1 + static_cast<std::size_t>(placeholder_task[static_cast<std::size_t>(index)]),
+                 0);
     }
     return ref(tree, index);
   };
   auto get = [&](std::int64_t r) -> const BuildNode& {
-    return trees[static_cast<std::size_t>(static_cast<std::uint64_t>(r) >> 32)][static_cast<std::size_t>(r & 0xffffffff)];
+    return trees[static_cast<std::size_t>(static_cast<std::uint64_t>(r) >> 32)]
+                [static_cast<std::size_t>(r & 0xffffffff)];
   };
   // Breadth-first table.
   std::vector<OctreeNode> table;
@@ -315,15 +324,19 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points, const Eige
   return table;
 }
 
-void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,
-                     std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]) {
+void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level,
+                     std::uint32_t parent, std::uint64_t lo, std::uint64_t hi,
+                     std::uint64_t bounds[9]) {
   bounds[0] = lo;
   bounds[8] = hi;
   for (std::uint32_t k = 1; k < 8; ++k) {
     std::uint64_t a = bounds[k - 1], b = hi;
     while (a < b) {
       const std::uint64_t mid = a + (b - a) / 2;
-      if (MortonCell(n, points[mid], level) < 8 * parent + k) a = mid + 1; else b = mid;
+      if (MortonCell(n, points[mid], level) < 8 * parent + k)
+        a = mid + 1;
+      else
+        b = mid;
     }
     bounds[k] = a;
   }
@@ -352,7 +365,8 @@ Eigen::Vector3d MortonCellCorner(const OctreeNode& n, int level, std::uint32_t c
   for (int bit = 0; bit < level; ++bit) {  // Morton digits, coarsest first
     const std::uint32_t digit = (cell >> (3 * (level - 1 - bit))) & 7u;
     const double step = n.side / static_cast<double>(2 << bit);
-    lo += Eigen::Vector3d((digit & 1) ? step : 0.0, (digit & 2) ? step : 0.0, (digit & 4) ? step : 0.0);
+    lo += Eigen::Vector3d((digit & 1) ? step : 0.0, (digit & 2) ? step : 0.0,
+                          (digit & 4) ? step : 0.0);
   }
   return lo;
 }
@@ -406,7 +420,8 @@ void Octree::ComputeSubtreeCounts() {
   for (std::size_t i = nodes_.size(); i-- > 0;) {
     const OctreeNode& n = nodes_[i];
     std::uint64_t s = n.count;
-    for (int k = 0; k < n.child_count(); ++k) s += subtree_[n.first_child + static_cast<std::size_t>(k)];
+    for (int k = 0; k < n.child_count(); ++k)
+      s += subtree_[n.first_child + static_cast<std::size_t>(k)];
     subtree_[i] = s;
   }
 }

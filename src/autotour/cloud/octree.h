@@ -13,7 +13,8 @@
 //    all: the scan at full resolution.
 //  * The point array is in pre-order (a node's points, then its children's subtrees in octant
 //    order), so a subtree is contiguous as well. The node table is breadth-first: the children of
-//    a node are consecutive entries, child c at first_child + popcount(child_mask & ((1 << c) - 1)).
+//    a node are consecutive entries, child c at first_child + popcount(child_mask & ((1 << c) -
+//    1)).
 //
 // Inner-node points get spacing_code 0 (the renderer then uses the span's spacing); leaf points
 // keep the code they came with (cloud/local_spacing.h), so a leaf renders like the full cloud.
@@ -42,17 +43,17 @@ inline constexpr int kGridCells = 128;  // subsampling grid of a node, cells per
 
 // One node of the octree (64 bytes, stored as is in the cache file).
 struct OctreeNode {
-  float lo[3];               // cube's low corner, cloud coordinates (relative to origin)
-  float side;                // cube side, scene units
-  float box_min[3];          // tight bounds of the subtree's points (culling, queries); for an
-  float box_max[3];          // empty subtree box_min > box_max
-  std::uint64_t first;       // first point of this node's own span
-  std::uint32_t count;       // points held by this node
-  std::uint32_t first_child; // index of the first child in the node table (0 for a leaf)
-  std::uint8_t child_mask;   // bit c set: octant c has a child
-  std::uint8_t level;        // 0 = root
+  float lo[3];                // cube's low corner, cloud coordinates (relative to origin)
+  float side;                 // cube side, scene units
+  float box_min[3];           // tight bounds of the subtree's points (culling, queries); for an
+  float box_max[3];           // empty subtree box_min > box_max
+  std::uint64_t first;        // first point of this node's own span
+  std::uint32_t count;        // points held by this node
+  std::uint32_t first_child;  // index of the first child in the node table (0 for a leaf)
+  std::uint8_t child_mask;    // bit c set: octant c has a child
+  std::uint8_t level;         // 0 = root
   std::uint16_t reserved;
-  float spacing;             // level spacing s_L = side / kGridCells
+  float spacing;  // level spacing s_L = side / kGridCells
   bool is_leaf() const { return child_mask == 0; }
   int child_count() const { return __builtin_popcount(child_mask); }
 };
@@ -72,7 +73,8 @@ inline std::uint32_t MortonCell(const OctreeNode& n, const Point& p, int level) 
   auto c = [&](float x, float low) {
     return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - low) * scale), 0, 15));
   };
-  const std::uint32_t key = spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
+  const std::uint32_t key =
+      spread(c(p.x, n.lo[0])) | (spread(c(p.y, n.lo[1])) << 1) | (spread(c(p.z, n.lo[2])) << 2);
   return key >> (3 * (4 - level));
 }
 // The runs of the 4096 cells of a sorted node's 16^3 grid, one pass over its points: runs[k] ..
@@ -81,8 +83,9 @@ inline std::uint32_t MortonCell(const OctreeNode& n, const Point& p, int level) 
 void MortonLeafRuns(const OctreeNode& n, std::span<const Point> points, std::uint32_t runs[4097]);
 // Splits [lo, hi), the run of cell `parent` of the 2^(level - 1) grid, at the boundaries of its
 // eight cells at `level` (binary search): bounds[k] .. bounds[k + 1] holds cell 8 parent + k.
-void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level, std::uint32_t parent,
-                     std::uint64_t lo, std::uint64_t hi, std::uint64_t bounds[9]);
+void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level,
+                     std::uint32_t parent, std::uint64_t lo, std::uint64_t hi,
+                     std::uint64_t bounds[9]);
 // The runs of the 64 cells of a sorted node's 4^3 grid: bounds[k] .. bounds[k + 1] holds cell k
 // (absolute indices into the point array; bounds[0] = n.first, bounds[64] = n.first + n.count).
 void MortonGridRuns(const OctreeNode& n, std::span<const Point> points, std::uint64_t bounds[65]);
@@ -97,7 +100,7 @@ struct OctreeOptions {
 };
 
 struct OctreeStats {
-  int levels = 0;                     // deepest level + 1
+  int levels = 0;  // deepest level + 1
   std::size_t nodes = 0, leaves = 0;
   std::vector<std::size_t> points_per_level;  // points held by the nodes of each level
   std::vector<std::size_t> nodes_per_level;
@@ -116,8 +119,9 @@ class Octree {
 
   // Reorders `points` in place into node order and returns the node table (breadth-first).
   // `cube_lo` and `cube_side` give the root cube, which must contain every point.
-  static std::vector<OctreeNode> BuildInPlace(std::span<Point> points, const Eigen::Vector3f& cube_lo,
-                                              float cube_side, const OctreeOptions& options);
+  static std::vector<OctreeNode> BuildInPlace(std::span<Point> points,
+                                              const Eigen::Vector3f& cube_lo, float cube_side,
+                                              const OctreeOptions& options);
   // The root cube of a set of points: the bounding box's low corner and its longest side (a
   // little enlarged so that no point lies on the high faces).
   static void RootCube(std::span<const Point> points, Eigen::Vector3f* lo, float* side);

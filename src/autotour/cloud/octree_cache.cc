@@ -56,7 +56,8 @@ std::uint64_t Mix(std::uint64_t h) {
 }
 
 std::uint64_t FullOptionsHash(const OctreeCacheKey& key, const OctreeOptions& options) {
-  const std::uint64_t o[3] = {key.options_hash, options.leaf_points, static_cast<std::uint64_t>(options.max_level)};
+  const std::uint64_t o[3] = {key.options_hash, options.leaf_points,
+                              static_cast<std::uint64_t>(options.max_level)};
   return HashBytes(o, sizeof(o), 0x10d);
 }
 
@@ -89,7 +90,8 @@ struct Mapping {
 
 // The nodes form a tree (breadth-first, children after parents, within bounds) whose spans tile
 // [0, points) exactly once.
-bool WellFormed(const OctreeNode* nodes, std::uint64_t count, std::uint64_t points, std::string* why) {
+bool WellFormed(const OctreeNode* nodes, std::uint64_t count, std::uint64_t points,
+                std::string* why) {
   if (count == 0) {
     *why = "no nodes";
     return false;
@@ -176,14 +178,16 @@ ScanFingerprint FingerprintScan(const std::string& path) {
   f.size = static_cast<std::uint64_t>(st.st_size);
   f.mtime_ns = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000LL + st.st_mtim.tv_nsec;
   std::vector<std::uint8_t> buf(2 * kFingerprintBytes);
-  const std::size_t head = static_cast<std::size_t>(std::min<std::uint64_t>(f.size, kFingerprintBytes));
+  const std::size_t head =
+      static_cast<std::size_t>(std::min<std::uint64_t>(f.size, kFingerprintBytes));
   std::size_t got = 0;
   if (head > 0) {
     const ssize_t n = ::pread(fd, buf.data(), head, 0);
     got = n > 0 ? static_cast<std::size_t>(n) : 0;
   }
   if (f.size > kFingerprintBytes) {
-    const std::uint64_t tail_at = std::max<std::uint64_t>(kFingerprintBytes, f.size - kFingerprintBytes);
+    const std::uint64_t tail_at =
+        std::max<std::uint64_t>(kFingerprintBytes, f.size - kFingerprintBytes);
     const ssize_t n = ::pread(fd, buf.data() + got, static_cast<std::size_t>(f.size - tail_at),
                               static_cast<off_t>(tail_at));
     got += n > 0 ? static_cast<std::size_t>(n) : 0;
@@ -220,7 +224,8 @@ std::optional<CachedOctree> LoadOctreeCache(const std::string& path, const Octre
   }
   if (h.version != kOctreeCacheVersion) {
     ::close(fd);
-    return fail("cache version " + std::to_string(h.version) + ", expected " + std::to_string(kOctreeCacheVersion));
+    return fail("cache version " + std::to_string(h.version) + ", expected " +
+                std::to_string(kOctreeCacheVersion));
   }
   if (h.header_hash != HashBytes(&h, offsetof(CacheHeader, header_hash))) {
     ::close(fd);
@@ -237,9 +242,9 @@ std::optional<CachedOctree> LoadOctreeCache(const std::string& path, const Octre
   }
   const auto file_size = static_cast<std::uint64_t>(st.st_size);
   const bool layout_ok =
-      h.file_size == file_size && h.header_bytes == kHeaderBytes && h.metadata_offset == kHeaderBytes &&
-      h.metadata_bytes <= file_size && h.points_offset % kPage == 0 &&
-      h.points_offset >= h.metadata_offset + h.metadata_bytes &&
+      h.file_size == file_size && h.header_bytes == kHeaderBytes &&
+      h.metadata_offset == kHeaderBytes && h.metadata_bytes <= file_size &&
+      h.points_offset % kPage == 0 && h.points_offset >= h.metadata_offset + h.metadata_bytes &&
       h.point_count <= (file_size - std::min(file_size, h.points_offset)) / sizeof(Point) &&
       h.nodes_offset == h.points_offset + h.point_count * sizeof(Point) && h.node_count > 0 &&
       h.node_count <= (file_size - std::min(file_size, h.nodes_offset)) / sizeof(OctreeNode) &&
@@ -256,13 +261,16 @@ std::optional<CachedOctree> LoadOctreeCache(const std::string& path, const Octre
   mapping->size = file_size;
   const auto* bytes = static_cast<const std::uint8_t*>(data);
   const auto* nodes = reinterpret_cast<const OctreeNode*>(bytes + h.nodes_offset);
-  if (HashBytes(nodes, h.node_count * sizeof(OctreeNode)) != h.nodes_hash) return fail("corrupt node table");
-  if (HashBytes(bytes + h.metadata_offset, h.metadata_bytes) != h.metadata_hash) return fail("corrupt metadata");
+  if (HashBytes(nodes, h.node_count * sizeof(OctreeNode)) != h.nodes_hash)
+    return fail("corrupt node table");
+  if (HashBytes(bytes + h.metadata_offset, h.metadata_bytes) != h.metadata_hash)
+    return fail("corrupt metadata");
   if (!WellFormed(nodes, h.node_count, h.point_count, why)) {
     *why = "corrupt node table: " + *why;
     return std::nullopt;
   }
-  if (SamplePointsHash(bytes + h.points_offset, h.point_count * sizeof(Point)) != h.points_sample_hash) {
+  if (SamplePointsHash(bytes + h.points_offset, h.point_count * sizeof(Point)) !=
+      h.points_sample_hash) {
     return fail("corrupt points");
   }
   CachedOctree out;
@@ -273,9 +281,10 @@ std::optional<CachedOctree> LoadOctreeCache(const std::string& path, const Octre
   box.min = Eigen::Vector3d(h.box_min[0], h.box_min[1], h.box_min[2]);
   box.max = Eigen::Vector3d(h.box_max[0], h.box_max[1], h.box_max[2]);
   out.octree = Octree::FromStorage(
-      std::span<const Point>(reinterpret_cast<const Point*>(bytes + h.points_offset), h.point_count),
-      std::span<const OctreeNode>(nodes, h.node_count), Eigen::Vector3d(h.origin[0], h.origin[1], h.origin[2]),
-      h.spacing, box, mapping);
+      std::span<const Point>(reinterpret_cast<const Point*>(bytes + h.points_offset),
+                             h.point_count),
+      std::span<const OctreeNode>(nodes, h.node_count),
+      Eigen::Vector3d(h.origin[0], h.origin[1], h.origin[2]), h.spacing, box, mapping);
   return out;
 }
 
@@ -311,7 +320,9 @@ CachedOctree WriteOctreeCache(const std::string& path, const PointCloud& cloud, 
   h.nodes_offset = h.points_offset + h.point_count * sizeof(Point);
   const std::uint64_t points_bytes = h.point_count * sizeof(Point);
   if (::posix_fallocate(fd, 0, static_cast<off_t>(h.nodes_offset)) != 0) {
-    throw InputError("cannot reserve " + std::to_string(h.nodes_offset >> 20) + " MiB for the LOD cache (disk full?)", tmp);
+    throw InputError("cannot reserve " + std::to_string(h.nodes_offset >> 20) +
+                         " MiB for the LOD cache (disk full?)",
+                     tmp);
   }
   for (int a = 0; a < 3; ++a) h.origin[a] = cloud.origin[a];
   h.spacing = spacing;
@@ -341,7 +352,8 @@ CachedOctree WriteOctreeCache(const std::string& path, const PointCloud& cloud, 
       ::munmap(data, h.nodes_offset);
       throw;
     }
-    h.points_sample_hash = SamplePointsHash(reinterpret_cast<const std::uint8_t*>(pts), points_bytes);
+    h.points_sample_hash =
+        SamplePointsHash(reinterpret_cast<const std::uint8_t*>(pts), points_bytes);
     ::munmap(data, h.nodes_offset);
   } else {
     Eigen::Vector3f lo = Eigen::Vector3f::Zero();
@@ -368,7 +380,8 @@ CachedOctree WriteOctreeCache(const std::string& path, const PointCloud& cloud, 
   std::vector<std::uint8_t> header(kHeaderBytes, 0);
   std::memcpy(header.data(), &h, sizeof(h));
   write_at(header.data(), header.size(), 0);
-  if (::ftruncate(fd, static_cast<off_t>(h.file_size)) != 0) throw InputError(Errno("cannot size the LOD cache"), tmp);
+  if (::ftruncate(fd, static_cast<off_t>(h.file_size)) != 0)
+    throw InputError(Errno("cannot size the LOD cache"), tmp);
   ::close(cleanup.fd);
   cleanup.fd = -1;
   std::error_code ec;

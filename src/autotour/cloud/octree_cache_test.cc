@@ -49,7 +49,8 @@ void Corrupt(const std::string& path, std::uint64_t at, char byte) {
 TEST(OctreeCache, WritesThenLoadsTheSameTree) {
   Fixture fx;
   const PointCloud cloud = RandomCloud(30000);
-  const CachedOctree written = WriteOctreeCache(fx.cache, cloud, 0.01, fx.Key(), fx.options, "{\"a\":1}");
+  const CachedOctree written =
+      WriteOctreeCache(fx.cache, cloud, 0.01, fx.Key(), fx.options, "{\"a\":1}");
   EXPECT_TRUE(fs::exists(fx.cache));
   for (const auto& e : fs::directory_iterator(fx.dir)) {
     EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "temp file left behind";
@@ -64,7 +65,8 @@ TEST(OctreeCache, WritesThenLoadsTheSameTree) {
   ASSERT_EQ(t.size(), mem.size());
   ASSERT_EQ(t.nodes().size(), mem.nodes().size());
   EXPECT_EQ(0, std::memcmp(t.points().data(), mem.points().data(), t.size() * sizeof(Point)));
-  EXPECT_EQ(0, std::memcmp(t.nodes().data(), mem.nodes().data(), t.nodes().size() * sizeof(OctreeNode)));
+  EXPECT_EQ(
+      0, std::memcmp(t.nodes().data(), mem.nodes().data(), t.nodes().size() * sizeof(OctreeNode)));
   EXPECT_EQ(t.origin(), cloud.origin);
   EXPECT_DOUBLE_EQ(t.spacing(), 0.01);
   EXPECT_LT((t.box().min - mem.box().min).norm(), 1e-12);
@@ -113,8 +115,8 @@ TEST(OctreeCache, CorruptOrTruncatedCachesAreRejected) {
     const char* expect;
   };
   // Header, metadata, first page of points, last byte (node table).
-  for (const Case c : {Case{40, "corrupt"}, Case{257, "corrupt metadata"}, Case{4096 + 3, "corrupt points"},
-                       Case{size - 3, "corrupt node table"}}) {
+  for (const Case c : {Case{40, "corrupt"}, Case{257, "corrupt metadata"},
+                       Case{4096 + 3, "corrupt points"}, Case{size - 3, "corrupt node table"}}) {
     restore();
     Corrupt(fx.cache, c.at, '\x5a');
     EXPECT_FALSE(LoadOctreeCache(fx.cache, fx.Key(), fx.options, &why)) << "byte " << c.at;
@@ -126,8 +128,9 @@ TEST(OctreeCache, CorruptOrTruncatedCachesAreRejected) {
   EXPECT_NE(why.find("corrupt"), std::string::npos) << why;
   fs::resize_file(fx.cache, 100);
   EXPECT_FALSE(LoadOctreeCache(fx.cache, fx.Key(), fx.options, &why));
-  std::ofstream(fx.cache) << "not a cache at all, just text that is long enough to hold a header......"
-                          << std::string(300, '.');
+  std::ofstream(fx.cache)
+      << "not a cache at all, just text that is long enough to hold a header......"
+      << std::string(300, '.');
   EXPECT_FALSE(LoadOctreeCache(fx.cache, fx.Key(), fx.options, &why));
   EXPECT_EQ(why, "not an autotour LOD cache");
   // Rebuilding over a corrupt file gives a valid cache again.
@@ -144,7 +147,8 @@ TEST(OctreeCache, EmptyCloud) {
 
 TEST(OctreeCache, UnwritableDirectoryIsAnInputError) {
   Fixture fx;
-  EXPECT_THROW(WriteOctreeCache(fx.dir + "/no/such/dir/x.atlod", RandomCloud(10), 0.0, fx.Key(), fx.options, ""),
+  EXPECT_THROW(WriteOctreeCache(fx.dir + "/no/such/dir/x.atlod", RandomCloud(10), 0.0, fx.Key(),
+                                fx.options, ""),
                InputError);
 }
 

@@ -33,8 +33,9 @@ PointCloud Scene(std::size_t n, std::uint64_t seed) {
         z = 1 + 0.5f * std::cos(b);
       }
     }
-    c.points.push_back(Point{x, y, z, static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(i >> 8),
-                             static_cast<std::uint8_t>(i >> 16), static_cast<std::uint8_t>(1 + i % 7)});
+    c.points.push_back(Point{x, y, z, static_cast<std::uint8_t>(i),
+                             static_cast<std::uint8_t>(i >> 8), static_cast<std::uint8_t>(i >> 16),
+                             static_cast<std::uint8_t>(1 + i % 7)});
   }
   return c;
 }
@@ -92,7 +93,8 @@ void ExpectValidTree(const Octree& tree, const PointCloud& cloud, const OctreeOp
     for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
       const Point& p = tree.points()[k];
       auto c = [&](float x, int a) {
-        return std::clamp(static_cast<int>((x - n.lo[a]) * (kGridCells / n.side)), 0, kGridCells - 1);
+        return std::clamp(static_cast<int>((x - n.lo[a]) * (kGridCells / n.side)), 0,
+                          kGridCells - 1);
       };
       cells.push_back(static_cast<std::uint32_t>((c(p.x, 0) << 14) | (c(p.y, 1) << 7) | c(p.z, 2)));
     }
@@ -144,15 +146,18 @@ TEST(Octree, LeafRunsAreTheCellsOfEveryLevel) {
     ASSERT_EQ(runs[4096], n.count);
     for (std::uint32_t k = 0; k < 4096; ++k) {
       ASSERT_LE(runs[k], runs[k + 1]);
-      for (std::uint32_t i = runs[k]; i < runs[k + 1]; ++i) ASSERT_EQ(MortonCell(n, points[n.first + i], 4), k);
+      for (std::uint32_t i = runs[k]; i < runs[k + 1]; ++i)
+        ASSERT_EQ(MortonCell(n, points[n.first + i], 4), k);
     }
     std::uint64_t grid[65];
     MortonGridRuns(n, points, grid);
-    for (int k = 0; k <= 64; ++k) ASSERT_EQ(grid[k], n.first + runs[static_cast<std::size_t>(k) << 6]);
+    for (int k = 0; k <= 64; ++k)
+      ASSERT_EQ(grid[k], n.first + runs[static_cast<std::size_t>(k) << 6]);
     for (std::uint32_t cell = 0; cell < 64; ++cell) {  // level 3 inside each cell of level 2
       std::uint64_t bounds[9];
       SplitMortonCell(n, points, 3, cell, grid[cell], grid[cell + 1], bounds);
-      for (std::uint32_t k = 0; k <= 8; ++k) ASSERT_EQ(bounds[k], n.first + runs[(8 * cell + k) << 3]);
+      for (std::uint32_t k = 0; k <= 8; ++k)
+        ASSERT_EQ(bounds[k], n.first + runs[(8 * cell + k) << 3]);
     }
   }
   EXPECT_GT(checked, 8);
@@ -213,7 +218,8 @@ TEST(Octree, EveryTreeHasItsOwnUid) {
   const Octree a = Octree::Build(cloud, 0.01), b = Octree::Build(cloud, 0.01);
   const Octree copy = a;
   EXPECT_NE(a.uid(), 0u);
-  EXPECT_NE(a.uid(), b.uid());  // same content, another tree: caches keyed on the uid must not mix them
+  EXPECT_NE(a.uid(),
+            b.uid());  // same content, another tree: caches keyed on the uid must not mix them
   EXPECT_EQ(copy.uid(), a.uid());
 }
 

@@ -46,8 +46,10 @@ enum class ColorSource {
 
 // Their names (summary.json's and `info`'s color_source; core/enum_names.h).
 inline constexpr EnumName<ColorSource> kColorSourceNames[] = {
-    {ColorSource::kRgb8, "rgb8"},           {ColorSource::kRgb16, "rgb16"},
-    {ColorSource::kRgbFloat, "rgb-float"},  {ColorSource::kIntensity, "intensity"},
+    {ColorSource::kRgb8, "rgb8"},
+    {ColorSource::kRgb16, "rgb16"},
+    {ColorSource::kRgbFloat, "rgb-float"},
+    {ColorSource::kIntensity, "intensity"},
     {ColorSource::kHeightRamp, "height-ramp"}};
 const char* ToString(ColorSource source);
 
@@ -69,7 +71,9 @@ struct BoundingBox {
   Eigen::Vector3d min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d max = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   bool IsEmpty() const { return (min.array() > max.array()).any(); }
-  Eigen::Vector3d Extent() const { return IsEmpty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min); }
+  Eigen::Vector3d Extent() const {
+    return IsEmpty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min);
+  }
   Eigen::Vector3d Center() const { return 0.5 * (min + max); }
 };
 

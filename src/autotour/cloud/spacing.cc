@@ -80,11 +80,12 @@ constexpr std::size_t kParallelPoints = 1 << 20;
 // The pass over the points runs on `threads` threads, each keeping its own minima, combined in
 // thread order: a minimum does not depend on the order, so neither does the result.
 template <typename Points>
-std::vector<float> NearestWithin(const Points& points, const std::vector<std::size_t>& queries, float h,
-                                 const Vec3& lo, int threads) {
+std::vector<float> NearestWithin(const Points& points, const std::vector<std::size_t>& queries,
+                                 float h, const Vec3& lo, int threads) {
   auto cell = [&](const Vec3& p) {
     const Eigen::Vector3f c = ((p - lo) / h).array().floor();
-    return Eigen::Vector3i(static_cast<int>(c.x()), static_cast<int>(c.y()), static_cast<int>(c.z()));
+    return Eigen::Vector3i(static_cast<int>(c.x()), static_cast<int>(c.y()),
+                           static_cast<int>(c.z()));
   };
   std::vector<std::pair<std::uint64_t, int>> entries;
   entries.reserve(queries.size() * 27);
@@ -94,14 +95,16 @@ std::vector<float> NearestWithin(const Points& points, const std::vector<std::si
     const Eigen::Vector3i c = cell(query_points[q]);
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) entries.emplace_back(CellKey(c.x() + dx, c.y() + dy, c.z() + dz), q);
+        for (int dx = -1; dx <= 1; ++dx)
+          entries.emplace_back(CellKey(c.x() + dx, c.y() + dy, c.z() + dz), q);
   }
   CellTable table;
   table.Build(entries);
   const std::size_t n = points.size();
   const int t = n >= kParallelPoints ? std::max(1, threads) : 1;
-  std::vector<std::vector<float>> best2(static_cast<std::size_t>(t),
-                                        std::vector<float>(queries.size(), std::numeric_limits<float>::infinity()));
+  std::vector<std::vector<float>> best2(
+      static_cast<std::size_t>(t),
+      std::vector<float>(queries.size(), std::numeric_limits<float>::infinity()));
   ParallelChunks(n, t, [&](std::size_t begin, std::size_t end, int chunk) {
     float* best = best2[static_cast<std::size_t>(chunk)].data();
     for (std::size_t i = begin; i < end; ++i) {
@@ -115,7 +118,8 @@ std::vector<float> NearestWithin(const Points& points, const std::vector<std::si
     }
   });
   for (std::size_t k = 1; k < best2.size(); ++k) {
-    for (std::size_t q = 0; q < queries.size(); ++q) best2[0][q] = std::min(best2[0][q], best2[k][q]);
+    for (std::size_t q = 0; q < queries.size(); ++q)
+      best2[0][q] = std::min(best2[0][q], best2[k][q]);
   }
   std::vector<float> d(queries.size());
   for (std::size_t q = 0; q < queries.size(); ++q) {
@@ -127,8 +131,8 @@ std::vector<float> NearestWithin(const Points& points, const std::vector<std::si
 
 // Exact NN distances of the queries: retries with 4x larger cells for unresolved queries.
 template <typename Points>
-std::vector<float> NearestDistances(const Points& points, const std::vector<std::size_t>& queries, float h,
-                                    const Vec3& lo, float max_h, int threads) {
+std::vector<float> NearestDistances(const Points& points, const std::vector<std::size_t>& queries,
+                                    float h, const Vec3& lo, float max_h, int threads) {
   std::vector<float> d(queries.size(), std::numeric_limits<float>::infinity());
   std::vector<int> pending(queries.size());
   std::iota(pending.begin(), pending.end(), 0);
@@ -138,8 +142,10 @@ std::vector<float> NearestDistances(const Points& points, const std::vector<std:
     const std::vector<float> r = NearestWithin(points, sub, h, lo, threads);
     std::vector<int> next;
     for (std::size_t i = 0; i < pending.size(); ++i) {
-      if (std::isfinite(r[i])) d[pending[i]] = r[i];
-      else next.push_back(pending[i]);
+      if (std::isfinite(r[i]))
+        d[pending[i]] = r[i];
+      else
+        next.push_back(pending[i]);
     }
     pending.swap(next);
     if (h >= max_h) break;
@@ -221,8 +227,8 @@ SpacingEstimate EstimateSpacing(std::span<const Point> points, const SpacingOpti
   std::vector<std::size_t> sub_queries(nq);
   std::iota(sub_queries.begin(), sub_queries.end(), std::size_t{0});
   const float vol_guess = std::cbrt(std::max(extent.prod(), diag * diag * diag * 1e-9f) / m);
-  const std::vector<float> ds =
-      NearestDistances(SamplePoints{sample}, sub_queries, std::max(vol_guess, diag * 1e-6f), lo, diag, 1);
+  const std::vector<float> ds = NearestDistances(SamplePoints{sample}, sub_queries,
+                                                 std::max(vol_guess, diag * 1e-6f), lo, diag, 1);
   const double guess = Quantile(ds, 0.5) * std::sqrt(static_cast<double>(m) / n);
 
   // Step 2: exact NN distances of the same queries against the whole cloud.

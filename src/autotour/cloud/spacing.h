@@ -13,10 +13,10 @@
 namespace autotour {
 
 struct SpacingOptions {
-  int queries = 2000;        // sampled query points (fewer if the cloud is smaller)
-  std::uint64_t seed = 1;    // sampling seed: the same cloud gives the same estimate
-  int threads = 0;           // for the passes over the whole cloud; 0: all cores. The estimate
-                             // does not depend on it.
+  int queries = 2000;      // sampled query points (fewer if the cloud is smaller)
+  std::uint64_t seed = 1;  // sampling seed: the same cloud gives the same estimate
+  int threads = 0;         // for the passes over the whole cloud; 0: all cores. The estimate
+                           // does not depend on it.
 };
 
 struct SpacingEstimate {
@@ -29,7 +29,8 @@ struct SpacingEstimate {
 // Memory: O(queries + 20,000), nothing per point of the cloud (it works on the points in place,
 // which may be a file-backed array larger than the RAM).
 SpacingEstimate EstimateSpacing(std::span<const Point> points, const SpacingOptions& options = {});
-inline SpacingEstimate EstimateSpacing(const PointCloud& cloud, const SpacingOptions& options = {}) {
+inline SpacingEstimate EstimateSpacing(const PointCloud& cloud,
+                                       const SpacingOptions& options = {}) {
   return EstimateSpacing(std::span<const Point>(cloud.points), options);
 }
 

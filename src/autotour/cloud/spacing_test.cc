@@ -85,7 +85,8 @@ std::vector<float> NearestWithin(const std::vector<Vec3>& points, const std::vec
                                  float h, const Vec3& lo) {
   auto cell = [&](const Vec3& p) {
     const Eigen::Vector3f c = ((p - lo) / h).array().floor();
-    return Eigen::Vector3i(static_cast<int>(c.x()), static_cast<int>(c.y()), static_cast<int>(c.z()));
+    return Eigen::Vector3i(static_cast<int>(c.x()), static_cast<int>(c.y()),
+                           static_cast<int>(c.z()));
   };
   std::vector<std::pair<std::uint64_t, int>> entries;
   entries.reserve(queries.size() * 27);
@@ -93,7 +94,8 @@ std::vector<float> NearestWithin(const std::vector<Vec3>& points, const std::vec
     const Eigen::Vector3i c = cell(points[queries[q]]);
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) entries.emplace_back(CellKey(c.x() + dx, c.y() + dy, c.z() + dz), q);
+        for (int dx = -1; dx <= 1; ++dx)
+          entries.emplace_back(CellKey(c.x() + dx, c.y() + dy, c.z() + dz), q);
   }
   CellTable table;
   table.Build(entries);
@@ -115,8 +117,9 @@ std::vector<float> NearestWithin(const std::vector<Vec3>& points, const std::vec
 }
 
 // Exact NN distances of the queries: retries with 4x larger cells for unresolved queries.
-std::vector<float> NearestDistances(const std::vector<Vec3>& points, const std::vector<int>& queries,
-                                    float h, const Vec3& lo, float max_h) {
+std::vector<float> NearestDistances(const std::vector<Vec3>& points,
+                                    const std::vector<int>& queries, float h, const Vec3& lo,
+                                    float max_h) {
   std::vector<float> d(queries.size(), std::numeric_limits<float>::infinity());
   std::vector<int> pending(queries.size());
   std::iota(pending.begin(), pending.end(), 0);
@@ -126,8 +129,10 @@ std::vector<float> NearestDistances(const std::vector<Vec3>& points, const std::
     const std::vector<float> r = NearestWithin(points, sub, h, lo);
     std::vector<int> next;
     for (std::size_t i = 0; i < pending.size(); ++i) {
-      if (std::isfinite(r[i])) d[pending[i]] = r[i];
-      else next.push_back(pending[i]);
+      if (std::isfinite(r[i]))
+        d[pending[i]] = r[i];
+      else
+        next.push_back(pending[i]);
     }
     pending.swap(next);
     if (h >= max_h) break;
@@ -176,7 +181,8 @@ SpacingEstimate OldEstimateSpacing(const PointCloud& cloud, const SpacingOptions
   std::vector<int> sub_queries(nq);
   std::iota(sub_queries.begin(), sub_queries.end(), 0);
   const float vol_guess = std::cbrt(std::max(extent.prod(), diag * diag * diag * 1e-9f) / m);
-  const std::vector<float> ds = NearestDistances(sample, sub_queries, std::max(vol_guess, diag * 1e-6f), lo, diag);
+  const std::vector<float> ds =
+      NearestDistances(sample, sub_queries, std::max(vol_guess, diag * 1e-6f), lo, diag);
   const double guess = Quantile(ds, 0.5) * std::sqrt(static_cast<double>(m) / n);
 
   // Step 2: exact NN distances of the same queries against the whole cloud.
@@ -232,7 +238,6 @@ TEST(EstimateSpacing, DegenerateClouds) {
   EXPECT_NEAR(EstimateSpacing(two).median, 5.0, 1e-6);
 }
 
-
 // The clouds of the equivalence test: a surface (the usual scan), a volume, clusters far apart
 // (unresolved queries that need the retries with larger cells), duplicates, and sizes below,
 // at and above the 20,000-point subsample and the 1 M-point threshold of the threaded passes.
@@ -247,13 +252,15 @@ std::vector<std::pair<std::string, PointCloud>> EquivalenceClouds() {
   };
   add("plane 1500", 1500, [&](std::size_t) { return Point{u(rng), u(rng), 0.f, 0, 0, 0, 0}; });
   add("grid 20000", 20000, [&](std::size_t i) {
-    return Point{static_cast<float>(i % 200) * 0.01f, static_cast<float>(i / 200) * 0.01f, 1.f, 0, 0, 0, 0};
+    return Point{
+        static_cast<float>(i % 200) * 0.01f, static_cast<float>(i / 200) * 0.01f, 1.f, 0, 0, 0, 0};
   });
   add("wavy surface 300k", 300000, [&](std::size_t) {
     const float x = 4 * u(rng), y = 3 * u(rng);
     return Point{x, y, 0.2f * std::sin(3 * x) * std::cos(2 * y), 0, 0, 0, 0};
   });
-  add("volume 100k", 100000, [&](std::size_t) { return Point{u(rng), u(rng), u(rng), 0, 0, 0, 0}; });
+  add("volume 100k", 100000,
+      [&](std::size_t) { return Point{u(rng), u(rng), u(rng), 0, 0, 0, 0}; });
   add("clusters 50k", 50000, [&](std::size_t i) {
     const float o = static_cast<float>(i % 5) * 1000.f;
     return Point{o + 0.01f * u(rng), 0.01f * u(rng), o * 0.5f, 0, 0, 0, 0};
@@ -279,7 +286,8 @@ TEST(EstimateSpacing, BitIdenticalToTheCopyingImplementation) {
         SpacingOptions o = base;
         o.threads = threads;
         const SpacingEstimate got = EstimateSpacing(cloud, o);
-        EXPECT_EQ(got.median, want.median) << name << ", " << threads << " threads, seed " << base.seed;
+        EXPECT_EQ(got.median, want.median)
+            << name << ", " << threads << " threads, seed " << base.seed;
         EXPECT_EQ(got.p90, want.p90) << name << ", " << threads << " threads, seed " << base.seed;
         EXPECT_EQ(got.queries, want.queries) << name;
       }

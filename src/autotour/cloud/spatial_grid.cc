@@ -1,6 +1,5 @@
 #include "autotour/cloud/spatial_grid.h"
 
-
 #include "autotour/core/error.h"
 
 namespace autotour {

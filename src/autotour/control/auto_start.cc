@@ -5,9 +5,9 @@
 #include <random>
 #include <vector>
 
+#include "autotour/control/explorer.h"
 #include "autotour/core/error.h"
 #include "autotour/core/random.h"
-#include "autotour/control/explorer.h"
 #include "autotour/features/entropy.h"
 
 namespace autotour::control {
@@ -18,8 +18,10 @@ bool AutoStartOptions::Check(std::string* why) const {
   if (eyes < 1 || pans < 1 || !tilts_ok || !(clearance >= 1) ||
       !(min_coverage >= 0 && min_coverage <= 1) || !(band >= 0)) {
     if (why != nullptr) {
-      *why = "start: eyes and pans must be >= 1, tilts_deg not empty and each within (-89, 89), clearance >= 1, "
-             "min_coverage in [0, 1], band >= 0";
+      *why =
+          "start: eyes and pans must be >= 1, tilts_deg not empty and each within (-89, 89), "
+          "clearance >= 1, "
+          "min_coverage in [0, 1], band >= 0";
     }
     return false;
   }
@@ -30,7 +32,8 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
   std::string why;
   if (!o.Check(&why)) throw InputError(why, "start options");
   StartChoice best;
-  const BoundingBox box = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
+  const BoundingBox box =
+      scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box.Extent().norm();
   const double band = o.band > 0 ? o.band : 0.25 * diagonal;
   const double safety = options_.controller.safety_distance;
@@ -62,7 +65,8 @@ StartChoice Explorer::ChooseStart(const AutoStartOptions& o) const {
     Pose5 q;
     q.eye = box.min + u.cwiseProduct(box.Extent());
     if (!inside(q.eye)) continue;
-    if (scene_.obstacles != nullptr && scene_.obstacles->Nearest(CamFromWorld(q, scene_.frame)) < o.clearance * safety) {
+    if (scene_.obstacles != nullptr &&
+        scene_.obstacles->Nearest(CamFromWorld(q, scene_.frame)) < o.clearance * safety) {
       continue;
     }
     ++best.eyes;

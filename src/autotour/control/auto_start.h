@@ -20,8 +20,8 @@
 namespace autotour::control {
 
 struct AutoStartOptions {
-  int eyes = 32;              // candidate eyes kept (drawn until found, at most 100x as many)
-  int pans = 8;               // views per eye and tilt
+  int eyes = 32;  // candidate eyes kept (drawn until found, at most 100x as many)
+  int pans = 8;   // views per eye and tilt
   // Their tilts: slightly down (floors and tables in view), and more (an aerial scan's ground).
   std::vector<double> tilts_deg = {-10.0, -30.0};
   double clearance = 2.0;     // safety distances from every point
@@ -36,11 +36,11 @@ struct AutoStartOptions {
 struct StartChoice {
   bool found = false;
   Pose5 pose;
-  double entropy = 0.0;       // bits, of the chosen view
-  double coverage = 0.0;      // of the chosen view
-  int eyes = 0;               // candidate eyes kept
-  int drawn = 0;              // eyes drawn
-  int views = 0;              // views scored
+  double entropy = 0.0;         // bits, of the chosen view
+  double coverage = 0.0;        // of the chosen view
+  int eyes = 0;                 // candidate eyes kept
+  int drawn = 0;                // eyes drawn
+  int views = 0;                // views scored
   double entropy_median = 0.0;  // of the views scored (how much better the choice is)
   // No view was covered min_coverage: the start is the most covered view (at least 5 %) instead
   // (a small or sparse scan).

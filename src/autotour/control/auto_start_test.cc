@@ -29,12 +29,16 @@ TEST(AutoStart, AFreeStartInsideTheRoomWithARichView) {
   AutoStartOptions o;
   const StartChoice c = explorer.ChooseStart(o);
   ASSERT_TRUE(c.found);
-  std::printf("start (%.2f, %.2f, %.2f), pan %.0f deg: %.3f bits (median of %d views %.3f), %d eyes of %d drawn\n",
-              c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), c.pose.pan * 180 / M_PI, c.entropy, c.views,
-              c.entropy_median, c.eyes, c.drawn);
+  std::printf(
+      "start (%.2f, %.2f, %.2f), pan %.0f deg: %.3f bits (median of %d views %.3f), %d eyes of %d "
+      "drawn\n",
+      c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), c.pose.pan * 180 / M_PI, c.entropy, c.views,
+      c.entropy_median, c.eyes, c.drawn);
   const BoundingBox box = ComputeBoundingBox(s.cloud);
-  EXPECT_TRUE((c.pose.eye.array() > box.min.array()).all() && (c.pose.eye.array() < box.max.array()).all());
-  EXPECT_GE(s.obstacles.Nearest(CamFromWorld(c.pose, s.scene.frame)), 2 * eo.controller.safety_distance);
+  EXPECT_TRUE((c.pose.eye.array() > box.min.array()).all() &&
+              (c.pose.eye.array() < box.max.array()).all());
+  EXPECT_GE(s.obstacles.Nearest(CamFromWorld(c.pose, s.scene.frame)),
+            2 * eo.controller.safety_distance);
   EXPECT_GE(c.coverage, o.min_coverage);
   EXPECT_EQ(c.eyes, o.eyes);
 
@@ -49,9 +53,10 @@ TEST(AutoStart, AFreeStartInsideTheRoomWithARichView) {
     Pose5 q;
     q.eye = box.min + Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).cwiseProduct(box.Extent());
     q.pan = 2 * M_PI * unit(rng);
-    if (s.obstacles.Nearest(CamFromWorld(q, s.scene.frame)) < eo.controller.safety_distance) continue;
-    renderer.Render(s.cloud, static_cast<float>(s.scene.spacing), CamFromWorld(q, s.scene.frame), s.scene.intrinsics,
-                    &view);
+    if (s.obstacles.Nearest(CamFromWorld(q, s.scene.frame)) < eo.controller.safety_distance)
+      continue;
+    renderer.Render(s.cloud, static_cast<float>(s.scene.spacing), CamFromWorld(q, s.scene.frame),
+                    s.scene.intrinsics, &view);
     random_views.push_back(entropy.Entropy(view));
   }
   std::sort(random_views.begin(), random_views.end());

@@ -29,7 +29,8 @@ namespace {
 
 // Pseudo-inverse solution x = -A^+ b by SVD, singular values below threshold * sigma_max dropped
 // (ViSP's convention).
-Eigen::VectorXd PseudoInverseSolve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double threshold) {
+Eigen::VectorXd PseudoInverseSolve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                   double threshold) {
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& sigma = svd.singularValues();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(A.cols());
@@ -50,13 +51,17 @@ Matrix5d RegularisedMetric(const Matrix5d& M) {
 
 }  // namespace
 
-Matrix5d FlowMetric(const render::Frame& view, const Intrinsics& K, const Eigen::Matrix<double, 6, 5>& J, int stride) {
+Matrix5d FlowMetric(const render::Frame& view, const Intrinsics& K,
+                    const Eigen::Matrix<double, 6, 5>& J, int stride) {
   Matrix5d M = Matrix5d::Zero();
   std::int64_t n = 0;
   for (int v = 0; v < view.height; v += stride) {
     for (int u = 0; u < view.width; u += stride) {
       const float z = view.depth[static_cast<std::size_t>(v) * view.width + u];
-      const Eigen::Matrix<double, 2, 5> LJ = InteractionMatrixUV(K, u, v, std::isfinite(z) ? z : std::numeric_limits<double>::infinity()) * J;
+      const Eigen::Matrix<double, 2, 5> LJ =
+          InteractionMatrixUV(K, u, v,
+                              std::isfinite(z) ? z : std::numeric_limits<double>::infinity()) *
+          J;
       M.noalias() += LJ.transpose() * LJ;
       ++n;
     }
@@ -64,8 +69,9 @@ Matrix5d FlowMetric(const render::Frame& view, const Intrinsics& K, const Eigen:
   return n > 0 ? Matrix5d(M / static_cast<double>(n)) : Matrix5d::Identity();
 }
 
-double MeanReprojectionFlow(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world,
-                            const Rigid3& new_cam_from_world, int stride) {
+double MeanReprojectionFlow(const render::Frame& view, const Intrinsics& K,
+                            const Rigid3& cam_from_world, const Rigid3& new_cam_from_world,
+                            int stride) {
   // new_cam_from_old = new_cam_from_world * world_from_old_cam.
   const Rigid3 new_from_old = new_cam_from_world * cam_from_world.Inverse();
   const Eigen::Matrix3d& R = new_from_old.rotation;
@@ -77,7 +83,8 @@ double MeanReprojectionFlow(const render::Frame& view, const Intrinsics& K, cons
       const float z = view.depth[static_cast<std::size_t>(v) * view.width + u];
       const Eigen::Vector3d ray((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
       // A point at depth z (or at infinity: direction only) seen from the new camera.
-      const Eigen::Vector3d p = std::isfinite(z) ? Eigen::Vector3d(R * (ray * z) + t) : Eigen::Vector3d(R * ray);
+      const Eigen::Vector3d p =
+          std::isfinite(z) ? Eigen::Vector3d(R * (ray * z) + t) : Eigen::Vector3d(R * ray);
       if (!(p.z() > 1e-9)) continue;  // behind the new camera: no flow defined
       const double du = K.fx * p.x() / p.z() + K.cx - u, dv = K.fy * p.y() / p.z() + K.cy - v;
       sum += std::sqrt(du * du + dv * dv);
@@ -87,8 +94,9 @@ double MeanReprojectionFlow(const render::Frame& view, const Intrinsics& K, cons
   return n > 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
-void ReprojectionFlowField(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world,
-                           const Rigid3& new_cam_from_world, int stride, std::vector<Eigen::Vector2f>* field) {
+void ReprojectionFlowField(const render::Frame& view, const Intrinsics& K,
+                           const Rigid3& cam_from_world, const Rigid3& new_cam_from_world,
+                           int stride, std::vector<Eigen::Vector2f>* field) {
   const Rigid3 new_from_old = new_cam_from_world * cam_from_world.Inverse();
   const Eigen::Matrix3d& R = new_from_old.rotation;
   const Eigen::Vector3d& t = new_from_old.translation;
@@ -98,7 +106,8 @@ void ReprojectionFlowField(const render::Frame& view, const Intrinsics& K, const
     for (int u = 0; u < view.width; u += stride) {
       const float z = view.depth[static_cast<std::size_t>(v) * view.width + u];
       const Eigen::Vector3d ray((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
-      const Eigen::Vector3d p = std::isfinite(z) ? Eigen::Vector3d(R * (ray * z) + t) : Eigen::Vector3d(R * ray);
+      const Eigen::Vector3d p =
+          std::isfinite(z) ? Eigen::Vector3d(R * (ray * z) + t) : Eigen::Vector3d(R * ray);
       if (!(p.z() > 1e-9)) {
         field->emplace_back(nan, nan);
         continue;
@@ -109,7 +118,8 @@ void ReprojectionFlowField(const render::Frame& view, const Intrinsics& K, const
   }
 }
 
-double FlowFieldCosine(const std::vector<Eigen::Vector2f>& a, const std::vector<Eigen::Vector2f>& b) {
+double FlowFieldCosine(const std::vector<Eigen::Vector2f>& a,
+                       const std::vector<Eigen::Vector2f>& b) {
   double ab = 0, aa = 0, bb = 0;
   const std::size_t n = std::min(a.size(), b.size());
   for (std::size_t i = 0; i < n; ++i) {
@@ -132,8 +142,8 @@ Matrix5d DynamicsMetric(const Matrix5d& flow_metric, double max_step, double flo
   return M;
 }
 
-Vector5d AdvanceVelocity(const Vector5d& v, Vector5d* filtered, const Vector5d& u, const Matrix5d& M,
-                         const ControllerOptions& o, bool regulated) {
+Vector5d AdvanceVelocity(const Vector5d& v, Vector5d* filtered, const Vector5d& u,
+                         const Matrix5d& M, const ControllerOptions& o, bool regulated) {
   auto norm = [&](const Vector5d& x) { return std::sqrt(std::max(x.dot(M * x), 0.0)); };
   // The filtered target: a first-order low-pass of the control law's steps, which are noisy from
   // step to step (render noise, LOD changes); steps that disagree average out, and a target that
@@ -155,8 +165,10 @@ Vector5d AdvanceVelocity(const Vector5d& v, Vector5d* filtered, const Vector5d& 
   // by at most asin(max_accel / speed) a step (the turn a bounded acceleration allows at speed).
   constexpr double kRest = 1e-9;  // px/step
   const double sigma = norm(v), target_speed = norm(u), filtered_speed = norm(*filtered);
-  const double speed = std::max(0.0, sigma + std::clamp(target_speed - sigma, -o.max_accel, o.max_accel));
-  if (!(filtered_speed > kRest)) return sigma > kRest ? Vector5d(v * (speed / sigma)) : Vector5d::Zero();
+  const double speed =
+      std::max(0.0, sigma + std::clamp(target_speed - sigma, -o.max_accel, o.max_accel));
+  if (!(filtered_speed > kRest))
+    return sigma > kRest ? Vector5d(v * (speed / sigma)) : Vector5d::Zero();
   const Vector5d e_star = *filtered / filtered_speed;
   if (!(sigma > kRest)) return speed * e_star;  // from rest: the filtered direction
   const Vector5d e = v / sigma;
@@ -226,7 +238,8 @@ Vector5d DirectionStep(const StepInput& in, const ControllerOptions& o, StepDiag
   const Matrix5d metric = RegularisedMetric(in.flow_metric);
   const Eigen::LLT<Matrix5d> metric_llt(metric);
   const Matrix5d metric_root = metric_llt.matrixU();  // metric = U^T U
-  for (double lambda = 1e-3 * sigma_max * sigma_max; lambda < 1e6 * sigma_max * sigma_max; lambda *= 10) {
+  for (double lambda = 1e-3 * sigma_max * sigma_max; lambda < 1e6 * sigma_max * sigma_max;
+       lambda *= 10) {
     Eigen::MatrixXd Ad(11, 5);
     Eigen::VectorXd bd = Eigen::VectorXd::Zero(11);
     Ad.topRows<6>() = A;
@@ -264,8 +277,9 @@ double SafeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, cons
 
 }  // namespace
 
-double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose, const CameraFrame& frame,
-                    double required, const features::ObstacleField& obstacles) {
+double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose,
+                    const CameraFrame& frame, double required,
+                    const features::ObstacleField& obstacles) {
   const double length = (to - from).norm();
   if (length == 0.0) return 1.0;
   const double probe = std::max(1e-6, 0.5 * std::max(required, 1e-3));
@@ -281,15 +295,19 @@ double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, cons
   return 1.0;
 }
 
-StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const features::ObstacleField* obstacles) {
+StepOutput ControlStep(const StepInput& in, const ControllerOptions& o,
+                       const features::ObstacleField* obstacles) {
   AT_CHECK(in.view != nullptr);
   StepOutput out;
-  out.direction = in.target_override ? in.target : in.to_goal ? in.goal : DirectionStep(in, o, &out.diagnostics);
+  out.direction = in.target_override ? in.target
+                  : in.to_goal       ? in.goal
+                                     : DirectionStep(in, o, &out.diagnostics);
   // At a face of the box a motion that would leave it cannot be made.
   const double height = in.pose.eye.dot(in.frame.up);
   auto project_on_box = [&](Vector5d* dq) {
     for (int i = 0; i < 3; ++i) {
-      if ((in.pose.eye[i] <= in.eye_min[i] && (*dq)[i] < 0) || (in.pose.eye[i] >= in.eye_max[i] && (*dq)[i] > 0)) {
+      if ((in.pose.eye[i] <= in.eye_min[i] && (*dq)[i] < 0) ||
+          (in.pose.eye[i] >= in.eye_max[i] && (*dq)[i] > 0)) {
         (*dq)[i] = 0.0;
       }
     }
@@ -301,7 +319,8 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   project_on_box(&out.direction);
   const Rigid3 cam_now = CamFromWorld(in.pose, in.frame);
   auto flow_of = [&](const Vector5d& dq) {
-    return MeanReprojectionFlow(*in.view, in.intrinsics, cam_now, CamFromWorld(Apply(in.pose, dq), in.frame));
+    return MeanReprojectionFlow(*in.view, in.intrinsics, cam_now,
+                                CamFromWorld(Apply(in.pose, dq), in.frame));
   };
   // Step 2 (Eq. 18-20, 23): keep the direction, set the magnitude from the mean optical flow.
   double scale = 1.0;
@@ -335,7 +354,8 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   // Bounds of one step.
   auto bound_step = [&](Vector5d* dq) {
     const double t = dq->head<3>().norm(), r = dq->tail<2>().norm();
-    const double bound = std::min(o.max_step > 0 && t > o.max_step ? o.max_step / t : 1.0, r > o.max_turn ? o.max_turn / r : 1.0);
+    const double bound = std::min(o.max_step > 0 && t > o.max_step ? o.max_step / t : 1.0,
+                                  r > o.max_turn ? o.max_turn / r : 1.0);
     if (bound < 1.0) {
       *dq *= bound;
       out.diagnostics.flow_clamped = true;
@@ -353,14 +373,16 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   Vector5d delta = target;
   out.diagnostics.escaping = in.escape;
   if (o.dynamics && !o.flow_off && !in.escape) {
-    const bool regulated = in.objective == Objective::kMinimiseEntropy || in.target_override || in.to_goal;
+    const bool regulated =
+        in.objective == Objective::kMinimiseEntropy || in.target_override || in.to_goal;
     out.filtered_target = in.filtered_target;
     delta = AdvanceVelocity(in.velocity, &out.filtered_target, target, metric, o, regulated);
     if (regulated && !in.target_override && delta.squaredNorm() > 0 && out.target_flow > 0) {
       // Step 2 on the dynamics' direction: its mean optical flow is the target's (C, or less
       // where a bound clamps it), reached from the last step's flow by at most max_accel a step.
       const double last_flow = in.velocity.squaredNorm() > 0 ? flow_of(in.velocity) : 0.0;
-      const double wanted = std::clamp(out.target_flow, last_flow - o.max_accel, last_flow + o.max_accel);
+      const double wanted =
+          std::clamp(out.target_flow, last_flow - o.max_accel, last_flow + o.max_accel);
       const double f0 = flow_of(delta);
       if (f0 > 0 && wanted > 0) {
         double k = wanted / f0;
@@ -381,7 +403,8 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
     const double c2 = std::cos(in.pose.tilt) * std::cos(in.pose.tilt);
     if (c2 * delta[3] * in.velocity[3] + delta[4] * in.velocity[4] < 0.0) delta.tail<2>().setZero();
   }
-  const bool inside_margin = in.nearest_obstacle < o.safety_distance;  // the escape rule governs there
+  const bool inside_margin =
+      in.nearest_obstacle < o.safety_distance;  // the escape rule governs there
   if (obstacles != nullptr && o.dynamics && !o.flow_off && !inside_margin && !in.escape &&
       delta.head<3>().squaredNorm() > 0) {
     // Brake in time: the way ahead must be free over the stopping distance at max_accel (with
@@ -392,7 +415,8 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
     const double sigma = std::sqrt(std::max(delta.dot(metric * delta), 1e-30));
     const double ahead = t * (1.0 + sigma / (2.0 * o.max_accel));
     const Eigen::Vector3d to = in.pose.eye + delta.head<3>() * (ahead / t);
-    const double f = SafeFraction(in.pose.eye, to, in.pose, in.frame, in.nearest_obstacle, o, *obstacles);
+    const double f =
+        SafeFraction(in.pose.eye, to, in.pose, in.frame, in.nearest_obstacle, o, *obstacles);
     if (f < 1.0) {
       const double D = f * ahead, a = t * sigma / (2.0 * o.max_accel);
       const double k = std::clamp((-t + std::sqrt(t * t + 4.0 * a * D)) / (2.0 * a), 0.0, 1.0);
@@ -409,8 +433,8 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   // Safety: never closer than the safety distance, never through a surface.
   if (obstacles != nullptr && delta.head<3>().squaredNorm() > 0) {
     const Pose5 next = Apply(in.pose, delta);
-    const double f = SafeFraction(in.pose.eye, next.eye, in.pose, in.frame, in.nearest_obstacle, o, *obstacles,
-                                  in.escape ? in.escape_floor : -1.0);
+    const double f = SafeFraction(in.pose.eye, next.eye, in.pose, in.frame, in.nearest_obstacle, o,
+                                  *obstacles, in.escape ? in.escape_floor : -1.0);
     if (f < 1.0) {
       delta.head<3>() *= f;  // keep turning, move only as far as is safe
       out.diagnostics.safety_clamped = true;
@@ -420,17 +444,20 @@ StepOutput ControlStep(const StepInput& in, const ControllerOptions& o, const fe
   out.next = Apply(in.pose, delta);
   // Into the box, never out of it: an eye already outside (a start outside the scan) may not go
   // farther out, but is not pulled in by a jump either.
-  out.next.eye = out.next.eye.cwiseMax(in.eye_min.cwiseMin(in.pose.eye)).cwiseMin(in.eye_max.cwiseMax(in.pose.eye));
+  out.next.eye = out.next.eye.cwiseMax(in.eye_min.cwiseMin(in.pose.eye))
+                     .cwiseMin(in.eye_max.cwiseMax(in.pose.eye));
   {
     // Into the band likewise (never farther out of it).
     const double h = out.next.eye.dot(in.frame.up);
-    const double clamped = std::clamp(h, std::min(in.band_lo, height), std::max(in.band_hi, height));
+    const double clamped =
+        std::clamp(h, std::min(in.band_lo, height), std::max(in.band_hi, height));
     if (clamped != h) out.next.eye += (clamped - h) * in.frame.up;
   }
   out.delta.head<3>() = out.next.eye - in.pose.eye;
   out.delta.tail<2>() = out.next.ToVector().tail<2>() - in.pose.ToVector().tail<2>();
   out.step_length = (out.next.eye - in.pose.eye).norm();
-  out.flow_mean = MeanReprojectionFlow(*in.view, in.intrinsics, cam_now, CamFromWorld(out.next, in.frame));
+  out.flow_mean =
+      MeanReprojectionFlow(*in.view, in.intrinsics, cam_now, CamFromWorld(out.next, in.frame));
   return out;
 }
 

@@ -78,8 +78,9 @@ using Matrix5d = Eigen::Matrix<double, 5, 5>;
 // asin(max_accel / |v|_M): at speed the camera turns in an arc and never reverses from one step
 // to the next; it reverses only through rest. `metric` must be positive definite
 // (DynamicsMetric).
-Vector5d AdvanceVelocity(const Vector5d& velocity, Vector5d* filtered_target, const Vector5d& target,
-                         const Matrix5d& metric, const ControllerOptions& options, bool regulated = false);
+Vector5d AdvanceVelocity(const Vector5d& velocity, Vector5d* filtered_target,
+                         const Vector5d& target, const Matrix5d& metric,
+                         const ControllerOptions& options, bool regulated = false);
 
 // The metric the dynamics measure steps in: the image-motion metric M with a floor that makes a
 // translation of `max_step` count at least 0.1 * flow pixels (where the view is nearly empty M
@@ -88,17 +89,17 @@ Matrix5d DynamicsMetric(const Matrix5d& flow_metric, double max_step, double flo
 
 // What step 1 and step 2 did at one step (written to the metrics and the summary).
 struct StepDiagnostics {
-  bool damped = false;          // Levenberg-Marquardt damping was needed for a descent direction
+  bool damped = false;             // Levenberg-Marquardt damping was needed for a descent direction
   bool gradient_fallback = false;  // the gradient replaced the Newton direction
-  bool flow_clamped = false;    // step 2 could not reach C (max_step/max_turn bound hit)
-  bool safety_clamped = false;  // the step was shortened to keep the safety distance
-  bool braked = false;          // the way ahead is blocked within the stopping distance: slowed
-  bool shifted = false;         // the entropy Hessian was shifted (modified Newton, convexify)
-  bool escaping = false;        // inside the safety margin: an escape step (StepInput::escape)
-  double lambda = 0.0;          // damping used (the Hessian shift mu when only shifted)
-  double scale = 1.0;           // step-2 scale applied to the step-1 step
-  double target_speed = 0.0;    // |target|_M of steps 1-2, px/step (before the dynamics)
-  double target_flow = 0.0;     // mean optical flow of that target, px/step
+  bool flow_clamped = false;       // step 2 could not reach C (max_step/max_turn bound hit)
+  bool safety_clamped = false;     // the step was shortened to keep the safety distance
+  bool braked = false;             // the way ahead is blocked within the stopping distance: slowed
+  bool shifted = false;            // the entropy Hessian was shifted (modified Newton, convexify)
+  bool escaping = false;           // inside the safety margin: an escape step (StepInput::escape)
+  double lambda = 0.0;             // damping used (the Hessian shift mu when only shifted)
+  double scale = 1.0;              // step-2 scale applied to the step-1 step
+  double target_speed = 0.0;       // |target|_M of steps 1-2, px/step (before the dynamics)
+  double target_flow = 0.0;        // mean optical flow of that target, px/step
 };
 
 // The task of a phase: maximise the entropy (minimise -E) or minimise it.
@@ -158,16 +159,16 @@ struct StepInput {
 };
 
 struct StepOutput {
-  Pose5 next;                   // q_{k+1} = q_k + dq (Eq. 24), tilt clamped
-  Vector5d direction = Vector5d::Zero();  // step 1's dq before scaling
-  Vector5d target = Vector5d::Zero();     // steps 1-2's dq: the velocity asked for
+  Pose5 next;                                   // q_{k+1} = q_k + dq (Eq. 24), tilt clamped
+  Vector5d direction = Vector5d::Zero();        // step 1's dq before scaling
+  Vector5d target = Vector5d::Zero();           // steps 1-2's dq: the velocity asked for
   Vector5d filtered_target = Vector5d::Zero();  // its low-pass after this step (AdvanceVelocity)
-  Vector5d delta = Vector5d::Zero();      // the dq applied (the camera's new velocity)
-  double flow_mean = 0.0;       // mean optical flow of `delta`, pixels (reprojection)
+  Vector5d delta = Vector5d::Zero();            // the dq applied (the camera's new velocity)
+  double flow_mean = 0.0;  // mean optical flow of `delta`, pixels (reprojection)
   // Mean optical flow of `target`, pixels: how fast the control law asks the camera to move (the
   // explorer's convergence test reads it: with the dynamics the camera's own speed lags behind).
   double target_flow = 0.0;
-  double step_length = 0.0;     // |delta eye|, scene units
+  double step_length = 0.0;  // |delta eye|, scene units
   StepDiagnostics diagnostics;
 };
 
@@ -187,7 +188,8 @@ void ReprojectionFlowField(const render::Frame& view, const Intrinsics& intrinsi
 // The cosine of two flow fields of the same pixel grid: sum a.b / sqrt(sum |a|^2 sum |b|^2) over
 // the pixels defined in both (NaN when either field is zero there): 1 when the image keeps moving
 // the same way, -1 when it moves back.
-double FlowFieldCosine(const std::vector<Eigen::Vector2f>& a, const std::vector<Eigen::Vector2f>& b);
+double FlowFieldCosine(const std::vector<Eigen::Vector2f>& a,
+                       const std::vector<Eigen::Vector2f>& b);
 
 // M = mean over every `stride`-th pixel of (L_u J)^T (L_u J), L_u the pixel interaction matrix at
 // its rendered depth (Eq. 9-10, background at infinity), J = cJc (Eq. 21).
@@ -198,11 +200,13 @@ Matrix5d FlowMetric(const render::Frame& view, const Intrinsics& intrinsics,
 // which every scan point stays at least `required` away (never crossing a surface): the segment
 // sampled every half `required` (at least every 0.5 mm). The safety check of ControlStep and the
 // frontier search's reachability test.
-double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose, const CameraFrame& frame,
-                    double required, const features::ObstacleField& obstacles);
+double FreeFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to, const Pose5& pose,
+                    const CameraFrame& frame, double required,
+                    const features::ObstacleField& obstacles);
 
 // Step 1 (Eq. 17/22) with the descent safeguard: returns dq and fills the diagnostics.
-Vector5d DirectionStep(const StepInput& in, const ControllerOptions& options, StepDiagnostics* diag);
+Vector5d DirectionStep(const StepInput& in, const ControllerOptions& options,
+                       StepDiagnostics* diag);
 
 // One whole control step: direction (step 1), magnitude (step 2), the camera dynamics (towards
 // that target from in.velocity), bounds and safety. The

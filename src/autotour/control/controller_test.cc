@@ -136,7 +136,8 @@ TEST(ControlStep, TheDynamicsReachTheRegulatedFlowGradually) {
     in.velocity = out.delta;  // the same view each time: only the velocity changes
   }
   EXPECT_LT(flows[0], 1.2 * o.max_accel);
-  for (std::size_t k = 1; k < flows.size(); ++k) EXPECT_LT(flows[k] - flows[k - 1], 1.2 * o.max_accel) << k;
+  for (std::size_t k = 1; k < flows.size(); ++k)
+    EXPECT_LT(flows[k] - flows[k - 1], 1.2 * o.max_accel) << k;
   // The target: C, or less where the rotation bound max_turn clamps it.
   EXPECT_LE(target_flow, 2.0 + 0.05);
   EXPECT_GT(target_flow, 1.0);

@@ -28,7 +28,9 @@ std::optional<Style> ParseStyle(std::string_view name) { return ValueOf(kStyleNa
 
 const char* ToString(Termination termination) { return NameOf(kTerminationNames, termination); }
 
-std::optional<Termination> ParseTermination(std::string_view name) { return ValueOf(kTerminationNames, name); }
+std::optional<Termination> ParseTermination(std::string_view name) {
+  return ValueOf(kTerminationNames, name);
+}
 
 bool ExplorerOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
@@ -40,15 +42,18 @@ bool ExplorerOptions::Check(std::string* why) const {
   if (!(converge_bits >= 0)) return fail("converge_bits must be >= 0");
   if (settle_steps < 0) return fail("settle_steps must be >= 0");
   if (patience < 1) return fail("patience must be >= 1");
-  if (!(leave_bits > 0) || max_min_steps < 1) return fail("leave_bits must be > 0 and max_min_steps >= 1");
-  if (stall_window < 2 || !(stall_distance >= 0)) return fail("stall_window must be >= 2, stall_distance >= 0");
+  if (!(leave_bits > 0) || max_min_steps < 1)
+    return fail("leave_bits must be > 0 and max_min_steps >= 1");
+  if (stall_window < 2 || !(stall_distance >= 0))
+    return fail("stall_window must be >= 2, stall_distance >= 0");
   if (!(revisit_radius >= 0) || !(revisit_weight >= 0) || revisit_memory < 1) {
     return fail("revisit_radius and revisit_weight must be >= 0, revisit_memory >= 1");
   }
   if (threads < 0) return fail("threads must be >= 0");
   if (!(min_coverage >= 0 && min_coverage < 1)) return fail("min_coverage must be in [0, 1)");
   if (!(box_margin >= 0)) return fail("box_margin must be >= 0");
-  if (explored_window < 0 || !(explored_gain >= 0)) return fail("explored_window and explored_gain must be >= 0");
+  if (explored_window < 0 || !(explored_gain >= 0))
+    return fail("explored_window and explored_gain must be >= 0");
   if (!(walk.low > 0 && walk.high > walk.low) || !(walk.step >= 0)) {
     return fail("walk: low must be > 0, high > low and step >= 0");
   }
@@ -62,13 +67,16 @@ bool ExplorerOptions::Check(std::string* why) const {
   return true;
 }
 
-Explorer::Explorer(const Scene& scene, const ExplorerOptions& options) : scene_(scene), options_(options) {
+Explorer::Explorer(const Scene& scene, const ExplorerOptions& options)
+    : scene_(scene), options_(options) {
   std::string why;
   if (!options_.Check(&why)) throw InputError(why, "explore options");
   AT_CHECK(scene_.cloud != nullptr || scene_.lod != nullptr);
   options_.render.threads = options_.threads;
-  surface_ = scene_.lod != nullptr ? std::make_shared<const features::SurfaceVoxels>(*scene_.lod, options_.coverage)
-                                   : std::make_shared<const features::SurfaceVoxels>(*scene_.cloud, options_.coverage);
+  surface_ =
+      scene_.lod != nullptr
+          ? std::make_shared<const features::SurfaceVoxels>(*scene_.lod, options_.coverage)
+          : std::make_shared<const features::SurfaceVoxels>(*scene_.cloud, options_.coverage);
   floors_ = std::make_shared<const features::FloorMap>(*surface_, scene_.frame);
 }
 
@@ -133,7 +141,8 @@ class PhaseMachine {
   // `flow` is the flow the control law asked for, `actual` the flow of the step taken.
   // `heading`: the leave phase is heading for a frontier goal (it ends when the explorer says the
   // goal is reached, after frontier.max_steps, or on a stall; not on the entropy it left).
-  bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled, bool heading = false) {
+  bool Update(double entropy, double flow, double actual, const Pose5& pose, bool* stalled,
+              bool heading = false) {
     if (settling_ >= 0) {
       // Coming to rest at the maximum: done when the camera has slowed down (or after
       // settle_steps), then the phase switches as it would have at convergence.
@@ -176,8 +185,10 @@ class PhaseMachine {
     double mean_flow = 0;
     for (double f : steps_) mean_flow += f / static_cast<double>(steps_.size());
     const bool flat = full && history_.back() - history_.front() < o_.converge_bits;
-    const bool converged = flat && (mean_flow < 0.5 * o_.controller.flow || in_phase_ >= o_.patience * o_.window);
-    if (phase_ == Phase::kMax && converged && !*stalled && o_.settle_steps > 0 && o_.mode != Mode::kMinimise) {
+    const bool converged =
+        flat && (mean_flow < 0.5 * o_.controller.flow || in_phase_ >= o_.patience * o_.window);
+    if (phase_ == Phase::kMax && converged && !*stalled && o_.settle_steps > 0 &&
+        o_.mode != Mode::kMinimise) {
       settling_ = 0;  // come to rest first (Update above ends it)
       return false;
     }
@@ -218,8 +229,8 @@ class PhaseMachine {
 
 }  // namespace
 
-RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen::Vector3d>& landmarks,
-                            double radius) {
+RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye,
+                            const std::vector<Eigen::Vector3d>& landmarks, double radius) {
   RevisitCost c;
   const double r2 = radius * radius;
   for (const Eigen::Vector3d& m : landmarks) {
@@ -236,7 +247,8 @@ RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen:
 namespace {
 
 // The pose with the same eye turned by at most max_turn towards looking at `target`.
-Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFrame& frame, double max_turn) {
+Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFrame& frame,
+                  double max_turn) {
   const Eigen::Vector3d d = target - q.eye;
   if (d.norm() < 1e-12) return q;
   const double up = d.dot(frame.up);
@@ -258,13 +270,16 @@ Pose5 TurnTowards(const Pose5& q, const Eigen::Vector3d& target, const CameraFra
 
 }  // namespace
 
-void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye, ExplorerSummary* summary) {
+void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye,
+                       ExplorerSummary* summary) {
   summary->surface_seen.clear();
   summary->surface_unseen.clear();
   for (std::size_t i = 0; i < map.total(); ++i) {
-    (map.IsSeen(i) ? summary->surface_seen : summary->surface_unseen).push_back(map.voxels().Center(i));
+    (map.IsSeen(i) ? summary->surface_seen : summary->surface_unseen)
+        .push_back(map.voxels().Center(i));
   }
-  std::tie(summary->near_start_voxels, summary->near_start_seen) = map.Within(start_eye, map.voxels().reach());
+  std::tie(summary->near_start_voxels, summary->near_start_seen) =
+      map.Within(start_eye, map.voxels().reach());
 }
 
 ExplorerState Explorer::InitialState(const Pose5& start) const {
@@ -281,19 +296,23 @@ void Explorer::RenderView(const Rigid3& cam_from_world, render::Frame* frame) co
   RenderView(cam_from_world, scene_.intrinsics, frame);
 }
 
-void Explorer::RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const {
+void Explorer::RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+                          render::Frame* frame) const {
   // Exactly as the loop renders (the same renderer and options, hence the same bytes).
   SceneRenderer(scene_, options_.render, options_.lod).Render(cam_from_world, intrinsics, frame);
 }
 
-SceneRenderer::SceneRenderer(const Scene& scene, const render::RenderOptions& render, const render::LodOptions& lod)
+SceneRenderer::SceneRenderer(const Scene& scene, const render::RenderOptions& render,
+                             const render::LodOptions& lod)
     : scene_(scene), splat_(render), lod_(render, lod) {}
 
-void SceneRenderer::Render(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) {
+void SceneRenderer::Render(const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+                           render::Frame* frame) {
   if (scene_.lod != nullptr) {
     lod_.Render(*scene_.lod, cam_from_world, intrinsics, frame);
   } else {
-    splat_.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, intrinsics, frame);
+    splat_.Render(*scene_.cloud, static_cast<float>(scene_.spacing), cam_from_world, intrinsics,
+                  frame);
   }
 }
 
@@ -311,7 +330,8 @@ double Explorer::PanCoverage(const Pose5& at, int views) const {
   return map.fraction();
 }
 
-ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer, const std::atomic<bool>* stop) {
+ExplorerSummary Explorer::Run(const Pose5& start, const StepObserver& observer,
+                              const std::atomic<bool>* stop) {
   return Run(InitialState(start), observer, stop, nullptr);
 }
 
@@ -320,9 +340,10 @@ namespace {
 // The escape from inside the safety margin (a start in dense geometry): the clearest of the 26
 // directions around the eye, the one whose nearest point is farthest when probed at the safety
 // distance (zero when none is clearer than the eye itself).
-Eigen::Vector3d ClearestDirection(const Pose5& q, double nearest, const features::ObstacleField& obstacles,
-                                  const CameraFrame& frame, double safety_distance, const Eigen::Vector3d& box_lo,
-                                  const Eigen::Vector3d& box_hi) {
+Eigen::Vector3d ClearestDirection(const Pose5& q, double nearest,
+                                  const features::ObstacleField& obstacles,
+                                  const CameraFrame& frame, double safety_distance,
+                                  const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi) {
   Eigen::Vector3d best = Eigen::Vector3d::Zero();
   double clearest = nearest;
   for (int dx = -1; dx <= 1; ++dx) {
@@ -347,14 +368,16 @@ Eigen::Vector3d ClearestDirection(const Pose5& q, double nearest, const features
 // (ExplorerState, unpacked) and the parts of a step, in the order a step takes them.
 class TourLoop {
  public:
-  TourLoop(const Scene& scene, const ExplorerOptions& options, const features::SurfaceVoxels* surface,
-           const features::FloorMap& floor_map, const ExplorerState& state, ExplorerSummary* summary);
+  TourLoop(const Scene& scene, const ExplorerOptions& options,
+           const features::SurfaceVoxels* surface, const features::FloorMap& floor_map,
+           const ExplorerState& state, ExplorerSummary* summary);
 
   // Step k: renders and evaluates the view at the pose, takes the control step, hands the step's
   // record to `observer`, advances the phase machine and the leave phase, moves the camera and
   // hands the state after the step to `checkpoint` (if set). Returns why the tour ends after this
   // step (nullopt: it goes on).
-  std::optional<Termination> Step(int k, const StepObserver& observer, const StateObserver& checkpoint);
+  std::optional<Termination> Step(int k, const StepObserver& observer,
+                                  const StateObserver& checkpoint);
   // The summary's figures of the whole run (phase switches, the coverage map).
   void Summarise();
 
@@ -367,10 +390,10 @@ class TourLoop {
   };
   // What the phase machine made of a step.
   struct PhaseStep {
-    bool done = false;      // --mode max: the tour converged
-    bool stalled = false;   // the stall window stalled
+    bool done = false;           // --mode max: the tour converged
+    bool stalled = false;        // the stall window stalled
     Phase before = Phase::kMax;  // the phase before the machine's update
-    bool switched = false;  // the update switched the phase
+    bool switched = false;       // the update switched the phase
     // The step left a converged maximum (it becomes a landmark; the frontier search runs).
     bool left_max = false;
   };
@@ -401,8 +424,9 @@ class TourLoop {
   // Walking: the eye follows the floor beneath the next eye into the band above it.
   void FollowFloor(StepOutput* out) const;
   // The step's record (the coverage map is updated with the view here).
-  StepRecord Record(int k, const View& view, const StepInput& in, const StepOutput& out, double coverage,
-                    bool recovering, bool to_goal, double goal_remaining, double floor);
+  StepRecord Record(int k, const View& view, const StepInput& in, const StepOutput& out,
+                    double coverage, bool recovering, bool to_goal, double goal_remaining,
+                    double floor);
   // The phase machine's step: the leave phase ended by the view or at the goal, then the update.
   PhaseStep AdvancePhase(const StepOutput& out, double coverage, bool recovering, bool to_goal,
                          double goal_remaining);
@@ -476,8 +500,9 @@ class TourLoop {
   bool warned_close_ = false;
 };
 
-TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const features::SurfaceVoxels* surface,
-                   const features::FloorMap& floor_map, const ExplorerState& state, ExplorerSummary* summary)
+TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options,
+                   const features::SurfaceVoxels* surface, const features::FloorMap& floor_map,
+                   const ExplorerState& state, ExplorerSummary* summary)
     : scene_(scene),
       options_(options),
       summary_(*summary),
@@ -514,7 +539,8 @@ TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const fea
   summary_.goals_reached = state.goals_reached;
   phases_.Restore(state);
   if (!state.coverage_bits.empty() && !coverage_map_.FromHex(state.coverage_bits)) {
-    throw InputError("the checkpoint's coverage map does not fit this scan's surface voxels", "state.json");
+    throw InputError("the checkpoint's coverage map does not fit this scan's surface voxels",
+                     "state.json");
   }
   if (has_previous_) {
     // The view at the previous pose exactly as the loop rendered it (Explorer::RenderView).
@@ -529,7 +555,8 @@ TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const fea
   // of angular acceleration): half a turn, accelerating then braking, takes 2 sqrt(pi / a) steps.
   max_recovering_steps_ = static_cast<int>(std::ceil(M_PI / options_.controller.max_turn)) + 10;
   if (options_.controller.dynamics) {
-    const double angular_accel = options_.controller.max_accel / std::max(scene_.intrinsics.fx, 1e-9);
+    const double angular_accel =
+        options_.controller.max_accel / std::max(scene_.intrinsics.fx, 1e-9);
     max_recovering_steps_ += static_cast<int>(std::ceil(2.0 * std::sqrt(M_PI / angular_accel)));
   }
   if (options_.style == Style::kWalk) {
@@ -547,7 +574,8 @@ TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const fea
   box_ = scene_.lod != nullptr ? scene_.lod->box() : ComputeBoundingBox(*scene_.cloud);
   const double diagonal = box_.Extent().norm();
   revisit_radius_ = options_.revisit_radius > 0 ? options_.revisit_radius : 0.15 * diagonal;
-  revisit_ = options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius_ > 0;
+  revisit_ =
+      options_.mode == Mode::kAlternate && options_.revisit_weight > 0 && revisit_radius_ > 0;
   if (controller_options_.max_step == 0.0) {
     // Where the view is nearly empty a few far points must move C pixels: bound the step by 5 %
     // of the scan's diagonal (also the step of --flow off).
@@ -557,7 +585,8 @@ TourLoop::TourLoop(const Scene& scene, const ExplorerOptions& options, const fea
   box_hi_ = box_.max.array() + options_.box_margin * diagonal;
 }
 
-std::optional<Termination> TourLoop::Step(int k, const StepObserver& observer, const StateObserver& checkpoint) {
+std::optional<Termination> TourLoop::Step(int k, const StepObserver& observer,
+                                          const StateObserver& checkpoint) {
   const View view = RenderAndEvaluate();
   StepInput in = ControlInput(view);
   const bool inside = EscapeOrRejoin(&in);
@@ -575,12 +604,14 @@ std::optional<Termination> TourLoop::Step(int k, const StepObserver& observer, c
   KeepInBox(&out);
   if (options_.style == Style::kWalk && finite && !inside) FollowFloor(&out);
 
-  const StepRecord record = Record(k, view, in, out, coverage, recovering, to_goal, goal_remaining, floor);
+  const StepRecord record =
+      Record(k, view, in, out, coverage, recovering, to_goal, goal_remaining, floor);
   if (observer) observer(record, frame_);
   summary_.steps = k + 1;
   if (!finite) {
-    spdlog::error("step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
-                  ToString(Termination::kNumericalFailure), er_.entropy, view.obstacle.cost);
+    spdlog::error(
+        "step {}: {} (entropy {}, obstacle cost {}); the tour stops at the last finite pose", k,
+        ToString(Termination::kNumericalFailure), er_.entropy, view.obstacle.cost);
     return Termination::kNumericalFailure;
   }
 
@@ -588,14 +619,16 @@ std::optional<Termination> TourLoop::Step(int k, const StepObserver& observer, c
   NoteSwitch(phase, q_, er_.entropy);
   if (phases_.phase() != Phase::kMin) has_goal_ = false;  // the leave phase ended
   std::optional<Termination> explored = ChooseGoal(k, out.next, phase);
-  if (const std::optional<Termination> e = CheckCoverageGrowth(k, explored.has_value())) explored = e;
+  if (const std::optional<Termination> e = CheckCoverageGrowth(k, explored.has_value()))
+    explored = e;
   Advance(out, finite, recovering);
   CountStallsAndEmptyViews(k, phase, recovering, coverage);
   if (checkpoint) checkpoint(Save(k + 1));
 
   if (phase.done) return phase.stalled ? Termination::kConvergedStalled : Termination::kConverged;
   if (explored) {
-    spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, ToString(*explored), 100.0 * coverage_map_.fraction());
+    spdlog::info("step {}: {} ({:.1f} % of the surface seen)", k, ToString(*explored),
+                 100.0 * coverage_map_.fraction());
     return explored;
   }
   if (recovering_steps_ >= max_recovering_steps_) {
@@ -630,7 +663,8 @@ StepInput TourLoop::ControlInput(const View& view) const {
   in.flow_metric = FlowMetric(frame_, scene_.intrinsics, view.J);
   in.eye_min = box_lo_;
   in.eye_max = box_hi_;
-  in.objective = phases_.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
+  in.objective =
+      phases_.phase() == Phase::kMax ? Objective::kMaximiseEntropy : Objective::kMinimiseEntropy;
   in.velocity = velocity_;
   in.filtered_target = filtered_target_;
   in.flow_share = phases_.FlowShare();
@@ -638,15 +672,18 @@ StepInput TourLoop::ControlInput(const View& view) const {
 }
 
 bool TourLoop::EscapeOrRejoin(StepInput* in) {
-  const bool inside = scene_.obstacles != nullptr && in->nearest_obstacle < controller_options_.safety_distance;
+  const bool inside =
+      scene_.obstacles != nullptr && in->nearest_obstacle < controller_options_.safety_distance;
   if (inside) {
     // Inside the safety margin (a start in dense geometry): escape towards the clearest of 26
     // directions (the nearest point farthest at the safety distance), a tenth of the safety
     // distance a step, never closer to a point than half the distance it had on entering the
     // margin (a fixed floor: no sequence of steps can creep through a surface).
-    if (!std::isfinite(escape_floor_)) escape_floor_ = 0.5 * in->nearest_obstacle;  // entering the margin
-    const Eigen::Vector3d best = ClearestDirection(q_, in->nearest_obstacle, *scene_.obstacles, scene_.frame,
-                                                   controller_options_.safety_distance, box_lo_, box_hi_);
+    if (!std::isfinite(escape_floor_))
+      escape_floor_ = 0.5 * in->nearest_obstacle;  // entering the margin
+    const Eigen::Vector3d best =
+        ClearestDirection(q_, in->nearest_obstacle, *scene_.obstacles, scene_.frame,
+                          controller_options_.safety_distance, box_lo_, box_hi_);
     in->target_override = true;
     in->escape = true;
     in->escape_floor = escape_floor_;
@@ -680,7 +717,8 @@ double TourLoop::AimAtGoal(StepInput* in) const {
   in->goal = goal_.ToVector() - q_.ToVector();
   in->goal[3] = std::remainder(in->goal[3], 2 * M_PI);
   const double goal_remaining = std::sqrt(std::max(in->goal.dot(in->flow_metric * in->goal), 0.0));
-  in->goal_flow = std::min(controller_options_.flow, std::sqrt(2.0 * controller_options_.max_accel * goal_remaining));
+  in->goal_flow = std::min(controller_options_.flow,
+                           std::sqrt(2.0 * controller_options_.max_accel * goal_remaining));
   return goal_remaining;
 }
 
@@ -699,7 +737,8 @@ StepOutput TourLoop::ControlWithRevisit(StepInput* in, bool inside) const {
     }
   }
   StepOutput out = ControlStep(*in, controller_options_, scene_.obstacles);
-  if (revisiting && phases_.in_phase() >= options_.window && out.delta.dot(in->grad_neg_entropy) >= 0.0) {
+  if (revisiting && phases_.in_phase() >= options_.window &&
+      out.delta.dot(in->grad_neg_entropy) >= 0.0) {
     // For the first window of a maximisation phase the revisit term pushes the camera out of the
     // old maximum's basin; after that it is a preference among the ways up, never a reason to go
     // down: when the step it produces would not raise the entropy (to first order), it is dropped.
@@ -709,11 +748,14 @@ StepOutput TourLoop::ControlWithRevisit(StepInput* in, bool inside) const {
 }
 
 void TourLoop::WarnIfInsideMargin(int k, const features::ObstacleCost& obstacle) {
-  if (obstacle.points > 0 && obstacle.nearest < controller_options_.safety_distance && !warned_close_) {
+  if (obstacle.points > 0 && obstacle.nearest < controller_options_.safety_distance &&
+      !warned_close_) {
     // Inside dense geometry: the safety clamp keeps every step short until the eye is out.
-    spdlog::warn("step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} points "
-                 "within the obstacle radius): steps stay short until it is out",
-                 k, obstacle.nearest, controller_options_.safety_distance, obstacle.points);
+    spdlog::warn(
+        "step {}: the eye is {:.3g} from the nearest point, inside the safety distance {:.3g} ({} "
+        "points "
+        "within the obstacle radius): steps stay short until it is out",
+        k, obstacle.nearest, controller_options_.safety_distance, obstacle.points);
     warned_close_ = true;
   }
 }
@@ -744,7 +786,8 @@ bool TourLoop::KeepFinite(StepOutput* out) const {
 
 void TourLoop::KeepInBox(StepOutput* out) const {
   const Eigen::Vector3d unclamped = out->next.eye;
-  out->next.eye = out->next.eye.cwiseMax(box_lo_.cwiseMin(q_.eye)).cwiseMin(box_hi_.cwiseMax(q_.eye));
+  out->next.eye =
+      out->next.eye.cwiseMax(box_lo_.cwiseMin(q_.eye)).cwiseMin(box_hi_.cwiseMax(q_.eye));
   if (out->next.eye != unclamped) out->step_length = (out->next.eye - q_.eye).norm();
 }
 
@@ -762,15 +805,16 @@ void TourLoop::FollowFloor(StepOutput* out) const {
   if (dh == 0.0) return;
   Pose5 moved = out->next;
   moved.eye += dh * scene_.frame.up;
-  if (scene_.obstacles == nullptr ||
-      scene_.obstacles->Nearest(CamFromWorld(moved, scene_.frame)) >= controller_options_.safety_distance) {
+  if (scene_.obstacles == nullptr || scene_.obstacles->Nearest(CamFromWorld(moved, scene_.frame)) >=
+                                         controller_options_.safety_distance) {
     out->next = moved;
     out->step_length = (out->next.eye - q_.eye).norm();
   }
 }
 
-StepRecord TourLoop::Record(int k, const View& view, const StepInput& in, const StepOutput& out, double coverage,
-                            bool recovering, bool to_goal, double goal_remaining, double floor) {
+StepRecord TourLoop::Record(int k, const View& view, const StepInput& in, const StepOutput& out,
+                            double coverage, bool recovering, bool to_goal, double goal_remaining,
+                            double floor) {
   const features::ObstacleCost& obstacle = view.obstacle;
   StepRecord record;
   record.step = k;
@@ -780,7 +824,9 @@ StepRecord TourLoop::Record(int k, const View& view, const StepInput& in, const 
   record.entropy = er_.entropy;
   record.obstacle_cost = obstacle.cost;
   record.obstacles = obstacle.points;
-  record.nearest_obstacle = obstacle.points > 0 ? obstacle.nearest : (scene_.obstacles ? scene_.obstacles->options().radius : 0.0);
+  record.nearest_obstacle = obstacle.points > 0
+                                ? obstacle.nearest
+                                : (scene_.obstacles ? scene_.obstacles->options().radius : 0.0);
   record.flow_mean = out.flow_mean;
   record.step_length = out.step_length;
   record.diagnostics = out.diagnostics;
@@ -795,20 +841,23 @@ StepRecord TourLoop::Record(int k, const View& view, const StepInput& in, const 
   record.surface_seen_voxels = coverage_map_.seen();
   // Smoothness: this step's flow field against the last one's, its eye move against the last
   // one, its raw direction against the last one (in the image-motion metric).
-  ReprojectionFlowField(frame_, scene_.intrinsics, view.cam_from_world, CamFromWorld(out.next, scene_.frame),
-                        kFieldStride, &field_);
+  ReprojectionFlowField(frame_, scene_.intrinsics, view.cam_from_world,
+                        CamFromWorld(out.next, scene_.frame), kFieldStride, &field_);
   if (has_previous_) {
     record.flow_cosine = FlowFieldCosine(last_field_, field_);
     record.move_angle = MoveAngle(q_.eye - previous_pose_.eye, out.next.eye - q_.eye);
   }
   const Matrix5d& M = in.flow_metric;
-  const double a = out.direction.dot(M * out.direction), b = last_direction_.dot(M * last_direction_);
-  if (a > 0 && b > 0) record.direction_cosine = std::clamp(out.direction.dot(M * last_direction_) / std::sqrt(a * b), -1.0, 1.0);
+  const double a = out.direction.dot(M * out.direction),
+               b = last_direction_.dot(M * last_direction_);
+  if (a > 0 && b > 0)
+    record.direction_cosine =
+        std::clamp(out.direction.dot(M * last_direction_) / std::sqrt(a * b), -1.0, 1.0);
   return record;
 }
 
-TourLoop::PhaseStep TourLoop::AdvancePhase(const StepOutput& out, double coverage, bool recovering, bool to_goal,
-                                           double goal_remaining) {
+TourLoop::PhaseStep TourLoop::AdvancePhase(const StepOutput& out, double coverage, bool recovering,
+                                           bool to_goal, double goal_remaining) {
   if (coverage < options_.min_coverage && !to_goal) phases_.LeaveMinimisation();
   if (to_goal && goal_remaining < 0.5) {
     // At the goal (less than half a pixel of image motion left): maximise from here.
@@ -822,7 +871,8 @@ TourLoop::PhaseStep TourLoop::AdvancePhase(const StepOutput& out, double coverag
   // the camera's own speed lags behind it (from rest it builds up over several steps).
   const double asked = controller_options_.dynamics ? out.target_flow : out.flow_mean;
   phases_.NoteFlow(out.flow_mean);
-  phase.done = !recovering && phases_.Update(er_.entropy, asked, out.flow_mean, q_, &phase.stalled, to_goal);
+  phase.done =
+      !recovering && phases_.Update(er_.entropy, asked, out.flow_mean, q_, &phase.stalled, to_goal);
   phase.switched = phases_.switches() != switches_before;
   phase.left_max = phase.before == Phase::kMax && phases_.phase() == Phase::kMin;
   return phase;
@@ -830,9 +880,12 @@ TourLoop::PhaseStep TourLoop::AdvancePhase(const StepOutput& out, double coverag
 
 void TourLoop::NoteSwitch(const PhaseStep& phase, const Pose5& at, double entropy) {
   if (revisit_ && phase.left_max) {
-    std::erase_if(landmarks_, [&](const Eigen::Vector3d& m) { return (m - at.eye).norm() < 0.5 * revisit_radius_; });
+    std::erase_if(landmarks_, [&](const Eigen::Vector3d& m) {
+      return (m - at.eye).norm() < 0.5 * revisit_radius_;
+    });
     landmarks_.push_back(at.eye);
-    if (static_cast<int>(landmarks_.size()) > options_.revisit_memory) landmarks_.erase(landmarks_.begin());
+    if (static_cast<int>(landmarks_.size()) > options_.revisit_memory)
+      landmarks_.erase(landmarks_.begin());
     ++summary_.landmarks;
   }
   phase_lo_ = std::min(phase_lo_, entropy);
@@ -850,22 +903,26 @@ void TourLoop::NoteSwitch(const PhaseStep& phase, const Pose5& at, double entrop
 std::optional<Termination> TourLoop::ChooseGoal(int k, const Pose5& from, const PhaseStep& phase) {
   if (!frontier_ || !phase.left_max) return std::nullopt;
   // Leaving a converged maximum: where next? (from the pose the step takes the camera to)
-  const FrontierGoal g = FindFrontierGoal(from, scene_.frame, coverage_map_, render_view_, scene_.obstacles,
-                                          controller_options_.safety_distance, box_.min, box_.max,
-                                          scene_.intrinsics, controller_options_.flow, options_.frontier,
-                                          0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1), walkable_);
+  const FrontierGoal g =
+      FindFrontierGoal(from, scene_.frame, coverage_map_, render_view_, scene_.obstacles,
+                       controller_options_.safety_distance, box_.min, box_.max, scene_.intrinsics,
+                       controller_options_.flow, options_.frontier,
+                       0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(k + 1), walkable_);
   if (!g.found) return Termination::kExploredNoGoal;
   has_goal_ = true;
   goal_ = g.pose;
   ++summary_.goals;
-  spdlog::info("step {}: heading for a view {:.3g} away that shows {} unseen surface voxels (about {:.0f} steps; "
-               "{} of {} candidates free)", k, g.distance, g.gain, g.steps, g.free_candidates,
-               options_.frontier.candidates);
+  spdlog::info(
+      "step {}: heading for a view {:.3g} away that shows {} unseen surface voxels (about {:.0f} "
+      "steps; "
+      "{} of {} candidates free)",
+      k, g.distance, g.gain, g.steps, g.free_candidates, options_.frontier.candidates);
   return std::nullopt;
 }
 
 std::optional<Termination> TourLoop::CheckCoverageGrowth(int k, bool explored) {
-  if (!frontier_ || options_.explored_window <= 0 || k + 1 - explored_mark_step_ < options_.explored_window) {
+  if (!frontier_ || options_.explored_window <= 0 ||
+      k + 1 - explored_mark_step_ < options_.explored_window) {
     return std::nullopt;
   }
   // The explored test's block is over: did the coverage map grow enough?
@@ -881,13 +938,15 @@ void TourLoop::Advance(const StepOutput& out, bool finite, bool recovering) {
   previous_pose_ = q_;
   has_previous_ = true;
   velocity_ = finite ? Vector5d(out.next.ToVector() - q_.ToVector()) : Vector5d::Zero();
-  filtered_target_ = finite && out.filtered_target.allFinite() ? out.filtered_target : Vector5d::Zero();
+  filtered_target_ =
+      finite && out.filtered_target.allFinite() ? out.filtered_target : Vector5d::Zero();
   if (!recovering) last_direction_ = out.direction;
   std::swap(last_field_, field_);
   q_ = out.next;
 }
 
-void TourLoop::CountStallsAndEmptyViews(int k, const PhaseStep& phase, bool recovering, double coverage) {
+void TourLoop::CountStallsAndEmptyViews(int k, const PhaseStep& phase, bool recovering,
+                                        double coverage) {
   // Stalled steps in a row (--mode min) or stall-ended phases in a row (--mode alternate: a
   // stall switches the phase and clears the window; only a full window that did not stall
   // resets the count).
@@ -897,8 +956,9 @@ void TourLoop::CountStallsAndEmptyViews(int k, const PhaseStep& phase, bool reco
     stalls_in_a_row_ = 0;
   }
   if (recovering && recovering_steps_ == 0) {
-    spdlog::warn("step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
-                 100.0 * coverage);
+    spdlog::warn(
+        "step {}: the view is (almost) empty (coverage {:.2f} %): turning towards the scan", k,
+        100.0 * coverage);
   }
   recovering_steps_ = recovering ? recovering_steps_ + 1 : 0;
 }
@@ -942,7 +1002,8 @@ std::optional<Termination> TourLoop::CheckStuck(const PhaseStep& phase) const {
     stuck = switch_poses_.size() == 4;
     for (const Pose5& p : switch_poses_) {
       stuck = stuck && (p.eye - switch_poses_.front().eye).norm() < options_.stall_distance &&
-              std::hypot(p.pan - switch_poses_.front().pan, p.tilt - switch_poses_.front().tilt) < kStallTurn;
+              std::hypot(p.pan - switch_poses_.front().pan, p.tilt - switch_poses_.front().tilt) <
+                  kStallTurn;
     }
     // Or the camera moves but the view never changes (a uniform scene, no gradient anywhere):
     // the entropy stayed within converge_bits through the last two max-min cycles.
@@ -985,7 +1046,8 @@ ExplorerSummary Explorer::Run(const ExplorerState& state, const StepObserver& ob
     }
   }
   loop.Summarise();
-  summary.control_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary.control_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }
 

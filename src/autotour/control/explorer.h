@@ -17,16 +17,16 @@
 #include <vector>
 
 #include "autotour/camera/intrinsics.h"
-#include "autotour/cloud/point_cloud.h"
-#include "autotour/features/coverage.h"
-#include "autotour/features/entropy.h"
-#include "autotour/features/floor_map.h"
-#include "autotour/features/obstacle.h"
 #include "autotour/camera/pose5.h"
+#include "autotour/cloud/point_cloud.h"
 #include "autotour/control/auto_start.h"
 #include "autotour/control/controller.h"
 #include "autotour/control/frontier.h"
 #include "autotour/core/enum_names.h"
+#include "autotour/features/coverage.h"
+#include "autotour/features/entropy.h"
+#include "autotour/features/floor_map.h"
+#include "autotour/features/obstacle.h"
 #include "autotour/render/frame.h"
 #include "autotour/render/lod_traversal.h"
 #include "autotour/render/splat_renderer.h"
@@ -51,7 +51,8 @@ std::optional<Phase> ParsePhase(std::string_view name);
 // minimising the entropy (the paper, Sec. 3.4), or by heading for the viewpoint the frontier
 // search chooses, the one that sees the most surface not seen yet (frontier.h; the default).
 enum class Leave { kFrontier, kEntropy };
-inline constexpr EnumName<Leave> kLeaveNames[] = {{Leave::kFrontier, "frontier"}, {Leave::kEntropy, "entropy"}};
+inline constexpr EnumName<Leave> kLeaveNames[] = {{Leave::kFrontier, "frontier"},
+                                                  {Leave::kEntropy, "entropy"}};
 const char* ToString(Leave leave);
 std::optional<Leave> ParseLeave(std::string_view name);
 // How the camera moves: flying anywhere in free space (the paper), or walking: the eye stays in a
@@ -70,8 +71,8 @@ struct WalkOptions {
 };
 struct ExplorerOptions {
   Mode mode = Mode::kAlternate;
-  int steps = 500;                 // control steps to run
-  ControllerOptions controller;    // step 1 / step 2 (controller.h)
+  int steps = 500;               // control steps to run
+  ControllerOptions controller;  // step 1 / step 2 (controller.h)
   // Convergence of a maximisation phase: the entropy gained over the last `window` steps is
   // below `converge_bits` and the camera slowed down (mean flow below half of C), or the entropy
   // has not risen over the last window after `patience` windows at full speed.
@@ -119,22 +120,22 @@ struct ExplorerOptions {
   // (a fraction of the scan's surface voxels) over a block of explored_window steps (0 = never).
   int explored_window = 400;
   double explored_gain = 0.005;
-  int threads = 0;                 // rendering threads (0 = all)
+  int threads = 0;  // rendering threads (0 = all)
   features::EntropyOptions entropy;
   features::CoverageOptions coverage;  // the coverage map (features/coverage.h)
   render::RenderOptions render;
-  render::LodOptions lod;          // used when the scene has an octree (Scene::lod)
+  render::LodOptions lod;  // used when the scene has an octree (Scene::lod)
   bool Check(std::string* why) const;
 };
 
 // What the explorer explores: the scan and how to look at it. The cloud (or octree) and the
 // obstacle field must outlive the explorer.
 struct Scene {
-  const PointCloud* cloud = nullptr;          // every point, rendered brute force (--no-lod), or
-  const Octree* lod = nullptr;                // the LOD octree (used when set)
-  double spacing = 0.0;                       // median point spacing (EstimateSpacing)
+  const PointCloud* cloud = nullptr;  // every point, rendered brute force (--no-lod), or
+  const Octree* lod = nullptr;        // the LOD octree (used when set)
+  double spacing = 0.0;               // median point spacing (EstimateSpacing)
   const features::ObstacleField* obstacles = nullptr;
-  CameraFrame frame;                          // world up
+  CameraFrame frame;  // world up
   Intrinsics intrinsics;
 };
 
@@ -142,7 +143,8 @@ struct Scene {
 // else every point (brute force). Keeps the renderers (and their buffers) between views.
 class SceneRenderer {
  public:
-  SceneRenderer(const Scene& scene, const render::RenderOptions& render, const render::LodOptions& lod);
+  SceneRenderer(const Scene& scene, const render::RenderOptions& render,
+                const render::LodOptions& lod);
   void Render(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame);
 
  private:
@@ -155,16 +157,16 @@ class SceneRenderer {
 struct StepRecord {
   int step = 0;
   Phase phase = Phase::kMax;
-  Pose5 pose;                       // q_k, the pose the view was rendered at
+  Pose5 pose;  // q_k, the pose the view was rendered at
   Rigid3 cam_from_world;
-  double entropy = 0.0;             // bits
+  double entropy = 0.0;  // bits
   double obstacle_cost = 0.0;
-  std::int64_t obstacles = 0;       // scan points within the obstacle radius
-  double nearest_obstacle = 0.0;    // scene units
-  double flow_mean = 0.0;           // mean optical flow (px) between this view and the next
-  double step_length = 0.0;         // |delta eye| (scene units) of the step taken from here
-  double coverage = 0.0;            // fraction of the view showing the scene (points or fills)
-  bool recovering = false;          // the view was (almost) empty: turning back to the scan
+  std::int64_t obstacles = 0;     // scan points within the obstacle radius
+  double nearest_obstacle = 0.0;  // scene units
+  double flow_mean = 0.0;         // mean optical flow (px) between this view and the next
+  double step_length = 0.0;       // |delta eye| (scene units) of the step taken from here
+  double coverage = 0.0;          // fraction of the view showing the scene (points or fills)
+  bool recovering = false;        // the view was (almost) empty: turning back to the scan
   // Smoothness (control/smoothness.h): the cosine between the flow field of the step from here
   // and that of the step before (NaN at the first step or where a field is empty), the angle
   // between this step's eye move and the previous one (radians, NaN when either is zero), and the
@@ -173,7 +175,7 @@ struct StepRecord {
   double flow_cosine = std::numeric_limits<double>::quiet_NaN();
   double move_angle = std::numeric_limits<double>::quiet_NaN();
   double direction_cosine = std::numeric_limits<double>::quiet_NaN();
-  Pose5 next_pose;                  // q_{k+1}, the pose the step took the camera to
+  Pose5 next_pose;  // q_{k+1}, the pose the step took the camera to
   // The coverage map after this step's view (features/coverage.h): the fraction of the scan's
   // surface voxels seen so far within the reach, and their count.
   double surface_seen = 0.0;
@@ -185,7 +187,7 @@ struct StepRecord {
   // The eye's height above the floor beneath it (features/floor_map.h; NaN where the scan has no
   // surface below within two columns).
   double above_floor = std::numeric_limits<double>::quiet_NaN();
-  StepDiagnostics diagnostics;      // what step 1 / step 2 did (damping, fallback, clamps)
+  StepDiagnostics diagnostics;  // what step 1 / step 2 did (damping, fallback, clamps)
 };
 
 // The revisit cost V at an eye (ExplorerOptions::revisit_radius) and its gradient dV/d eye
@@ -196,8 +198,8 @@ struct RevisitCost {
   Eigen::Vector3d grad = Eigen::Vector3d::Zero();
   int near = 0;  // landmarks closer than R
 };
-RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye, const std::vector<Eigen::Vector3d>& landmarks,
-                            double radius);
+RevisitCost EvaluateRevisit(const Eigen::Vector3d& eye,
+                            const std::vector<Eigen::Vector3d>& landmarks, double radius);
 
 // Why a tour ended. Its name (ToString) is summary.json's "termination" and is logged; the names
 // are a contract (docs/outputs.md; `explore --resume` reads them back with ParseTermination).
@@ -222,7 +224,8 @@ inline constexpr EnumName<Termination> kTerminationNames[] = {
     {Termination::kStalledView, "stalled: the view stopped changing in both phases"},
     {Termination::kExploredNoGoal, "explored: no free viewpoint within reach shows unseen surface"},
     {Termination::kExploredNoGain, "explored: the coverage stopped growing"},
-    {Termination::kEmptyView, "empty view: the scan covers less than 1 % of the view even facing it"},
+    {Termination::kEmptyView,
+     "empty view: the scan covers less than 1 % of the view even facing it"},
     {Termination::kNumericalFailure, "numerical failure: the control step was not finite"},
     {Termination::kInterrupted, "interrupted"},
 };
@@ -231,14 +234,14 @@ const char* ToString(Termination termination);
 std::optional<Termination> ParseTermination(std::string_view name);
 
 struct ExplorerSummary {
-  int steps = 0;                    // steps done
-  int landmarks = 0;                // converged maxima that became landmarks (revisit repulsion)
-  int goals = 0;                    // frontier goals chosen (leave phases heading for one)
-  int goals_reached = 0;            // of which the camera reached
+  int steps = 0;          // steps done
+  int landmarks = 0;      // converged maxima that became landmarks (revisit repulsion)
+  int goals = 0;          // frontier goals chosen (leave phases heading for one)
+  int goals_reached = 0;  // of which the camera reached
   Termination termination = Termination::kSteps;
   bool interrupted = false;
   int phase_switches = 0;
-  double control_seconds = 0.0;     // wall time of the loop (steps_per_second = steps / this)
+  double control_seconds = 0.0;  // wall time of the loop (steps_per_second = steps / this)
   // The coverage map at the end: the centres of the surface voxels seen and not seen; and the
   // surface near the start: the voxels within the coverage reach of the start's eye, and of which
   // seen.
@@ -248,7 +251,8 @@ struct ExplorerSummary {
 
 // The coverage map's part of the summary at the end of a tour from `start_eye`: the centres of
 // the voxels seen and not seen, and the surface near the start (within the reach).
-void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye, ExplorerSummary* summary);
+void SummariseCoverage(const features::CoverageMap& map, const Eigen::Vector3d& start_eye,
+                       ExplorerSummary* summary);
 
 // Called after every step with the record and the frame the step saw (valid only during the call).
 using StepObserver = std::function<void(const StepRecord&, const render::Frame&)>;
@@ -258,16 +262,16 @@ using StepObserver = std::function<void(const StepRecord&, const render::Frame&)
 // tour continued from the state after step k gives the same steps k + 1, ... as the uninterrupted
 // tour (the checkpoint of `autotour explore --resume`, tour/checkpoint.h).
 struct ExplorerState {
-  int next_step = 0;                // the step to take next (= steps done)
-  Pose5 pose;                       // q_{next_step}
+  int next_step = 0;                                    // the step to take next (= steps done)
+  Pose5 pose;                                           // q_{next_step}
   Eigen::Vector3d start_eye = Eigen::Vector3d::Zero();  // the eye of q_0
   int stalls_in_a_row = 0;
   // The phase machine (Sec. 3.4) and its history windows, oldest first.
   Phase phase = Phase::kMax;
   int phase_switches = 0, in_phase = 0;
   double max_seen = -1e300, left_at = 0.0;
-  int settling = -1;                    // steps the camera has been coming to rest (-1: not)
-  std::vector<double> actual_flows;     // the flow of the last steps (settling test)
+  int settling = -1;                 // steps the camera has been coming to rest (-1: not)
+  std::vector<double> actual_flows;  // the flow of the last steps (settling test)
   std::vector<double> entropies, flows;
   std::vector<Eigen::Vector3d> eyes;
   std::vector<Eigen::Vector2d> angles;  // (pan, tilt)
@@ -278,7 +282,7 @@ struct ExplorerState {
                                       -std::numeric_limits<double>::infinity()};
   std::vector<Eigen::Vector2d> phase_ranges;
   std::vector<Eigen::Vector3d> landmarks;  // revisit landmarks, oldest first
-  int landmarks_total = 0;              // maxima that became landmarks so far
+  int landmarks_total = 0;                 // maxima that became landmarks so far
   // The camera's dynamics (controller.h): its velocity, the dq of the last step; the last raw
   // step-1 direction; and the pose before `pose` (the flow field of the last step is rendered
   // again from it on resume), when there was one.
@@ -320,7 +324,8 @@ class Explorer {
   ExplorerState InitialState(const Pose5& start) const;
   // Renders the view at cam_from_world as the loop does (to re-render frames lost by a kill).
   void RenderView(const Rigid3& cam_from_world, render::Frame* frame) const;
-  void RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics, render::Frame* frame) const;
+  void RenderView(const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+                  render::Frame* frame) const;
   // The scan's surface voxels the coverage map counts (built with the explorer).
   const features::SurfaceVoxels& surface() const { return *surface_; }
   // The automatic start (auto_start.h): a free pose inside the scan whose view is the richest of

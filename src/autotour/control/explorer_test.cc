@@ -39,10 +39,12 @@ TEST(Explorer, MaximisationBringsThePostersIntoView) {
   start.eye = {3.5, 1.2, 1.4};
   start.pan = -M_PI / 2 + 0.35;  // facing the y = 0 wall, between posters
   std::vector<StepRecord> records;
-  const ExplorerSummary s = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  const ExplorerSummary s =
+      explorer.Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
   ASSERT_GT(s.steps, 5);
   const double e0 = records.front().entropy, e1 = records.back().entropy;
-  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1, ToString(s.termination));
+  std::printf("lab: %d steps, entropy %.3f -> %.3f bits, termination %s\n", s.steps, e0, e1,
+              ToString(s.termination));
   EXPECT_GT(e1, e0 + 0.3);
   for (const StepRecord& r : records) {
     // Never roll: the camera x axis (first row of R) stays horizontal.
@@ -81,12 +83,14 @@ TEST(Explorer, TheLodOctreeGivesTheSameTour) {
     scene.frame = CameraFrame::FromUp(Eigen::Vector3d::UnitZ());
     scene.intrinsics = Intrinsics::FromFov(160, 120, 60);
     std::vector<StepRecord>& records = lod ? b : a;
-    Explorer(scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+    Explorer(scene, o).Run(
+        start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
   }
   ASSERT_GT(a.size(), 5u);
   ASSERT_EQ(a.size(), b.size());
   EXPECT_NEAR(a.front().entropy, b.front().entropy, 0.05);
-  EXPECT_NEAR(a.front().obstacle_cost, b.front().obstacle_cost, 1e-6 * (1 + a.front().obstacle_cost));
+  EXPECT_NEAR(a.front().obstacle_cost, b.front().obstacle_cost,
+              1e-6 * (1 + a.front().obstacle_cost));
   EXPECT_GT(b.back().entropy, b.front().entropy + 0.1);  // the LOD tour finds the posters too
 }
 
@@ -111,15 +115,19 @@ TEST(Explorer, CorridorWithPillarsKeepsTheSafetyDistance) {
   start.eye = {2.85, 0.3, 1.5};  // 0.45 m from the pillar surface (its axis at x = 3.5)
   start.pan = 0.0;
   std::vector<StepRecord> records;
-  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) { records.push_back(r); });
+  Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+    records.push_back(r);
+  });
   ASSERT_GT(records.size(), 50u);
   double closest = 1e9;
   for (const StepRecord& r : records) {
     if (r.obstacles > 0) closest = std::min(closest, r.nearest_obstacle);
     EXPECT_NEAR(r.cam_from_world.rotation.row(0).dot(Eigen::Vector3d::UnitZ()), 0.0, 1e-9);
   }
-  std::printf("corridor: %zu steps, closest approach %.3f m, obstacles %lld -> %lld (after 20 steps)\n", records.size(),
-              closest, static_cast<long long>(records.front().obstacles), static_cast<long long>(records[20].obstacles));
+  std::printf(
+      "corridor: %zu steps, closest approach %.3f m, obstacles %lld -> %lld (after 20 steps)\n",
+      records.size(), closest, static_cast<long long>(records.front().obstacles),
+      static_cast<long long>(records[20].obstacles));
   EXPECT_GE(closest, 0.3 - 1e-6);
   EXPECT_LT(records[20].obstacles, records.front().obstacles);
 }
@@ -149,7 +157,8 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
       flows.push_back(r.flow_mean);
       // Steady steps: the target is C and the last step's flow was within max_accel of it.
       const double C = o.controller.flow;
-      if (reached != nullptr && r.step >= 10 && std::abs(r.diagnostics.target_flow - C) < 0.05 * C &&
+      if (reached != nullptr && r.step >= 10 &&
+          std::abs(r.diagnostics.target_flow - C) < 0.05 * C &&
           std::abs(flows[flows.size() - 2] - C) <= o.controller.max_accel) {
         reached->push_back(r.flow_mean);
       }
@@ -157,7 +166,8 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
       safety += r.diagnostics.safety_clamped;
       recovering += r.recovering;
     });
-    std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n", flow_off, flows.size(), clamped, safety, recovering);
+    std::printf("flow_off=%d: %zu steps, %d bound-clamped, %d safety-clamped, %d recovering\n",
+                flow_off, flows.size(), clamped, safety, recovering);
     return flows;
   };
   std::vector<double> reached;
@@ -165,8 +175,10 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
   const double cv_on = CoefficientOfVariation(reached), cv_all = CoefficientOfVariation(regulated),
                cv_off = CoefficientOfVariation(raw);
   const double mean_on = std::accumulate(reached.begin(), reached.end(), 0.0) / reached.size();
-  std::printf("flow CoV: regulated %.3f over the %zu steps that reached C (mean %.2f px), %.3f over all; --flow off %.3f\n",
-              cv_on, reached.size(), mean_on, cv_all, cv_off);
+  std::printf(
+      "flow CoV: regulated %.3f over the %zu steps that reached C (mean %.2f px), %.3f over all; "
+      "--flow off %.3f\n",
+      cv_on, reached.size(), mean_on, cv_all, cv_off);
   EXPECT_GE(reached.size(), 40u);
   EXPECT_NEAR(mean_on, 3.0, 0.15);
   EXPECT_LE(cv_on, 0.1);
@@ -175,12 +187,12 @@ TEST(Explorer, FlowRegulationKeepsTheVisualSpeedConstant) {
   // No jump: the flow changes by about max_accel (0.5 px) a step at most (more only where the view
   // itself changes fast).
   std::vector<double> changes;
-  for (std::size_t k = 1; k < regulated.size(); ++k) changes.push_back(std::abs(regulated[k] - regulated[k - 1]));
+  for (std::size_t k = 1; k < regulated.size(); ++k)
+    changes.push_back(std::abs(regulated[k] - regulated[k - 1]));
   std::sort(changes.begin(), changes.end());
   EXPECT_LE(changes[changes.size() / 2], 0.1);
   EXPECT_LE(changes.back(), 1.5);
 }
-
 
 TEST(Revisit, GradientMatchesFiniteDifferences) {
   const std::vector<Eigen::Vector3d> landmarks = {{0, 0, 0}, {0.5, 0.2, -0.1}, {3, 3, 3}};
@@ -229,7 +241,8 @@ TEST(Explorer, AUniformClosedBoxStallsAndSaysSo) {
   // (The frontier leave phases turn the camera to the box's unseen faces, two cycles of about
   // 250 steps; with the paper's entropy leave it stalls within 400.)
   EXPECT_LT(summary.steps, 700);
-  EXPECT_THAT(summary.termination, ::testing::AnyOf(Termination::kStalledCamera, Termination::kStalledView))
+  EXPECT_THAT(summary.termination,
+              ::testing::AnyOf(Termination::kStalledCamera, Termination::kStalledView))
       << ToString(summary.termination);
 }
 
@@ -262,8 +275,9 @@ TEST(Explorer, RunFromASavedStateContinuesTheSameTour) {
   std::vector<StepRecord> full;
   std::vector<ExplorerState> states;
   Explorer(scene, o).Run(
-      explorer.InitialState(start), [&](const StepRecord& r, const render::Frame&) { full.push_back(r); },
-      nullptr, [&](const ExplorerState& s) { states.push_back(s); });
+      explorer.InitialState(start),
+      [&](const StepRecord& r, const render::Frame&) { full.push_back(r); }, nullptr,
+      [&](const ExplorerState& s) { states.push_back(s); });
   ASSERT_EQ(full.size(), 150u);
   ASSERT_EQ(states.size(), 150u);
   EXPECT_GE(states.back().phase_switches, 2);  // the windows were cleared and refilled
@@ -312,8 +326,11 @@ TEST(Explorer, AlternateTourIsSmoothAndShakesWithoutTheDynamics) {
       t.Add(r.pose.eye, AxesInWorld(r.pose, scene.frame).forward, r.flow_cosine);
     });
     const SmoothnessFigures f = t.Figures();
-    std::printf("dynamics %d: eye turn-backs %.3f (%d pairs), view %.3f, flow cosine median %.3f, %.3f below 0\n",
-                dynamics, f.eye_turn_back, f.eye_pairs, f.view_turn_back, f.flow_cosine_median, f.flow_cosine_negative);
+    std::printf(
+        "dynamics %d: eye turn-backs %.3f (%d pairs), view %.3f, flow cosine median %.3f, %.3f "
+        "below 0\n",
+        dynamics, f.eye_turn_back, f.eye_pairs, f.view_turn_back, f.flow_cosine_median,
+        f.flow_cosine_negative);
     return f;
   };
   const SmoothnessFigures smooth = run(true), shaky = run(false);
@@ -340,16 +357,19 @@ TEST(Explorer, MaximisationComesToRestAtTheMaximum) {
   start.eye = {3.5, 1.2, 1.4};
   start.pan = -M_PI / 2 + 0.35;
   std::vector<double> flows;
-  const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
-    flows.push_back(r.flow_mean);
-  });
-  ASSERT_THAT(summary.termination, ::testing::AnyOf(Termination::kConverged, Termination::kConvergedStalled))
+  const ExplorerSummary summary =
+      Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+        flows.push_back(r.flow_mean);
+      });
+  ASSERT_THAT(summary.termination,
+              ::testing::AnyOf(Termination::kConverged, Termination::kConvergedStalled))
       << ToString(summary.termination);
   ASSERT_GE(flows.size(), static_cast<std::size_t>(o.window));
   double last = 0, peak = 0;
   for (std::size_t i = flows.size() - o.window; i < flows.size(); ++i) last += flows[i] / o.window;
   for (double f : flows) peak = std::max(peak, f);
-  std::printf("max phase: %zu steps, peak flow %.2f px, mean flow of the last window %.3f px\n", flows.size(), peak, last);
+  std::printf("max phase: %zu steps, peak flow %.2f px, mean flow of the last window %.3f px\n",
+              flows.size(), peak, last);
   EXPECT_LE(last, o.controller.flow / 3.0);
   EXPECT_GT(peak, o.controller.flow / 2.0);  // it did move at speed before
 }
@@ -364,7 +384,8 @@ TEST(Explorer, AStartInDenseGeometryEscapes) {
   const std::size_t before = c.size();
   for (int i = 0; i < 3000; ++i) {
     const Eigen::Vector3d p = Eigen::Vector3d(6.0 + u(rng), -0.6 + u(rng), 1.4 + u(rng)) - c.origin;
-    c.points.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), 60, 120, 40, 0});
+    c.points.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()),
+                        static_cast<float>(p.z()), 60, 120, 40, 0});
   }
   ASSERT_EQ(c.size(), before + 3000);
   TestScene s(std::move(c));
@@ -389,8 +410,9 @@ TEST(Explorer, AStartInDenseGeometryEscapes) {
     }
   }
   const SmoothnessFigures f = t.Figures();
-  std::printf("dense start: nearest %.3f m, out of the 0.3 m margin at step %d, eye turn-backs %.3f\n", start_nearest,
-              out_at, f.eye_turn_back);
+  std::printf(
+      "dense start: nearest %.3f m, out of the 0.3 m margin at step %d, eye turn-backs %.3f\n",
+      start_nearest, out_at, f.eye_turn_back);
   EXPECT_LT(start_nearest, 0.1);
   ASSERT_GE(out_at, 0) << "still trapped after " << records.size() << " steps";
   // Once out, it never comes back inside the margin.
@@ -427,16 +449,19 @@ TEST(Explorer, FrontierLeaveSeesMoreOfTheRoom) {
     SmoothnessTracker t;
     double seen = 0;
     Explorer explorer(s.scene, o);
-    const ExplorerSummary summary = explorer.Run(start, [&](const StepRecord& r, const render::Frame&) {
-      t.Add(r.pose.eye, AxesInWorld(r.pose, s.scene.frame).forward, r.flow_cosine);
-      seen = r.surface_seen;
-    });
+    const ExplorerSummary summary =
+        explorer.Run(start, [&](const StepRecord& r, const render::Frame&) {
+          t.Add(r.pose.eye, AxesInWorld(r.pose, s.scene.frame).forward, r.flow_cosine);
+          seen = r.surface_seen;
+        });
     *goals = summary.goals;
     const SmoothnessFigures f = t.Figures();
     const double pan = explorer.PanCoverage(start);
-    std::printf("leave %s: %d steps (%s), %d goals (%d reached), seen %.3f, pan %.3f, eye turn-backs %.3f, view %.3f\n",
-                ToString(leave), summary.steps, ToString(summary.termination), summary.goals, summary.goals_reached, seen,
-                pan, f.eye_turn_back, f.view_turn_back);
+    std::printf(
+        "leave %s: %d steps (%s), %d goals (%d reached), seen %.3f, pan %.3f, eye turn-backs %.3f, "
+        "view %.3f\n",
+        ToString(leave), summary.steps, ToString(summary.termination), summary.goals,
+        summary.goals_reached, seen, pan, f.eye_turn_back, f.view_turn_back);
     EXPECT_LE(f.eye_turn_back, 0.02);
     EXPECT_LE(f.view_turn_back, 0.02);
     EXPECT_EQ(static_cast<std::size_t>(summary.surface_seen.size() + summary.surface_unseen.size()),
@@ -468,12 +493,15 @@ TEST(Explorer, AnExploredSceneEndsTheTour) {
   Pose5 start;
   start.eye = {2.0, 2.5, 1.4};
   double seen = 0;
-  const ExplorerSummary summary = Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
-    seen = r.surface_seen;
-  });
-  std::printf("%d steps: %s, seen %.3f, %d goals\n", summary.steps, ToString(summary.termination), seen, summary.goals);
+  const ExplorerSummary summary =
+      Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame&) {
+        seen = r.surface_seen;
+      });
+  std::printf("%d steps: %s, seen %.3f, %d goals\n", summary.steps, ToString(summary.termination),
+              seen, summary.goals);
   EXPECT_LT(summary.steps, o.steps);
-  EXPECT_THAT(summary.termination, ::testing::AnyOf(Termination::kExploredNoGoal, Termination::kExploredNoGain))
+  EXPECT_THAT(summary.termination,
+              ::testing::AnyOf(Termination::kExploredNoGoal, Termination::kExploredNoGain))
       << ToString(summary.termination);
   EXPECT_GT(seen, 0.8);
 }
@@ -510,8 +538,9 @@ TEST(Explorer, AWalkKeepsTheEyeInTheBandAboveTheFloor) {
     floor_hi = std::max(floor_hi, r.pose.eye.z() - r.above_floor);
   });
   const SmoothnessFigures f = t.Figures();
-  std::printf("walk: above the floor %.3f..%.3f, floor %.3f..%.3f, eye turn-backs %.3f, view %.3f\n", lo, hi, floor_lo,
-              floor_hi, f.eye_turn_back, f.view_turn_back);
+  std::printf(
+      "walk: above the floor %.3f..%.3f, floor %.3f..%.3f, eye turn-backs %.3f, view %.3f\n", lo,
+      hi, floor_lo, floor_hi, f.eye_turn_back, f.view_turn_back);
   EXPECT_GE(lo, o.walk.low - 1e-9);
   EXPECT_LE(hi, o.walk.high + 1e-9);
   EXPECT_NEAR(floor_lo, 0.0, 0.1);  // the room's floor, not the carpet or the table

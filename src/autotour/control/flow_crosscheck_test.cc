@@ -241,7 +241,8 @@ TEST(FlowCrossCheck, FarnebackSeesSuccessiveFlowFieldsAgree) {
     Explorer(s.scene, o).Run(start, [&](const StepRecord& r, const render::Frame& f) {
       Step st;
       st.record = r;
-      st.luminance = cv::Mat(f.height, f.width, CV_32F, const_cast<float*>(f.luminance.data())).clone();
+      st.luminance =
+          cv::Mat(f.height, f.width, CV_32F, const_cast<float*>(f.luminance.data())).clone();
       st.measured = MeasuredPixels(f);
       tour.push_back(std::move(st));
       if (std::isfinite(r.flow_cosine)) own.push_back(r.flow_cosine);
@@ -249,8 +250,8 @@ TEST(FlowCrossCheck, FarnebackSeesSuccessiveFlowFieldsAgree) {
     std::vector<cv::Mat> flows;
     for (std::size_t k = 0; k + 1 < tour.size(); ++k) {
       cv::Mat flow;
-      cv::calcOpticalFlowFarneback(tour[k].luminance, tour[k + 1].luminance, flow, kPyrScale, kLevels,
-                                   kWinsize, kIterations, kPolyN, kPolySigma, 0);
+      cv::calcOpticalFlowFarneback(tour[k].luminance, tour[k + 1].luminance, flow, kPyrScale,
+                                   kLevels, kWinsize, kIterations, kPolyN, kPolySigma, 0);
       flows.push_back(flow);
     }
     std::vector<double> cosines;
@@ -258,23 +259,31 @@ TEST(FlowCrossCheck, FarnebackSeesSuccessiveFlowFieldsAgree) {
       double ab = 0, aa = 0, bb = 0;
       for (int v = 0; v < flows[k].rows; ++v) {
         for (int u = 0; u < flows[k].cols; ++u) {
-          if (!tour[k].measured.at<std::uint8_t>(v, u) || !tour[k + 1].measured.at<std::uint8_t>(v, u)) continue;
-          const cv::Point2f a = flows[k].at<cv::Point2f>(v, u), b = flows[k + 1].at<cv::Point2f>(v, u);
+          if (!tour[k].measured.at<std::uint8_t>(v, u) ||
+              !tour[k + 1].measured.at<std::uint8_t>(v, u))
+            continue;
+          const cv::Point2f a = flows[k].at<cv::Point2f>(v, u),
+                            b = flows[k + 1].at<cv::Point2f>(v, u);
           ab += a.dot(b);
           aa += a.dot(a);
           bb += b.dot(b);
         }
       }
       // Both fields must be measurable: below 0.05 px Farnebäck reads its own noise.
-      if (aa > 0 && bb > 0 && std::min(aa, bb) > 0.05 * 0.05 * 100) cosines.push_back(ab / std::sqrt(aa * bb));
+      if (aa > 0 && bb > 0 && std::min(aa, bb) > 0.05 * 0.05 * 100)
+        cosines.push_back(ab / std::sqrt(aa * bb));
     }
     int negative = 0;
     for (double c : cosines) negative += c < 0;
     const double median = cosines.empty() ? 0.0 : Median(cosines);
-    std::printf("dynamics %d: %zu Farneback field pairs, cosine median %.3f, %.3f below 0 (the controller's own: median %.3f)\n",
-                dynamics, cosines.size(), median, cosines.empty() ? 1.0 : static_cast<double>(negative) / cosines.size(),
-                own.empty() ? 0.0 : Median(own));
-    return std::make_pair(median, cosines.empty() ? 1.0 : static_cast<double>(negative) / cosines.size());
+    std::printf(
+        "dynamics %d: %zu Farneback field pairs, cosine median %.3f, %.3f below 0 (the "
+        "controller's own: median %.3f)\n",
+        dynamics, cosines.size(), median,
+        cosines.empty() ? 1.0 : static_cast<double>(negative) / cosines.size(),
+        own.empty() ? 0.0 : Median(own));
+    return std::make_pair(median,
+                          cosines.empty() ? 1.0 : static_cast<double>(negative) / cosines.size());
   };
   const auto smooth = run(true), shaky = run(false);
   EXPECT_GE(smooth.first, 0.8);

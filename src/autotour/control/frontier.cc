@@ -11,18 +11,22 @@
 namespace autotour::control {
 
 bool FrontierOptions::Check(std::string* why) const {
-  if (candidates < 1 || face < 4 || !(travel >= 0) || !(min_gain >= 0 && min_gain < 1) || !(clearance >= 1) ||
-      !(max_tilt_deg > 0 && max_tilt_deg < 90) || max_steps < 1 || !(overhead_steps >= 0)) {
+  if (candidates < 1 || face < 4 || !(travel >= 0) || !(min_gain >= 0 && min_gain < 1) ||
+      !(clearance >= 1) || !(max_tilt_deg > 0 && max_tilt_deg < 90) || max_steps < 1 ||
+      !(overhead_steps >= 0)) {
     if (why != nullptr) {
-      *why = "frontier: candidates must be >= 1, face >= 4, travel >= 0, min_gain in [0, 1), clearance >= 1, "
-             "max_tilt_deg in (0, 90), max_steps >= 1, overhead_steps >= 0";
+      *why =
+          "frontier: candidates must be >= 1, face >= 4, travel >= 0, min_gain in [0, 1), "
+          "clearance >= 1, "
+          "max_tilt_deg in (0, 90), max_steps >= 1, overhead_steps >= 0";
     }
     return false;
   }
   return true;
 }
 
-Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& d, const CameraFrame& frame, double max_tilt) {
+Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& d, const CameraFrame& frame,
+                   double max_tilt) {
   Pose5 q;
   q.eye = eye;
   const double up = d.dot(frame.up);
@@ -32,16 +36,18 @@ Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& d, const C
   return ClampTilt(q);
 }
 
-FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const features::CoverageMap& map,
-                              const ViewRenderer& render, const features::ObstacleField* obstacles,
-                              double safety_distance, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
-                              const Intrinsics& camera, double flow, const FrontierOptions& o, std::uint64_t seed,
+FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame,
+                              const features::CoverageMap& map, const ViewRenderer& render,
+                              const features::ObstacleField* obstacles, double safety_distance,
+                              const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
+                              const Intrinsics& camera, double flow, const FrontierOptions& o,
+                              std::uint64_t seed,
                               const std::function<bool(Eigen::Vector3d*)>& place) {
   FrontierGoal best;
   const features::SurfaceVoxels& voxels = map.voxels();
   const double travel = o.travel > 0 ? o.travel : voxels.reach();
-  const std::int64_t min_gain =
-      std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(o.min_gain * static_cast<double>(voxels.size()))));
+  const std::int64_t min_gain = std::max<std::int64_t>(
+      1, static_cast<std::int64_t>(std::ceil(o.min_gain * static_cast<double>(voxels.size()))));
   const Intrinsics face = Intrinsics::FromFov(o.face, o.face, 90.0);
   const double max_tilt = o.max_tilt_deg * M_PI / 180.0;
   // Where the search starts may be closer than the safety distance (just out of an escape): the
@@ -96,7 +102,8 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
       render(cam_from_world, face, &view);
       if (c == 0) {
         for (std::size_t i = 0; i < view.depth.size(); ++i) {
-          if (std::isfinite(view.depth[i]) && view.depth[i] > 0) inverse_depth += 1.0 / view.depth[i] / (6.0 * view.depth.size());
+          if (std::isfinite(view.depth[i]) && view.depth[i] > 0)
+            inverse_depth += 1.0 / view.depth[i] / (6.0 * view.depth.size());
         }
       }
       unseen.clear();
@@ -106,9 +113,11 @@ FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const
       const auto gain = static_cast<std::int64_t>(unseen.size());
       if (gain < min_gain) continue;
       Eigen::Vector3d direction = Eigen::Vector3d::Zero();
-      for (std::int64_t i : unseen) direction += (voxels.Center(static_cast<std::size_t>(i)) - eye).normalized();
+      for (std::int64_t i : unseen)
+        direction += (voxels.Center(static_cast<std::size_t>(i)) - eye).normalized();
       const Pose5 goal = LookingAlong(eye, direction, frame, max_tilt);
-      const double angle = std::acos(std::clamp(AxesInWorld(goal, frame).forward.dot(looking), -1.0, 1.0));
+      const double angle =
+          std::acos(std::clamp(AxesInWorld(goal, frame).forward.dot(looking), -1.0, 1.0));
       const double steps = camera.fx * (angle + distance * inverse_depth) / std::max(flow, 1e-9);
       const double score = static_cast<double>(gain) / (o.overhead_steps + steps);
       if (score <= best_score) continue;

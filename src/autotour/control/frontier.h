@@ -30,26 +30,26 @@
 namespace autotour::control {
 
 struct FrontierOptions {
-  int candidates = 96;        // candidate eyes sampled per search
-  double travel = 0.0;        // farthest goal from the eye, scene units; 0 = the coverage reach
-  int face = 48;              // side of a cube-map face, pixels
+  int candidates = 96;  // candidate eyes sampled per search
+  double travel = 0.0;  // farthest goal from the eye, scene units; 0 = the coverage reach
+  int face = 48;        // side of a cube-map face, pixels
   // A goal must show at least this fraction of the scan's surface voxels unseen (and at least 1
   // voxel); when no candidate does, the scan is explored from here (termination "explored").
   double min_gain = 0.002;
-  double clearance = 2.0;     // a goal eye is at least this many safety distances from every point
-  double max_tilt_deg = 75.0; // the goal's view direction: at most this far above or below level
-  int max_steps = 300;        // the longest leave phase heading for a goal (then maximisation)
+  double clearance = 2.0;      // a goal eye is at least this many safety distances from every point
+  double max_tilt_deg = 75.0;  // the goal's view direction: at most this far above or below level
+  int max_steps = 300;         // the longest leave phase heading for a goal (then maximisation)
   double overhead_steps = 100.0;  // steps a goal costs besides the way there (the maximisation)
   bool Check(std::string* why) const;
 };
 
 struct FrontierGoal {
   bool found = false;
-  Pose5 pose;                 // where to go and where to look
-  std::int64_t gain = 0;      // distinct unseen voxels its cube-map face shows
-  double distance = 0.0;      // from the eye the search started at, scene units
-  double steps = 0.0;         // the way there, steps at C px a step (estimate)
-  int free_candidates = 0;    // candidates in free space and reachable in a straight line
+  Pose5 pose;               // where to go and where to look
+  std::int64_t gain = 0;    // distinct unseen voxels its cube-map face shows
+  double distance = 0.0;    // from the eye the search started at, scene units
+  double steps = 0.0;       // the way there, steps at C px a step (estimate)
+  int free_candidates = 0;  // candidates in free space and reachable in a straight line
 };
 
 // Renders the view at cam_from_world with the given intrinsics (the explorer's renderer).
@@ -58,17 +58,18 @@ using ViewRenderer = std::function<void(const Rigid3& cam_from_world, const Intr
 
 // The pose with eye `eye` looking along a direction, tilt within +-max_tilt (the inverse of
 // AxesInWorld(q, frame).forward, pose5.h).
-Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& direction, const CameraFrame& frame,
-                   double max_tilt);
+Pose5 LookingAlong(const Eigen::Vector3d& eye, const Eigen::Vector3d& direction,
+                   const CameraFrame& frame, double max_tilt);
 
 // Searches a goal from `from`. Candidates are drawn uniformly in the ball of radius `travel`
 // around the eye, inside [box_lo, box_hi], by a generator seeded with `seed` (deterministic).
 // `obstacles` may be null (no free-space or reachability test). `camera` and `flow` (C, px a
 // step) are the tour's camera and step 2's. `place`, when set, moves a candidate eye where it may
 // be or returns false to drop it (the walk style: to the middle of the band above its floor).
-FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame, const features::CoverageMap& map,
-                              const ViewRenderer& render, const features::ObstacleField* obstacles,
-                              double safety_distance, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
+FrontierGoal FindFrontierGoal(const Pose5& from, const CameraFrame& frame,
+                              const features::CoverageMap& map, const ViewRenderer& render,
+                              const features::ObstacleField* obstacles, double safety_distance,
+                              const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
                               const Intrinsics& camera, double flow, const FrontierOptions& options,
                               std::uint64_t seed,
                               const std::function<bool(Eigen::Vector3d*)>& place = nullptr);

@@ -1,8 +1,7 @@
 #include "autotour/control/frontier.h"
 
-#include <gtest/gtest.h>
-
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 
 #include <cstdio>
 
@@ -17,7 +16,8 @@ using testing::TestScene;
 
 TEST(Frontier, LookingAlongGivesTheDirectionBack) {
   const CameraFrame frame = CameraFrame::FromUp(Eigen::Vector3d(0.1, -1.0, 0.2));
-  for (const Eigen::Vector3d& d : {Eigen::Vector3d(1, 2, 0.5), Eigen::Vector3d(-3, 0.1, -1), Eigen::Vector3d(0, 0, 1)}) {
+  for (const Eigen::Vector3d& d :
+       {Eigen::Vector3d(1, 2, 0.5), Eigen::Vector3d(-3, 0.1, -1), Eigen::Vector3d(0, 0, 1)}) {
     const Pose5 q = LookingAlong(Eigen::Vector3d(1, 2, 3), d, frame, 1.5);
     EXPECT_NEAR(AxesInWorld(q, frame).forward.dot(d.normalized()), 1.0, 1e-9) << d.transpose();
   }
@@ -39,12 +39,13 @@ struct Search {
   FrontierGoal Find(const Pose5& from, const features::CoverageMap& map, std::uint64_t seed,
                     const FrontierOptions& o = {}) const {
     render::SplatRenderer renderer;
-    const ViewRenderer render = [&](const Rigid3& cam_from_world, const Intrinsics& K, render::Frame* f) {
+    const ViewRenderer render = [&](const Rigid3& cam_from_world, const Intrinsics& K,
+                                    render::Frame* f) {
       renderer.Render(s.cloud, static_cast<float>(s.scene.spacing), cam_from_world, K, f);
     };
     const BoundingBox box = ComputeBoundingBox(s.cloud);
-    return FindFrontierGoal(from, s.scene.frame, map, render, s.scene.obstacles, 0.3, box.min, box.max,
-                            s.scene.intrinsics, 3.0, o, seed);
+    return FindFrontierGoal(from, s.scene.frame, map, render, s.scene.obstacles, 0.3, box.min,
+                            box.max, s.scene.intrinsics, 3.0, o, seed);
   }
 };
 
@@ -65,15 +66,19 @@ TEST(Frontier, FindsAFreeGoalThatShowsUnseenSurface) {
     q.pan = k * M_PI / 6;
     render::Frame view;
     render::SplatRenderer().Render(search.s.cloud, static_cast<float>(search.s.scene.spacing),
-                                   CamFromWorld(q, search.s.scene.frame), search.s.scene.intrinsics, &view);
+                                   CamFromWorld(q, search.s.scene.frame), search.s.scene.intrinsics,
+                                   &view);
     map.Update(view, search.s.scene.intrinsics, CamFromWorld(q, search.s.scene.frame));
   }
   const FrontierGoal goal = search.Find(from, map, 7);
   ASSERT_TRUE(goal.found);
-  std::printf("goal %.2f away at (%.2f, %.2f, %.2f), pan %.0f, tilt %.0f deg: %lld unseen voxels, ~%.0f steps, %d free "
-              "candidates\n", goal.distance, goal.pose.eye.x(), goal.pose.eye.y(), goal.pose.eye.z(),
-              goal.pose.pan * 180 / M_PI, goal.pose.tilt * 180 / M_PI, static_cast<long long>(goal.gain), goal.steps,
-              goal.free_candidates);
+  std::printf(
+      "goal %.2f away at (%.2f, %.2f, %.2f), pan %.0f, tilt %.0f deg: %lld unseen voxels, ~%.0f "
+      "steps, %d free "
+      "candidates\n",
+      goal.distance, goal.pose.eye.x(), goal.pose.eye.y(), goal.pose.eye.z(),
+      goal.pose.pan * 180 / M_PI, goal.pose.tilt * 180 / M_PI, static_cast<long long>(goal.gain),
+      goal.steps, goal.free_candidates);
   EXPECT_GT(goal.free_candidates, 1);
   EXPECT_GE(goal.gain, static_cast<std::int64_t>(0.002 * search.voxels.size()));
   EXPECT_LE(goal.distance, search.voxels.reach() + 1e-9);
@@ -84,9 +89,11 @@ TEST(Frontier, FindsAFreeGoalThatShowsUnseenSurface) {
   // The goal does look at unseen surface: its view (the tour's camera) shows some.
   render::Frame view;
   render::SplatRenderer().Render(search.s.cloud, static_cast<float>(search.s.scene.spacing),
-                                 CamFromWorld(goal.pose, search.s.scene.frame), search.s.scene.intrinsics, &view);
+                                 CamFromWorld(goal.pose, search.s.scene.frame),
+                                 search.s.scene.intrinsics, &view);
   std::vector<std::int64_t> unseen;
-  map.Unseen(view, search.s.scene.intrinsics, CamFromWorld(goal.pose, search.s.scene.frame), 1, &unseen);
+  map.Unseen(view, search.s.scene.intrinsics, CamFromWorld(goal.pose, search.s.scene.frame), 1,
+             &unseen);
   EXPECT_GT(unseen.size(), 100u);
 
   const FrontierGoal same = search.Find(from, map, 7);

@@ -1,10 +1,9 @@
 #include "autotour/control/smoothness.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Geometry>
 
 #include "autotour/camera/pose5.h"
 
@@ -61,7 +60,8 @@ double MoveAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
-void SmoothnessTracker::Add(const Eigen::Vector3d& eye, const Eigen::Vector3d& forward, double flow_cosine) {
+void SmoothnessTracker::Add(const Eigen::Vector3d& eye, const Eigen::Vector3d& forward,
+                            double flow_cosine) {
   eyes_.push_back(eye);
   forwards_.push_back(forward);
   flow_cosines_.push_back(flow_cosine);
@@ -69,7 +69,8 @@ void SmoothnessTracker::Add(const Eigen::Vector3d& eye, const Eigen::Vector3d& f
 
 SmoothnessFigures SmoothnessTracker::Figures() const {
   SmoothnessFigures f;
-  const TurnBacks eye = CountTurnBacks(eyes_, min_move_), view = CountTurnBacks(forwards_, min_move_);
+  const TurnBacks eye = CountTurnBacks(eyes_, min_move_),
+                  view = CountTurnBacks(forwards_, min_move_);
   f.eye_pairs = eye.pairs;
   f.eye_turn_back = eye.fraction;
   f.eye_angle_median_deg = eye.median_deg;

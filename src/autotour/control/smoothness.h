@@ -19,13 +19,13 @@
 namespace autotour::control {
 
 struct SmoothnessFigures {
-  int eye_pairs = 0;            // pairs of consecutive eye moves counted
-  double eye_turn_back = 0.0;   // fraction of them turning back (> 90 degrees)
+  int eye_pairs = 0;                  // pairs of consecutive eye moves counted
+  double eye_turn_back = 0.0;         // fraction of them turning back (> 90 degrees)
   double eye_angle_median_deg = 0.0;  // median angle between them, degrees
   int view_pairs = 0;
   double view_turn_back = 0.0;
   double view_angle_median_deg = 0.0;
-  int flow_pairs = 0;              // successive flow fields compared
+  int flow_pairs = 0;  // successive flow fields compared
   double flow_cosine_median = 1.0;
   double flow_cosine_negative = 0.0;  // fraction of them below 0
 };

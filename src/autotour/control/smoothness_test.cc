@@ -100,7 +100,8 @@ TEST(AdvanceVelocity, BoundedAccelerationAndTurning) {
   EXPECT_NEAR(v.norm(), back.norm(), 1e-3);
   // Confined (maximisation): a target flipping back and forth each step averages to rest.
   v = w = target;
-  for (int k = 0; k < 200; ++k) v = AdvanceVelocity(v, &w, k % 2 ? target : Vector5d(-target), M, o, false);
+  for (int k = 0; k < 200; ++k)
+    v = AdvanceVelocity(v, &w, k % 2 ? target : Vector5d(-target), M, o, false);
   EXPECT_LT(v.norm(), 0.5);
 }
 
@@ -112,7 +113,8 @@ TEST(AdvanceVelocity, MeasuresInTheMetric) {
   Matrix5d M = Matrix5d::Identity();
   M(0, 0) = 100;
   Vector5d w = Vector5d::Zero();
-  const Vector5d v = AdvanceVelocity(Vector5d::Zero(), &w, (Vector5d() << 1, 0, 0, 0, 0).finished(), M, o, true);
+  const Vector5d v =
+      AdvanceVelocity(Vector5d::Zero(), &w, (Vector5d() << 1, 0, 0, 0, 0).finished(), M, o, true);
   EXPECT_NEAR(v[0], 0.025, 1e-12);
 }
 

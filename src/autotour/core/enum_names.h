@@ -5,8 +5,8 @@
 // NameOf / ValueOf, so that a name is written once: the config file, the CLI's choices
 // (NameList for CLI11's IsMember) and the outputs all read the same table.
 //
-//   inline constexpr EnumName<Style> kStyleNames[] = {{Style::kFly, "fly"}, {Style::kWalk, "walk"}};
-//   const char* ToString(Style s) { return NameOf(kStyleNames, s); }
+//   inline constexpr EnumName<Style> kStyleNames[] = {{Style::kFly, "fly"}, {Style::kWalk,
+//   "walk"}}; const char* ToString(Style s) { return NameOf(kStyleNames, s); }
 
 #include <cstddef>
 #include <optional>

@@ -28,15 +28,15 @@ std::string Printable(const std::string& text, std::size_t max_length = 300) {
 }  // namespace
 
 InputError::InputError(std::string what, std::string where)
-    : std::runtime_error(where.empty() ? Printable(what)
-                                       : fmt::format("{} ({})", Printable(what), Printable(where, 4096))),
+    : std::runtime_error(where.empty()
+                             ? Printable(what)
+                             : fmt::format("{} ({})", Printable(what), Printable(where, 4096))),
       message_(std::move(what)),
       where_(std::move(where)) {}
 
 std::string FormatInputError(const InputError& error) { return error.what(); }
 
-void FailCheck(const char* condition, const std::string& message,
-               const SourceLocation& location) {
+void FailCheck(const char* condition, const std::string& message, const SourceLocation& location) {
   throw InternalError(fmt::format("check failed: {}{}{} at {}:{}", condition,
                                   message.empty() ? "" : ": ", message, location.file_name(),
                                   location.line()));

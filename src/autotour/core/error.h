@@ -38,7 +38,8 @@ class SourceLocation {
 };
 #endif
 
-// Bad input from the user or from a file. `what` says what is wrong, `where` where (usually a path).
+// Bad input from the user or from a file. `what` says what is wrong, `where` where (usually a
+// path).
 class InputError : public std::runtime_error {
  public:
   InputError(std::string what, std::string where = {});
@@ -65,11 +66,11 @@ std::string FormatInputError(const InputError& error);
 }  // namespace autotour
 
 // AT_CHECK(cond) / AT_CHECK_MSG(cond, msg): fail loudly with file:line when an invariant breaks.
-#define AT_CHECK(cond)                                                              \
-  do {                                                                              \
+#define AT_CHECK(cond)                                                                    \
+  do {                                                                                    \
     if (!(cond)) ::autotour::FailCheck(#cond, {}, ::autotour::SourceLocation::current()); \
   } while (0)
-#define AT_CHECK_MSG(cond, msg)                                                      \
-  do {                                                                               \
+#define AT_CHECK_MSG(cond, msg)                                                              \
+  do {                                                                                       \
     if (!(cond)) ::autotour::FailCheck(#cond, (msg), ::autotour::SourceLocation::current()); \
   } while (0)

@@ -50,8 +50,8 @@ void* FileArena::Allocate(std::size_t bytes) {
   AT_CHECK(bytes > 0);
   const int fd = OpenTemporary();
   if (fd < 0) {
-    throw InputError(std::string("cannot create a temporary file for ") + Mib(bytes) + " of points: " +
-                         std::strerror(errno),
+    throw InputError(std::string("cannot create a temporary file for ") + Mib(bytes) +
+                         " of points: " + std::strerror(errno),
                      directory_);
   }
   // posix_fallocate returns the error (it does not set errno). Beyond `ulimit -f` it fails with
@@ -59,16 +59,17 @@ void* FileArena::Allocate(std::size_t bytes) {
   const int err = ::posix_fallocate(fd, 0, static_cast<off_t>(bytes));
   if (err != 0) {
     ::close(fd);
-    throw InputError("cannot reserve " + Mib(bytes) + " of disk space for the points (" + Mib(FreeBytes()) +
-                         " free): " + std::strerror(err),
+    throw InputError("cannot reserve " + Mib(bytes) + " of disk space for the points (" +
+                         Mib(FreeBytes()) + " free): " + std::strerror(err),
                      directory_);
   }
   void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
   const int map_err = errno;
   ::close(fd);  // the mapping keeps the file
   if (p == MAP_FAILED) {
-    throw InputError("cannot map " + Mib(bytes) + " of points in a temporary file: " + std::strerror(map_err),
-                     directory_);
+    throw InputError(
+        "cannot map " + Mib(bytes) + " of points in a temporary file: " + std::strerror(map_err),
+        directory_);
   }
   const std::uint64_t now = in_use_ += bytes;
   std::uint64_t peak = peak_.load();
@@ -86,7 +87,9 @@ void FileArena::Deallocate(void* block, std::size_t bytes) noexcept {
 bool FileArena::Usable(std::string* why) const {
   const int fd = OpenTemporary();
   if (fd < 0) {
-    if (why != nullptr) *why = std::string("cannot create a temporary file in ") + directory_ + ": " + std::strerror(errno);
+    if (why != nullptr)
+      *why = std::string("cannot create a temporary file in ") + directory_ + ": " +
+             std::strerror(errno);
     return false;
   }
   ::close(fd);

@@ -87,7 +87,8 @@ class FileArenaAllocator {
   };
 
   FileArenaAllocator() noexcept = default;
-  explicit FileArenaAllocator(std::shared_ptr<FileArena> arena) noexcept : arena_(std::move(arena)) {}
+  explicit FileArenaAllocator(std::shared_ptr<FileArena> arena) noexcept
+      : arena_(std::move(arena)) {}
   template <typename U>
   FileArenaAllocator(const FileArenaAllocator<U>& other) noexcept : arena_(other.arena()) {}
 

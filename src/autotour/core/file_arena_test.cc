@@ -34,13 +34,15 @@ std::string MappingPermissions(const void* p) {
   while (std::getline(maps, line)) {
     unsigned long long lo = 0, hi = 0;
     char perms[8] = {};
-    if (std::sscanf(line.c_str(), "%llx-%llx %7s", &lo, &hi, perms) == 3 && at >= lo && at < hi) return perms;
+    if (std::sscanf(line.c_str(), "%llx-%llx %7s", &lo, &hi, perms) == 3 && at >= lo && at < hi)
+      return perms;
   }
   return "";
 }
 
 std::size_t EntriesIn(const std::string& dir) {
-  return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+  return static_cast<std::size_t>(
+      std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
 
 TEST(FileArena, BigBlocksAreSharedFileMappingsThatHoldTheirData) {
@@ -121,7 +123,8 @@ TEST(FileArena, AMissingDirectoryIsAnInputErrorNamingIt) {
 }
 
 // posix_fallocate refused: the file-size limit (ulimit -f) stands in for a full disk, which a test
-// cannot make. The block is refused before it is mapped (never a SIGBUS when its pages are touched).
+// cannot make. The block is refused before it is mapped (never a SIGBUS when its pages are
+// touched).
 TEST(FileArena, SpaceThatCannotBeReservedIsAnInputError) {
   const std::string dir = testing::MakeTempDir();
   FileArena arena(dir, 1);

@@ -16,9 +16,9 @@ namespace autotour {
 void CheckReadableFile(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
-    throw InputError(errno == ENOENT ? "no such file" : std::string("cannot open: ") +
-                                                            std::strerror(errno),
-                     path);
+    throw InputError(
+        errno == ENOENT ? "no such file" : std::string("cannot open: ") + std::strerror(errno),
+        path);
   }
   if (S_ISDIR(st.st_mode)) throw InputError("is a directory, not a point-cloud file", path);
   if (!S_ISREG(st.st_mode)) throw InputError("not a regular file", path);

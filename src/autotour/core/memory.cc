@@ -83,8 +83,9 @@ void CheckMemory(std::uint64_t bytes, const std::string& what, const std::string
   }
   constexpr double kMiB = 1024.0 * 1024.0;
   char message[320];
-  std::snprintf(message, sizeof(message), "%s needs %.0f MiB of memory, only %.0f MiB are available (%s)",
-                what.c_str(), static_cast<double>(need) / kMiB, static_cast<double>(can) / kMiB, which);
+  std::snprintf(message, sizeof(message),
+                "%s needs %.0f MiB of memory, only %.0f MiB are available (%s)", what.c_str(),
+                static_cast<double>(need) / kMiB, static_cast<double>(can) / kMiB, which);
   throw InputError(message, where);
 }
 

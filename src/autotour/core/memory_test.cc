@@ -51,7 +51,8 @@ TEST(Memory, TheDataLimitCountsPrivateMemoryOnly) {
   }
   ASSERT_GT(used_kb, 0u);
   tight.rlim_cur = used_kb * 1024 + (std::uint64_t{64} << 20);
-  if (old.rlim_cur != RLIM_INFINITY && tight.rlim_cur > old.rlim_cur) GTEST_SKIP() << "a tighter data limit is set";
+  if (old.rlim_cur != RLIM_INFINITY && tight.rlim_cur > old.rlim_cur)
+    GTEST_SKIP() << "a tighter data limit is set";
   ASSERT_EQ(::setrlimit(RLIMIT_DATA, &tight), 0);
   const std::uint64_t left = AllocatableBytes();
   std::string message;
@@ -64,7 +65,8 @@ TEST(Memory, TheDataLimitCountsPrivateMemoryOnly) {
   try {
     CheckMemory(std::uint64_t{1} << 20, "a file-backed array", "here", std::uint64_t{1} << 30);
   } catch (const InputError&) {
-    mapped_ok = AddressSpaceLeft() < (std::uint64_t{1} << 31);  // only an address-space limit may refuse it
+    mapped_ok =
+        AddressSpaceLeft() < (std::uint64_t{1} << 31);  // only an address-space limit may refuse it
   }
   ::setrlimit(RLIMIT_DATA, &old);
   EXPECT_LE(left, std::uint64_t{66} << 20);

@@ -10,7 +10,9 @@
 namespace autotour {
 
 // A uniform double in [0, 1) from the generator's top 53 bits.
-inline double UniformUnit(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
+inline double UniformUnit(std::mt19937_64* rng) {
+  return static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
+}
 
 // A point uniform in [0, 1)^3, its coordinates drawn in the order z, y, x. The order is written
 // out because it must not be left to the compiler: the arguments of Vector3d(UniformUnit(..),

@@ -4,9 +4,7 @@
 
 namespace autotour::features {
 
-const char* ToString(SplineOrder order) {
-  return NameOf(kSplineOrderNames, order);
-}
+const char* ToString(SplineOrder order) { return NameOf(kSplineOrderNames, order); }
 
 double BSpline(SplineOrder order, double t) {
   const double a = std::abs(t);

@@ -26,10 +26,12 @@ enum class SplineOrder { kQuadratic = 2, kCubic = 3 };
 
 // Name of a spline ("quadratic", "cubic").
 // Names of the splines (config "entropy.spline", probe --spline; core/enum_names.h).
-inline constexpr EnumName<SplineOrder> kSplineOrderNames[] = {{SplineOrder::kQuadratic, "quadratic"},
-                                                              {SplineOrder::kCubic, "cubic"}};
+inline constexpr EnumName<SplineOrder> kSplineOrderNames[] = {
+    {SplineOrder::kQuadratic, "quadratic"}, {SplineOrder::kCubic, "cubic"}};
 const char* ToString(SplineOrder order);
-inline std::optional<SplineOrder> ParseSplineOrder(std::string_view name) { return ValueOf(kSplineOrderNames, name); }
+inline std::optional<SplineOrder> ParseSplineOrder(std::string_view name) {
+  return ValueOf(kSplineOrderNames, name);
+}
 
 // phi(t) (centred B-spline of the degree `order`, integral 1, support |t| < (degree + 1)/2).
 double BSpline(SplineOrder order, double t);

@@ -89,11 +89,12 @@ Eigen::Vector3d SurfaceVoxels::Center(std::size_t i) const {
                                         static_cast<double>((k >> 42) & kAxis) + 0.5);
 }
 
-CoverageMap::CoverageMap(const SurfaceVoxels* voxels) : voxels_(voxels), bits_((voxels->size() + 63) / 64, 0) {}
+CoverageMap::CoverageMap(const SurfaceVoxels* voxels)
+    : voxels_(voxels), bits_((voxels->size() + 63) / 64, 0) {}
 
 template <typename Fn>
-void CoverageMap::ForEachShown(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world,
-                               int stride, Fn&& fn) const {
+void CoverageMap::ForEachShown(const render::Frame& view, const Intrinsics& K,
+                               const Rigid3& cam_from_world, int stride, Fn&& fn) const {
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   const double reach = voxels_->reach();
   stride = std::max(stride, 1);
@@ -111,14 +112,16 @@ void CoverageMap::ForEachShown(const render::Frame& view, const Intrinsics& K, c
   }
 }
 
-void CoverageMap::Unseen(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world, int stride,
+void CoverageMap::Unseen(const render::Frame& view, const Intrinsics& K,
+                         const Rigid3& cam_from_world, int stride,
                          std::vector<std::int64_t>* unseen) const {
   ForEachShown(view, K, cam_from_world, stride, [&](std::size_t idx) {
     if (!IsSeen(idx)) unseen->push_back(static_cast<std::int64_t>(idx));
   });
 }
 
-std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K, const Rigid3& cam_from_world) {
+std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K,
+                                 const Rigid3& cam_from_world) {
   std::int64_t added = 0;
   ForEachShown(view, K, cam_from_world, voxels_->stride(), [&](std::size_t idx) {
     std::uint64_t& word = bits_[idx >> 6];
@@ -132,7 +135,8 @@ std::int64_t CoverageMap::Update(const render::Frame& view, const Intrinsics& K,
   return added;
 }
 
-std::pair<std::int64_t, std::int64_t> CoverageMap::Within(const Eigen::Vector3d& center, double radius) const {
+std::pair<std::int64_t, std::int64_t> CoverageMap::Within(const Eigen::Vector3d& center,
+                                                          double radius) const {
   std::int64_t total = 0, seen = 0;
   for (std::size_t i = 0; i < voxels_->size(); ++i) {
     if ((voxels_->Center(i) - center).norm() > radius) continue;
@@ -163,7 +167,8 @@ bool CoverageMap::FromHex(const std::string& hex) {
     bits[i / 16] = (bits[i / 16] << 4) | static_cast<std::uint64_t>(d);
   }
   for (std::uint64_t w : bits) seen += __builtin_popcountll(w);
-  if (voxels_->size() % 64 != 0 && !bits.empty() && (bits.back() >> (voxels_->size() % 64)) != 0) return false;
+  if (voxels_->size() % 64 != 0 && !bits.empty() && (bits.back() >> (voxels_->size() % 64)) != 0)
+    return false;
   bits_ = std::move(bits);
   seen_ = seen;
   return true;

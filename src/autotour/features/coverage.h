@@ -60,12 +60,13 @@ class CoverageMap {
   explicit CoverageMap(const SurfaceVoxels* voxels);
   // Marks the voxels that `view` (rendered at cam_from_world) shows within reach; returns how many
   // were new.
-  std::int64_t Update(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world);
+  std::int64_t Update(const render::Frame& view, const Intrinsics& intrinsics,
+                      const Rigid3& cam_from_world);
   // The voxels that `view` shows within reach and that are not seen yet, appended to *unseen
   // (indices, with repeats: one per sampled pixel; every `stride`-th pixel, 1 = all): what a
   // viewpoint would add (the frontier search of the explorer scores candidate views with it).
-  void Unseen(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world, int stride,
-              std::vector<std::int64_t>* unseen) const;
+  void Unseen(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world,
+              int stride, std::vector<std::int64_t>* unseen) const;
   std::int64_t seen() const { return seen_; }
   const SurfaceVoxels& voxels() const { return *voxels_; }
   // The surface voxels whose centre lies within `radius` of `center`: how many, and how many seen.
@@ -82,8 +83,8 @@ class CoverageMap {
   // Calls fn(voxel index) for every `stride`-th pixel of `view` showing a splatted point in a
   // surface voxel within the reach (defined in coverage.cc, used by Update and Unseen).
   template <typename Fn>
-  void ForEachShown(const render::Frame& view, const Intrinsics& intrinsics, const Rigid3& cam_from_world,
-                    int stride, Fn&& fn) const;
+  void ForEachShown(const render::Frame& view, const Intrinsics& intrinsics,
+                    const Rigid3& cam_from_world, int stride, Fn&& fn) const;
   const SurfaceVoxels* voxels_;
   std::vector<std::uint64_t> bits_;
   std::int64_t seen_ = 0;

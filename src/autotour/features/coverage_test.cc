@@ -49,8 +49,8 @@ TEST(Coverage, AViewMarksWhatItShowsAndA360PanMore) {
     q.pan = k * M_PI / 6;
     pan.Update(room.Render(q), room.K, CamFromWorld(q, room.frame));
   }
-  std::printf("room: %zu surface voxels; one view %.3f, a 360-degree pan %.3f\n", voxels.size(), one.fraction(),
-              pan.fraction());
+  std::printf("room: %zu surface voxels; one view %.3f, a 360-degree pan %.3f\n", voxels.size(),
+              one.fraction(), pan.fraction());
   EXPECT_GT(pan.fraction(), 2.5 * one.fraction());
   EXPECT_LT(pan.fraction(), 1.0);
   // Every voxel marked holds scan points and lies within the reach of the eye.
@@ -79,7 +79,8 @@ TEST(Coverage, UnseenIsWhatAViewWouldAdd) {
   std::sort(unseen.begin(), unseen.end());
   unseen.erase(std::unique(unseen.begin(), unseen.end()), unseen.end());
   EXPECT_GT(unseen.size(), 50u);
-  EXPECT_EQ(map.Update(view, room.K, CamFromWorld(q, room.frame)), static_cast<std::int64_t>(unseen.size()));
+  EXPECT_EQ(map.Update(view, room.K, CamFromWorld(q, room.frame)),
+            static_cast<std::int64_t>(unseen.size()));
   for (std::int64_t i : unseen) EXPECT_TRUE(map.IsSeen(static_cast<std::size_t>(i)));
   std::vector<std::int64_t> again;
   map.Unseen(view, room.K, CamFromWorld(q, room.frame), 1, &again);
@@ -124,9 +125,10 @@ TEST(Coverage, TheOctreeGivesTheCloudsSurfaceAndTheBitsRoundTrip) {
   const SurfaceVoxels from_lod(tree, o);
   // Every LOD voxel is a cloud voxel; the LOD (points down to half a voxel's spacing) misses few.
   std::size_t common = 0;
-  for (std::size_t i = 0; i < from_lod.size(); ++i) common += from_cloud.Find(from_lod.Center(i)) >= 0;
-  std::printf("surface voxels: %zu from the cloud, %zu from the octree, %zu in common\n", from_cloud.size(),
-              from_lod.size(), common);
+  for (std::size_t i = 0; i < from_lod.size(); ++i)
+    common += from_cloud.Find(from_lod.Center(i)) >= 0;
+  std::printf("surface voxels: %zu from the cloud, %zu from the octree, %zu in common\n",
+              from_cloud.size(), from_lod.size(), common);
   EXPECT_EQ(common, from_lod.size());
   EXPECT_GE(static_cast<double>(from_lod.size()), 0.97 * static_cast<double>(from_cloud.size()));
   CoverageMap a(&from_cloud), b(&from_cloud);

@@ -8,9 +8,7 @@
 
 namespace autotour::features {
 
-const char* ToString(HessianTerms terms) {
-  return NameOf(kHessianTermsNames, terms);
-}
+const char* ToString(HessianTerms terms) { return NameOf(kHessianTermsNames, terms); }
 
 bool EntropyOptions::Check(std::string* why) const {
   auto fail = [&](const char* m) {
@@ -123,11 +121,11 @@ void CheckOptions(const EntropyOptions& options) {
 
 namespace {
 
+using entropy_sums::CheckOptions;
+using entropy_sums::Combine;
 using entropy_sums::kP;
 using entropy_sums::kStride;
 using entropy_sums::kTriangle;
-using entropy_sums::CheckOptions;
-using entropy_sums::Combine;
 using entropy_sums::LogTerms;
 
 double ClampToBins(double s, int nc) { return std::clamp(s, 0.0, static_cast<double>(nc - 1)); }

@@ -72,7 +72,6 @@ std::vector<double> RandomIntensities(std::size_t n, double lo = 10.0, double hi
          << actual.format(fmt) << "\nmax |diff| " << diff << " > " << tol << " * " << scale;
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // The kernel and the histogram.
 
@@ -381,7 +380,6 @@ TEST(EntropyOptions, CheckRejectsBadValues) {
   EXPECT_DOUBLE_EQ(EntropyOptions{}.BinScale(), 15.0 / 255.0);
 }
 
-
 TEST(EntropyEvaluator, FramePassIsTheImageModelOfTheBlurredImage) {
   // The frame pass (blur, border, J and the Hessian sum written out through the rows of L_u,
   // occluder depth) against a plain reference: EntropyOfImageModel on the interior pixels of the
@@ -530,7 +528,6 @@ TEST(EntropyPoseDerivative, SignOfTheGradientIsTheDirectionOfIncreasingEntropy) 
     EXPECT_LT(down, e0);
   }
 }
-
 
 TEST(EntropyPoseDerivative, PlaneHessianAgainstReRenderedFiniteDiffOfTheGradient) {
   // On rendered views the Hessian of Eq. 11 is the curvature at the sub-pixel scale; what a step

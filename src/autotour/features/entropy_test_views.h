@@ -171,7 +171,7 @@ inline std::string ToText(const Eigen::MatrixXd& m, const Eigen::IOFormat& fmt) 
 // The Hessian (terms kept: first-order image model) against central differences of the analytic
 // gradient over re-rendered views, per column of the 5-DOF Hessian.
 inline double HessianAgreement(const Scene& scene, const Pose5& q, const EntropyOptions& o,
-                        const std::string& what, double* magnitude_ratio = nullptr) {
+                               const std::string& what, double* magnitude_ratio = nullptr) {
   ViewProbe probe(scene, o);
   const EntropyResult r = probe.Analytic(q);
   const Steps h = StepsFor(probe.frame(), scene.intrinsics);

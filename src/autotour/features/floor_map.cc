@@ -24,7 +24,8 @@ FloorMap::FloorMap(const SurfaceVoxels& voxels, const CameraFrame& frame, int ce
   std::unordered_map<std::int64_t, std::pair<int, double>> bins;
   for (const auto& [key, range] : range_) {
     const double bin = std::floor(range.first / voxels.voxel());
-    auto& b = bins[std::isfinite(bin) ? static_cast<std::int64_t>(std::clamp(bin, -0x1p62, 0x1p62)) : 0];
+    auto& b =
+        bins[std::isfinite(bin) ? static_cast<std::int64_t>(std::clamp(bin, -0x1p62, 0x1p62)) : 0];
     ++b.first;
     b.second += range.first;
   }
@@ -54,7 +55,8 @@ std::pair<std::int64_t, std::int64_t> FloorMap::Cell(const Eigen::Vector3d& x) c
   return {index(x.dot(frame_.f0)), index(x.dot(frame_.l0))};
 }
 
-std::optional<std::pair<double, double>> FloorMap::Column(const Eigen::Vector3d& x, int search) const {
+std::optional<std::pair<double, double>> FloorMap::Column(const Eigen::Vector3d& x,
+                                                          int search) const {
   const auto [a, b] = Cell(x);
   // Rings of cells around the eye's, nearest first; in a ring, the first occupied cell in a fixed
   // order (deterministic).

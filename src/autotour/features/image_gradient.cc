@@ -9,7 +9,9 @@ namespace autotour::features {
 
 const char* ToString(GradientFilter filter) { return NameOf(kGradientFilterNames, filter); }
 
-std::optional<GradientFilter> ParseGradientFilter(std::string_view name) { return ValueOf(kGradientFilterNames, name); }
+std::optional<GradientFilter> ParseGradientFilter(std::string_view name) {
+  return ValueOf(kGradientFilterNames, name);
+}
 
 bool GradientOptions::Check(std::string* why) const {
   if (!(blur_sigma >= 0.0 && blur_sigma <= 10.0)) {

@@ -272,8 +272,10 @@ double ObstacleField::Nearest(const Rigid3& cam_from_world) const {
   const Eigen::Matrix3d& R = cam_from_world.rotation;
   const Eigen::Vector3d eye = -R.transpose() * cam_from_world.translation;  // world
   AT_CHECK_MSG(eye.allFinite(), "ObstacleField::Nearest: the camera pose is not finite");
-  if (impl_->octree != nullptr) return EvaluateOctree(*impl_->octree, eye, R, /*nearest_only=*/true).nearest;
-  if (options_.voxel > 0.0) {  // the point nearest to the eye within the radius, as Evaluate finds it
+  if (impl_->octree != nullptr)
+    return EvaluateOctree(*impl_->octree, eye, R, /*nearest_only=*/true).nearest;
+  if (options_.voxel >
+      0.0) {  // the point nearest to the eye within the radius, as Evaluate finds it
     const auto nearest = impl_->raw.Nearest(eye, options_.radius);
     return nearest ? nearest->distance : options_.radius;
   }

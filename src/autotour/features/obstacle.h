@@ -17,7 +17,8 @@
 namespace autotour::features {
 
 struct ObstacleOptions {
-  double radius = 1.0;  // scene units: points closer than this to the eye are obstacles (paper: 1 m)
+  double radius =
+      1.0;  // scene units: points closer than this to the eye are obstacles (paper: 1 m)
   // Normalisation for dense scans (documented in obstacle.cc / docs): size of the voxels that
   // obstacles are grouped into, scene units; 0 = every point counts (the paper's raw sum).
   double voxel = 0.05;
@@ -30,9 +31,9 @@ struct ObstacleCost {
   // camera/se3.h); the rotational part is 0 (the camera is a point, paper Sec. 2.2).
   Eigen::Matrix<double, 6, 1> grad6 = Eigen::Matrix<double, 6, 1>::Zero();
   Eigen::Vector3d grad_eye_in_world = Eigen::Vector3d::Zero();  // dO/d(eye position), world frame
-  std::int64_t points = 0;   // scan points within the radius (the paper's obstacle count)
-  std::int64_t voxels = 0;   // occupied voxels within the radius (what the cost sums over)
-  double nearest = 0.0;      // distance to the nearest point within the radius (radius if none)
+  std::int64_t points = 0;  // scan points within the radius (the paper's obstacle count)
+  std::int64_t voxels = 0;  // occupied voxels within the radius (what the cost sums over)
+  double nearest = 0.0;     // distance to the nearest point within the radius (radius if none)
 };
 
 // Built once per scan; queries are thread-safe.
@@ -64,8 +65,8 @@ class ObstacleField {
   const ObstacleOptions& options() const { return options_; }
 
  private:
-  ObstacleCost EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye, const Eigen::Matrix3d& R,
-                              bool nearest_only = false) const;
+  ObstacleCost EvaluateOctree(const Octree& octree, const Eigen::Vector3d& eye,
+                              const Eigen::Matrix3d& R, bool nearest_only = false) const;
   struct Impl;
   ObstacleOptions options_;
   std::unique_ptr<Impl> impl_;

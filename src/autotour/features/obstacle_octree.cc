@@ -57,8 +57,9 @@ class VoxelTable {
 // distance) when nearer. A node's points are in Morton order of its cube's cells (cloud/octree.h):
 // the search descends the cells nearest first, a run split at the next level's cells by `runs`
 // (the node's MortonLeafRuns; unused for a node too small to be sorted), and skips a cell whose
-// cube (padded for float rounding) is no nearer than the best so far. Runs of at most 32 points, and the cells of the 16^3 grid, are scanned. The
-// result is the minimum of the same d^2 over every point, as a scan of the node gives.
+// cube (padded for float rounding) is no nearer than the best so far. Runs of at most 32 points,
+// and the cells of the 16^3 grid, are scanned. The result is the minimum of the same d^2 over every
+// point, as a scan of the node gives.
 void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std::uint32_t* runs,
                    const Eigen::Vector3d& e, double* nearest2) {
   auto scan = [&](std::uint64_t a, std::uint64_t b) {
@@ -88,8 +89,10 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std
     int m = 0;
     for (std::uint32_t k = 0; k < 8; ++k) {
       if (bounds[k + 1] == bounds[k]) continue;
-      const Eigen::Vector3d clo = lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
-      const Eigen::Vector3d d = (clo.array() - pad - e.array()).max(e.array() - (clo.array() + half + pad)).max(0.0);
+      const Eigen::Vector3d clo =
+          lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
+      const Eigen::Vector3d d =
+          (clo.array() - pad - e.array()).max(e.array() - (clo.array() + half + pad)).max(0.0);
       order[m++] = {d.squaredNorm(), k};
     }
     for (int j = 1; j < m; ++j) {  // insertion sort of at most 8 (std::sort trips -Warray-bounds)
@@ -98,11 +101,13 @@ void NearestInNode(const OctreeNode& n, std::span<const Point> points, const std
     for (int j = 0; j < m; ++j) {
       if (order[j].first > *nearest2) break;
       const std::uint32_t k = order[j].second;
-      const Eigen::Vector3d clo = lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
+      const Eigen::Vector3d clo =
+          lo + Eigen::Vector3d((k & 1) ? half : 0.0, (k & 2) ? half : 0.0, (k & 4) ? half : 0.0);
       self(self, bounds[k], bounds[k + 1], level + 1, 8 * cell + k, clo, half);
     }
   };
-  descend(descend, n.first, n.first + n.count, 0, 0, Eigen::Vector3d(n.lo[0], n.lo[1], n.lo[2]), n.side);
+  descend(descend, n.first, n.first + n.count, 0, 0, Eigen::Vector3d(n.lo[0], n.lo[1], n.lo[2]),
+          n.side);
 }
 
 }  // namespace
@@ -149,7 +154,8 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
       const OctreeNode& n = nodes[i];
       if (box_distance2(n) > reach2 * (1.0 + 1e-9)) continue;
       visit.push_back(i);
-      for (int k = 0; k < n.child_count(); ++k) stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
+      for (int k = 0; k < n.child_count(); ++k)
+        stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
     }
   }
   ObstacleCost out;
@@ -229,7 +235,8 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     const double inv_v = 1.0 / v;
     auto key_of = [&](const Point& p) {
       auto cell = [&](float x, int a) {
-        return static_cast<std::uint64_t>(std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) &
+        return static_cast<std::uint64_t>(
+                   std::max(0.0, std::floor((static_cast<double>(x) - lattice[a]) * inv_v))) &
                kCellAxisMask;
       };
       // x in the high bits (the lists sort by x first, below); the + 1 is part of the hashed value.
@@ -255,7 +262,8 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
     // when a query first reaches the cell and kept.
     const double diagonal = v * std::sqrt(3.0);
     const auto cell_range = [&](int axis, std::uint64_t* lo, std::uint64_t* hi) {
-      const double a0 = std::floor((e[axis] - keep - lattice[axis]) * inv_v), a1 = std::floor((e[axis] + keep - lattice[axis]) * inv_v);
+      const double a0 = std::floor((e[axis] - keep - lattice[axis]) * inv_v),
+                   a1 = std::floor((e[axis] + keep - lattice[axis]) * inv_v);
       *lo = static_cast<std::uint64_t>(std::clamp(a0, 0.0, 2097151.0));
       *hi = static_cast<std::uint64_t>(std::clamp(a1, 0.0, 2097151.0));
     };
@@ -290,10 +298,13 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
       for (std::size_t k = 0; k < cells; ++k) {
         const std::uint64_t begin = node->bounds[k], end = node->bounds[k + 1];
         if (begin == end) continue;
-        const Eigen::Vector3d lo = MortonCellCorner(n, cells == 64 ? 2 : 0, static_cast<std::uint32_t>(k));
-        const double pad = 1e-5 * n.side;  // the sort's arithmetic may put a boundary point next door
+        const Eigen::Vector3d lo =
+            MortonCellCorner(n, cells == 64 ? 2 : 0, static_cast<std::uint32_t>(k));
+        const double pad =
+            1e-5 * n.side;  // the sort's arithmetic may put a boundary point next door
         const Eigen::Vector3d cube_lo = lo.array() - pad, cube_hi = lo.array() + cell_side + pad;
-        if ((cube_lo - e).cwiseMax(e - cube_hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9)) continue;
+        if ((cube_lo - e).cwiseMax(e - cube_hi).cwiseMax(0.0).squaredNorm() > reach2 * (1.0 + 1e-9))
+          continue;
         if (node->sums[k] == nullptr) {
           thread_local VoxelTable local;
           local.Reset((end - begin) / 4 + 16);
@@ -303,7 +314,8 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
           }
           auto built = std::make_unique<std::vector<VoxelSum>>();
           local.ForEach([&](const VoxelSum& s) { built->push_back(s); });
-          std::sort(built->begin(), built->end(), [](const VoxelSum& a, const VoxelSum& b) { return a.key < b.key; });
+          std::sort(built->begin(), built->end(),
+                    [](const VoxelSum& a, const VoxelSum& b) { return a.key < b.key; });
           if (impl_->cached_voxels + built->size() > Impl::kMaxCachedVoxels) {
             for (auto& other : impl_->node_voxels) {
               if (other != nullptr) std::fill(other->sums.begin(), other->sums.end(), nullptr);
@@ -322,8 +334,9 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
         // The list is sorted by key = (x index << 42 | y index << 21 | z index) + 1: the voxels
         // of the sphere's bounding box lie between the keys of its x range (one binary search),
         // and integer tests on the y and z indices reject most others before the distance.
-        auto it = std::lower_bound(sums.begin(), sums.end(), (x0 << 42) + 1,
-                                   [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
+        auto it =
+            std::lower_bound(sums.begin(), sums.end(), (x0 << 42) + 1,
+                             [](const VoxelSum& s, std::uint64_t key) { return s.key < key; });
         for (; it != sums.end() && it->key <= end_key; ++it) {
           const std::uint64_t key = it->key - 1;
           const std::uint64_t y = (key >> 21) & kCellAxisMask, z = key & kCellAxisMask;

@@ -568,7 +568,8 @@ TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
     for (int k = 0; k < 40; ++k) {  // 20 poses, each twice: the second from the voxel cache
       if (k == 20) rng.seed(testing::kTestSeed);
       // Near a scan point, so that the sphere holds thousands of points.
-      const Eigen::Vector3d eye = scan.cloud.WorldPosition(pick(rng)) + Eigen::Vector3d(u(rng), u(rng), u(rng));
+      const Eigen::Vector3d eye =
+          scan.cloud.WorldPosition(pick(rng)) + Eigen::Vector3d(u(rng), u(rng), u(rng));
       const Rigid3 cam = CameraAt(eye, Eigen::Vector3d(0.1, -0.2, 0.3));
       const ObstacleCost a = cloud_field.Evaluate(cam), b = tree_field.Evaluate(cam);
       ASSERT_GT(a.points, 100);
@@ -576,15 +577,18 @@ TEST(ObstacleField, FromTheOctreeMatchesTheCloudField) {
       EXPECT_THAT(b.grad6, EigenNear(a.grad6, 1e-3 * a.grad6.norm() + 1e-9));
       // Raw: the exact count. Voxelised: the points of the summed voxels (documented), which
       // differ from it by the points of the voxels the sphere cuts.
-      EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points), voxel > 0 ? 0.1 * a.points : 2.0);
-      EXPECT_NEAR(static_cast<double>(b.voxels), static_cast<double>(a.voxels), 2.0 + 0.002 * a.voxels);
+      EXPECT_NEAR(static_cast<double>(b.points), static_cast<double>(a.points),
+                  voxel > 0 ? 0.1 * a.points : 2.0);
+      EXPECT_NEAR(static_cast<double>(b.voxels), static_cast<double>(a.voxels),
+                  2.0 + 0.002 * a.voxels);
       EXPECT_NEAR(b.nearest, a.nearest, 1e-6);
       // Nearest() is Evaluate().nearest without the rest, in both fields.
       EXPECT_EQ(cloud_field.Nearest(cam), a.nearest);
       EXPECT_EQ(tree_field.Nearest(cam), b.nearest);
     }
     // Far from the scan: nothing within the radius.
-    const Rigid3 away = CameraAt(scan.cloud.WorldPosition(0) + Eigen::Vector3d(0, 0, 100), Eigen::Vector3d(0.1, -0.2, 0.3));
+    const Rigid3 away = CameraAt(scan.cloud.WorldPosition(0) + Eigen::Vector3d(0, 0, 100),
+                                 Eigen::Vector3d(0.1, -0.2, 0.3));
     EXPECT_EQ(tree_field.Nearest(away), options.radius);
     EXPECT_EQ(cloud_field.Nearest(away), options.radius);
   }

@@ -23,7 +23,8 @@ float FromOrderedKey(std::uint32_t k) {
 // nth_element on a copy of the finite values would put there (a zero may come out with the other
 // sign, which no use below can tell). Two passes over the values, each with 2^16-bin histograms:
 // the high 16 bits of the key, then the low 16 within the bin found.
-std::array<float, 2> SelectFinite(std::span<const float> values, const std::array<std::uint64_t, 2>& ranks) {
+std::array<float, 2> SelectFinite(std::span<const float> values,
+                                  const std::array<std::uint64_t, 2>& ranks) {
   constexpr std::size_t kBins = std::size_t{1} << 16;
   if (values.size() <= kBins) {
     // Small inputs: nth_element on a copy costs less than clearing the histograms (1.5 MB; the
@@ -83,7 +84,8 @@ void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud) 
   for (const float v : intensity) finite += std::isfinite(v) ? 1 : 0;
   double lo = 0, hi = 0;
   if (finite > 0) {
-    const std::array<float, 2> r = SelectFinite(intensity, {finite / 100, finite - 1 - finite / 100});
+    const std::array<float, 2> r =
+        SelectFinite(intensity, {finite / 100, finite - 1 - finite / 100});
     lo = r[0];
     hi = r[1];
   }

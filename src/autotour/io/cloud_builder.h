@@ -17,8 +17,8 @@
 
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/core/error.h"
-#include "autotour/core/memory.h"
 #include "autotour/core/logging.h"
+#include "autotour/core/memory.h"
 #include "autotour/io/read_scan.h"
 
 namespace autotour::io {
@@ -47,8 +47,12 @@ class CloudBuilder {
   // storage's disk lacks the room (CheckMemoryFor).
   CloudBuilder(Scan* scan, const ReadOptions& options, bool nan_is_missing_return = false,
                IntensityVector* intensity = nullptr)
-      : scan_(scan), options_(options), nan_is_missing_return_(nan_is_missing_return), intensity_(intensity) {
-    if (options_.point_storage) scan_->cloud.points = PointVector(PointAllocator(options_.point_storage));
+      : scan_(scan),
+        options_(options),
+        nan_is_missing_return_(nan_is_missing_return),
+        intensity_(intensity) {
+    if (options_.point_storage)
+      scan_->cloud.points = PointVector(PointAllocator(options_.point_storage));
   }
 
   void Reserve(std::uint64_t n) {
@@ -66,14 +70,16 @@ class CloudBuilder {
     const std::uint64_t points_bytes = n * sizeof(Point), intensity_bytes = n * sizeof(float);
     const std::shared_ptr<FileArena> arena = scan_->cloud.points.get_allocator().arena();
     if (arena && arena->Takes(points_bytes)) {
-      const std::uint64_t on_disk = points_bytes + (arena->Takes(intensity_bytes) ? intensity_bytes : 0);
+      const std::uint64_t on_disk =
+          points_bytes + (arena->Takes(intensity_bytes) ? intensity_bytes : 0);
       const std::uint64_t free = arena->FreeBytes();
       if (on_disk <= free) {
         CheckMemory(points_bytes + intensity_bytes - on_disk, what, scan_->info.path, on_disk);
         return;
       }
-      spdlog::warn("{} MiB of disk space needed for the points in {}, {} MiB free: reading them into memory",
-                   on_disk >> 20, arena->directory(), free >> 20);
+      spdlog::warn(
+          "{} MiB of disk space needed for the points in {}, {} MiB free: reading them into memory",
+          on_disk >> 20, arena->directory(), free >> 20);
       PointVector heap(scan_->cloud.points.begin(), scan_->cloud.points.end());
       scan_->cloud.points = std::move(heap);  // the allocator goes with it (the heap)
       if (intensity_ != nullptr) {
@@ -97,7 +103,8 @@ class CloudBuilder {
       has_origin_ = true;
     }
     const Eigen::Vector3d& o = scan_->cloud.origin;
-    scan_->cloud.points.push_back(Point{static_cast<float>(x - o.x()), static_cast<float>(y - o.y()),
+    scan_->cloud.points.push_back(Point{static_cast<float>(x - o.x()),
+                                        static_cast<float>(y - o.y()),
                                         static_cast<float>(z - o.z()), r, g, b, 0});
     return true;
   }

@@ -59,15 +59,18 @@ TEST(ColorizeFromIntensity, SameGreysAsSortingACopy) {
   std::vector<std::vector<float>> sets;
   sets.push_back({5.f});
   sets.push_back({0.f, -0.f, 0.f, -0.f, 1.f});
-  sets.push_back({std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 2.f});
-  sets.push_back({std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::infinity()});
+  sets.push_back(
+      {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 2.f});
+  sets.push_back(
+      {std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::infinity()});
   std::vector<float> mixed;
   for (int i = 0; i < 50000; ++i) {
     const int kind = static_cast<int>(rng() % 20);
     mixed.push_back(kind == 0   ? std::numeric_limits<float>::quiet_NaN()
                     : kind == 1 ? std::numeric_limits<float>::infinity()
                     : kind == 2 ? -std::numeric_limits<float>::infinity()
-                    : kind == 3 ? std::numeric_limits<float>::denorm_min() * static_cast<float>(rng() % 100)
+                    : kind == 3
+                        ? std::numeric_limits<float>::denorm_min() * static_cast<float>(rng() % 100)
                     : kind == 4 ? -0.f
                     : kind == 5 ? 3.5e37f
                                 : u(rng));
@@ -97,14 +100,16 @@ TEST(ColorizeFromIntensity, SameGreysAsSortingACopy) {
 TEST(CloudBuilder, PointStorageHoldsThePointsAndIntensitiesOfABigScan) {
   const int n = 300000;
   std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(n) +
-                    "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\nend_header\n";
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty float "
+                    "intensity\nend_header\n";
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(0.f, 10.f);
   for (int i = 0; i < n; ++i) {
     const float v[4] = {u(rng), u(rng), u(rng), u(rng) * 100};
     ply.append(reinterpret_cast<const char*>(v), sizeof(v));
   }
-  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(ply.data()), ply.size());
+  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(ply.data()),
+                                            ply.size());
   const Scan heap = ReadScanFromBytes(bytes, "scan.ply");
   ReadOptions o;
   o.point_storage = std::make_shared<FileArena>(testing::MakeTempDir(), std::size_t{1} << 20);
@@ -112,7 +117,8 @@ TEST(CloudBuilder, PointStorageHoldsThePointsAndIntensitiesOfABigScan) {
   EXPECT_EQ(filed.cloud.points.get_allocator().arena(), o.point_storage);
   EXPECT_EQ(heap.cloud.points.get_allocator().arena(), nullptr);
   EXPECT_GE(o.point_storage->peak_bytes(), n * (sizeof(Point) + sizeof(float)));  // both arrays
-  EXPECT_EQ(o.point_storage->bytes_in_use(), filed.cloud.points.capacity() * sizeof(Point));  // intensities freed
+  EXPECT_EQ(o.point_storage->bytes_in_use(),
+            filed.cloud.points.capacity() * sizeof(Point));  // intensities freed
   ASSERT_EQ(filed.cloud.size(), heap.cloud.size());
   EXPECT_EQ(std::memcmp(filed.cloud.points.data(), heap.cloud.points.data(), n * sizeof(Point)), 0);
   EXPECT_EQ(filed.info.color_source, ColorSource::kIntensity);

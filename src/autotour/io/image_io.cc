@@ -47,14 +47,15 @@ void WritePng(const std::string& path, int width, int height, int channels,
   if (ok && setjmp(png_jmpbuf(png)) == 0) {
     png_init_io(png, f.get());
     png_set_compression_level(png, 3);  // fast; frames are written every step
-    const int type = channels == 1 ? PNG_COLOR_TYPE_GRAY
+    const int type = channels == 1   ? PNG_COLOR_TYPE_GRAY
                      : channels == 3 ? PNG_COLOR_TYPE_RGB
                                      : PNG_COLOR_TYPE_RGBA;
-    png_set_IHDR(png, info, width, height, 8, type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                 PNG_FILTER_TYPE_DEFAULT);
+    png_set_IHDR(png, info, width, height, 8, type, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
     for (int y = 0; y < height; ++y) {
-      png_write_row(png, const_cast<png_bytep>(pixels + static_cast<std::size_t>(y) * width * channels));
+      png_write_row(png,
+                    const_cast<png_bytep>(pixels + static_cast<std::size_t>(y) * width * channels));
     }
     png_write_end(png, nullptr);
   } else {
@@ -84,7 +85,9 @@ PngImage ReadPng(const std::string& path) {
   image.channels = png_get_channels(png, info);
   image.pixels.resize(static_cast<std::size_t>(image.width) * image.height * image.channels);
   for (int y = 0; y < image.height; ++y) {
-    png_read_row(png, image.pixels.data() + static_cast<std::size_t>(y) * image.width * image.channels, nullptr);
+    png_read_row(png,
+                 image.pixels.data() + static_cast<std::size_t>(y) * image.width * image.channels,
+                 nullptr);
   }
   png_destroy_read_struct(&png, &info, nullptr);
   return image;
@@ -114,8 +117,8 @@ std::vector<float> ReadPfm(const std::string& path, int* width, int* height) {
   std::fgetc(f.get());
   std::vector<float> v(static_cast<std::size_t>(*width) * *height);
   for (int y = *height - 1; y >= 0; --y) {
-    if (std::fread(v.data() + static_cast<std::size_t>(y) * *width, sizeof(float), *width, f.get()) !=
-        static_cast<std::size_t>(*width)) {
+    if (std::fread(v.data() + static_cast<std::size_t>(y) * *width, sizeof(float), *width,
+                   f.get()) != static_cast<std::size_t>(*width)) {
       throw InputError("truncated PFM", path);
     }
   }

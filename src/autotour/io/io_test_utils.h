@@ -16,15 +16,15 @@ namespace autotour::io::reader_testing {
 
 // The x y z of PDAL's utm17.las, one row per point (EXPECTATIONS.md, "Reference values").
 inline constexpr std::array<std::array<double, 3>, 10> kUtm17 = {{{289814.15, 4320978.61, 170.76},
-                                                           {289814.64, 4320978.84, 170.76},
-                                                           {289815.12, 4320979.06, 170.75},
-                                                           {289815.60, 4320979.28, 170.74},
-                                                           {289816.08, 4320979.50, 170.68},
-                                                           {289816.56, 4320979.71, 170.66},
-                                                           {289817.03, 4320979.92, 170.63},
-                                                           {289817.53, 4320980.16, 170.62},
-                                                           {289818.01, 4320980.38, 170.61},
-                                                           {289818.50, 4320980.59, 170.58}}};
+                                                                  {289814.64, 4320978.84, 170.76},
+                                                                  {289815.12, 4320979.06, 170.75},
+                                                                  {289815.60, 4320979.28, 170.74},
+                                                                  {289816.08, 4320979.50, 170.68},
+                                                                  {289816.56, 4320979.71, 170.66},
+                                                                  {289817.03, 4320979.92, 170.63},
+                                                                  {289817.53, 4320980.16, 170.62},
+                                                                  {289818.01, 4320980.38, 170.61},
+                                                                  {289818.50, 4320980.59, 170.58}}};
 
 // Checks that `scan` holds exactly the utm17 points. The stored float offsets must equal the
 // double reference minus the origin, rounded once to float: that only holds if the text was
@@ -47,7 +47,7 @@ inline void ExpectUtm17(const Scan& scan) {
 
 // Expects ReadScan(path) to throw an InputError whose message contains `needle`.
 inline void ExpectInputError(const std::string& path, const std::string& needle,
-                      const ReadOptions& options = {}) {
+                             const ReadOptions& options = {}) {
   try {
     ReadScan(path, options);
     ADD_FAILURE() << "no InputError for " << path << " (expected '" << needle << "')";

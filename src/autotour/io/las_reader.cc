@@ -27,9 +27,9 @@
 #include <sys/mman.h>
 #endif
 
+#include "autotour/core/memory.h"
 #include "autotour/core/parallel.h"
 #include "autotour/io/binary.h"
-#include "autotour/core/memory.h"
 #include "autotour/io/readers.h"
 
 namespace autotour::io {

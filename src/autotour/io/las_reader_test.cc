@@ -20,16 +20,16 @@
 #include <vector>
 
 #include "autotour/core/error.h"
-#include "autotour/io/read_scan.h"
 #include "autotour/io/io_test_utils.h"
+#include "autotour/io/read_scan.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
 namespace {
 
-using testing::WriteTempFile;
-using testing::SourcePath;
 using reader_testing::HasWarning;
+using testing::SourcePath;
+using testing::WriteTempFile;
 
 static_assert(std::endian::native == std::endian::little,
               "the synthetic files are written with memcpy, i.e. in host (little) endian order");
@@ -78,7 +78,6 @@ std::string ReadError(const std::string& path, const ReadOptions& options = {}) 
   }
   return "";
 }
-
 
 template <typename T>
 T Get(const std::string& s, std::size_t at) {
@@ -224,7 +223,8 @@ std::string BuildLas(const SyntheticLas& las) {
     // A test may declare a record shorter than its PDRF: only the fields that fit are written
     // (AddressSanitizer caught this helper writing the colour past a 28-byte record).
     std::string rec(std::max(stride, 0), '\0');
-    for (int a = 0; a < 3 && 4 * a + 4 <= stride; ++a) Put<std::int32_t>(&rec, 4 * a, las.xyz[i][a]);
+    for (int a = 0; a < 3 && 4 * a + 4 <= stride; ++a)
+      Put<std::int32_t>(&rec, 4 * a, las.xyz[i][a]);
     if (i < las.intensity.size() && stride >= 14) Put<std::uint16_t>(&rec, 12, las.intensity[i]);
     if (rgb >= 0 && i < las.rgb.size() && rgb + 6 <= stride) {
       for (int c = 0; c < 3; ++c) Put<std::uint16_t>(&rec, rgb + 2 * c, las.rgb[i][c]);

@@ -49,7 +49,6 @@ struct Header {
   int data_line = 0;               // line number of the DATA line (ascii rows are numbered after)
 };
 
-
 std::string Lower(std::string_view s) {
   std::string out(s);
   std::transform(out.begin(), out.end(), out.begin(),

@@ -9,19 +9,18 @@
 #include <vector>
 
 #include "autotour/core/error.h"
+#include "autotour/io/io_test_utils.h"
 #include "autotour/io/lzf.h"
 #include "autotour/io/read_scan.h"
-#include "autotour/io/io_test_utils.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
 namespace {
 
-using testing::WriteTempFile;
 using reader_testing::ExpectInputError;
 using reader_testing::ExpectUtm17;
 using reader_testing::kUtm17;
-
+using testing::WriteTempFile;
 
 template <typename T>
 std::string Bytes(T v) {

@@ -63,7 +63,8 @@ struct Element {
   std::uint64_t count = 0;
   std::vector<Property> properties;
   bool HasList() const {
-    return std::any_of(properties.begin(), properties.end(), [](const Property& p) { return p.is_list; });
+    return std::any_of(properties.begin(), properties.end(),
+                       [](const Property& p) { return p.is_list; });
   }
   std::size_t FixedStride() const {
     std::size_t s = 0;
@@ -79,7 +80,6 @@ struct Header {
   std::vector<Element> elements;
   std::size_t body_offset = 0;  // first byte after "end_header\n"
 };
-
 
 Header ParseHeader(const InputBytes& file) {
   const std::string_view text(file.chars(), file.size());
@@ -112,10 +112,14 @@ Header ParseHeader(const InputBytes& file) {
     };
     if (key == "format") {
       if (words.size() < 2) throw bad("format without a value");
-      if (words[1] == "ascii") header.encoding = Encoding::kAscii;
-      else if (words[1] == "binary_little_endian") header.encoding = Encoding::kBinaryLE;
-      else if (words[1] == "binary_big_endian") header.encoding = Encoding::kBinaryBE;
-      else throw bad("unknown format '" + std::string(words[1]) + "'");
+      if (words[1] == "ascii")
+        header.encoding = Encoding::kAscii;
+      else if (words[1] == "binary_little_endian")
+        header.encoding = Encoding::kBinaryLE;
+      else if (words[1] == "binary_big_endian")
+        header.encoding = Encoding::kBinaryBE;
+      else
+        throw bad("unknown format '" + std::string(words[1]) + "'");
       saw_format = true;
     } else if (key == "element") {
       if (words.size() != 3) throw bad("expected 'element <name> <count>'");
@@ -194,12 +198,18 @@ VertexLayout FindLayout(const Element& vertex, const std::string& path) {
       if (p.is_list) throw InputError("PLY vertex property '" + n + "' is a list", path);
       slot = i;
     };
-    if (n == "x") set(l.x);
-    else if (n == "y") set(l.y);
-    else if (n == "z") set(l.z);
-    else if (n == "red" || n == "r" || n == "diffuse_red") set(l.r);
-    else if (n == "green" || n == "g" || n == "diffuse_green") set(l.g);
-    else if (n == "blue" || n == "b" || n == "diffuse_blue") set(l.b);
+    if (n == "x")
+      set(l.x);
+    else if (n == "y")
+      set(l.y);
+    else if (n == "z")
+      set(l.z);
+    else if (n == "red" || n == "r" || n == "diffuse_red")
+      set(l.r);
+    else if (n == "green" || n == "g" || n == "diffuse_green")
+      set(l.g);
+    else if (n == "blue" || n == "b" || n == "diffuse_blue")
+      set(l.b);
     else if (n == "intensity" || n == "scalar_intensity" || n == "scalar_Intensity" ||
              n == "reflectance")
       set(l.intensity);
@@ -215,8 +225,10 @@ VertexLayout FindLayout(const Element& vertex, const std::string& path) {
 
 // Maps a decoded colour value of type t to 8 bits; `shift16` from the whole file for 16-bit.
 inline std::uint8_t ToByte(double v, Type t, int shift16, double float_scale) {
-  if (IsFloat(t)) v *= float_scale;
-  else if (t == Type::kUInt16 || t == Type::kInt16) v = std::floor(v / (1 << shift16));
+  if (IsFloat(t))
+    v *= float_scale;
+  else if (t == Type::kUInt16 || t == Type::kInt16)
+    v = std::floor(v / (1 << shift16));
   if (!(v > 0)) return 0;  // also NaN
   if (v >= 255) return 255;
   return static_cast<std::uint8_t>(IsFloat(t) ? v + 0.5 : v);
@@ -406,11 +418,14 @@ void ReadBinaryGeneric(const std::uint8_t* body, const std::uint8_t* end, const 
       for (std::uint64_t i = 0; i < vertex.count; ++i) {
         const std::size_t size = fixed ? stride : RecordSize(vertex, p, end, big_endian, path);
         if (!fixed) offsets_for(p);
-        for (int c : {l.r, l.g, l.b}) max_value = std::max(max_value, LoadValue(p + offset[c], props[c].type, big_endian));
+        for (int c : {l.r, l.g, l.b})
+          max_value = std::max(max_value, LoadValue(p + offset[c], props[c].type, big_endian));
         p += size;
       }
-      if (IsFloat(plan.type)) plan.float_scale = max_value > 1.0 + 1e-6 ? 1.0 : 255.0;
-      else plan.shift16 = ColorShiftFor16Bit(static_cast<unsigned>(std::min(max_value, 65535.0)));
+      if (IsFloat(plan.type))
+        plan.float_scale = max_value > 1.0 + 1e-6 ? 1.0 : 255.0;
+      else
+        plan.shift16 = ColorShiftFor16Bit(static_cast<unsigned>(std::min(max_value, 65535.0)));
     }
   }
   FillInfoColor(l, vertex, plan, &builder->scan().info);
@@ -427,12 +442,16 @@ void ReadBinaryGeneric(const std::uint8_t* body, const std::uint8_t* end, const 
     const double z = LoadValue(p + offset[l.z], props[l.z].type, big_endian);
     std::uint8_t r = 0, g = 0, b = 0;
     if (l.has_color()) {
-      r = ToByte(LoadValue(p + offset[l.r], props[l.r].type, big_endian), props[l.r].type, plan.shift16, plan.float_scale);
-      g = ToByte(LoadValue(p + offset[l.g], props[l.g].type, big_endian), props[l.g].type, plan.shift16, plan.float_scale);
-      b = ToByte(LoadValue(p + offset[l.b], props[l.b].type, big_endian), props[l.b].type, plan.shift16, plan.float_scale);
+      r = ToByte(LoadValue(p + offset[l.r], props[l.r].type, big_endian), props[l.r].type,
+                 plan.shift16, plan.float_scale);
+      g = ToByte(LoadValue(p + offset[l.g], props[l.g].type, big_endian), props[l.g].type,
+                 plan.shift16, plan.float_scale);
+      b = ToByte(LoadValue(p + offset[l.b], props[l.b].type, big_endian), props[l.b].type,
+                 plan.shift16, plan.float_scale);
     }
     if (builder->Add(x, y, z, r, g, b, i) && want_intensity) {
-      intensity->push_back(static_cast<float>(LoadValue(p + offset[l.intensity], props[l.intensity].type, big_endian)));
+      intensity->push_back(static_cast<float>(
+          LoadValue(p + offset[l.intensity], props[l.intensity].type, big_endian)));
     }
     p += size;
   }
@@ -471,7 +490,8 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
   // Skip the elements before the vertices, one line per record.
   for (std::size_t e = 0; e < vertex_index; ++e) {
     for (std::uint64_t i = 0; i < header.elements[e].count; ++i) {
-      if (!cursor.Next()) throw InputError("truncated PLY body (element '" + header.elements[e].name + "')", path);
+      if (!cursor.Next())
+        throw InputError("truncated PLY body (element '" + header.elements[e].name + "')", path);
     }
   }
   const Element& vertex = header.elements[vertex_index];
@@ -493,9 +513,13 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
     const auto words = SplitWords(*line);
     std::size_t w = 0;
     for (std::size_t k = 0; k < props.size(); ++k) {
-      if (w >= words.size()) throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
+      if (w >= words.size())
+        throw InputError("PLY vertex " + std::to_string(i) + " has too few values", path);
       const auto v = ParseDouble(words[w++]);
-      if (!v) throw InputError("PLY vertex " + std::to_string(i) + ": not a number '" + std::string(words[w - 1]) + "'", path);
+      if (!v)
+        throw InputError("PLY vertex " + std::to_string(i) + ": not a number '" +
+                             std::string(words[w - 1]) + "'",
+                         path);
       values[k] = *v;
       if (props[k].is_list) {
         // The count is a number from the file: compared as a double before any cast (a count of
@@ -516,8 +540,10 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
     plan.type = props[l.r].type;
     double max_value = 0;
     for (const auto& c : rgb) max_value = std::max({max_value, c[0], c[1], c[2]});
-    if (IsFloat(plan.type)) plan.float_scale = max_value > 1.0 + 1e-6 ? 1.0 : 255.0;
-    else plan.shift16 = ColorShiftFor16Bit(static_cast<unsigned>(std::clamp(max_value, 0.0, 65535.0)));
+    if (IsFloat(plan.type))
+      plan.float_scale = max_value > 1.0 + 1e-6 ? 1.0 : 255.0;
+    else
+      plan.shift16 = ColorShiftFor16Bit(static_cast<unsigned>(std::clamp(max_value, 0.0, 65535.0)));
   }
   FillInfoColor(l, vertex, plan, &builder->scan().info);
   builder->Reserve(xyz.size());
@@ -528,7 +554,8 @@ void ReadAscii(const InputBytes& file, const Header& header, std::size_t vertex_
       g = ToByte(rgb[i][1], props[l.g].type, plan.shift16, plan.float_scale);
       b = ToByte(rgb[i][2], props[l.b].type, plan.shift16, plan.float_scale);
     }
-    if (builder->Add(xyz[i][0], xyz[i][1], xyz[i][2], r, g, b, i) && !l.has_color() && l.intensity >= 0) {
+    if (builder->Add(xyz[i][0], xyz[i][1], xyz[i][2], r, g, b, i) && !l.has_color() &&
+        l.intensity >= 0) {
       intensity->push_back(inten[i]);
     }
   }
@@ -546,7 +573,8 @@ void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
       break;
     }
   }
-  if (vertex_index == header.elements.size()) throw InputError("PLY file has no vertex element", path);
+  if (vertex_index == header.elements.size())
+    throw InputError("PLY file has no vertex element", path);
   const Element& vertex = header.elements[vertex_index];
   const VertexLayout layout = FindLayout(vertex, path);
   ScanInfo& info = builder->scan().info;
@@ -582,7 +610,8 @@ void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
       }
       body += el.count * size;
     } else {
-      for (std::uint64_t i = 0; i < el.count; ++i) body += RecordSize(el, body, end, big_endian, path);
+      for (std::uint64_t i = 0; i < el.count; ++i)
+        body += RecordSize(el, body, end, big_endian, path);
     }
   }
   // A header that claims more vertices than the bytes can hold is an error before allocation.

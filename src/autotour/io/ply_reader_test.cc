@@ -6,9 +6,9 @@
 #include <fstream>
 #include <limits>
 
+#include "autotour/core/error.h"
 #include "autotour/io/ply_writer.h"
 #include "autotour/io/read_scan.h"
-#include "autotour/core/error.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
@@ -17,13 +17,14 @@ namespace {
 using testing::WriteTempFile;
 
 TEST(PlyReader, AsciiWithExtraPropertiesAndFaces) {
-  const std::string path = WriteTempFile("a.ply",
-                                         "ply\nformat ascii 1.0\ncomment x\nelement vertex 2\n"
-                                         "property float y\nproperty float x\nproperty double z\n"
-                                         "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-                                         "property int extra\nelement face 1\n"
-                                         "property list uchar int vertex_indices\nend_header\n"
-                                         "1 2 3 10 20 30 7\n4 5 6 40 50 60 8\n3 0 1 1\n");
+  const std::string path =
+      WriteTempFile("a.ply",
+                    "ply\nformat ascii 1.0\ncomment x\nelement vertex 2\n"
+                    "property float y\nproperty float x\nproperty double z\n"
+                    "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+                    "property int extra\nelement face 1\n"
+                    "property list uchar int vertex_indices\nend_header\n"
+                    "1 2 3 10 20 30 7\n4 5 6 40 50 60 8\n3 0 1 1\n");
   const Scan s = ReadScan(path);
   ASSERT_EQ(s.cloud.size(), 2u);
   EXPECT_EQ(s.info.format, "ply ascii");
@@ -51,11 +52,12 @@ std::string Bytes(T v, bool big_endian = false) {
 TEST(PlyReader, BinaryLittleEndianFastPath) {
   std::string body;
   for (int i = 0; i < 1000; ++i) {
-    body += Bytes<float>(i * 0.5f) + Bytes<float>(-i) + Bytes<float>(2.f) + std::string(1, char(i % 256)) +
-            std::string(1, char(7)) + std::string(1, char(9));
+    body += Bytes<float>(i * 0.5f) + Bytes<float>(-i) + Bytes<float>(2.f) +
+            std::string(1, char(i % 256)) + std::string(1, char(7)) + std::string(1, char(9));
   }
-  const std::string props = "property float x\nproperty float y\nproperty float z\nproperty uchar red\n"
-                            "property uchar green\nproperty uchar blue\n";
+  const std::string props =
+      "property float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+      "property uchar green\nproperty uchar blue\n";
   const Scan s = ReadScan(WriteTempFile("b.ply", BinaryPly(false, props, body, 1000)));
   ASSERT_EQ(s.cloud.size(), 1000u);
   EXPECT_EQ(s.cloud.points[999].x, 499.5f);
@@ -66,10 +68,12 @@ TEST(PlyReader, BinaryLittleEndianFastPath) {
 
 TEST(PlyReader, BinaryBigEndianDoubleAndUshortColour) {
   std::string body;
-  body += Bytes<double>(637012.24, true) + Bytes<double>(849028.31, true) + Bytes<double>(431.66, true) +
-          Bytes<std::uint16_t>(65535, true) + Bytes<std::uint16_t>(256, true) + Bytes<std::uint16_t>(0, true);
-  const std::string props = "property double x\nproperty double y\nproperty double z\n"
-                            "property ushort red\nproperty ushort green\nproperty ushort blue\n";
+  body += Bytes<double>(637012.24, true) + Bytes<double>(849028.31, true) +
+          Bytes<double>(431.66, true) + Bytes<std::uint16_t>(65535, true) +
+          Bytes<std::uint16_t>(256, true) + Bytes<std::uint16_t>(0, true);
+  const std::string props =
+      "property double x\nproperty double y\nproperty double z\n"
+      "property ushort red\nproperty ushort green\nproperty ushort blue\n";
   const Scan s = ReadScan(WriteTempFile("c.ply", BinaryPly(true, props, body, 1)));
   ASSERT_EQ(s.cloud.size(), 1u);
   // Stored as float relative to the origin: |x - origin| < 1024 gives a float step below 1.2e-4.
@@ -84,8 +88,10 @@ TEST(PlyReader, BinaryBigEndianDoubleAndUshortColour) {
 
 TEST(PlyReader, FloatColourInUnitRange) {
   const Scan s = ReadScan(WriteTempFile("f.ply",
-      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
-      "property float r\nproperty float g\nproperty float b\nend_header\n0 0 0 1 0.5 0\n1 1 1 0 0 0.25\n"));
+                                        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float "
+                                        "x\nproperty float y\nproperty float z\n"
+                                        "property float r\nproperty float g\nproperty float "
+                                        "b\nend_header\n0 0 0 1 0.5 0\n1 1 1 0 0 0.25\n"));
   EXPECT_EQ(s.cloud.points[0].r, 255);
   EXPECT_EQ(s.cloud.points[0].g, 128);
   EXPECT_EQ(s.cloud.points[1].b, 64);
@@ -94,7 +100,8 @@ TEST(PlyReader, FloatColourInUnitRange) {
 
 TEST(PlyReader, RejectsLyingHeaderBeforeAllocating) {
   const std::string props = "property float x\nproperty float y\nproperty float z\n";
-  const std::string path = WriteTempFile("l.ply", BinaryPly(false, props, std::string(24, '\0'), 1000000000));
+  const std::string path =
+      WriteTempFile("l.ply", BinaryPly(false, props, std::string(24, '\0'), 1000000000));
   EXPECT_THROW(ReadScan(path), InputError);
 }
 
@@ -120,8 +127,8 @@ namespace {
 
 // The first vertex of a binary little-endian PLY with float x y z first, decoded independently of
 // the reader (header text scanned for end_header).
-std::array<float, 3> FirstVertex(const std::string& path, std::array<int, 3>* rgb, std::size_t record,
-                                 std::size_t rgb_offset) {
+std::array<float, 3> FirstVertex(const std::string& path, std::array<int, 3>* rgb,
+                                 std::size_t record, std::size_t rgb_offset) {
   std::ifstream in(path, std::ios::binary);
   std::string head(8192, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
@@ -197,14 +204,15 @@ TEST(PlyReader, CoordinateBeyondFloatRangeIsInvalid) {
   // A first point at x = 1e233 put the origin there; the next point's offset, -1e233, became an
   // infinite float. Coordinates beyond 1e30 are now invalid like NaN (generic and fast paths).
   const std::string doubles = "property double x\nproperty double y\nproperty double z\n";
-  const std::string generic = BinaryPly(
-      true, doubles, Bytes(1e233, true) + Bytes(2.0, true) + Bytes(3.0, true) +
-                         Bytes(4.0, true) + Bytes(5.0, true) + Bytes(6.0, true), 2);
+  const std::string generic = BinaryPly(true, doubles,
+                                        Bytes(1e233, true) + Bytes(2.0, true) + Bytes(3.0, true) +
+                                            Bytes(4.0, true) + Bytes(5.0, true) + Bytes(6.0, true),
+                                        2);
   ExpectPlyError(generic, "point 0 has a coordinate beyond +-1e30");
   const std::string floats = "property float x\nproperty float y\nproperty float z\n";
-  const std::string fast = BinaryPly(false, floats,
-                                     Bytes(1.f) + Bytes(2.f) + Bytes(3.f) + Bytes(4.f) +
-                                         Bytes(-3e38f) + Bytes(6.f), 2);
+  const std::string fast =
+      BinaryPly(false, floats,
+                Bytes(1.f) + Bytes(2.f) + Bytes(3.f) + Bytes(4.f) + Bytes(-3e38f) + Bytes(6.f), 2);
   ExpectPlyError(fast, "point 1 has a coordinate beyond +-1e30");
 
   ReadOptions drop;
@@ -223,9 +231,9 @@ TEST(PlyReader, HeightRampOverAFewUlps) {
   // z from 0 to the smallest denormal: 1 / (hi - lo) in float was infinite and t = 0 * inf NaN.
   const std::string floats = "property float x\nproperty float y\nproperty float z\n";
   const float tiny = std::numeric_limits<float>::denorm_min();
-  const Scan s = ReadPlyBytes(BinaryPly(false, floats,
-                                        Bytes(1.f) + Bytes(2.f) + Bytes(0.f) + Bytes(4.f) +
-                                            Bytes(5.f) + Bytes(tiny), 2));
+  const Scan s = ReadPlyBytes(
+      BinaryPly(false, floats,
+                Bytes(1.f) + Bytes(2.f) + Bytes(0.f) + Bytes(4.f) + Bytes(5.f) + Bytes(tiny), 2));
   ASSERT_EQ(s.cloud.size(), 2u);
   EXPECT_EQ(s.info.color_source, ColorSource::kHeightRamp);
   // The two ends of the viridis ramp (cloud_builder.cc).
@@ -262,8 +270,9 @@ TEST(PlyReader, HugeListCountsAreErrors) {
   ExpectPlyError(ascii_header + "0 0 0 3 1 2\n", "too few values");
   EXPECT_EQ(ReadPlyBytes(ascii_header + "0 0 7 2 1 2\n").cloud.points[0].z, 7.f);
   // binary: counts are checked against the bytes left before any size arithmetic.
-  const std::string props = "property float x\nproperty float y\nproperty float z\n"
-                            "property list int int indices\n";
+  const std::string props =
+      "property float x\nproperty float y\nproperty float z\n"
+      "property list int int indices\n";
   const std::string xyz = Bytes(1.f) + Bytes(2.f) + Bytes(3.f);
   ExpectPlyError(BinaryPly(false, props, xyz + Bytes<int>(0x7fffffff) + Bytes<int>(0), 1),
                  "truncated PLY body (a list of");

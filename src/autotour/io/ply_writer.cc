@@ -18,7 +18,8 @@ void WritePly(const PointCloud& cloud, const std::string& path, const std::strin
   if (!comment.empty()) header += "comment " + comment + "\n";
   header += "element vertex " + std::to_string(cloud.size()) + "\n";
   const char* t = use_double ? "double" : "float";
-  for (const char* axis : {"x", "y", "z"}) header += std::string("property ") + t + " " + axis + "\n";
+  for (const char* axis : {"x", "y", "z"})
+    header += std::string("property ") + t + " " + axis + "\n";
   header += "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
   bool ok = std::fwrite(header.data(), 1, header.size(), f) == header.size();
   const std::size_t record = (use_double ? 24 : 12) + 3;
@@ -32,7 +33,8 @@ void WritePly(const PointCloud& cloud, const std::string& path, const std::strin
       const Point& p = cloud.points[k];
       unsigned char rec[27];
       if (use_double) {
-        const double xyz[3] = {cloud.origin.x() + p.x, cloud.origin.y() + p.y, cloud.origin.z() + p.z};
+        const double xyz[3] = {cloud.origin.x() + p.x, cloud.origin.y() + p.y,
+                               cloud.origin.z() + p.z};
         std::memcpy(rec, xyz, 24);
       } else {
         std::memcpy(rec, &p.x, 12);

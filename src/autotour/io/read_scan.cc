@@ -15,7 +15,8 @@ enum class Format { kPly, kPcd, kLas, kText, kUnknown };
 
 std::string LowerExtension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext;
 }
 
@@ -26,7 +27,8 @@ bool StartsWith(const InputBytes& f, const char* magic) {
 
 Format Detect(const InputBytes& f) {
   const std::string ext = LowerExtension(f.path());
-  if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply ")) return Format::kPly;
+  if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply "))
+    return Format::kPly;
   if (StartsWith(f, "LASF")) return Format::kLas;
   if (ext == ".laz") {
     throw InputError(
@@ -70,7 +72,8 @@ Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& n
   // PCD marks the missing returns of organised clouds with NaN (see ReadOptions::drop_invalid).
   const Format format = Detect(input);
   IntensityVector intensity{FileArenaAllocator<float>(options.point_storage)};
-  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd, &intensity);
+  CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd,
+                       &intensity);
   switch (format) {
     case Format::kPly: ReadPly(input, &builder, &intensity); break;
     case Format::kLas: ReadLas(input, &builder, &intensity); break;

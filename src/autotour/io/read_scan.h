@@ -37,8 +37,8 @@ struct ReadOptions {
 // What a reader found out about the file, beside the points themselves.
 struct ScanInfo {
   std::string path;
-  std::string format;              // e.g. "ply binary_little_endian", "pcd binary_compressed",
-                                   //      "las 1.2 pdrf 3", "text xyzrgb", "text pts"
+  std::string format;                 // e.g. "ply binary_little_endian", "pcd binary_compressed",
+                                      //      "las 1.2 pdrf 3", "text xyzrgb", "text pts"
   std::uint64_t declared_points = 0;  // what the header claims (0 if the format has no count)
   std::uint64_t points = 0;           // points loaded
   std::uint64_t dropped = 0;          // non-finite points dropped

@@ -1,10 +1,11 @@
 #pragma once
 
 // The per-format readers behind ReadScan() and ReadScanFromBytes() (internal to io; the fuzz
-// targets in fuzz/ call them directly). Each one parses the whole input into builder->scan(): points, and info.format / declared_points / has_color / color_bits /
-// color_source. When the file has no colour, a reader that finds an intensity puts one value per
-// *kept* point into `intensity` (for the grey fallback); otherwise it leaves it empty and the
-// height ramp is used. Errors are InputError with the path as `where`.
+// targets in fuzz/ call them directly). Each one parses the whole input into builder->scan():
+// points, and info.format / declared_points / has_color / color_bits / color_source. When the file
+// has no colour, a reader that finds an intensity puts one value per *kept* point into `intensity`
+// (for the grey fallback); otherwise it leaves it empty and the height ramp is used. Errors are
+// InputError with the path as `where`.
 
 #include <cstddef>
 #include <cstdint>

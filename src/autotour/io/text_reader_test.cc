@@ -6,20 +6,18 @@
 #include <string>
 
 #include "autotour/core/error.h"
-#include "autotour/io/read_scan.h"
 #include "autotour/io/io_test_utils.h"
+#include "autotour/io/read_scan.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io {
 namespace {
 
-using testing::WriteTempFile;
 using reader_testing::ExpectInputError;
 using reader_testing::ExpectUtm17;
 using reader_testing::HasWarning;
 using reader_testing::kUtm17;
-
-
+using testing::WriteTempFile;
 
 // ---- Peer text files (PDAL)
 // ----------------------------------------------------------------------

@@ -11,7 +11,9 @@ namespace autotour::pipeline {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 nlohmann::json Array(const auto& v) {
   nlohmann::json out = nlohmann::json::array();
@@ -106,30 +108,35 @@ nlohmann::json LoadedScene::Json() const {
   return j;
 }
 
-std::size_t RenderView(const OpenedScan& scan, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
-                       const render::RenderOptions& render, const render::LodOptions& lod, render::Frame* frame) {
+std::size_t RenderView(const OpenedScan& scan, const Rigid3& cam_from_world,
+                       const Intrinsics& intrinsics, const render::RenderOptions& render,
+                       const render::LodOptions& lod, render::Frame* frame) {
   if (scan.octree) {
     render::LodRenderer renderer(render, lod);
     renderer.Render(*scan.octree, cam_from_world, intrinsics, frame);
     return renderer.selection().points;
   }
   render::SplatRenderer renderer(render);
-  renderer.Render(*scan.cloud, static_cast<float>(scan.spacing.median), cam_from_world, intrinsics, frame);
+  renderer.Render(*scan.cloud, static_cast<float>(scan.spacing.median), cam_from_world, intrinsics,
+                  frame);
   return scan.cloud->size();
 }
 
-ProbeResult Probe(LoadedScene& scene, const Camera& camera, const Pose5& pose, const control::ExplorerOptions& options,
+ProbeResult Probe(LoadedScene& scene, const Camera& camera, const Pose5& pose,
+                  const control::ExplorerOptions& options,
                   const features::ObstacleOptions& obstacles) {
   std::string why;
   if (!options.entropy.Check(&why)) throw InputError(why, "entropy options");
   if (!obstacles.Check(&why)) throw InputError(why, "obstacle options");
   ProbeResult out;
   const Rigid3 cam_from_world = CamFromWorld(pose, camera.frame);
-  out.drawn = RenderView(scene.scan(), cam_from_world, camera.intrinsics, options.render, options.lod, &out.frame);
+  out.drawn = RenderView(scene.scan(), cam_from_world, camera.intrinsics, options.render,
+                         options.lod, &out.frame);
   // Entropy and its derivatives (features/entropy.h), 5 DOF through cJc (Eq. 21-22).
   features::EntropyEvaluator evaluator(options.entropy);
   const Clock::time_point t0 = Clock::now();
-  evaluator.Evaluate(out.frame, camera.intrinsics, CameraTwistFromQDot(pose, camera.frame), &out.entropy);
+  evaluator.Evaluate(out.frame, camera.intrinsics, CameraTwistFromQDot(pose, camera.frame),
+                     &out.entropy);
   out.entropy_ms = 1e3 * Since(t0);
   out.obstacle = scene.Obstacles(obstacles).Evaluate(cam_from_world);
   return out;

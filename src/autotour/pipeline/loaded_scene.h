@@ -5,9 +5,8 @@
 // LoadedScene serves any number of views and tours; the tools and the Python module hold one.
 
 #include <memory>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "autotour/camera/intrinsics.h"
 #include "autotour/camera/pose5.h"
@@ -65,8 +64,9 @@ class LoadedScene {
 
 // Renders one view as the explorer and `autotour render` do: through the LOD octree when the
 // scan has one, else every point with the global median spacing. Returns the points drawn.
-std::size_t RenderView(const OpenedScan& scan, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
-                       const render::RenderOptions& render, const render::LodOptions& lod, render::Frame* frame);
+std::size_t RenderView(const OpenedScan& scan, const Rigid3& cam_from_world,
+                       const Intrinsics& intrinsics, const render::RenderOptions& render,
+                       const render::LodOptions& lod, render::Frame* frame);
 
 // What the controller sees at one pose (`autotour probe`): the view rendered exactly as the
 // explorer renders it with `options` (LOD unless the scan has none), the entropy E (bits) with its
@@ -76,10 +76,11 @@ struct ProbeResult {
   render::Frame frame;
   features::EntropyResult entropy;
   features::ObstacleCost obstacle;
-  std::size_t drawn = 0;       // points drawn
-  double entropy_ms = 0.0;     // entropy + derivatives, first call
+  std::size_t drawn = 0;    // points drawn
+  double entropy_ms = 0.0;  // entropy + derivatives, first call
 };
-ProbeResult Probe(LoadedScene& scene, const Camera& camera, const Pose5& pose, const control::ExplorerOptions& options,
+ProbeResult Probe(LoadedScene& scene, const Camera& camera, const Pose5& pose,
+                  const control::ExplorerOptions& options,
                   const features::ObstacleOptions& obstacles);
 // The JSON of `probe --json`: entropy, grad6, hess6, grad5, hess5, obstacle_cost, obstacle_grad6,
 // obstacles, coverage.

@@ -11,15 +11,17 @@
 #include "autotour/cloud/octree_cache.h"
 #include "autotour/core/error.h"
 #include "autotour/core/file_arena.h"
-#include "autotour/core/mapped_file.h"
 #include "autotour/core/logging.h"
+#include "autotour/core/mapped_file.h"
 
 namespace autotour::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 std::string Hex(std::uint64_t x) {
   char b[17];
@@ -49,8 +51,8 @@ nlohmann::json CacheMetadata(const io::ScanInfo& i, const SpacingEstimate& s) {
 ColorSource ColorSourceFromJson(const nlohmann::json& j) {
   if (j.is_number_integer()) return static_cast<ColorSource>(j.get<int>());  // caches before 0.2
   const std::string name = j.get<std::string>();
-  for (ColorSource c : {ColorSource::kRgb8, ColorSource::kRgb16, ColorSource::kRgbFloat, ColorSource::kIntensity,
-                        ColorSource::kHeightRamp}) {
+  for (ColorSource c : {ColorSource::kRgb8, ColorSource::kRgb16, ColorSource::kRgbFloat,
+                        ColorSource::kIntensity, ColorSource::kHeightRamp}) {
     if (name == ToString(c)) return c;
   }
   throw std::invalid_argument("unknown color_source '" + name + "'");
@@ -99,14 +101,15 @@ std::string CachePath(const std::string& scan_path, const std::string& cache_dir
     std::error_code ec;
     fs::create_directories(dir, ec);
     const std::string abs = scan.string();
-    return (dir / (scan.filename().string() + "-" + Hex(HashBytes(abs.data(), abs.size())).substr(0, 12) + ".atlod"))
+    return (dir / (scan.filename().string() + "-" +
+                   Hex(HashBytes(abs.data(), abs.size())).substr(0, 12) + ".atlod"))
         .string();
   };
   if (!cache_dir.empty()) return in_dir(cache_dir);
   if (WritableDir(scan.parent_path())) return scan.string() + ".atlod";
   const char* xdg = std::getenv("XDG_CACHE_HOME");
   const char* home = std::getenv("HOME");
-  const fs::path base = xdg != nullptr && *xdg != '\0' ? fs::path(xdg)
+  const fs::path base = xdg != nullptr && *xdg != '\0'     ? fs::path(xdg)
                         : home != nullptr && *home != '\0' ? fs::path(home) / ".cache"
                                                            : fs::temp_directory_path();
   return in_dir(base / "autotour");
@@ -123,7 +126,8 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
     CheckReadableFile(args.path);           // the readers' error for a missing file or a directory
     key.scan = FingerprintScan(args.path);  // InputError if unreadable
     const std::uint64_t opts[4] = {args.read.drop_invalid, args.read.strict,
-                                   static_cast<std::uint64_t>(spacing_options.queries), spacing_options.seed};
+                                   static_cast<std::uint64_t>(spacing_options.queries),
+                                   spacing_options.seed};
     key.options_hash = HashBytes(opts, sizeof(opts), 0xa7);
     out.cache_path = CachePath(args.path, lod.cache_dir);
     auto cached = LoadOctreeCache(out.cache_path, key, lod.octree, &why);
@@ -176,13 +180,14 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
     } else {
       t0 = Clock::now();
       try {
-        CachedOctree c = WriteOctreeCache(out.cache_path, scan.cloud, out.spacing.median, key, lod.octree,
-                                          CacheMetadata(scan.info, out.spacing).dump());
+        CachedOctree c = WriteOctreeCache(out.cache_path, scan.cloud, out.spacing.median, key,
+                                          lod.octree, CacheMetadata(scan.info, out.spacing).dump());
         out.octree = std::move(c.octree);
         out.cache_bytes = c.file_bytes;
         out.cache_status = "built (" + why + ")";
       } catch (const InputError& e) {
-        spdlog::warn("cannot write the LOD cache ({}); building the octree in memory", FormatInputError(e));
+        spdlog::warn("cannot write the LOD cache ({}); building the octree in memory",
+                     FormatInputError(e));
         out.octree = Octree::Build(std::move(scan.cloud), out.spacing.median, lod.octree);
         out.cache_path.clear();
         out.cache_status = "in memory (" + e.message() + ")";
@@ -232,7 +237,8 @@ nlohmann::json ScanJson(const OpenedScan& scan) {
            {"nodes", stats.nodes},
            {"leaves", stats.leaves},
            {"points_per_level", stats.points_per_level},
-           {"cache", scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
+           {"cache",
+            scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
            {"cache_bytes", scan.cache_bytes},
            {"cache_status", scan.cache_status},
            {"build_seconds", scan.build_seconds},

@@ -11,10 +11,9 @@
 // and the run goes on.
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "autotour/cloud/octree.h"
 #include "autotour/cloud/point_cloud.h"
@@ -41,7 +40,7 @@ struct OpenedScan {
   std::optional<Octree> octree;     // default
   std::string cache_path;           // empty when not cached
   std::uint64_t cache_bytes = 0;
-  std::string cache_status;         // "loaded", "built (<why the cache was not used>)", "in memory", "off"
+  std::string cache_status;  // "loaded", "built (<why the cache was not used>)", "in memory", "off"
   double read_seconds = 0, spacing_seconds = 0, build_seconds = 0, total_seconds = 0;
   std::size_t size() const { return octree ? octree->size() : cloud ? cloud->size() : 0; }
 };
@@ -52,8 +51,8 @@ OpenedScan OpenScan(const ScanSource& source, const SpacingOptions& spacing_opti
 
 // A cloud already in memory (the Python module's Scan.from_arrays): its spacing estimated, its
 // octree built in memory unless `no_lod` (nothing cached). `info.path` names it in messages.
-OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod, const OctreeOptions& octree = {},
-                     const SpacingOptions& spacing_options = {});
+OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod,
+                     const OctreeOptions& octree = {}, const SpacingOptions& spacing_options = {});
 
 // Where the cache of `scan_path` goes (see the top of the file).
 std::string CachePath(const std::string& scan_path, const std::string& cache_dir);

@@ -105,8 +105,8 @@ TEST(Probe, SeesWhatTheExplorerRenders) {
   explorer.RenderView(CamFromWorld(pose, camera.frame), &frame);
   EXPECT_EQ(frame.rgb, p.frame.rgb);
   const nlohmann::json j = ProbeJson(p);
-  for (const char* key : {"entropy", "grad6", "hess6", "grad5", "hess5", "obstacle_cost", "obstacle_grad6",
-                          "obstacles", "coverage"}) {
+  for (const char* key : {"entropy", "grad6", "hess6", "grad5", "hess5", "obstacle_cost",
+                          "obstacle_grad6", "obstacles", "coverage"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["grad5"].size(), 5u);
@@ -160,7 +160,8 @@ TEST(RunTour, StoppedByItsCallerAndResumedIsTheTourInOneGo) {
   EXPECT_EQ(resumed_first, 15);
   EXPECT_EQ(rest.summary.steps, 40);
   EXPECT_EQ(ReadAll(root + "/whole/trajectory.tum"), ReadAll(root + "/part/trajectory.tum"));
-  EXPECT_EQ(ReadAll(root + "/whole/metrics.csv").size(), ReadAll(root + "/part/metrics.csv").size());
+  EXPECT_EQ(ReadAll(root + "/whole/metrics.csv").size(),
+            ReadAll(root + "/part/metrics.csv").size());
   // A finished tour has nothing to resume; an output directory in use is refused before loading.
   EXPECT_THROW(ResumeTour(root + "/whole"), InputError);
   EXPECT_THROW(RunTour(SmallTour(root + "/whole", 5)), InputError);
@@ -185,7 +186,8 @@ TEST(RunTour, AutomaticStartIsRecorded) {
   EXPECT_TRUE(t.start_choice->found);
   const nlohmann::json summary = nlohmann::json::parse(ReadAll(root + "/auto/summary.json"));
   EXPECT_EQ(summary["options"]["camera"]["start"]["auto"]["views"], t.start_choice->views);
-  EXPECT_NEAR(summary["options"]["camera"]["start"]["eye"][0].get<double>(), t.start.eye.x(), 1e-12);
+  EXPECT_NEAR(summary["options"]["camera"]["start"]["eye"][0].get<double>(), t.start.eye.x(),
+              1e-12);
 }
 
 }  // namespace

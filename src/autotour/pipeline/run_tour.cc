@@ -18,7 +18,9 @@ namespace autotour::pipeline {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -48,36 +50,43 @@ void CheckRequest(const TourRequest& request) {
 }
 
 // The automatic start (control/auto_start.h), or InputError saying why there is none.
-control::StartChoice ChooseStart(const control::Explorer& explorer, const control::AutoStartOptions& options) {
+control::StartChoice ChooseStart(const control::Explorer& explorer,
+                                 const control::AutoStartOptions& options) {
   const Clock::time_point t0 = Clock::now();
   const control::StartChoice c = explorer.ChooseStart(options);
   if (!c.found) {
-    throw InputError(
-        c.eyes == 0
-            ? fmt::format("no automatic start: none of {} eyes drawn in the scan's box is clear of every point by two "
-                          "safety distances and between a floor and a ceiling of the scan; give one with --start "
-                          "X,Y,Z,PAN,TILT (and check --up)",
-                          c.drawn)
-            : fmt::format("no automatic start: from none of the {} free eyes does the scan cover 5 % of a view; give "
-                          "one with --start X,Y,Z,PAN,TILT (and check --up)",
-                          c.eyes),
-        "--start");
+    throw InputError(c.eyes == 0 ? fmt::format("no automatic start: none of {} eyes drawn in the "
+                                               "scan's box is clear of every point by two "
+                                               "safety distances and between a floor and a ceiling "
+                                               "of the scan; give one with --start "
+                                               "X,Y,Z,PAN,TILT (and check --up)",
+                                               c.drawn)
+                                 : fmt::format("no automatic start: from none of the {} free eyes "
+                                               "does the scan cover 5 % of a view; give "
+                                               "one with --start X,Y,Z,PAN,TILT (and check --up)",
+                                               c.eyes),
+                     "--start");
   }
   if (c.relaxed) {
-    spdlog::warn("start (auto): no view from the {} free eyes is 80 % covered by the scan; starting from the most "
-                 "covered one ({:.0f} %)",
-                 c.eyes, 100.0 * c.coverage);
+    spdlog::warn(
+        "start (auto): no view from the {} free eyes is 80 % covered by the scan; starting from "
+        "the most "
+        "covered one ({:.0f} %)",
+        c.eyes, 100.0 * c.coverage);
   }
-  spdlog::info("start (auto): {:.4g},{:.4g},{:.4g},{:.1f},{:.1f}: entropy {:.3f} bits, the best of {} views from {} "
-               "free eyes (median {:.3f}), {:.1f} s",
-               c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), RadToDeg(c.pose.pan), RadToDeg(c.pose.tilt), c.entropy,
-               c.views, c.eyes, c.entropy_median, Since(t0));
+  spdlog::info(
+      "start (auto): {:.4g},{:.4g},{:.4g},{:.1f},{:.1f}: entropy {:.3f} bits, the best of {} views "
+      "from {} "
+      "free eyes (median {:.3f}), {:.1f} s",
+      c.pose.eye.x(), c.pose.eye.y(), c.pose.eye.z(), RadToDeg(c.pose.pan), RadToDeg(c.pose.tilt),
+      c.entropy, c.views, c.eyes, c.entropy_median, Since(t0));
   return c;
 }
 
 // The loop from `state` with the recorder, then Finish.
-control::ExplorerSummary RunLoop(control::Explorer& explorer, const control::ExplorerState& state, int planned_steps,
-                                 tour::TourRecorder& recorder, const TourCallbacks& callbacks) {
+control::ExplorerSummary RunLoop(control::Explorer& explorer, const control::ExplorerState& state,
+                                 int planned_steps, tour::TourRecorder& recorder,
+                                 const TourCallbacks& callbacks) {
   const control::StepObserver record = recorder.Observer();
   if (callbacks.on_loop_start) callbacks.on_loop_start(state.next_step, planned_steps);
   recorder.StartLoop();
@@ -95,7 +104,8 @@ control::ExplorerSummary RunLoop(control::Explorer& explorer, const control::Exp
   return summary;
 }
 
-tour::RunInfo MakeRunInfo(LoadedScene& scene, const tour::TourConfig& config, const Camera& camera) {
+tour::RunInfo MakeRunInfo(LoadedScene& scene, const tour::TourConfig& config,
+                          const Camera& camera) {
   tour::RunInfo info;
   info.load_seconds = scene.scan().total_seconds + scene.obstacle_seconds();
   info.planned_steps = config.explorer.steps;
@@ -123,10 +133,14 @@ nlohmann::json RequestToJson(const TourRequest& request, const Pose5& start,
   nlohmann::json options = tour::ConfigToJson(request.config);
   nlohmann::json auto_json = nullptr;
   if (c) {
-    auto_json = {{"seed", request.auto_start.seed}, {"eyes", c->eyes},
-                 {"drawn", c->drawn},               {"views", c->views},
-                 {"entropy", c->entropy},           {"entropy_median", c->entropy_median},
-                 {"coverage", c->coverage},         {"relaxed", c->relaxed}};
+    auto_json = {{"seed", request.auto_start.seed},
+                 {"eyes", c->eyes},
+                 {"drawn", c->drawn},
+                 {"views", c->views},
+                 {"entropy", c->entropy},
+                 {"entropy_median", c->entropy_median},
+                 {"coverage", c->coverage},
+                 {"relaxed", c->relaxed}};
   }
   const Intrinsics& k = request.camera.intrinsics;
   options["camera"] = {{"start",
@@ -144,7 +158,8 @@ nlohmann::json RequestToJson(const TourRequest& request, const Pose5& start,
   options["command"] = {
       {"scene", request.scan.path},
       {"out", request.out},
-      {"config", request.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(request.config_file)},
+      {"config",
+       request.config_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(request.config_file)},
       {"force", request.force},
       {"drop_invalid", request.scan.read.drop_invalid},
       {"strict", request.scan.read.strict},
@@ -206,12 +221,15 @@ TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCal
   // The spacing estimate (splat size, LOD) was made when the scan was opened: a tour recorded with
   // other spacing options would not be the one its summary.json describes.
   const SpacingOptions& opened = scene.spacing_options();
-  if (opened.queries != request.config.spacing.queries || opened.seed != request.config.spacing.seed) {
-    throw InputError(fmt::format("the scan was opened with spacing.queries {} and spacing.seed {}, the tour asks for {} "
-                                 "and {}: open it again with the tour's spacing options",
-                                 opened.queries, opened.seed, request.config.spacing.queries,
-                                 request.config.spacing.seed),
-                     "spacing options");
+  if (opened.queries != request.config.spacing.queries ||
+      opened.seed != request.config.spacing.seed) {
+    throw InputError(
+        fmt::format(
+            "the scan was opened with spacing.queries {} and spacing.seed {}, the tour asks for {} "
+            "and {}: open it again with the tour's spacing options",
+            opened.queries, opened.seed, request.config.spacing.queries,
+            request.config.spacing.seed),
+        "spacing options");
   }
   const tour::TourConfig& config = request.config;
   control::Explorer explorer(scene.View(request.camera, config.obstacles), config.explorer);
@@ -228,9 +246,11 @@ TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCal
   const Eigen::Vector3d& eye = result.start.eye;
   if (((eye - box.min).array() < 0).any() || ((box.max - eye).array() < 0).any()) {
     spdlog::warn(
-        "the start eye ({}, {}, {}) is outside the scan's bounding box ({}, {}, {}) - ({}, {}, {}); the eye may come "
+        "the start eye ({}, {}, {}) is outside the scan's bounding box ({}, {}, {}) - ({}, {}, "
+        "{}); the eye may come "
         "in but never goes farther out of the box grown by box_margin",
-        eye.x(), eye.y(), eye.z(), box.min.x(), box.min.y(), box.min.z(), box.max.x(), box.max.y(), box.max.z());
+        eye.x(), eye.y(), eye.z(), box.min.x(), box.min.y(), box.min.z(), box.max.x(), box.max.y(),
+        box.max.z());
   }
   tour::RunInfo info = MakeRunInfo(scene, config, request.camera);
   info.options = RequestToJson(request, result.start, result.start_choice);
@@ -239,29 +259,34 @@ TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCal
                                   {"voxel", explorer.surface().voxel()},
                                   {"reach", explorer.surface().reach()},
                                   {"pan_at_start", explorer.PanCoverage(result.start)}};
-  spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}", scene.scan().size(),
-               info.load_seconds, scene.scan().spacing.median, config.explorer.steps, request.out);
+  spdlog::info("loaded {} points in {:.2f} s (spacing {:.4g}); exploring {} steps into {}",
+               scene.scan().size(), info.load_seconds, scene.scan().spacing.median,
+               config.explorer.steps, request.out);
   if (config.explorer.steps == 0) spdlog::info("--steps 0: the outputs hold no step");
   tour::TourRecorder recorder(request.out, request.force, config.recording, std::move(info));
-  result.summary = RunLoop(explorer, explorer.InitialState(result.start), config.explorer.steps, recorder, callbacks);
+  result.summary = RunLoop(explorer, explorer.InitialState(result.start), config.explorer.steps,
+                           recorder, callbacks);
   return result;
 }
 
-TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, const TourCallbacks& callbacks) {
+TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides,
+                      const TourCallbacks& callbacks) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) throw InputError("no such tour directory", dir);
   const std::string summary_path = (std::filesystem::path(dir) / tour::kSummaryFile).string();
   const std::string state_path = (std::filesystem::path(dir) / tour::kStateFile).string();
   const nlohmann::json previous = tour::ReadSummary(summary_path);
   if (previous.value("finished", false) && !previous.value("interrupted", true)) {
-    throw InputError("the tour finished (termination: " + previous.value("termination", std::string("?")) +
-                         "); there is nothing to resume",
-                     dir);
+    throw InputError(
+        "the tour finished (termination: " + previous.value("termination", std::string("?")) +
+            "); there is nothing to resume",
+        dir);
   }
   const tour::Checkpoint checkpoint = tour::ReadCheckpoint(state_path);
   const nlohmann::json& options = previous["options"];
   if (tour::OptionsHash(options) != checkpoint.options_hash) {
-    throw InputError("summary.json and state.json do not belong to the same tour (options differ)", dir);
+    throw InputError("summary.json and state.json do not belong to the same tour (options differ)",
+                     dir);
   }
   // The options as the tour resolved them.
   TourRequest request = RequestFromJson(options, summary_path);
@@ -269,14 +294,17 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
   std::string why;
   if (!request.config.Check(&why)) throw InputError(why, summary_path);
   if (request.scan.path.empty()) {
-    throw InputError("the tour's scan was not read from a file (points given in memory): it cannot be resumed", dir);
+    throw InputError(
+        "the tour's scan was not read from a file (points given in memory): it cannot be resumed",
+        dir);
   }
   // Refuse a changed scan before loading it, when its size tells, and after, by its points.
   const nlohmann::json& id = checkpoint.scene;
   if (id.contains("bytes")) {
     const auto bytes = std::filesystem::file_size(request.scan.path, ec);
     if (ec || id["bytes"].get<std::int64_t>() != static_cast<std::int64_t>(bytes)) {
-      throw InputError("the scan is not the one the tour started on (its size changed)", request.scan.path);
+      throw InputError("the scan is not the one the tour started on (its size changed)",
+                       request.scan.path);
     }
   }
   CheckFfmpeg(request.config);
@@ -286,8 +314,9 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
   const nlohmann::json scene_json = scene.Json();
   for (const char* key : {"points", "bbox_min", "bbox_max"}) {
     if (id.contains(key) && id[key] != scene_json[key]) {
-      throw InputError(std::string("the scan is not the one the tour started on (") + key + " differ)",
-                       request.scan.path);
+      throw InputError(
+          std::string("the scan is not the one the tour started on (") + key + " differ)",
+          request.scan.path);
     }
   }
   // The loop had ended (its termination is final) and the run was stopped while it wrote the
@@ -305,8 +334,8 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
   resume.render = [&explorer](const Rigid3& cam_from_world, render::Frame* frame) {
     explorer.RenderView(cam_from_world, frame);
   };
-  spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir, checkpoint.explorer.next_step,
-               config.explorer.steps, checkpoint.sessions + 1);
+  spdlog::info("resuming the tour in {} at step {} of {} (session {})", dir,
+               checkpoint.explorer.next_step, config.explorer.steps, checkpoint.sessions + 1);
   tour::TourRecorder recorder(dir, resume, config.recording, std::move(info));
   TourResult result;
   result.out = dir;
@@ -322,7 +351,8 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
     summary.steps = previous.value("steps", checkpoint.explorer.next_step);
     // The loop's own reason, as it wrote it (one of the explorer's names: a summary that says
     // anything else was not written by this tool).
-    summary.termination = ValueOrThrow(control::kTerminationNames, previous.value("termination", std::string("steps")),
+    summary.termination = ValueOrThrow(control::kTerminationNames,
+                                       previous.value("termination", std::string("steps")),
                                        summary_path + ": termination");
     summary.phase_switches = previous.value("phase_switches", 0);
     summary.landmarks = checkpoint.explorer.landmarks_total;
@@ -338,7 +368,8 @@ TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides, 
     result.first_step = summary.steps;
     return result;
   }
-  result.summary = RunLoop(explorer, checkpoint.explorer, config.explorer.steps, recorder, callbacks);
+  result.summary =
+      RunLoop(explorer, checkpoint.explorer, config.explorer.steps, recorder, callbacks);
   return result;
 }
 

@@ -14,10 +14,9 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "autotour/control/auto_start.h"
 #include "autotour/control/explorer.h"
@@ -27,14 +26,14 @@
 namespace autotour::pipeline {
 
 struct TourRequest {
-  ScanSource scan;             // where the scan comes from (RunTour with a LoadedScene: recorded only)
+  ScanSource scan;  // where the scan comes from (RunTour with a LoadedScene: recorded only)
   Camera camera;
   std::optional<Pose5> start;  // none: the automatic start (auto_start)
   control::AutoStartOptions auto_start;
   tour::TourConfig config;
-  std::string out;             // the output directory (required)
-  bool force = false;          // replace the tour files of a non-empty `out`
-  std::string config_file;     // recorded in options.command.config (empty: none)
+  std::string out;          // the output directory (required)
+  bool force = false;       // replace the tour files of a non-empty `out`
+  std::string config_file;  // recorded in options.command.config (empty: none)
 };
 
 // What the caller hears during a tour. Every member may be empty.
@@ -53,19 +52,21 @@ struct TourCallbacks {
 
 struct TourResult {
   control::ExplorerSummary summary;
-  std::string out;              // the output directory
-  Pose5 start;                  // q_0 (the chosen one when automatic)
+  std::string out;                                   // the output directory
+  Pose5 start;                                       // q_0 (the chosen one when automatic)
   std::optional<control::StartChoice> start_choice;  // set when the start was automatic
-  int first_step = 0;           // the step this run began at (0, or the checkpoint's on resume)
+  int first_step = 0;  // the step this run began at (0, or the checkpoint's on resume)
   int planned_steps = 0;
   bool resumed = false;
-  bool outputs_only = false;    // resume of a tour whose loop had ended: outputs written again
+  bool outputs_only = false;  // resume of a tour whose loop had ended: outputs written again
 };
 
 // Runs the tour of `request` on a scene already loaded, writing into request.out. Throws
-// InputError for invalid options, spacing options other than those the scene was opened with, an output directory that is not empty (without force), a
-// missing ffmpeg for the video, or when no automatic start is found.
-TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCallbacks& callbacks = {});
+// InputError for invalid options, spacing options other than those the scene was opened with, an
+// output directory that is not empty (without force), a missing ffmpeg for the video, or when no
+// automatic start is found.
+TourResult RunTour(LoadedScene& scene, const TourRequest& request,
+                   const TourCallbacks& callbacks = {});
 // The same, opening request.scan first (after the checks that need no scan, so that a bad output
 // directory is refused before a scan that may take minutes is read).
 TourResult RunTour(const TourRequest& request, const TourCallbacks& callbacks = {});

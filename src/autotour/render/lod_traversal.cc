@@ -1,11 +1,11 @@
 #include "autotour/render/lod_traversal.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
-#include <array>
 #include <queue>
 #include <span>
 
@@ -28,9 +28,9 @@ namespace {
 
 struct Frustum {
   bool pinhole = true;
-  Eigen::Matrix3d r;     // cam_from_cloud rotation
-  Eigen::Vector3d t;     // cam_from_cloud translation
-  Eigen::Vector3d eye;   // in cloud coordinates
+  Eigen::Matrix3d r;    // cam_from_cloud rotation
+  Eigen::Vector3d t;    // cam_from_cloud translation
+  Eigen::Vector3d eye;  // in cloud coordinates
   double fx = 0, fy = 0, cx = 0, cy = 0, w = 0, h = 0, margin = 0, near = 0, far = 0;
 
   // False if the node's tight box is certainly outside the view.
@@ -50,12 +50,14 @@ struct Frustum {
     const Eigen::Vector3d d = (lo - eye).cwiseMax(eye - hi).cwiseMax(0.0);
     *distance = d.norm();
     if (*distance > far) return kOutside;
-    const bool within_far = std::isinf(far) || ((lo - eye).cwiseAbs().cwiseMax((hi - eye).cwiseAbs())).norm() < far;
+    const bool within_far =
+        std::isinf(far) || ((lo - eye).cwiseAbs().cwiseMax((hi - eye).cwiseAbs())).norm() < far;
     if (!pinhole) return within_far ? kInside : kPartial;
     // Out-codes of the eight corners against near, left, right, top, bottom.
     unsigned all = 0x1f, any = 0;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d x((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(), (c & 4) ? hi.z() : lo.z());
+      const Eigen::Vector3d x((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(),
+                              (c & 4) ? hi.z() : lo.z());
       const Eigen::Vector3d p = r * x + t;
       unsigned code = 0;
       if (p.z() < near) code |= 1;
@@ -74,8 +76,9 @@ struct Frustum {
 
 }  // namespace
 
-void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
-                          const RenderOptions& render, const LodOptions& options, LodSelection* out) {
+void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world,
+                          const Intrinsics& intrinsics, const RenderOptions& render,
+                          const LodOptions& options, LodSelection* out) {
   out->spans.clear();
   out->points = 0;
   out->nodes = 0;
@@ -104,7 +107,8 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
   f.far = render.far;
   const double focal = f.pinhole ? std::max(intrinsics.fx, intrinsics.fy)
                                  : intrinsics.width / (2.0 * std::numbers::pi);
-  // Projected spacing at the nearest point of the node's box (inside it: as if at the near distance).
+  // Projected spacing at the nearest point of the node's box (inside it: as if at the near
+  // distance).
   auto projected = [&](const OctreeNode& n, double distance) {
     return static_cast<double>(n.spacing) * focal / std::max(distance, f.near);
   };
@@ -126,7 +130,7 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
     std::uint64_t begin, end;
     std::uint8_t octant;
   };
-  thread_local std::vector<Run> runs;          // of all drawn nodes, node after node
+  thread_local std::vector<Run> runs;                  // of all drawn nodes, node after node
   thread_local std::vector<std::uint32_t> runs_first;  // per drawn node: its first run; + 1 end
   thread_local std::vector<Run> node_runs;
   runs.clear();
@@ -156,7 +160,8 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
       if (cells[0] == kUnknownCells) {
         std::uint64_t runs_of_cells[65];
         MortonGridRuns(n, points, runs_of_cells);
-        for (int k = 0; k <= 64; ++k) cells[k] = static_cast<std::uint32_t>(runs_of_cells[k] - n.first);
+        for (int k = 0; k <= 64; ++k)
+          cells[k] = static_cast<std::uint32_t>(runs_of_cells[k] - n.first);
       }
       std::uint64_t ob[9];
       for (std::uint32_t c = 0; c <= 8; ++c) ob[c] = n.first + cells[8 * c];
@@ -238,7 +243,9 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
       if (refined) {
         spacing = std::max(n.spacing, scan_spacing);
         if (n.child_mask & (1u << c)) {
-          const std::uint32_t child = n.first_child + static_cast<std::uint32_t>(__builtin_popcount(n.child_mask & ((1u << c) - 1u)));
+          const std::uint32_t child =
+              n.first_child +
+              static_cast<std::uint32_t>(__builtin_popcount(n.child_mask & ((1u << c) - 1u)));
           const std::int32_t slot = state_[child];
           if (slot != 0) spacing = own_[static_cast<std::size_t>(slot - 1)];
         }
@@ -258,17 +265,20 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world, co
             [](const PointSpan& a, const PointSpan& b) { return a.begin < b.begin; });
 }
 
-LodRenderer::LodRenderer(const RenderOptions& render, const LodOptions& lod) : renderer_(render), lod_(lod) {
+LodRenderer::LodRenderer(const RenderOptions& render, const LodOptions& lod)
+    : renderer_(render), lod_(lod) {
   std::string why;
   if (!lod_.Check(&why)) throw InputError("invalid LOD options: " + why);
 }
 
-void LodRenderer::Render(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
-                         Frame* frame) {
+void LodRenderer::Render(const Octree& octree, const Rigid3& cam_from_world,
+                         const Intrinsics& intrinsics, Frame* frame) {
   const auto t0 = std::chrono::steady_clock::now();
   traversal_.Select(octree, cam_from_world, intrinsics, renderer_.options(), lod_, &selection_);
-  select_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  renderer_.Render(octree.points(), selection_.spans, octree.origin(), cam_from_world, intrinsics, frame);
+  select_ms_ =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  renderer_.Render(octree.points(), selection_.spans, octree.origin(), cam_from_world, intrinsics,
+                   frame);
 }
 
 }  // namespace autotour::render

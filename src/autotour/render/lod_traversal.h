@@ -44,14 +44,15 @@ struct LodOptions {
   // Most points drawn per frame; 0: kPointsPerPixel per pixel of the image (1,228,800 at 320x240),
   // so that the cost of a frame follows its size.
   std::size_t point_budget = 0;
-  double min_spacing_px = 1.0;           // refine a node while its spacing projects wider (pixels)
+  double min_spacing_px = 1.0;  // refine a node while its spacing projects wider (pixels)
   // The automatic budget: the smallest whole number of points per pixel at which the LOD views of
   // the real 7-Scenes kitchen (50 poses, bench/RESULTS.md) are those of a 1.5 M budget; at 1.1 M
   // (14.3 per pixel) a pose falls below 30 dB against the full render.
   static constexpr std::size_t kPointsPerPixel = 16;
   std::size_t BudgetFor(const Intrinsics& intrinsics) const {
     return point_budget != 0 ? point_budget
-                             : kPointsPerPixel * static_cast<std::size_t>(intrinsics.width) * static_cast<std::size_t>(intrinsics.height);
+                             : kPointsPerPixel * static_cast<std::size_t>(intrinsics.width) *
+                                   static_cast<std::size_t>(intrinsics.height);
   }
   bool Check(std::string* why) const;
 };
@@ -70,7 +71,7 @@ class LodTraversal {
               const RenderOptions& render, const LodOptions& options, LodSelection* out);
 
  private:
-  std::vector<std::int32_t> state_;  // per node: span index + 1 when drawn, 0 otherwise
+  std::vector<std::int32_t> state_;     // per node: span index + 1 when drawn, 0 otherwise
   std::vector<std::uint32_t> pending_;  // per drawn node: children queued but not drawn
   std::vector<std::uint8_t> refined_;   // per drawn node: children were queued
   std::vector<std::uint32_t> drawn_;    // node indices drawn (to reset state_)
@@ -87,7 +88,8 @@ class LodTraversal {
 class LodRenderer {
  public:
   LodRenderer(const RenderOptions& render = {}, const LodOptions& lod = {});
-  void Render(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics, Frame* frame);
+  void Render(const Octree& octree, const Rigid3& cam_from_world, const Intrinsics& intrinsics,
+              Frame* frame);
   const LodSelection& selection() const { return selection_; }
   const SplatRenderer& renderer() const { return renderer_; }
   const LodOptions& lod_options() const { return lod_; }

@@ -3,12 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
-#include <vector>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "autotour/camera/pose5.h"
 #include "autotour/cloud/spacing.h"
@@ -109,7 +108,8 @@ TEST(LodTraversal, BudgetAndFrustumLimitTheSelection) {
   EXPECT_FALSE(s.budget_reached);
   const std::size_t unconstrained = s.points;
   ASSERT_GT(unconstrained, 2000u);
-  EXPECT_EQ(LodOptions{}.BudgetFor(K), 16u * 160u * 120u);  // the automatic budget follows the image
+  EXPECT_EQ(LodOptions{}.BudgetFor(K),
+            16u * 160u * 120u);  // the automatic budget follows the image
   lod.point_budget = unconstrained / 2;
   traversal.Select(tree, cam, K, RenderOptions{}, lod, &s);
   EXPECT_LE(s.points, lod.point_budget);
@@ -152,20 +152,25 @@ TEST(LodTraversal, CellsLeftOutOfADrawnNodeAreOutOfView) {
     traversal.Select(tree, cam, K, render, lod, &s);
     ASSERT_GT(s.points, 1000u);
     std::vector<char> drawn(tree.size(), 0);
-    for (const PointSpan& span : s.spans) std::fill(drawn.begin() + span.begin, drawn.begin() + span.begin + span.count, 1);
+    for (const PointSpan& span : s.spans)
+      std::fill(drawn.begin() + span.begin, drawn.begin() + span.begin + span.count, 1);
     const Eigen::Matrix3d R = cam.rotation;
     const Eigen::Vector3d t = cam.rotation * tree.origin() + cam.translation;
     const double margin = 0.5 * render.max_splat_px;
     for (const OctreeNode& n : tree.nodes()) {
-      if (std::find(drawn.begin() + n.first, drawn.begin() + n.first + n.count, 1) == drawn.begin() + n.first + n.count) continue;
+      if (std::find(drawn.begin() + n.first, drawn.begin() + n.first + n.count, 1) ==
+          drawn.begin() + n.first + n.count)
+        continue;
       for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
         if (drawn[k]) continue;
         ++left_out;
         const Eigen::Vector3d p = R * Eigen::Vector3d(points[k].x, points[k].y, points[k].z) + t;
         if (p.z() < render.near) continue;
         const double u = K.fx * p.x() / p.z() + K.cx, v = K.fy * p.y() / p.z() + K.cy;
-        ASSERT_FALSE(u > -0.5 - margin && u < K.width - 0.5 + margin && v > -0.5 - margin && v < K.height - 0.5 + margin)
-            << "tilt " << tilt << ": point " << k << " of a drawn node is in view at (" << u << ", " << v << ") but not drawn";
+        ASSERT_FALSE(u > -0.5 - margin && u < K.width - 0.5 + margin && v > -0.5 - margin &&
+                     v < K.height - 0.5 + margin)
+            << "tilt " << tilt << ": point " << k << " of a drawn node is in view at (" << u << ", "
+            << v << ") but not drawn";
       }
     }
   }
@@ -191,7 +196,9 @@ TEST(LodTraversal, RealScanLodMatchesTheFullRender) {
   std::size_t drawn = 0;
   while (n < 50) {
     Pose5 q;
-    q.eye = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(0.2 + 0.6 * u(rng), 0.2 + 0.6 * u(rng), 0.2 + 0.6 * u(rng)));
+    q.eye = box.min + (box.max - box.min)
+                          .cwiseProduct(Eigen::Vector3d(0.2 + 0.6 * u(rng), 0.2 + 0.6 * u(rng),
+                                                        0.2 + 0.6 * u(rng)));
     q.pan = 2 * std::numbers::pi * u(rng);
     q.tilt = 0.6 * (u(rng) - 0.5);
     const Rigid3 cam = CamFromWorld(q, frame);
@@ -205,8 +212,10 @@ TEST(LodTraversal, RealScanLodMatchesTheFullRender) {
     drawn += lod.selection().points;
     ++n;
   }
-  std::printf("kitchen LOD vs full: PSNR mean %.2f dB, worst %.2f dB, entropy within %.4f bits; %.0f points drawn of %zu\n",
-              sum / n, worst, worst_entropy, static_cast<double>(drawn) / n, tree.size());
+  std::printf(
+      "kitchen LOD vs full: PSNR mean %.2f dB, worst %.2f dB, entropy within %.4f bits; %.0f "
+      "points drawn of %zu\n",
+      sum / n, worst, worst_entropy, static_cast<double>(drawn) / n, tree.size());
   EXPECT_LT(worst_entropy, 0.05);
   EXPECT_GT(sum / n, 30.0);
   EXPECT_GT(worst, 25.0);

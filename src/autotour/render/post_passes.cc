@@ -156,22 +156,23 @@ void RemoveSeeThrough(int radius, double band, Frame* frame, int threads) {
   // within `radius` (in a strip three pixels wide, so that regularly spaced gaps such as whole
   // empty rows between the rows of a sparse near surface are still seen as enclosed), some scene
   // pixel has depth d with d (1 + band) < z, i.e. the strip's minimum depth m has m (1 + band) < z.
-  StripFilters(scene.data(), W, H, /*across=*/1, radius, kInf, MinOp{},
-               [&](int y, const float* left, const float* right, const float* up, const float* down) {
-                 const std::size_t row = static_cast<std::size_t>(y) * W;
-                 for (int x = 0; x < W; ++x) {
-                   const float z = scene[row + x];
-                   if (z == kInf || !(left[x] * factor < z) || !(right[x] * factor < z) ||
-                       !(up[x] * factor < z) || !(down[x] * factor < z)) {
-                     continue;
-                   }
-                   const std::size_t i = row + x;
-                   frame->source[i] = PixelSource::kBackground;
-                   frame->depth[i] = kInf;
-                   frame->point_id[i] = kNoPoint;
-                   frame->rgb[3 * i] = frame->rgb[3 * i + 1] = frame->rgb[3 * i + 2] = 255;
-                 }
-               });
+  StripFilters(
+      scene.data(), W, H, /*across=*/1, radius, kInf, MinOp{},
+      [&](int y, const float* left, const float* right, const float* up, const float* down) {
+        const std::size_t row = static_cast<std::size_t>(y) * W;
+        for (int x = 0; x < W; ++x) {
+          const float z = scene[row + x];
+          if (z == kInf || !(left[x] * factor < z) || !(right[x] * factor < z) ||
+              !(up[x] * factor < z) || !(down[x] * factor < z)) {
+            continue;
+          }
+          const std::size_t i = row + x;
+          frame->source[i] = PixelSource::kBackground;
+          frame->depth[i] = kInf;
+          frame->point_id[i] = kNoPoint;
+          frame->rgb[3 * i] = frame->rgb[3 * i + 1] = frame->rgb[3 * i + 2] = 255;
+        }
+      });
 }
 
 void FillHoles(int levels, Frame* frame, int threads) {
@@ -222,8 +223,8 @@ void FillHoles(int levels, Frame* frame, int threads) {
   for (std::size_t i = 0; i < frame->pixels(); ++i) mask[i] = source[i] != PixelSource::kBackground;
   const Level& l1 = pyr[1];
   StripFilters(mask.data(), W, H, band, radius, std::uint8_t{0}, MaxOp{},
-               [&](int y, const std::uint8_t* left, const std::uint8_t* right, const std::uint8_t* up,
-                   const std::uint8_t* down) {
+               [&](int y, const std::uint8_t* left, const std::uint8_t* right,
+                   const std::uint8_t* up, const std::uint8_t* down) {
                  const std::size_t row = static_cast<std::size_t>(y) * W;
                  const std::size_t parent_row = static_cast<std::size_t>(y / 2) * l1.w;
                  for (int x = 0; x < W; ++x) {
@@ -235,8 +236,8 @@ void FillHoles(int levels, Frame* frame, int threads) {
                    frame->depth[i] = l1.depth[ci];
                    frame->point_id[i] = kNoPoint;
                    for (int k = 0; k < 3; ++k) {
-                     frame->rgb[3 * i + k] =
-                         static_cast<std::uint8_t>(std::clamp(l1.rgb[3 * ci + k] + 0.5f, 0.0f, 255.0f));
+                     frame->rgb[3 * i + k] = static_cast<std::uint8_t>(
+                         std::clamp(l1.rgb[3 * ci + k] + 0.5f, 0.0f, 255.0f));
                    }
                  }
                });

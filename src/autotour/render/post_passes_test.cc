@@ -1,6 +1,8 @@
 // The post passes (see-through removal, pull-push hole filling) against their plain, per-pixel
 // reference versions (the first implementation, kept here as the specification): the vectorised
 // strip filters must give the same bytes on every frame.
+#include "autotour/render/post_passes.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,7 +12,6 @@
 #include <random>
 #include <vector>
 
-#include "autotour/render/post_passes.h"
 #include "tests/test_utils.h"
 
 namespace autotour::render {
@@ -53,7 +54,8 @@ void RemoveSeeThroughReference(int radius, double band, Frame* frame, int thread
         const int xx = x + d * dx + o * dy, yy = y + d * dy + o * dx;
         if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
         const std::size_t j = static_cast<std::size_t>(yy) * W + xx;
-        if (frame->source[j] != PixelSource::kBackground && frame->depth[j] * factor < limit) return true;
+        if (frame->source[j] != PixelSource::kBackground && frame->depth[j] * factor < limit)
+          return true;
       }
     }
     return false;
@@ -70,7 +72,8 @@ void RemoveSeeThroughReference(int radius, double band, Frame* frame, int thread
     float* out = row_min.data() + static_cast<std::size_t>(y) * W;
     for (int x = 0; x < W; ++x) {
       float m = d[x];
-      for (int k = std::max(0, x - radius); k <= std::min(W - 1, x + radius); ++k) m = std::min(m, d[k]);
+      for (int k = std::max(0, x - radius); k <= std::min(W - 1, x + radius); ++k)
+        m = std::min(m, d[k]);
       out[x] = m;
     }
   }
@@ -82,18 +85,19 @@ void RemoveSeeThroughReference(int radius, double band, Frame* frame, int thread
       for (int x = 0; x < W; ++x) out[x] = std::min(out[x], r[x]);
     }
   }
-  { const std::size_t y_begin = 0, y_end = static_cast<std::size_t>(H);
-  for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
-    for (int x = 0; x < W; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * W + x;
-      if (frame->source[i] == PixelSource::kBackground) continue;
-      const float z = frame->depth[i];
-      if (!(win_min[i] * factor < z)) continue;
-      // A nearer surface on all four sides within the radius: this pixel looks through a gap.
-      hidden[i] = nearer_towards(x, y, -1, 0, z) && nearer_towards(x, y, 1, 0, z) &&
-                  nearer_towards(x, y, 0, -1, z) && nearer_towards(x, y, 0, 1, z);
+  {
+    const std::size_t y_begin = 0, y_end = static_cast<std::size_t>(H);
+    for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * W + x;
+        if (frame->source[i] == PixelSource::kBackground) continue;
+        const float z = frame->depth[i];
+        if (!(win_min[i] * factor < z)) continue;
+        // A nearer surface on all four sides within the radius: this pixel looks through a gap.
+        hidden[i] = nearer_towards(x, y, -1, 0, z) && nearer_towards(x, y, 1, 0, z) &&
+                    nearer_towards(x, y, 0, -1, z) && nearer_towards(x, y, 0, 1, z);
+      }
     }
-  }
   }
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     if (!hidden[i]) continue;
@@ -128,7 +132,8 @@ void FillHolesReference(int levels, Frame* frame, int threads) {
         for (int dy = 0; dy < 2; ++dy)
           for (int dx = 0; dx < 2; ++dx) {
             const int fx = 2 * x + dx, fy = 2 * y + dy;
-            if (fx < f.w && fy < f.h && f.valid[fy * f.w + fx]) dmin = std::min(dmin, f.depth[fy * f.w + fx]);
+            if (fx < f.w && fy < f.h && f.valid[fy * f.w + fx])
+              dmin = std::min(dmin, f.depth[fy * f.w + fx]);
           }
         if (!std::isfinite(dmin)) continue;
         float sum[3] = {0, 0, 0}, dsum = 0;
@@ -178,7 +183,8 @@ void FillHolesReference(int levels, Frame* frame, int threads) {
     std::uint32_t row = 0;
     for (int x = 0; x < W; ++x) {
       row += frame->source[static_cast<std::size_t>(y) * W + x] != PixelSource::kBackground;
-      sat[static_cast<std::size_t>(y + 1) * (W + 1) + x + 1] = sat[static_cast<std::size_t>(y) * (W + 1) + x + 1] + row;
+      sat[static_cast<std::size_t>(y + 1) * (W + 1) + x + 1] =
+          sat[static_cast<std::size_t>(y) * (W + 1) + x + 1] + row;
     }
   }
   // Scene pixels in [x0, x1] x [y0, y1], clipped to the image.
@@ -194,18 +200,19 @@ void FillHolesReference(int levels, Frame* frame, int threads) {
   thread_local std::vector<std::uint8_t> accept_buffer;
   std::vector<std::uint8_t>& accept = accept_buffer;
   accept.assign(frame->pixels(), 0);
-  { const std::size_t y_begin = 0, y_end = static_cast<std::size_t>(H);
-  for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
-    for (int x = 0; x < W; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * W + x;
-      if (base.valid[i] != 2) continue;
-      const bool horizontal = count(x - radius, y - band, x - 1, y + band) > 0 &&
-                              count(x + 1, y - band, x + radius, y + band) > 0;
-      const bool vertical = count(x - band, y - radius, x + band, y - 1) > 0 &&
-                            count(x - band, y + 1, x + band, y + radius) > 0;
-      accept[i] = horizontal || vertical;
+  {
+    const std::size_t y_begin = 0, y_end = static_cast<std::size_t>(H);
+    for (int y = static_cast<int>(y_begin); y < static_cast<int>(y_end); ++y) {
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * W + x;
+        if (base.valid[i] != 2) continue;
+        const bool horizontal = count(x - radius, y - band, x - 1, y + band) > 0 &&
+                                count(x + 1, y - band, x + radius, y + band) > 0;
+        const bool vertical = count(x - band, y - radius, x + band, y - 1) > 0 &&
+                              count(x - band, y + 1, x + band, y + radius) > 0;
+        accept[i] = horizontal || vertical;
+      }
     }
-  }
   }
   for (std::size_t i = 0; i < frame->pixels(); ++i) {
     if (!accept[i]) continue;
@@ -213,11 +220,11 @@ void FillHolesReference(int levels, Frame* frame, int threads) {
     frame->depth[i] = base.depth[i];
     frame->point_id[i] = kNoPoint;
     for (int k = 0; k < 3; ++k) {
-      frame->rgb[3 * i + k] = static_cast<std::uint8_t>(std::clamp(base.rgb[3 * i + k] + 0.5f, 0.0f, 255.0f));
+      frame->rgb[3 * i + k] =
+          static_cast<std::uint8_t>(std::clamp(base.rgb[3 * i + k] + 0.5f, 0.0f, 255.0f));
     }
   }
 }
-
 
 // A random frame: blobs of scene pixels at a few depth layers, with sampling gaps and empty
 // regions, like a sparse splatted view.
@@ -284,7 +291,8 @@ TEST(PostPasses, HoleFillingMatchesTheReference) {
       FillHoles(levels, &fast);
       FillHolesReference(levels, &slow, 1);
       ExpectSameFrame(fast, slow);
-      for (std::size_t i = 0; i < fast.pixels(); ++i) filled += fast.source[i] == PixelSource::kFilled;
+      for (std::size_t i = 0; i < fast.pixels(); ++i)
+        filled += fast.source[i] == PixelSource::kFilled;
     }
   }
   EXPECT_GT(filled, 10000u);

@@ -43,8 +43,10 @@ inline float ParaboloidDepth(float dx, float dy, float z, float z_per_px2) {
 inline void DrawSplat(std::uint64_t* keys, int width, int height, float u, float v, int ui, int vi,
                       int side, float z, float z_per_px2, std::uint32_t id) {
   const int half = side / 2;
-  const int x0 = ui - half < 0 ? 0 : ui - half, x1 = ui - half + side - 1 > width - 1 ? width - 1 : ui - half + side - 1;
-  const int y0 = vi - half < 0 ? 0 : vi - half, y1 = vi - half + side - 1 > height - 1 ? height - 1 : vi - half + side - 1;
+  const int x0 = ui - half < 0 ? 0 : ui - half,
+            x1 = ui - half + side - 1 > width - 1 ? width - 1 : ui - half + side - 1;
+  const int y0 = vi - half < 0 ? 0 : vi - half,
+            y1 = vi - half + side - 1 > height - 1 ? height - 1 : vi - half + side - 1;
 #if defined(__AVX2__) && defined(__FMA__)
   // Four pixels at a time: depth -> key (bits << 32 | id) -> signed 64-bit min.
   const __m128 step = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
@@ -58,12 +60,15 @@ inline void DrawSplat(std::uint64_t* keys, int width, int height, float u, float
 #if defined(__AVX2__) && defined(__FMA__)
     const __m128 base = _mm_set1_ps(dy * dy * z_per_px2 + z);
     for (; x + 3 <= x1; x += 4) {
-      const __m128 dx = _mm_sub_ps(_mm_add_ps(_mm_set1_ps(static_cast<float>(x)), step), _mm_set1_ps(u));
+      const __m128 dx =
+          _mm_sub_ps(_mm_add_ps(_mm_set1_ps(static_cast<float>(x)), step), _mm_set1_ps(u));
       const __m128 depth = _mm_fmadd_ps(_mm_mul_ps(dx, dx), kv, base);
-      const __m256i key = _mm256_or_si256(_mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
+      const __m256i key = _mm256_or_si256(
+          _mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
       const __m256i old_keys = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + x));
       const __m256i smaller = _mm256_cmpgt_epi64(old_keys, key);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + x), _mm256_blendv_epi8(old_keys, key, smaller));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + x),
+                          _mm256_blendv_epi8(old_keys, key, smaller));
     }
 #endif
     for (; x <= x1; ++x) {

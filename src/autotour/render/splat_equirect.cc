@@ -28,21 +28,26 @@ void SplatEquirect(const Point* pts, std::size_t count, std::uint32_t first_id, 
     const float range = std::sqrt(xc * xc + yc * yc + zc * zc);
     if (!(range > near && range < far)) continue;
     const float u = (std::atan2(xc, zc) + static_cast<float>(M_PI)) * su - 0.5f;
-    const float v = (std::asin(std::clamp(yc / range, -1.0f, 1.0f)) + 0.5f * static_cast<float>(M_PI)) * sv - 0.5f;
+    const float v =
+        (std::asin(std::clamp(yc / range, -1.0f, 1.0f)) + 0.5f * static_cast<float>(M_PI)) * sv -
+        0.5f;
     const int ui = std::clamp(static_cast<int>(std::floor(u + 0.5f)), 0, width - 1);
     const int vi = std::clamp(static_cast<int>(std::floor(v + 0.5f)), 0, height - 1);
-    const float point_k = pts[i].spacing_code != 0
-                              ? splat_scale * static_cast<float>(DecodeSpacing(pts[i].spacing_code)) * su
-                              : size_k;
+    const float point_k =
+        pts[i].spacing_code != 0
+            ? splat_scale * static_cast<float>(DecodeSpacing(pts[i].spacing_code)) * su
+            : size_k;
     const int side = std::clamp(static_cast<int>(point_k / range + 0.5f), 1, max_side);
     const float z_per_px2 = side > 1 ? range / (su * 0.5f * static_cast<float>(side)) : 0.0f;
     // A point of angular size a covers a su / cos(latitude) pixels across: towards the poles the
     // splat widens (and wraps around the +-180 degree seam), so that the image stays closed there.
     const float cos_lat = std::max(std::sqrt(xc * xc + zc * zc) / range, 1e-3f);
-    const int side_x = std::clamp(static_cast<int>(point_k / (range * cos_lat) + 0.5f), side, width);
+    const int side_x =
+        std::clamp(static_cast<int>(point_k / (range * cos_lat) + 0.5f), side, width);
     const float kx = z_per_px2 * cos_lat * cos_lat, ky = z_per_px2;
     const auto id = static_cast<std::uint32_t>(first_id + i);
-    const int x0 = ui - side_x / 2, y0 = std::max(0, vi - side / 2), y1 = std::min(height - 1, vi - side / 2 + side - 1);
+    const int x0 = ui - side_x / 2, y0 = std::max(0, vi - side / 2),
+              y1 = std::min(height - 1, vi - side / 2 + side - 1);
     for (int py = y0; py <= y1; ++py) {
       std::uint64_t* row = keys + static_cast<std::size_t>(py) * width;
       const float dy = static_cast<float>(py) - v;
@@ -50,7 +55,8 @@ void SplatEquirect(const Point* pts, std::size_t count, std::uint32_t first_id, 
         const int px = x0 + k;
         const float dx = static_cast<float>(px) - u;
         const float depth = range + kx * dx * dx + ky * dy * dy;
-        const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
+        const std::uint64_t key =
+            (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | id;
         std::uint64_t& slot = row[((px % width) + width) % width];
         if (key < slot) slot = key;
       }

@@ -25,7 +25,8 @@ struct Avx2Lanes {
   static constexpr bool kMaskedStores = false;
 
   static void Load(const float* f, F& X, F& Y, F& Z, F& W) {
-    const __m256 a = _mm256_loadu_ps(f), b = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16), d = _mm256_loadu_ps(f + 24);
+    const __m256 a = _mm256_loadu_ps(f), b = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16),
+                 d = _mm256_loadu_ps(f + 24);
     const __m256 lo_ab = _mm256_unpacklo_ps(a, b), hi_ab = _mm256_unpackhi_ps(a, b);
     const __m256 lo_cd = _mm256_unpacklo_ps(c, d), hi_cd = _mm256_unpackhi_ps(c, d);
     X = _mm256_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(1, 0, 1, 0));
@@ -46,7 +47,9 @@ struct Avx2Lanes {
   static M CmpLt(F a, F b) { return _mm256_castps_si256(_mm256_cmp_ps(a, b, _CMP_LT_OQ)); }
   static M CmpGe(F a, F b) { return _mm256_castps_si256(_mm256_cmp_ps(a, b, _CMP_GE_OQ)); }
   static M And(M a, M b) { return _mm256_and_si256(a, b); }
-  static unsigned Bits(M m) { return static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(m))); }
+  static unsigned Bits(M m) {
+    return static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(m)));
+  }
   static bool Any(M m) { return !_mm256_testz_si256(m, m); }
   static F ZeroUnless(M m, F x) { return _mm256_and_ps(x, _mm256_castsi256_ps(m)); }
   static F Gather(const float* table, I index) { return _mm256_i32gather_ps(table, index, 4); }
@@ -61,9 +64,12 @@ struct Avx2Lanes {
   static I Cvtt(F x) { return _mm256_cvttps_epi32(x); }
   static F Cvt(I x) { return _mm256_cvtepi32_ps(x); }
   static void StoreF(float* to, F x) { _mm256_store_ps(to, x); }
-  static void StoreI(std::int32_t* to, I x) { _mm256_store_si256(reinterpret_cast<__m256i*>(to), x); }
+  static void StoreI(std::int32_t* to, I x) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(to), x);
+  }
 
-  explicit Avx2Lanes(const PinholeParams& p) : sink_(_mm256_set1_epi32(p.width * p.height)), width_(p.width) {}
+  explicit Avx2Lanes(const PinholeParams& p)
+      : sink_(_mm256_set1_epi32(p.width * p.height)), width_(p.width) {}
 
   // One-pixel splats through a branch-free min into the z-buffer: lanes that draw nothing there
   // write to the sink entry at keys[width * height].
@@ -81,14 +87,17 @@ struct Avx2Lanes {
 
   // Side-2 splats of the lanes in `bits`: the four depths of each lane transposed together, then
   // four key updates a point.
-  void DrawSide2(std::uint64_t* keys, unsigned bits, I px00, std::uint64_t first, F d00, F d10, F d01, F d11) const {
+  void DrawSide2(std::uint64_t* keys, unsigned bits, I px00, std::uint64_t first, F d00, F d10,
+                 F d01, F d11) const {
     alignas(32) float quad[32];
     alignas(32) std::int32_t pix[8];
     // Transpose: quad[4 j .. 4 j + 3] = the four depths of lane j (register lane order).
     const __m256 a0 = _mm256_unpacklo_ps(d00, d10), a1 = _mm256_unpacklo_ps(d01, d11);
     const __m256 c0 = _mm256_unpackhi_ps(d00, d10), c1 = _mm256_unpackhi_ps(d01, d11);
-    const __m256 l04 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(1, 0, 1, 0)), l15 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(3, 2, 3, 2));
-    const __m256 l26 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(1, 0, 1, 0)), l37 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 l04 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(1, 0, 1, 0)),
+                 l15 = _mm256_shuffle_ps(a0, a1, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 l26 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(1, 0, 1, 0)),
+                 l37 = _mm256_shuffle_ps(c0, c1, _MM_SHUFFLE(3, 2, 3, 2));
     _mm256_store_ps(quad, _mm256_permute2f128_ps(l04, l15, 0x20));       // lanes 0, 1
     _mm256_store_ps(quad + 8, _mm256_permute2f128_ps(l26, l37, 0x20));   // lanes 2, 3
     _mm256_store_ps(quad + 16, _mm256_permute2f128_ps(l04, l15, 0x31));  // lanes 4, 5
@@ -123,8 +132,8 @@ struct Avx2Lanes {
 
 }  // namespace
 
-void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                      const PinholeParams& p, std::uint64_t* keys) {
+void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_id,
+                      const Transform& tf, const PinholeParams& p, std::uint64_t* keys) {
   SplatPinholeLanes<Avx2Lanes>(pts, count, first_id, tf, p, keys);
 }
 

@@ -22,28 +22,38 @@ namespace {
 // are (about 85 % at the 100 M bench scan). The two keys of a row are adjacent: one 16-byte load
 // per lane and row, four to a vector, in the lane order of unpacklo / unpackhi of the new keys
 // (lanes 0 2 4 6 and 1 3 5 7); 9 % faster than four 8-key gathers (lod_bench ab, tour views).
-inline void DrawSide2Lanes(std::uint64_t* keys, int width, __mmask8 lanes, __m256i px00, __m512i ids, __m256 d00, __m256 d10,
-                           __m256 d01, __m256 d11) {
+inline void DrawSide2Lanes(std::uint64_t* keys, int width, __mmask8 lanes, __m256i px00,
+                           __m512i ids, __m256 d00, __m256 d10, __m256 d01, __m256 d11) {
   if (lanes == 0) return;
   auto key_of = [&](__m256 depth) {  // (depth bits << 32) | id, the eight lanes
-    return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32), ids);
+    return _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm256_castps_si256(depth)), 32),
+                           ids);
   };
   const __m512i k00 = key_of(d00), k10 = key_of(d10), k01 = key_of(d01), k11 = key_of(d11);
   alignas(32) std::int32_t pix[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(pix), _mm256_maskz_mov_epi32(lanes, px00));  // others read pixel 0
-  auto pairs = [&](int j0, int j1, int j2, int j3, int row) {  // the keys of (x0, x0 + 1) in a row of 4 lanes
+  _mm256_store_si256(reinterpret_cast<__m256i*>(pix),
+                     _mm256_maskz_mov_epi32(lanes, px00));  // others read pixel 0
+  auto pairs = [&](int j0, int j1, int j2, int j3,
+                   int row) {  // the keys of (x0, x0 + 1) in a row of 4 lanes
     const std::uint64_t* at = keys + static_cast<std::ptrdiff_t>(row) * width;
-    __m512i four = _mm512_castsi128_si512(_mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j0])));
-    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j1])), 1);
-    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j2])), 2);
-    return _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j3])), 3);
+    __m512i four =
+        _mm512_castsi128_si512(_mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j0])));
+    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j1])),
+                              1);
+    four = _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j2])),
+                              2);
+    return _mm512_inserti32x4(four, _mm_loadu_si128(reinterpret_cast<const __m128i*>(at + pix[j3])),
+                              3);
   };
   // Bits 2q and 2q + 1 of these masks: the two pixels of a row of lane 2q (even) or 2q + 1 (odd).
-  const unsigned even = _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k00, k10), pairs(0, 2, 4, 6, 0)) |
-                        _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k01, k11), pairs(0, 2, 4, 6, 1));
-  const unsigned odd = _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k00, k10), pairs(1, 3, 5, 7, 0)) |
-                       _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k01, k11), pairs(1, 3, 5, 7, 1));
-  const unsigned wins = lanes & (((even | (even >> 1)) & 0x55u) | (((odd | (odd >> 1)) & 0x55u) << 1));
+  const unsigned even =
+      _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k00, k10), pairs(0, 2, 4, 6, 0)) |
+      _mm512_cmplt_epu64_mask(_mm512_unpacklo_epi64(k01, k11), pairs(0, 2, 4, 6, 1));
+  const unsigned odd =
+      _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k00, k10), pairs(1, 3, 5, 7, 0)) |
+      _mm512_cmplt_epu64_mask(_mm512_unpackhi_epi64(k01, k11), pairs(1, 3, 5, 7, 1));
+  const unsigned wins =
+      lanes & (((even | (even >> 1)) & 0x55u) | (((odd | (odd >> 1)) & 0x55u) << 1));
   if (wins == 0) return;
   alignas(64) std::uint64_t lane_keys[4][8];
   _mm512_store_si512(lane_keys[0], k00);
@@ -75,7 +85,8 @@ struct Avx512Lanes {
   static constexpr bool kMaskedStores = true;
 
   static void Load(const float* f, F& X, F& Y, F& Z, F& W) {
-    const __m512 a = _mm512_loadu_ps(f), b = _mm512_loadu_ps(f + 16), c = _mm512_loadu_ps(f + 32), d = _mm512_loadu_ps(f + 48);
+    const __m512 a = _mm512_loadu_ps(f), b = _mm512_loadu_ps(f + 16), c = _mm512_loadu_ps(f + 32),
+                 d = _mm512_loadu_ps(f + 48);
     const __m512 lo_ab = _mm512_unpacklo_ps(a, b), hi_ab = _mm512_unpackhi_ps(a, b);
     const __m512 lo_cd = _mm512_unpacklo_ps(c, d), hi_cd = _mm512_unpackhi_ps(c, d);
     X = _mm512_shuffle_ps(lo_ab, lo_cd, _MM_SHUFFLE(1, 0, 1, 0));
@@ -114,7 +125,8 @@ struct Avx512Lanes {
   static void StoreI(std::int32_t* to, I x) { _mm512_store_si512(to, x); }
 
   explicit Avx512Lanes(const PinholeParams& p)
-      : lanes_lo_(_mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13)),  // kLane as 64-bit offsets, lanes 0-7
+      : lanes_lo_(
+            _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13)),  // kLane as 64-bit offsets, lanes 0-7
         lanes_hi_(_mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15)),  // and 8-15
         empty_keys_(_mm512_set1_epi64(static_cast<long long>(kEmptyKey))),
         width_(p.width) {}
@@ -125,16 +137,21 @@ struct Avx512Lanes {
     const unsigned draw1 = draw;
     const __m512i first = _mm512_set1_epi64(static_cast<long long>(first_point));
     const __m512i bits = _mm512_castps_si512(z);
-    const __m512i k_lo = _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_castsi512_si256(bits)), 32),
-                                         _mm512_add_epi64(first, lanes_lo_));
-    const __m512i k_hi = _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(bits, 1)), 32),
-                                         _mm512_add_epi64(first, lanes_hi_));
-    const __m512i now_lo = _mm512_mask_i32gather_epi64(empty_keys_, static_cast<__mmask8>(draw1), _mm512_castsi512_si256(index),
+    const __m512i k_lo =
+        _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_castsi512_si256(bits)), 32),
+                        _mm512_add_epi64(first, lanes_lo_));
+    const __m512i k_hi = _mm512_or_si512(
+        _mm512_slli_epi64(_mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(bits, 1)), 32),
+        _mm512_add_epi64(first, lanes_hi_));
+    const __m512i now_lo = _mm512_mask_i32gather_epi64(empty_keys_, static_cast<__mmask8>(draw1),
+                                                       _mm512_castsi512_si256(index),
                                                        reinterpret_cast<const long long*>(keys), 8);
-    const __m512i now_hi = _mm512_mask_i32gather_epi64(empty_keys_, static_cast<__mmask8>(draw1 >> 8),
-                                                       _mm512_extracti64x4_epi64(index, 1), reinterpret_cast<const long long*>(keys), 8);
-    const unsigned wins = draw1 & (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_lo, now_lo)) |
-                                   (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_hi, now_hi)) << 8));
+    const __m512i now_hi = _mm512_mask_i32gather_epi64(
+        empty_keys_, static_cast<__mmask8>(draw1 >> 8), _mm512_extracti64x4_epi64(index, 1),
+        reinterpret_cast<const long long*>(keys), 8);
+    const unsigned wins =
+        draw1 & (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_lo, now_lo)) |
+                 (static_cast<unsigned>(_mm512_cmplt_epu64_mask(k_hi, now_hi)) << 8));
     if (wins == 0) return;
     alignas(64) std::uint64_t lane_keys[16];
     alignas(64) std::int32_t pix[16];
@@ -150,14 +167,18 @@ struct Avx512Lanes {
 
   // Side-2 splats: DrawSide2Lanes, eight lanes at a time (lanes 0-7 and 8-15, points
   // first + kLane[j]).
-  void DrawSide2(std::uint64_t* keys, unsigned bits, I px00, std::uint64_t first_point, F d00, F d10, F d01, F d11) const {
+  void DrawSide2(std::uint64_t* keys, unsigned bits, I px00, std::uint64_t first_point, F d00,
+                 F d10, F d01, F d11) const {
     const __m512i first = _mm512_set1_epi64(static_cast<long long>(first_point));
     auto lo = [](__m512 x) { return _mm512_castps512_ps256(x); };
-    auto hi = [](__m512 x) { return _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)); };
+    auto hi = [](__m512 x) {
+      return _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1));
+    };
     DrawSide2Lanes(keys, width_, static_cast<__mmask8>(bits), _mm512_castsi512_si256(px00),
                    _mm512_add_epi64(first, lanes_lo_), lo(d00), lo(d10), lo(d01), lo(d11));
-    DrawSide2Lanes(keys, width_, static_cast<__mmask8>(bits >> 8), _mm512_extracti64x4_epi64(px00, 1),
-                   _mm512_add_epi64(first, lanes_hi_), hi(d00), hi(d10), hi(d01), hi(d11));
+    DrawSide2Lanes(keys, width_, static_cast<__mmask8>(bits >> 8),
+                   _mm512_extracti64x4_epi64(px00, 1), _mm512_add_epi64(first, lanes_hi_), hi(d00),
+                   hi(d10), hi(d01), hi(d11));
   }
 
   // The last (count mod 16) points: the AVX2 kernel (every CPU with AVX-512F/VL has AVX2 + FMA;
@@ -174,8 +195,8 @@ struct Avx512Lanes {
 
 }  // namespace
 
-void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                        const PinholeParams& p, std::uint64_t* keys) {
+void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first_id,
+                        const Transform& tf, const PinholeParams& p, std::uint64_t* keys) {
   SplatPinholeLanes<Avx512Lanes>(pts, count, first_id, tf, p, keys);
 }
 

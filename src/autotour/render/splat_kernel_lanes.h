@@ -41,11 +41,12 @@ namespace {
 // drawn by V::DrawSide2.) Without masked stores it reads and writes back (unchanged) one key past
 // the row's end: the z-buffer has slack.
 template <bool kMaskedStores>
-inline void DrawSplat3(std::uint64_t* keys, int width, float u, float v, int ui, int vi, float z, float z_per_px2,
-                       std::uint32_t id) {
+inline void DrawSplat3(std::uint64_t* keys, int width, float u, float v, int ui, int vi, float z,
+                       float z_per_px2, std::uint32_t id) {
   const int x0 = ui - 1, y0 = vi - 1;
-  const __m128 dx = _mm_sub_ps(_mm_add_ps(_mm_set1_ps(static_cast<float>(x0)), _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f)),
-                               _mm_set1_ps(u));
+  const __m128 dx = _mm_sub_ps(
+      _mm_add_ps(_mm_set1_ps(static_cast<float>(x0)), _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f)),
+      _mm_set1_ps(u));
   const __m128 zv = _mm_set1_ps(z), kv = _mm_set1_ps(z_per_px2);
   const __m256i idv = _mm256_set1_epi64x(id);
   for (int r = 0; r < 3; ++r) {
@@ -53,7 +54,8 @@ inline void DrawSplat3(std::uint64_t* keys, int width, float u, float v, int ui,
     const float dy = static_cast<float>(y0 + r) - v;
     // ParaboloidDepth, four pixels at once.
     const __m128 depth = _mm_fmadd_ps(_mm_fmadd_ps(dx, dx, _mm_set1_ps(dy * dy)), kv, zv);
-    const __m256i key = _mm256_or_si256(_mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
+    const __m256i key =
+        _mm256_or_si256(_mm256_slli_epi64(_mm256_cvtepu32_epi64(_mm_castps_si128(depth)), 32), idv);
     if constexpr (kMaskedStores) {
       _mm256_mask_storeu_epi64(row, 0x7, _mm256_min_epu64(_mm256_maskz_loadu_epi64(0x7, row), key));
     } else {
@@ -62,8 +64,9 @@ inline void DrawSplat3(std::uint64_t* keys, int width, float u, float v, int ui,
       const __m256i empty = _mm256_set1_epi64x(static_cast<long long>(kEmptyKey));
       const __m256i old_keys = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row));
       const __m256i masked = _mm256_blendv_epi8(key, empty, fourth);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row),
-                          _mm256_blendv_epi8(old_keys, masked, _mm256_cmpgt_epi64(old_keys, masked)));
+      _mm256_storeu_si256(
+          reinterpret_cast<__m256i*>(row),
+          _mm256_blendv_epi8(old_keys, masked, _mm256_cmpgt_epi64(old_keys, masked)));
     }
   }
 }
@@ -76,7 +79,8 @@ struct LaneSplats {
   alignas(64) float u[N], v[N], z[N], z_per_px2[N];
   // Draws the lanes in `bits` (lane j is point first + lane[j]): side 3 wholly inside the image
   // by DrawSplat3, any other by DrawSplat.
-  void Draw(std::uint64_t* keys, const PinholeParams& p, unsigned bits, std::uint64_t first, const int* lane) const {
+  void Draw(std::uint64_t* keys, const PinholeParams& p, unsigned bits, std::uint64_t first,
+            const int* lane) const {
     for (; bits != 0; bits &= bits - 1) {
       const int j = __builtin_ctz(bits);
       const auto id = static_cast<std::uint32_t>(first + lane[j]);
@@ -96,8 +100,8 @@ struct LaneSplats {
 // One-pixel splats go to V::DrawOnePixel, side-2 splats wholly inside the image to V::DrawSide2
 // (their four depths computed here for all lanes), the rest to the per-lane drawers.
 template <class V>
-inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                              const PinholeParams& p, std::uint64_t* keys) {
+inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t first_id,
+                              const Transform& tf, const PinholeParams& p, std::uint64_t* keys) {
   static_assert(sizeof(Point) == 16);
   using F = typename V::F;
   using I = typename V::I;
@@ -112,9 +116,12 @@ inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t
   const F t0 = V::SetF(tf.t[0]), t1 = V::SetF(tf.t[1]), t2 = V::SetF(tf.t[2]);
   const F fx = V::SetF(p.fx), fy = V::SetF(p.fy), cx = V::SetF(p.cx), cy = V::SetF(p.cy);
   const F near = V::SetF(p.near), far = V::SetF(p.far);
-  const F umin = V::SetF(-0.5f - margin), umax = V::SetF(static_cast<float>(p.width) - 0.5f + margin);
-  const F vmin = V::SetF(-0.5f - margin), vmax = V::SetF(static_cast<float>(p.height) - 0.5f + margin);
-  const F one = V::SetF(1.0f), half = V::SetF(0.5f), max_side = V::SetF(static_cast<float>(p.max_side));
+  const F umin = V::SetF(-0.5f - margin),
+          umax = V::SetF(static_cast<float>(p.width) - 0.5f + margin);
+  const F vmin = V::SetF(-0.5f - margin),
+          vmax = V::SetF(static_cast<float>(p.height) - 0.5f + margin);
+  const F one = V::SetF(1.0f), half = V::SetF(0.5f),
+          max_side = V::SetF(static_cast<float>(p.max_side));
   // floor(u + 0.5) = trunc(u + 0.5 + kBias) - kBias for u + 0.5 + kBias > 0 (valid lanes).
   constexpr float kBias = 4096.0f;
   const F round_bias = V::SetF(0.5f + kBias);
@@ -155,19 +162,21 @@ inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t
     // those are small (at the 100 M bench scan's start, 1 in 7 of the splats of side 2).
     const I x_lo = V::SubI(uix, V::HalfI(side_i));
     const I y_lo = V::SubI(vix, V::HalfI(side_i));
-    const M touches = V::And(V::And(V::CmpGtI(V::AddI(x_lo, side_i), zero_i), V::CmpGtI(width_i, x_lo)),
-                             V::And(V::CmpGtI(V::AddI(y_lo, side_i), zero_i), V::CmpGtI(height_i, y_lo)));
+    const M touches =
+        V::And(V::And(V::CmpGtI(V::AddI(x_lo, side_i), zero_i), V::CmpGtI(width_i, x_lo)),
+               V::And(V::CmpGtI(V::AddI(y_lo, side_i), zero_i), V::CmpGtI(height_i, y_lo)));
     unsigned big_bits = valid_bits & ~V::Bits(single) & V::Bits(touches);
     if (big_bits == 0) continue;
     // z_per_px2 of all lanes at once, with the scalar kernel's operations in its order.
     const F radius = V::Mul(half, V::Cvt(side_i));
-    const F zpp = V::Div(V::Mul(zc, V::MaxF(V::Mul(inv_fx, radius), depth_band)), V::Mul(radius, radius));
+    const F zpp =
+        V::Div(V::Mul(zc, V::MaxF(V::Mul(inv_fx, radius), depth_band)), V::Mul(radius, radius));
     // Splats of side 2 wholly inside the image (most of a dense scan's LOD render): the depths
     // of their four pixels for all lanes at once (ParaboloidDepth). Pixels (x0, y0), (x0 + 1, y0),
     // (x0, y0 + 1), (x0 + 1, y0 + 1), x0 = ui - 1.
     const I x0v = V::SubI(uix, one_i), y0v = V::SubI(vix, one_i);
-    const M two_by_two = V::And(V::And(V::CmpEqI(side_i, two_i),
-                                       V::And(V::CmpGtI(x0v, minus_one_i), V::CmpGtI(width_1_i, x0v))),
+    const M two_by_two = V::And(V::And(V::CmpEqI(side_i, two_i), V::And(V::CmpGtI(x0v, minus_one_i),
+                                                                        V::CmpGtI(width_1_i, x0v))),
                                 V::And(V::CmpGtI(y0v, minus_one_i), V::CmpGtI(height_1_i, y0v)));
     const unsigned small_bits = big_bits & V::Bits(two_by_two);
     if (small_bits != 0) {
@@ -179,7 +188,8 @@ inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t
       const F d10 = V::Fmadd(V::Fmadd(dx1, dx1, dy0s), zpp, zc);
       const F d01 = V::Fmadd(V::Fmadd(dx0, dx0, dy1s), zpp, zc);
       const F d11 = V::Fmadd(V::Fmadd(dx1, dx1, dy1s), zpp, zc);
-      lanes.DrawSide2(keys, small_bits, V::AddI(V::MulloI(y0v, width_i), x0v), first_id + b, d00, d10, d01, d11);
+      lanes.DrawSide2(keys, small_bits, V::AddI(V::MulloI(y0v, width_i), x0v), first_id + b, d00,
+                      d10, d01, d11);
       big_bits &= ~small_bits;
       if (big_bits == 0) continue;
     }
@@ -192,7 +202,9 @@ inline void SplatPinholeLanes(const Point* pts, std::size_t count, std::uint32_t
     V::StoreF(rest.z_per_px2, zpp);
     rest.Draw(keys, p, big_bits, first_id + b, V::kLane);
   }
-  if (n_full < count) V::Tail(pts + n_full, count - n_full, static_cast<std::uint32_t>(first_id + n_full), tf, p, keys);
+  if (n_full < count)
+    V::Tail(pts + n_full, count - n_full, static_cast<std::uint32_t>(first_id + n_full), tf, p,
+            keys);
 }
 
 }  // namespace

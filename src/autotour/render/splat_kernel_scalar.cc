@@ -13,8 +13,8 @@ namespace autotour::render {
 
 // Blocks of kBlock points: a branch-free, vectorisable pass projects them into (pixel, depth
 // bits, side) arrays, then a scalar pass does the depth tests.
-void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                        const PinholeParams& p, std::uint64_t* keys) {
+void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first_id,
+                        const Transform& tf, const PinholeParams& p, std::uint64_t* keys) {
   constexpr std::size_t kBlock = 256;
   alignas(64) std::int32_t ui[kBlock], vi[kBlock], side[kBlock];
   alignas(64) float uf[kBlock], vf[kBlock], zf[kBlock];
@@ -33,7 +33,8 @@ void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first
       const float zc = r[6] * x + r[7] * y + r[8] * z + tf.t[2];
       const float inv = 1.0f / zc;
       const float u = p.fx * xc * inv + p.cx, v = p.fy * yc * inv + p.cy;
-      const bool valid = zc > p.near && zc < p.far && u >= umin && u < umax && v >= vmin && v < vmax;
+      const bool valid =
+          zc > p.near && zc < p.far && u >= umin && u < umax && v >= vmin && v < vmax;
       ok[i] = valid;
       uf[i] = u;
       vf[i] = v;
@@ -50,15 +51,18 @@ void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first
       if (side[i] == 1) {
         if (static_cast<unsigned>(ui[i]) < static_cast<unsigned>(p.width) &&
             static_cast<unsigned>(vi[i]) < static_cast<unsigned>(p.height)) {
-          const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(zf[i])) << 32) | id;
+          const std::uint64_t key =
+              (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(zf[i])) << 32) | id;
           DepthTest(keys, static_cast<std::size_t>(vi[i]) * p.width + ui[i], key);
         }
       } else {
         // Paraboloid of the splat's sphere: radius rho = (side/2) z/fx in scene units, depth
         // offset rho (d/R)^2 at d pixels from the centre, R = side/2 pixels.
         const float radius_px = 0.5f * static_cast<float>(side[i]);
-        const float z_per_px2 = zf[i] * std::max(p.inv_fx * radius_px, p.depth_band) / (radius_px * radius_px);
-        DrawSplat(keys, p.width, p.height, uf[i], vf[i], ui[i], vi[i], side[i], zf[i], z_per_px2, id);
+        const float z_per_px2 =
+            zf[i] * std::max(p.inv_fx * radius_px, p.depth_band) / (radius_px * radius_px);
+        DrawSplat(keys, p.width, p.height, uf[i], vf[i], ui[i], vi[i], side[i], zf[i], z_per_px2,
+                  id);
       }
     }
   }

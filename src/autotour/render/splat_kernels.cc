@@ -33,7 +33,8 @@ bool KernelRuns(SplatKernel kernel) {
     // to the AVX2 kernel.
     case SplatKernel::kAvx2: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
     case SplatKernel::kAvx512:
-      return KernelRuns(SplatKernel::kAvx2) && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+      return KernelRuns(SplatKernel::kAvx2) && __builtin_cpu_supports("avx512f") &&
+             __builtin_cpu_supports("avx512vl");
 #else
     case SplatKernel::kAvx2:
     case SplatKernel::kAvx512: return false;
@@ -61,16 +62,18 @@ SplatKernel AutoKernel() {
                        "environment variable AUTOTOUR_KERNEL");
     }
     if (!KernelRuns(kernel)) {
-      throw InputError("splatting kernel " + name + " is not in this build or not supported by this CPU",
-                       "environment variable AUTOTOUR_KERNEL");
+      throw InputError(
+          "splatting kernel " + name + " is not in this build or not supported by this CPU",
+          "environment variable AUTOTOUR_KERNEL");
     }
   } else if (KernelRuns(SplatKernel::kAvx512)) {
     kernel = SplatKernel::kAvx512;
   } else if (KernelRuns(SplatKernel::kAvx2)) {
     kernel = SplatKernel::kAvx2;
   }
-  spdlog::debug("render: pinhole splatting kernel {} ({})", ToString(kernel),
-                forced != nullptr && *forced != '\0' ? "AUTOTOUR_KERNEL" : "the widest this CPU runs");
+  spdlog::debug(
+      "render: pinhole splatting kernel {} ({})", ToString(kernel),
+      forced != nullptr && *forced != '\0' ? "AUTOTOUR_KERNEL" : "the widest this CPU runs");
   return kernel;
 }
 
@@ -79,7 +82,8 @@ SplatKernel AutoKernel() {
 SplatKernel ChoosePinholeKernel(SplatKernel requested) {
   if (requested != SplatKernel::kAuto) {
     AT_CHECK(KernelRuns(requested));  // RenderOptions::Check
-    spdlog::debug("render: pinhole splatting kernel {} (RenderOptions::kernel)", ToString(requested));
+    spdlog::debug("render: pinhole splatting kernel {} (RenderOptions::kernel)",
+                  ToString(requested));
     return requested;
   }
   static const SplatKernel chosen = AutoKernel();  // once per process (thread-safe static)

@@ -59,15 +59,15 @@ struct PinholeParams {
 // Splats the `count` points at `pts` (point indices first_id, first_id + 1, ...) seen through the
 // pinhole `p` into `keys` (width * height keys, then a sink entry and 3 of slack, all
 // initialised: SplatRenderer::Render allocates width * height + 4).
-using PinholeKernelFn = void (*)(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                                 const PinholeParams& p, std::uint64_t* keys);
-void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                        const PinholeParams& p, std::uint64_t* keys);
+using PinholeKernelFn = void (*)(const Point* pts, std::size_t count, std::uint32_t first_id,
+                                 const Transform& tf, const PinholeParams& p, std::uint64_t* keys);
+void SplatPinholeScalar(const Point* pts, std::size_t count, std::uint32_t first_id,
+                        const Transform& tf, const PinholeParams& p, std::uint64_t* keys);
 #if defined(AUTOTOUR_X86_KERNELS)
-void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                      const PinholeParams& p, std::uint64_t* keys);
-void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first_id, const Transform& tf,
-                        const PinholeParams& p, std::uint64_t* keys);
+void SplatPinholeAvx2(const Point* pts, std::size_t count, std::uint32_t first_id,
+                      const Transform& tf, const PinholeParams& p, std::uint64_t* keys);
+void SplatPinholeAvx512(const Point* pts, std::size_t count, std::uint32_t first_id,
+                        const Transform& tf, const PinholeParams& p, std::uint64_t* keys);
 #endif
 
 // Whether this build has `kernel` and this CPU can run it (kAuto: always).

@@ -56,8 +56,8 @@ SplatRenderer::SplatRenderer(RenderOptions options) : options_(options) {
 void SplatRenderer::Render(const PointCloud& cloud, float spacing, const Rigid3& cam_from_world,
                            const Intrinsics& intrinsics, Frame* frame) {
   const PointSpan span{0, cloud.size(), spacing};
-  Render(std::span<const Point>(cloud.points.data(), cloud.size()), std::span<const PointSpan>(&span, 1),
-         cloud.origin, cam_from_world, intrinsics, frame);
+  Render(std::span<const Point>(cloud.points.data(), cloud.size()),
+         std::span<const PointSpan>(&span, 1), cloud.origin, cam_from_world, intrinsics, frame);
 }
 
 void SplatRenderer::Render(std::span<const Point> points, std::span<const PointSpan> spans,
@@ -74,7 +74,8 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     total += s.count;
   }
   // Small views are not worth a second thread.
-  const int threads = total < 20000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
+  const int threads =
+      total < 20000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
   if (static_cast<int>(keys_.size()) < threads) {
     keys_.resize(threads);
     size_lut_.resize(threads);
@@ -98,43 +99,52 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
     pinhole.height = height;
     pinhole.max_side = options_.max_splat_px;
     for (int c = 1; c < 256; ++c) {
-      size_lut_[0][c] = static_cast<float>(options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
+      size_lut_[0][c] = static_cast<float>(
+          options_.splat_scale * DecodeSpacing(static_cast<std::uint8_t>(c)) * intrinsics.fx);
     }
     for (int t = 1; t < threads; ++t) size_lut_[t] = size_lut_[0];
   }
   using Clock = std::chrono::steady_clock;
-  auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
+  auto ms_since = [](Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  };
   auto t0 = Clock::now();
 
-  ParallelChunks(static_cast<std::size_t>(threads), threads, [&](std::size_t thread_begin, std::size_t thread_end, int) {
-    for (std::size_t t = thread_begin; t < thread_end; ++t) {
-      std::vector<std::uint64_t>& keys = keys_[t];
-      // + a sink entry for the vector kernel, and slack for DrawSplat3's rows of 4 keys.
-      keys.assign(npix + 4, kEmptyKey);
-      for (const PointSpan& s : spans) {
-        // Chunk boundaries on multiples of 8: the vector kernels (FMA) and their scalar tail round
-        // differently (splat_kernels.h), so a point must take the same path whatever the thread
-        // count (the trajectory is then byte-identical with 1 or 2 threads). The AVX-512 kernel
-        // leaves a chunk's last 8 points to the AVX2 kernel, whose keys are the same bits.
-        const std::size_t blocks = s.count / 8;
-        const std::size_t b = blocks * t / threads * 8;
-        const std::size_t e = t + 1 == static_cast<std::size_t>(threads) ? s.count : blocks * (t + 1) / threads * 8;
-        const Point* base = points.data() + s.begin + b;
-        const auto first = static_cast<std::uint32_t>(s.begin + b);
-        if (options_.projection == Projection::kPinhole) {
-          PinholeParams p = pinhole;
-          std::array<float, 256>& lut = size_lut_[t];
-          lut[0] = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
-          p.size_k_of_code = lut.data();
-          splat_pinhole(base, e - b, first, tf, p, keys.data());
-        } else {
-          SplatEquirect(base, e - b, first, tf, s.spacing, static_cast<float>(options_.splat_scale),
-                        static_cast<float>(options_.near), static_cast<float>(options_.far), width,
-                        height, options_.max_splat_px, keys.data());
+  ParallelChunks(
+      static_cast<std::size_t>(threads), threads,
+      [&](std::size_t thread_begin, std::size_t thread_end, int) {
+        for (std::size_t t = thread_begin; t < thread_end; ++t) {
+          std::vector<std::uint64_t>& keys = keys_[t];
+          // + a sink entry for the vector kernel, and slack for DrawSplat3's rows of 4 keys.
+          keys.assign(npix + 4, kEmptyKey);
+          for (const PointSpan& s : spans) {
+            // Chunk boundaries on multiples of 8: the vector kernels (FMA) and their scalar tail
+            // round differently (splat_kernels.h), so a point must take the same path whatever the
+            // thread count (the trajectory is then byte-identical with 1 or 2 threads). The AVX-512
+            // kernel leaves a chunk's last 8 points to the AVX2 kernel, whose keys are the same
+            // bits.
+            const std::size_t blocks = s.count / 8;
+            const std::size_t b = blocks * t / threads * 8;
+            const std::size_t e = t + 1 == static_cast<std::size_t>(threads)
+                                      ? s.count
+                                      : blocks * (t + 1) / threads * 8;
+            const Point* base = points.data() + s.begin + b;
+            const auto first = static_cast<std::uint32_t>(s.begin + b);
+            if (options_.projection == Projection::kPinhole) {
+              PinholeParams p = pinhole;
+              std::array<float, 256>& lut = size_lut_[t];
+              lut[0] = static_cast<float>(options_.splat_scale * s.spacing * intrinsics.fx);
+              p.size_k_of_code = lut.data();
+              splat_pinhole(base, e - b, first, tf, p, keys.data());
+            } else {
+              SplatEquirect(base, e - b, first, tf, s.spacing,
+                            static_cast<float>(options_.splat_scale),
+                            static_cast<float>(options_.near), static_cast<float>(options_.far),
+                            width, height, options_.max_splat_px, keys.data());
+            }
+          }
         }
-      }
-    }
-  });
+      });
   timings_.splat_ms = ms_since(t0);
   t0 = Clock::now();
   // Merge the per-thread buffers by min (order-independent, hence deterministic).
@@ -147,10 +157,12 @@ void SplatRenderer::Render(std::span<const Point> points, std::span<const PointS
   t0 = Clock::now();
   Resolve(points, cam_from_world, origin, frame);
   timings_.resolve_ms = ms_since(t0);
-  const int post_threads = npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
+  const int post_threads =
+      npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
   t0 = Clock::now();
   if (options_.fill_levels > 0 && options_.see_through_band > 0) {
-    RemoveSeeThrough(std::max(1, (1 << options_.fill_levels) / 2), options_.see_through_band, frame, post_threads);
+    RemoveSeeThrough(std::max(1, (1 << options_.fill_levels) / 2), options_.see_through_band, frame,
+                     post_threads);
   }
   FillHoles(options_.fill_levels, frame, post_threads);
   ComputeLuminance(frame);
@@ -163,7 +175,8 @@ void SplatRenderer::Resolve(std::span<const Point> points, const Rigid3& cam_fro
   const Transform tf = CamFromCloud(cam_from_world, origin);
   const bool range = options_.projection == Projection::kEquirectangular;
   const std::size_t npix = frame->pixels();
-  const int threads = npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
+  const int threads =
+      npix < 50000 ? 1 : (options_.threads > 0 ? options_.threads : DefaultThreadCount());
   // Each pixel fetches its point at random in a large array: prefetch a few pixels ahead, and
   // split the pixels between threads.
   constexpr std::size_t kAhead = 16;

@@ -7,7 +7,8 @@
 // camera) and drawn as a screen-aligned square whose side follows the point spacing and the depth,
 //     side_px = clamp(round(splat_scale * spacing * fx / z), 1, max_splat_px),
 // so that near surfaces stay closed. The spacing is the point's own (Point::spacing_code, set by
-// AssignLocalSpacing or the LOD), or the span's where the code is 0. The z-buffer holds one 64-bit key per pixel,
+// AssignLocalSpacing or the LOD), or the span's where the code is 0. The z-buffer holds one 64-bit
+// key per pixel,
 //     key = (float bits of depth) << 32 | point index,
 // and the smallest key wins: nearest point, ties broken by index. Splats are paraboloids (the
 // depth tested grows with the squared distance from the projected centre), so within a surface
@@ -52,7 +53,7 @@ struct RenderOptions {
   // Multiplier of the spacing-based splat side; 1.0 draws squares as wide as the spacing. Jittered
   // or scanner sampling leaves gaps of up to ~1.5x the median spacing, hence the default.
   double splat_scale = 1.5;
-  int max_splat_px = 24;          // cap on the splat side, pixels
+  int max_splat_px = 24;  // cap on the splat side, pixels
   // Depth offset at the splat's rim, relative to its depth: pixels of a splat farther from its
   // centre test deeper, by max(sphere, depth_band * z) * (d / R)^2. Points of one surface whose
   // depths differ by less than the band (sensor noise, slanted surfaces) thus share the pixels by
@@ -62,10 +63,10 @@ struct RenderOptions {
   // pixels on all four sides of it (within half the fill radius) shows a farther surface through
   // a sampling gap of a nearer one; it is cleared and filled from the nearer surface. 0 = off.
   double see_through_band = 0.1;
-  int fill_levels = 3;            // pull-push levels: closes gaps up to ~2^levels pixels
-  double near = 1e-3;             // points closer than this (scene units) are not drawn
+  int fill_levels = 3;  // pull-push levels: closes gaps up to ~2^levels pixels
+  double near = 1e-3;   // points closer than this (scene units) are not drawn
   double far = std::numeric_limits<double>::infinity();  // nor farther than this (range)
-  int threads = 0;                // 0 = all hardware threads
+  int threads = 0;                                       // 0 = all hardware threads
   // Forces a pinhole kernel (tests, benchmarks); one this build or CPU lacks fails Check.
   SplatKernel kernel = SplatKernel::kAuto;
   bool Check(std::string* why) const;
@@ -92,8 +93,8 @@ class SplatRenderer {
   // Renders the spans (point coordinates relative to `origin`) seen from cam_from_world.
   // For the equirectangular projection only width/height of `intrinsics` are used.
   void Render(std::span<const Point> points, std::span<const PointSpan> spans,
-              const Eigen::Vector3d& origin,
-              const Rigid3& cam_from_world, const Intrinsics& intrinsics, Frame* frame);
+              const Eigen::Vector3d& origin, const Rigid3& cam_from_world,
+              const Intrinsics& intrinsics, Frame* frame);
 
   // Convenience: the whole cloud with one spacing.
   void Render(const PointCloud& cloud, float spacing, const Rigid3& cam_from_world,

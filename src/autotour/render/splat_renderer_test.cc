@@ -33,8 +33,9 @@ PointCloud Plane(double depth, double half, double step, std::uint8_t r = 200) {
   const int n = static_cast<int>(std::round(2 * half / step));
   for (int j = 0; j <= n; ++j) {
     for (int i = 0; i <= n; ++i) {
-      c.points.push_back(Point{static_cast<float>(-half + i * step), static_cast<float>(-half + j * step),
-                               static_cast<float>(depth), r, static_cast<std::uint8_t>(i % 256),
+      c.points.push_back(Point{static_cast<float>(-half + i * step),
+                               static_cast<float>(-half + j * step), static_cast<float>(depth), r,
+                               static_cast<std::uint8_t>(i % 256),
                                static_cast<std::uint8_t>(j % 256), 0});
     }
   }
@@ -58,7 +59,9 @@ TEST(SplatRenderer, ClosedPlaneHasExactDepthEverywhere) {
   const Point& p = plane.points[f.point_id[centre]];
   EXPECT_NEAR(p.x / p.z * K.fx + K.cx, 80.0, 1.0);
   EXPECT_EQ(f.rgb[3 * centre], 200);
-  EXPECT_NEAR(f.luminance[centre], 0.299f * 200 + 0.587f * f.rgb[3 * centre + 1] + 0.114f * f.rgb[3 * centre + 2], 1e-3f);
+  EXPECT_NEAR(f.luminance[centre],
+              0.299f * 200 + 0.587f * f.rgb[3 * centre + 1] + 0.114f * f.rgb[3 * centre + 2],
+              1e-3f);
 }
 
 TEST(SplatRenderer, EmptySceneIsWhiteAndInfinitelyFar) {
@@ -77,8 +80,8 @@ TEST(SplatRenderer, EmptySceneIsWhiteAndInfinitelyFar) {
 
 TEST(SplatRenderer, NearestSurfaceWins) {
   const Intrinsics K = Intrinsics::FromFov(100, 100, 60);
-  PointCloud scene = Plane(4.0, 5.0, 0.02, 10);                 // far wall, dark red
-  const PointCloud front = Plane(2.0, 0.3, 0.005, 250);         // small near square, bright red
+  PointCloud scene = Plane(4.0, 5.0, 0.02, 10);          // far wall, dark red
+  const PointCloud front = Plane(2.0, 0.3, 0.005, 250);  // small near square, bright red
   scene.points.insert(scene.points.end(), front.points.begin(), front.points.end());
   SplatRenderer renderer;
   Frame f;
@@ -133,7 +136,8 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
     const bool far = i % 6 == 1;
     const float z = (i % 3 == 0 ? 1.5f : far ? 5.5f : 2.5f) + dz(rng);
     const float u = far ? -4.0f + 28.0f * unit(rng) : 24.0f + 76.0f * unit(rng), v = vv(rng);
-    cloud.points.push_back(Point{static_cast<float>((u - K.cx) * z / K.fx), static_cast<float>((v - K.cy) * z / K.fy), z,
+    cloud.points.push_back(Point{static_cast<float>((u - K.cx) * z / K.fx),
+                                 static_cast<float>((v - K.cy) * z / K.fy), z,
                                  static_cast<std::uint8_t>(i), 0, 0, 0});
   }
   RenderOptions o;
@@ -154,21 +158,28 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
     Frame f;
     SplatRenderer(o).Render(cloud, spacing, Identity(), K, &f);
     // The reference.
-    const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy), cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
-    const float size_k = static_cast<float>(o.splat_scale * spacing * K.fx), inv_fx = static_cast<float>(1.0 / K.fx);
-    const float margin = 0.5f * static_cast<float>(o.max_splat_px), band = static_cast<float>(o.depth_band);
+    const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy),
+                cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+    const float size_k = static_cast<float>(o.splat_scale * spacing * K.fx),
+                inv_fx = static_cast<float>(1.0 / K.fx);
+    const float margin = 0.5f * static_cast<float>(o.max_splat_px),
+                band = static_cast<float>(o.depth_band);
     std::vector<std::uint64_t> ref(f.pixels(), ~std::uint64_t{0});
     int sides[4] = {0, 0, 0, 0};
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = cloud.points[i];
       const float inv = 1.0f / p.z;
       const float u = std::fma(fx * p.x, inv, cx), v = std::fma(fy * p.y, inv, cy);
-      if (!(u >= -0.5f - margin && u < K.width - 0.5f + margin && v >= -0.5f - margin && v < K.height - 0.5f + margin)) continue;
-      const int side = std::max(1, static_cast<int>(std::min(std::fma(size_k, inv, 0.5f), static_cast<float>(o.max_splat_px))));
+      if (!(u >= -0.5f - margin && u < K.width - 0.5f + margin && v >= -0.5f - margin &&
+            v < K.height - 0.5f + margin))
+        continue;
+      const int side = std::max(1, static_cast<int>(std::min(std::fma(size_k, inv, 0.5f),
+                                                             static_cast<float>(o.max_splat_px))));
       ASSERT_LE(side, 3);
       ++sides[side];
       // The kernel rounds as trunc(u + 1/2 + 4096) - 4096 in float (kBias in the kernel).
-      const int ui = static_cast<int>(u + 4096.5f) - 4096, vi = static_cast<int>(v + 4096.5f) - 4096;
+      const int ui = static_cast<int>(u + 4096.5f) - 4096,
+                vi = static_cast<int>(v + 4096.5f) - 4096;
       const float radius = 0.5f * static_cast<float>(side);
       const float k2 = p.z * std::max(inv_fx * radius, band) / (radius * radius);
       for (int y = vi - side / 2; y < vi - side / 2 + side; ++y) {
@@ -176,7 +187,8 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
           if (x < 0 || y < 0 || x >= K.width || y >= K.height) continue;
           const float dx = static_cast<float>(x) - u, dy = static_cast<float>(y) - v;
           const float depth = side == 1 ? p.z : std::fma(std::fma(dx, dx, dy * dy), k2, p.z);
-          const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | i;
+          const std::uint64_t key =
+              (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(depth)) << 32) | i;
           std::uint64_t& r = ref[static_cast<std::size_t>(y) * K.width + x];
           r = std::min(r, key);
         }
@@ -187,8 +199,10 @@ TEST(SplatRenderer, SmallSplatsMatchAReferenceZBuffer) {
     EXPECT_GT(sides[3], 1000);
     std::size_t covered = 0;
     for (std::size_t i = 0; i < f.pixels(); ++i) {
-      const std::uint32_t expected = ref[i] == ~std::uint64_t{0} ? kNoPoint : static_cast<std::uint32_t>(ref[i] & 0xffffffffu);
-      ASSERT_EQ(f.point_id[i], expected) << "pixel " << i << ", " << threads << " threads, kernel " << ToString(kernel);
+      const std::uint32_t expected =
+          ref[i] == ~std::uint64_t{0} ? kNoPoint : static_cast<std::uint32_t>(ref[i] & 0xffffffffu);
+      ASSERT_EQ(f.point_id[i], expected)
+          << "pixel " << i << ", " << threads << " threads, kernel " << ToString(kernel);
       covered += expected != kNoPoint;
     }
     EXPECT_GT(covered, f.pixels() * 9 / 10);
@@ -212,15 +226,18 @@ TEST(SplatRenderer, AllKernelsDrawTheSameImage) {
   const std::uint8_t own_code = EncodeSpacing(0.02);
   for (int i = 0; i < 300'001; ++i) {  // wall: x in [-3, 3], z from 1.2 (left) to 4.8 (right)
     const float x = -3.0f + 6.0f * unit(rng), y = -2.0f + 4.0f * unit(rng);
-    scene.points.push_back(Point{x, y, 3.0f + 0.6f * x, static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(i >> 8), 90,
+    scene.points.push_back(Point{x, y, 3.0f + 0.6f * x, static_cast<std::uint8_t>(i),
+                                 static_cast<std::uint8_t>(i >> 8), 90,
                                  static_cast<std::uint8_t>(i % 5 == 0 ? own_code : 0)});
   }
   for (int i = 0; i < 20'010; ++i) {  // the near square
-    scene.points.push_back(Point{-0.4f + 0.5f * unit(rng), -0.3f + 0.5f * unit(rng), 1.0f + 0.01f * unit(rng), 250,
-                                 static_cast<std::uint8_t>(i), 0, 0});
+    scene.points.push_back(Point{-0.4f + 0.5f * unit(rng), -0.3f + 0.5f * unit(rng),
+                                 1.0f + 0.01f * unit(rng), 250, static_cast<std::uint8_t>(i), 0,
+                                 0});
   }
   Rigid3 pose = Identity();
-  pose.rotation = (Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.1, Eigen::Vector3d::UnitX()))
+  pose.rotation = (Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitY()) *
+                   Eigen::AngleAxisd(-0.1, Eigen::Vector3d::UnitX()))
                       .toRotationMatrix();
   pose.translation = Eigen::Vector3d(0.05, -0.02, 0.1);
   const float spacing = 0.012f;
@@ -247,7 +264,8 @@ TEST(SplatRenderer, AllKernelsDrawTheSameImage) {
       const Frame scalar = render(SplatKernel::kScalar, post_passes, threads);
       for (const SplatKernel k : vector_kernels) {
         const Frame f = render(k, post_passes, threads);
-        SCOPED_TRACE(::testing::Message() << ToString(k) << ", " << threads << " threads, post passes " << post_passes);
+        SCOPED_TRACE(::testing::Message()
+                     << ToString(k) << ", " << threads << " threads, post passes " << post_passes);
         if (k != vector_kernels.front()) {
           const Frame first = render(vector_kernels.front(), post_passes, threads);
           EXPECT_EQ(f.point_id, first.point_id);
@@ -262,11 +280,12 @@ TEST(SplatRenderer, AllKernelsDrawTheSameImage) {
           if (f.point_id[i] == scalar.point_id[i]) continue;
           ++other_point;
           const float a = f.depth[i], b = scalar.depth[i];
-          if (!(std::abs(a - b) <= static_cast<float>(RenderOptions{}.depth_band) * std::min(a, b))) ++other_surface;
+          if (!(std::abs(a - b) <= static_cast<float>(RenderOptions{}.depth_band) * std::min(a, b)))
+            ++other_surface;
         }
         EXPECT_GT(covered, f.pixels() * 9 / 10);
         EXPECT_LT(other_point, f.pixels() / 500);  // 25 of 76,800 when written
-        EXPECT_LE(other_surface, 10u);             // of the square's ~600-pixel outline; 1 when written
+        EXPECT_LE(other_surface, 10u);  // of the square's ~600-pixel outline; 1 when written
       }
     }
   }
@@ -304,8 +323,8 @@ TEST(FillHoles, ClosesSamplingGapsButNotUnscannedRegions) {
 
 TEST(RemoveSeeThrough, HidesAFarSurfaceSeenThroughGapsOfANearOne) {
   const Intrinsics K = Intrinsics::FromFov(120, 120, 60);
-  PointCloud scene = Plane(4.0, 6.0, 0.01, 250);                // far, dense, bright
-  const PointCloud front = Plane(2.0, 3.0, 0.03, 10);           // near, sparse (2.6 px apart), dark
+  PointCloud scene = Plane(4.0, 6.0, 0.01, 250);       // far, dense, bright
+  const PointCloud front = Plane(2.0, 3.0, 0.03, 10);  // near, sparse (2.6 px apart), dark
   scene.points.insert(scene.points.end(), front.points.begin(), front.points.end());
   RenderOptions leaky;
   leaky.see_through_band = 0.0;
@@ -330,11 +349,11 @@ TEST(RemoveSeeThrough, HidesAFarSurfaceSeenThroughGapsOfANearOne) {
 
 TEST(SplatRenderer, EquirectangularPutsForwardInTheCentreAndBackAtTheEdges) {
   PointCloud c;
-  c.points.push_back(Point{0, 0, 0.5f, 255, 0, 0, 0});    // forward
-  c.points.push_back(Point{0, 0, -0.5f, 0, 255, 0, 0});   // behind
-  c.points.push_back(Point{0.5f, 0, 0, 0, 0, 255, 0});    // right
-  c.points.push_back(Point{0, 0.5f, 0, 9, 9, 9, 0});      // below (+y is down)
-  c.points.push_back(Point{0, 0, 2.0f, 1, 1, 1, 0});      // beyond far
+  c.points.push_back(Point{0, 0, 0.5f, 255, 0, 0, 0});   // forward
+  c.points.push_back(Point{0, 0, -0.5f, 0, 255, 0, 0});  // behind
+  c.points.push_back(Point{0.5f, 0, 0, 0, 0, 255, 0});   // right
+  c.points.push_back(Point{0, 0.5f, 0, 9, 9, 9, 0});     // below (+y is down)
+  c.points.push_back(Point{0, 0, 2.0f, 1, 1, 1, 0});     // beyond far
   RenderOptions o;
   o.projection = Projection::kEquirectangular;
   o.far = 1.0;
@@ -349,8 +368,8 @@ TEST(SplatRenderer, EquirectangularPutsForwardInTheCentreAndBackAtTheEdges) {
   EXPECT_EQ(at(180, 90), 255);  // forward: longitude 0 at the centre column (u = 179.5 + 0.5)
   EXPECT_NEAR(f.depth[90 * 360 + 180], 0.5f, 1e-6f);
   EXPECT_TRUE(green(0, 90) == 255 || green(359, 90) == 255);  // behind: longitude +-180
-  EXPECT_EQ(f.rgb[3 * (90 * 360 + 270) + 2], 255);             // right: longitude +90
-  EXPECT_EQ(at(180, 179), 9);                                   // straight down: bottom row
+  EXPECT_EQ(f.rgb[3 * (90 * 360 + 270) + 2], 255);            // right: longitude +90
+  EXPECT_EQ(at(180, 179), 9);                                 // straight down: bottom row
   std::size_t covered = 0;
   for (auto s : f.source) covered += s != PixelSource::kBackground;
   EXPECT_EQ(covered, 4u);  // the far point is not drawn
@@ -378,8 +397,9 @@ OrganisedGrid ReadOrganisedXyzRgb(const std::string& path) {
   std::memcpy(sizes, bytes.data() + at + marker.size(), 8);
   std::vector<std::uint8_t> raw(sizes[1]);
   AT_CHECK(sizes[1] == n * 16);
-  AT_CHECK(io::LzfDecompress(reinterpret_cast<const std::uint8_t*>(bytes.data()) + at + marker.size() + 8,
-                             sizes[0], raw.data(), raw.size()));
+  AT_CHECK(io::LzfDecompress(
+      reinterpret_cast<const std::uint8_t*>(bytes.data()) + at + marker.size() + 8, sizes[0],
+      raw.data(), raw.size()));
   g.x.resize(n);
   g.y.resize(n);
   g.z.resize(n);
@@ -437,7 +457,8 @@ TEST(SplatRenderer, OrganisedKinectCloudReproducesItsImage) {
   for (std::size_t i = 0; i < f.pixels(); ++i) {
     if (!std::isfinite(g.z[i])) continue;
     const std::uint32_t c = g.rgb[i];
-    const int ref[3] = {static_cast<int>((c >> 16) & 255), static_cast<int>((c >> 8) & 255), static_cast<int>(c & 255)};
+    const int ref[3] = {static_cast<int>((c >> 16) & 255), static_cast<int>((c >> 8) & 255),
+                        static_cast<int>(c & 255)};
     for (int k = 0; k < 3; ++k) {
       const double d = static_cast<double>(f.rgb[3 * i + k]) - ref[k];
       se += d * d;
@@ -446,13 +467,13 @@ TEST(SplatRenderer, OrganisedKinectCloudReproducesItsImage) {
     depth_ok += std::abs(f.depth[i] - g.z[i]) <= 0.01f * g.z[i];
   }
   const double psnr = 10 * std::log10(255.0 * 255.0 / (se / (3.0 * n)));
-  std::printf("office1 reproduction: fx %.3f fy %.3f cx %.3f cy %.3f; PSNR %.2f dB over %zu pixels; "
-              "depth within 1%% at %.3f%% of them\n",
-              K.fx, K.fy, K.cx, K.cy, psnr, n, 100.0 * depth_ok / n);
+  std::printf(
+      "office1 reproduction: fx %.3f fy %.3f cx %.3f cy %.3f; PSNR %.2f dB over %zu pixels; "
+      "depth within 1%% at %.3f%% of them\n",
+      K.fx, K.fy, K.cx, K.cy, psnr, n, 100.0 * depth_ok / n);
   EXPECT_GE(psnr, 25.0);
   EXPECT_GE(static_cast<double>(depth_ok) / n, 0.99);
 }
-
 
 // A sphere of points around the camera, sampled evenly (Fibonacci lattice): the equirectangular
 // view must be closed everywhere, up to the poles, where a point spans many pixels across.
@@ -462,7 +483,8 @@ TEST(SplatRenderer, EquirectangularViewOfASphereIsClosedUpToThePoles) {
   const double radius = 2.0, golden = M_PI * (3.0 - std::sqrt(5.0));
   for (int i = 0; i < n; ++i) {
     const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y), phi = golden * i;
-    c.points.push_back(Point{static_cast<float>(radius * r * std::cos(phi)), static_cast<float>(radius * y),
+    c.points.push_back(Point{static_cast<float>(radius * r * std::cos(phi)),
+                             static_cast<float>(radius * y),
                              static_cast<float>(radius * r * std::sin(phi)), 100, 100, 100, 0});
   }
   const float spacing = static_cast<float>(std::sqrt(4.0 * M_PI * radius * radius / n));
@@ -477,7 +499,8 @@ TEST(SplatRenderer, EquirectangularViewOfASphereIsClosedUpToThePoles) {
   std::size_t empty = 0, empty_polar = 0;
   for (int y = 0; y < K.height; ++y) {
     for (int x = 0; x < K.width; ++x) {
-      const bool bg = f.source[static_cast<std::size_t>(y) * K.width + x] == PixelSource::kBackground;
+      const bool bg =
+          f.source[static_cast<std::size_t>(y) * K.width + x] == PixelSource::kBackground;
       empty += bg;
       empty_polar += bg && (y < 15 || y >= K.height - 15);  // within 15 degrees of a pole
     }

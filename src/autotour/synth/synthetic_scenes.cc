@@ -11,7 +11,8 @@ namespace {
 // Hash-based value noise in [0, 1] on an integer lattice, smoothly interpolated.
 float Hash(std::int64_t x, std::int64_t y, std::uint64_t seed) {
   std::uint64_t h = static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ULL ^
-                    static_cast<std::uint64_t>(y) * 0xC2B2AE3D27D4EB4FULL ^ seed * 0x165667B19E3779F9ULL;
+                    static_cast<std::uint64_t>(y) * 0xC2B2AE3D27D4EB4FULL ^
+                    seed * 0x165667B19E3779F9ULL;
   h ^= h >> 31;
   h *= 0xBF58476D1CE4E5B9ULL;
   h ^= h >> 27;
@@ -55,7 +56,9 @@ Rgb Hsv(float h, float s, float v) {
   return rgb + Rgb::Constant(m);
 }
 
-std::uint8_t ToByte(float v) { return static_cast<std::uint8_t>(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); }
+std::uint8_t ToByte(float v) {
+  return static_cast<std::uint8_t>(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f);
+}
 
 void Append(const Eigen::Vector3d& p, const Rgb& c, PointCloud* cloud) {
   cloud->points.push_back(Point{static_cast<float>(p.x()), static_cast<float>(p.y()),
@@ -93,7 +96,8 @@ void AddCylinder(const Eigen::Vector3d& base_center, double radius, double heigh
   for (int j = 0; j < nz; ++j) {
     for (int i = 0; i < na; ++i) {
       const double a = (i + u(rng)) / na * 2 * M_PI, z = (j + u(rng)) * height / nz;
-      const Eigen::Vector3d p = base_center + Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), z);
+      const Eigen::Vector3d p =
+          base_center + Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), z);
       Append(p, texture(a * radius, z), cloud);
     }
   }
@@ -102,7 +106,8 @@ void AddCylinder(const Eigen::Vector3d& base_center, double radius, double heigh
 void AddBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max, double spacing,
             const Texture& texture, std::uint64_t seed, PointCloud* cloud) {
   const Eigen::Vector3d e = max - min;
-  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
   AddRectangle(min, X, e.x(), Y, e.y(), spacing, texture, seed + 1, cloud);
   AddRectangle(min + e.z() * Z, X, e.x(), Y, e.y(), spacing, texture, seed + 2, cloud);
   AddRectangle(min, X, e.x(), Z, e.z(), spacing, texture, seed + 3, cloud);
@@ -138,8 +143,9 @@ Texture WoodPlanks(std::uint64_t seed) {
     const double offset = Hash(row, 7, seed) * 1.5;  // staggered plank ends
     const auto col = static_cast<std::int64_t>(std::floor((s + offset) / 1.2));
     const float tone = 0.75f + 0.25f * Hash(row, col, seed + 1);
-    const float grain = 0.5f + 0.5f * static_cast<float>(std::sin((t - row * plank_w) * 90.0 +
-                                                                  8.0 * Fractal(s * 2, t * 8, seed + 2, 2)));
+    const float grain =
+        0.5f + 0.5f * static_cast<float>(std::sin((t - row * plank_w) * 90.0 +
+                                                  8.0 * Fractal(s * 2, t * 8, seed + 2, 2)));
     // No dark seams: at a 2.5 cm sampling they would alias into speckle; planks differ by tone.
     return Rgb(Rgb(0.55f, 0.36f, 0.20f) * tone * (0.85f + 0.15f * grain));
   };
@@ -147,7 +153,8 @@ Texture WoodPlanks(std::uint64_t seed) {
 
 Texture CheckerTexture(double square, const Rgb& a, const Rgb& b) {
   return [=](double s, double t) {
-    const auto i = static_cast<std::int64_t>(std::floor(s / square)) + static_cast<std::int64_t>(std::floor(t / square));
+    const auto i = static_cast<std::int64_t>(std::floor(s / square)) +
+                   static_cast<std::int64_t>(std::floor(t / square));
     return (i & 1) ? a : b;
   };
 }
@@ -156,7 +163,8 @@ Texture PosterTexture(int kind, double width, double height, std::uint64_t seed)
   const double border = 0.03;
   auto framed = [=](Texture inner) -> Texture {
     return [=](double s, double t) {
-      if (s < border || t < border || s > width - border || t > height - border) return Rgb(0.1f, 0.1f, 0.1f);
+      if (s < border || t < border || s > width - border || t > height - border)
+        return Rgb(0.1f, 0.1f, 0.1f);
       return inner(s - border, t - border);
     };
   };
@@ -209,7 +217,8 @@ Texture PosterTexture(int kind, double width, double height, std::uint64_t seed)
     default:  // checkerboard with colour gradient
       return framed([=](double s, double t) {
         const bool odd = (static_cast<std::int64_t>(std::floor(s / 0.06)) +
-                          static_cast<std::int64_t>(std::floor(t / 0.06))) & 1;
+                          static_cast<std::int64_t>(std::floor(t / 0.06))) &
+                         1;
         const Rgb c = Hsv(static_cast<float>(s / w), 0.75f, 0.9f);
         return odd ? c : Rgb(c * 0.25f);
       });
@@ -218,7 +227,8 @@ Texture PosterTexture(int kind, double width, double height, std::uint64_t seed)
 
 PointCloud MakeRoom(const RoomOptions& o) {
   PointCloud cloud;
-  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
   const double L = o.length, W = o.width, H = o.height, sp = o.spacing;
   std::uint64_t seed = o.seed * 1000;
   const Rgb plaster(0.91f, 0.90f, 0.87f);
@@ -232,28 +242,41 @@ PointCloud MakeRoom(const RoomOptions& o) {
     double spacing;
   };
   std::vector<Decoration> decorations;
-  struct Slot { int wall; double along, w, h; };
-  const Slot slots[8] = {{0, 1.0, 1.0, 0.7}, {0, 4.2, 0.8, 1.1}, {1, 1.6, 1.2, 0.8}, {1, 4.8, 0.7, 0.9},
-                         {3, 1.2, 1.0, 0.75}, {2, 3.1, 0.9, 0.9}, {0, 2.7, 0.5, 0.5}, {3, 3.6, 0.6, 0.8}};
+  struct Slot {
+    int wall;
+    double along, w, h;
+  };
+  const Slot slots[8] = {{0, 1.0, 1.0, 0.7}, {0, 4.2, 0.8, 1.1},  {1, 1.6, 1.2, 0.8},
+                         {1, 4.8, 0.7, 0.9}, {3, 1.2, 1.0, 0.75}, {2, 3.1, 0.9, 0.9},
+                         {0, 2.7, 0.5, 0.5}, {3, 3.6, 0.6, 0.8}};
   for (int k = 0; k < std::clamp(o.posters, 0, 8); ++k) {
     const Slot& sl = slots[k];
     const double along = std::min(sl.along, (sl.wall < 2 ? L : W) - sl.w - 0.1);
-    decorations.push_back({sl.wall, along, 1.55 - sl.h / 2, sl.w, sl.h, PosterTexture(k, sl.w, sl.h, seed + 100 + k), sp * 0.6});
+    decorations.push_back({sl.wall, along, 1.55 - sl.h / 2, sl.w, sl.h,
+                           PosterTexture(k, sl.w, sl.h, seed + 100 + k), sp * 0.6});
   }
   if (o.furniture) {
-    decorations.push_back({2, 0.6, 0.0, 0.9, 2.05, [](double s, double t) {
-      const bool panel = std::fmod(t, 0.5) < 0.02 || s < 0.05 || s > 0.85;
-      return panel ? Rgb(0.35f, 0.2f, 0.1f) : Rgb(0.5f, 0.3f, 0.15f);
-    }, sp});
-    decorations.push_back({1, 3.0, 1.0, 1.4, 1.1, [](double s, double t) {
-      if (s < 0.05 || t < 0.05 || s > 1.35 || t > 1.05 || std::abs(s - 0.7) < 0.025) return Rgb(0.95f, 0.95f, 0.95f);
-      return Rgb(0.45f + 0.3f * static_cast<float>(t), 0.65f + 0.25f * static_cast<float>(t), 0.95f);
-    }, sp});
+    decorations.push_back({2, 0.6, 0.0, 0.9, 2.05,
+                           [](double s, double t) {
+                             const bool panel = std::fmod(t, 0.5) < 0.02 || s < 0.05 || s > 0.85;
+                             return panel ? Rgb(0.35f, 0.2f, 0.1f) : Rgb(0.5f, 0.3f, 0.15f);
+                           },
+                           sp});
+    decorations.push_back({1, 3.0, 1.0, 1.4, 1.1,
+                           [](double s, double t) {
+                             if (s < 0.05 || t < 0.05 || s > 1.35 || t > 1.05 ||
+                                 std::abs(s - 0.7) < 0.025)
+                               return Rgb(0.95f, 0.95f, 0.95f);
+                             return Rgb(0.45f + 0.3f * static_cast<float>(t),
+                                        0.65f + 0.25f * static_cast<float>(t), 0.95f);
+                           },
+                           sp});
   }
   auto covered = [&decorations](int wall) {
     return [&decorations, wall](double s, double t) {
       for (const Decoration& d : decorations) {
-        if (d.wall == wall && s >= d.s0 && s < d.s0 + d.w && t >= d.t0 && t < d.t0 + d.h) return true;
+        if (d.wall == wall && s >= d.s0 && s < d.s0 + d.w && t >= d.t0 && t < d.t0 + d.h)
+          return true;
       }
       return false;
     };
@@ -262,41 +285,59 @@ PointCloud MakeRoom(const RoomOptions& o) {
   const Eigen::Vector3d wall_axis[4] = {X, X, Y, Y};
   const double wall_len[4] = {L, L, W, W};
   for (int w = 0; w < 4; ++w) {
-    AddRectangle(wall_corner[w], wall_axis[w], wall_len[w], Z, H, sp, PlasterTexture(plaster, seed + 5 + 2 * w),
-                 seed + 6 + 2 * w, &cloud, covered(w));
+    AddRectangle(wall_corner[w], wall_axis[w], wall_len[w], Z, H, sp,
+                 PlasterTexture(plaster, seed + 5 + 2 * w), seed + 6 + 2 * w, &cloud, covered(w));
   }
   for (std::size_t k = 0; k < decorations.size(); ++k) {
     const Decoration& d = decorations[k];
     // Walls 1 and 2 face the other way: their posters are sampled mirrored so that they read
     // correctly from inside the room.
     const bool mirrored = d.wall == 1 || d.wall == 2;
-    const Eigen::Vector3d corner = wall_corner[d.wall] + (mirrored ? d.s0 + d.w : d.s0) * wall_axis[d.wall] + d.t0 * Z;
-    AddRectangle(corner, mirrored ? Eigen::Vector3d(-wall_axis[d.wall]) : wall_axis[d.wall], d.w, Z, d.h, d.spacing,
-                 d.texture, seed + 200 + k, &cloud);
+    const Eigen::Vector3d corner =
+        wall_corner[d.wall] + (mirrored ? d.s0 + d.w : d.s0) * wall_axis[d.wall] + d.t0 * Z;
+    AddRectangle(corner, mirrored ? Eigen::Vector3d(-wall_axis[d.wall]) : wall_axis[d.wall], d.w, Z,
+                 d.h, d.spacing, d.texture, seed + 200 + k, &cloud);
   }
   // Floor (not under the rug) and ceiling.
   const double rug_x = 2.2, rug_y = 1.5, rug_l = 2.6, rug_w = 2.0;
   const auto under_rug = [&](double s, double t) {
     return o.furniture && s >= rug_x && s < rug_x + rug_l && t >= rug_y && t < rug_y + rug_w;
   };
-  AddRectangle({0, 0, 0}, X, L, Y, W, sp, o.furniture ? WoodPlanks(seed + 1) : PlasterTexture(Rgb(0.7f, 0.7f, 0.7f), seed + 1), seed + 2, &cloud, under_rug);
-  AddRectangle({0, 0, H}, X, L, Y, W, sp, PlasterTexture(Rgb(0.96f, 0.96f, 0.95f), seed + 3), seed + 4, &cloud);
+  AddRectangle({0, 0, 0}, X, L, Y, W, sp,
+               o.furniture ? WoodPlanks(seed + 1) : PlasterTexture(Rgb(0.7f, 0.7f, 0.7f), seed + 1),
+               seed + 2, &cloud, under_rug);
+  AddRectangle({0, 0, H}, X, L, Y, W, sp, PlasterTexture(Rgb(0.96f, 0.96f, 0.95f), seed + 3),
+               seed + 4, &cloud);
   if (!o.furniture) return cloud;
   // Rug, table (top + 4 legs), two pillars, a bookshelf with coloured books.
-  AddRectangle({rug_x, rug_y, 0.0}, X, rug_l, Y, rug_w, sp, [seed](double s, double t) {
-    const double r = std::max(std::abs(s - 1.3), std::abs(t - 1.0));
-    const int band = static_cast<int>(r / 0.12);
-    const Rgb c = band % 3 == 0 ? Rgb(0.6f, 0.1f, 0.12f) : band % 3 == 1 ? Rgb(0.85f, 0.7f, 0.4f) : Rgb(0.1f, 0.2f, 0.4f);
-    return Rgb(c * (0.85f + 0.15f * Fractal(s * 20, t * 20, seed + 5, 2)));
-  }, seed + 302, &cloud);
-  const Texture wood = [](double s, double t) -> Rgb { return Rgb(0.45f, 0.28f, 0.14f) * (0.9f + 0.1f * static_cast<float>(std::sin(s * 40))); };
+  AddRectangle(
+      {rug_x, rug_y, 0.0}, X, rug_l, Y, rug_w, sp,
+      [seed](double s, double t) {
+        const double r = std::max(std::abs(s - 1.3), std::abs(t - 1.0));
+        const int band = static_cast<int>(r / 0.12);
+        const Rgb c = band % 3 == 0   ? Rgb(0.6f, 0.1f, 0.12f)
+                      : band % 3 == 1 ? Rgb(0.85f, 0.7f, 0.4f)
+                                      : Rgb(0.1f, 0.2f, 0.4f);
+        return Rgb(c * (0.85f + 0.15f * Fractal(s * 20, t * 20, seed + 5, 2)));
+      },
+      seed + 302, &cloud);
+  const Texture wood = [](double s, double t) -> Rgb {
+    return Rgb(0.45f, 0.28f, 0.14f) * (0.9f + 0.1f * static_cast<float>(std::sin(s * 40)));
+  };
   AddBox({2.9, 2.1, 0.72}, {4.1, 2.9, 0.76}, sp, wood, seed + 310, &cloud);
-  for (const auto& leg : {Eigen::Vector2d(2.95, 2.15), Eigen::Vector2d(4.0, 2.15), Eigen::Vector2d(2.95, 2.8), Eigen::Vector2d(4.0, 2.8)}) {
-    AddBox({leg.x(), leg.y(), 0}, {leg.x() + 0.05, leg.y() + 0.05, 0.72}, sp * 0.5, wood, seed + 320, &cloud);
+  for (const auto& leg : {Eigen::Vector2d(2.95, 2.15), Eigen::Vector2d(4.0, 2.15),
+                          Eigen::Vector2d(2.95, 2.8), Eigen::Vector2d(4.0, 2.8)}) {
+    AddBox({leg.x(), leg.y(), 0}, {leg.x() + 0.05, leg.y() + 0.05, 0.72}, sp * 0.5, wood,
+           seed + 320, &cloud);
   }
-  AddBox({3.2, 2.3, 0.76}, {3.5, 2.5, 0.80}, sp * 0.4, CheckerTexture(0.03, Rgb(0.9f, 0.9f, 0.2f), Rgb(0.1f, 0.1f, 0.1f)), seed + 330, &cloud);
-  AddCylinder({1.6, 3.4, 0}, 0.2, H, sp, CheckerTexture(0.1, Rgb(0.8f, 0.78f, 0.74f), Rgb(0.6f, 0.58f, 0.55f)), seed + 340, &cloud);
-  AddCylinder({5.4, 1.6, 0}, 0.2, H, sp, CheckerTexture(0.1, Rgb(0.8f, 0.78f, 0.74f), Rgb(0.6f, 0.58f, 0.55f)), seed + 341, &cloud);
+  AddBox({3.2, 2.3, 0.76}, {3.5, 2.5, 0.80}, sp * 0.4,
+         CheckerTexture(0.03, Rgb(0.9f, 0.9f, 0.2f), Rgb(0.1f, 0.1f, 0.1f)), seed + 330, &cloud);
+  AddCylinder({1.6, 3.4, 0}, 0.2, H, sp,
+              CheckerTexture(0.1, Rgb(0.8f, 0.78f, 0.74f), Rgb(0.6f, 0.58f, 0.55f)), seed + 340,
+              &cloud);
+  AddCylinder({5.4, 1.6, 0}, 0.2, H, sp,
+              CheckerTexture(0.1, Rgb(0.8f, 0.78f, 0.74f), Rgb(0.6f, 0.58f, 0.55f)), seed + 341,
+              &cloud);
   // Bookshelf against the x = L wall: a frame and rows of books.
   const double bx = L - 0.35, by0 = W - 2.2;
   AddBox({bx, by0, 0}, {L - 0.02, by0 + 1.6, 0.03}, sp, wood, seed + 350, &cloud);
@@ -308,8 +349,10 @@ PointCloud MakeRoom(const RoomOptions& o) {
     while (y < by0 + 1.55) {
       const double thick = 0.025 + 0.03 * Hash(shelf, book, seed + 7);
       const double tall = 0.25 + 0.12 * Hash(book, shelf, seed + 8);
-      const Rgb c = Hsv(Hash(shelf * 31 + book, 3, seed + 9), 0.65f, 0.45f + 0.45f * Hash(book, 5, seed));
-      AddRectangle({bx, y, z + 0.02}, Y, std::min(thick, by0 + 1.58 - y), Z, tall, sp * 0.4, Solid(c), seed + 400 + shelf * 100 + book, &cloud);
+      const Rgb c =
+          Hsv(Hash(shelf * 31 + book, 3, seed + 9), 0.65f, 0.45f + 0.45f * Hash(book, 5, seed));
+      AddRectangle({bx, y, z + 0.02}, Y, std::min(thick, by0 + 1.58 - y), Z, tall, sp * 0.4,
+                   Solid(c), seed + 400 + shelf * 100 + book, &cloud);
       y += thick + 0.002;
       ++book;
     }

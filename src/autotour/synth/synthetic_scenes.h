@@ -41,9 +41,10 @@ Texture Solid(const Rgb& colour);
 Texture PlasterTexture(const Rgb& base, std::uint64_t seed);  // near-uniform wall, faint noise
 // Stucco: smooth fractal noise (3 octaves, the coarsest 1/frequency metres across) added to
 // `base` with standard deviation `stddev` (grey, before clamping to [0, 1]): texture everywhere,
-// for the tests that measure optical flow on the images (Farneback needs texture where it measures).
+// for the tests that measure optical flow on the images (Farneback needs texture where it
+// measures).
 Texture NoiseTexture(const Rgb& base, float stddev, double frequency, std::uint64_t seed);
-Texture WoodPlanks(std::uint64_t seed);                         // floor planks along s
+Texture WoodPlanks(std::uint64_t seed);  // floor planks along s
 Texture PosterTexture(int kind, double width, double height, std::uint64_t seed);  // kind 0..5
 Texture CheckerTexture(double square, const Rgb& a, const Rgb& b);
 

@@ -1,11 +1,11 @@
+#include "autotour/synth/synthetic_scenes.h"
+
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <set>
-
-#include "autotour/synth/synthetic_scenes.h"
-
-#include <gtest/gtest.h>
 
 #include "tests/test_utils.h"
 
@@ -53,7 +53,8 @@ TEST(NoiseTexture, HasTheDeviationAndScaleAsked) {
       const double y = tex(0.01 * i, 0.01 * j).x() - 0.5;
       sum += y;
       sum2 += y * y;
-      if (i > 0) step_change += std::abs(y + 0.5 - tex(0.01 * (i - 1), 0.01 * j).x()) / (n * (n - 1.0));
+      if (i > 0)
+        step_change += std::abs(y + 0.5 - tex(0.01 * (i - 1), 0.01 * j).x()) / (n * (n - 1.0));
     }
   }
   const double mean = sum / (n * n), stddev = std::sqrt(sum2 / (n * n) - mean * mean);

@@ -86,9 +86,11 @@ nlohmann::json StatisticsToJson(const TourStatistics& s) {
 control::Phase PhaseFromJson(const nlohmann::json& j, const char* key, const std::string& where) {
   const nlohmann::json& v = Key(j, key, where);
   if (v.is_string()) {
-    if (const std::optional<control::Phase> phase = control::ParsePhase(v.get<std::string>())) return *phase;
+    if (const std::optional<control::Phase> phase = control::ParsePhase(v.get<std::string>()))
+      return *phase;
   }
-  throw InputError(fmt::format("checkpoint: '{}' must be \"{}\"", key, JoinNames(control::kPhaseNames, "\" or \"")),
+  throw InputError(fmt::format("checkpoint: '{}' must be \"{}\"", key,
+                               JoinNames(control::kPhaseNames, "\" or \"")),
                    where);
 }
 
@@ -119,7 +121,8 @@ TourStatistics StatisticsFromJson(const nlohmann::json& j, const std::string& w)
   s.surface_seen = Double(j, "surface_seen", w);
   {
     const nlohmann::json& v = Key(j, "surface_seen_voxels", w);
-    if (!v.is_number_integer()) throw InputError("checkpoint: 'surface_seen_voxels' is not an integer", w);
+    if (!v.is_number_integer())
+      throw InputError("checkpoint: 'surface_seen_voxels' is not an integer", w);
     s.surface_seen_voxels = v.get<std::int64_t>();
   }
   s.last_phase = PhaseFromJson(j, "last_phase", w);
@@ -226,7 +229,8 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
     throw InputError("not an autotour checkpoint", w);
   }
   if (Int(j, "version", w) != 3) {
-    throw InputError("unsupported checkpoint version (a tour started by another autotour version)", w);
+    throw InputError("unsupported checkpoint version (a tour started by another autotour version)",
+                     w);
   }
   Checkpoint c;
   control::ExplorerState& e = c.explorer;
@@ -244,14 +248,16 @@ Checkpoint CheckpointFromJson(const nlohmann::json& j, const std::string& w) {
   for (const auto& v : Key(x, "flows", w)) e.flows.push_back(ParseHexDouble(v, w));
   for (const auto& v : Key(x, "eyes", w)) e.eyes.push_back(HexVector<3>(v, w));
   for (const auto& v : Key(x, "angles", w)) e.angles.push_back(HexVector<2>(v, w));
-  for (const auto& v : Key(x, "switch_poses", w)) e.switch_poses.push_back(Pose5::FromVector(HexVector<5>(v, w)));
+  for (const auto& v : Key(x, "switch_poses", w))
+    e.switch_poses.push_back(Pose5::FromVector(HexVector<5>(v, w)));
   for (const auto& v : Key(x, "landmarks", w)) e.landmarks.push_back(HexVector<3>(v, w));
   e.landmarks_total = Int(x, "landmarks_total", w);
   e.velocity = HexVector<5>(Key(x, "velocity", w), w);
   e.filtered_target = HexVector<5>(Key(x, "filtered_target", w), w);
   e.last_direction = HexVector<5>(Key(x, "last_direction", w), w);
   const nlohmann::json& has_previous = Key(x, "has_previous", w);
-  if (!has_previous.is_boolean()) throw InputError("checkpoint: 'has_previous' is not a boolean", w);
+  if (!has_previous.is_boolean())
+    throw InputError("checkpoint: 'has_previous' is not a boolean", w);
   e.has_previous = has_previous.get<bool>();
   e.settling = Int(x, "settling", w);
   e.escape_floor = Double(x, "escape_floor", w);

@@ -80,7 +80,8 @@ ConfigOption Boolean(std::string key, std::string help, Access access) {
 
 // An enum with the table of its names (the module's own, next to the enum: core/enum_names.h).
 template <typename E, std::size_t N, typename Access>
-ConfigOption Choice(std::string key, std::string help, const EnumName<E> (&names)[N], Access access) {
+ConfigOption Choice(std::string key, std::string help, const EnumName<E> (&names)[N],
+                    Access access) {
   const std::string unit = JoinNames(names);
   ConfigOption o{key, unit, std::move(help), nullptr, nullptr};
   o.get = [access, &names](const TourConfig& c) {
@@ -108,8 +109,7 @@ std::vector<ConfigOption> MakeOptions() {
   // control::ExplorerOptions.
   o.push_back(Choice<Mode>(
       "mode", "entropy task: maximise, minimise, or alternate the two phases (Sec. 3.4)",
-      control::kModeNames,
-      [](auto& c) -> auto& { return c.explorer.mode; }));
+      control::kModeNames, [](auto& c) -> auto& { return c.explorer.mode; }));
   o.push_back(Integer(
       "steps", "steps", "control steps to run (--steps)",
       [](auto& c) -> auto& { return c.explorer.steps; }));
@@ -163,10 +163,10 @@ std::vector<ConfigOption> MakeOptions() {
       "revisit_memory", "maxima", "how many converged maxima the revisit repulsion remembers",
       [](auto& c) -> auto& { return c.explorer.revisit_memory; }));
   o.push_back(Choice<control::Style>(
-      "style", "how the camera moves: fly (anywhere in free space, the paper) or walk (the eye within "
+      "style",
+      "how the camera moves: fly (anywhere in free space, the paper) or walk (the eye within "
       "walk.low..walk.high above the floor beneath it) (--style)",
-      control::kStyleNames,
-      [](auto& c) -> auto& { return c.explorer.style; }));
+      control::kStyleNames, [](auto& c) -> auto& { return c.explorer.style; }));
   o.push_back(Real(
       "walk.low", "scene units", "walk style: the eye at least this far above the floor beneath it",
       [](auto& c) -> auto& { return c.explorer.walk.low; }));
@@ -175,18 +175,21 @@ std::vector<ConfigOption> MakeOptions() {
       [](auto& c) -> auto& { return c.explorer.walk.high; }));
   o.push_back(Real(
       "walk.step", "scene units",
-      "walk style: a column's lowest surface at most this far above the main floor is the floor there",
+      "walk style: a column's lowest surface at most this far above the main floor is the floor "
+      "there",
       [](auto& c) -> auto& { return c.explorer.walk.step; }));
   o.push_back(Choice<control::Leave>(
-      "leave", "alternate mode: how the leave phase (\"min\") leaves a converged maximum: heading for "
-      "the free viewpoint that shows the most unseen surface, or minimising the entropy (the paper)",
-      control::kLeaveNames,
-      [](auto& c) -> auto& { return c.explorer.leave; }));
+      "leave",
+      "alternate mode: how the leave phase (\"min\") leaves a converged maximum: heading for "
+      "the free viewpoint that shows the most unseen surface, or minimising the entropy (the "
+      "paper)",
+      control::kLeaveNames, [](auto& c) -> auto& { return c.explorer.leave; }));
   o.push_back(Integer(
       "frontier.candidates", "eyes", "candidate viewpoints the frontier search scores (cube maps)",
       [](auto& c) -> auto& { return c.explorer.frontier.candidates; }));
   o.push_back(Real(
-      "frontier.travel", "scene units", "farthest frontier goal from the eye, 0 = the coverage reach",
+      "frontier.travel", "scene units",
+      "farthest frontier goal from the eye, 0 = the coverage reach",
       [](auto& c) -> auto& { return c.explorer.frontier.travel; }));
   o.push_back(Integer(
       "frontier.face", "px", "side of a cube-map face the candidates are scored with",
@@ -276,19 +279,16 @@ std::vector<ConfigOption> MakeOptions() {
       "entropy.bins", "bins", "histogram bins Nc over 0..255 (Eq. 2)",
       [](auto& c) -> auto& { return c.explorer.entropy.bins; }));
   o.push_back(Choice<SplineOrder>(
-      "entropy.spline", "B-spline kernel of the histogram",
-      features::kSplineOrderNames,
+      "entropy.spline", "B-spline kernel of the histogram", features::kSplineOrderNames,
       [](auto& c) -> auto& { return c.explorer.entropy.spline; }));
   o.push_back(Real(
       "entropy.blur_sigma", "px", "Gaussian pre-blur of the luminance (0 = none)",
       [](auto& c) -> auto& { return c.explorer.entropy.blur_sigma; }));
   o.push_back(Choice<GradientFilter>(
-      "entropy.filter", "image derivative stencil",
-      features::kGradientFilterNames,
+      "entropy.filter", "image derivative stencil", features::kGradientFilterNames,
       [](auto& c) -> auto& { return c.explorer.entropy.filter; }));
   o.push_back(Choice<HessianTerms>(
-      "entropy.hessian", "terms of Eq. 11-12 kept in the Hessian",
-      features::kHessianTermsNames,
+      "entropy.hessian", "terms of Eq. 11-12 kept in the Hessian", features::kHessianTermsNames,
       [](auto& c) -> auto& { return c.explorer.entropy.hessian; }));
   o.push_back(Integer(
       "entropy.border", "px", "pixels left out at each image side (-1 = the blur radius)",
@@ -321,10 +321,12 @@ std::vector<ConfigOption> MakeOptions() {
       [](auto& c) -> auto& { return c.explorer.render.far; }));
   // render::LodOptions (the LOD octree; --no-lod renders every point instead).
   o.push_back(Integer(
-      "lod.point_budget", "points", "most points drawn per frame from the LOD octree (0: 16 per image pixel)",
+      "lod.point_budget", "points",
+      "most points drawn per frame from the LOD octree (0: 16 per image pixel)",
       [](auto& c) -> auto& { return c.explorer.lod.point_budget; }));
   o.push_back(Real(
-      "lod.min_spacing_px", "px", "refine an octree node while its spacing projects wider than this",
+      "lod.min_spacing_px", "px",
+      "refine an octree node while its spacing projects wider than this",
       [](auto& c) -> auto& { return c.explorer.lod.min_spacing_px; }));
   // features::ObstacleOptions.
   o.push_back(Real(

@@ -128,7 +128,11 @@ TEST(Config, ParseConfigJsonFromText) {
   EXPECT_EQ(c.explorer.steps, 7);
   // {"steps": 1e4073709551615} is out_of_range in nlohmann (number overflow), not a parse_error:
   // found by fuzz/config_fuzz, it escaped as an unknown exception.
-  const std::vector<std::string> bad = {"", "{", "[1, 2]", "\"text\"", std::string("{\0}", 3),
+  const std::vector<std::string> bad = {"",
+                                        "{",
+                                        "[1, 2]",
+                                        "\"text\"",
+                                        std::string("{\0}", 3),
                                         "{\"steps\": 1844674e4073709551615}",
                                         "{\"render.far\": -1e400}"};
   for (const std::string& text : bad) {
@@ -167,17 +171,26 @@ void ExpectNamesRoundTrip(const EnumName<E> (&table)[N], ToName to_name, Parse p
 
 TEST(Config, EnumNamesRoundTrip) {
   using namespace control;
-  ExpectNamesRoundTrip(kModeNames, [](Mode v) { return ToString(v); }, ParseMode);
-  ExpectNamesRoundTrip(kPhaseNames, [](Phase v) { return ToString(v); }, ParsePhase);
-  ExpectNamesRoundTrip(kLeaveNames, [](Leave v) { return ToString(v); }, ParseLeave);
-  ExpectNamesRoundTrip(kStyleNames, [](Style v) { return ToString(v); }, ParseStyle);
-  ExpectNamesRoundTrip(kTerminationNames, [](Termination v) { return ToString(v); }, ParseTermination);
-  ExpectNamesRoundTrip(features::kSplineOrderNames, [](features::SplineOrder v) { return features::ToString(v); },
-                       features::ParseSplineOrder);
-  ExpectNamesRoundTrip(features::kHessianTermsNames, [](features::HessianTerms v) { return features::ToString(v); },
-                       features::ParseHessianTerms);
-  ExpectNamesRoundTrip(features::kGradientFilterNames,
-                       [](features::GradientFilter v) { return features::ToString(v); }, features::ParseGradientFilter);
+  ExpectNamesRoundTrip(
+      kModeNames, [](Mode v) { return ToString(v); }, ParseMode);
+  ExpectNamesRoundTrip(
+      kPhaseNames, [](Phase v) { return ToString(v); }, ParsePhase);
+  ExpectNamesRoundTrip(
+      kLeaveNames, [](Leave v) { return ToString(v); }, ParseLeave);
+  ExpectNamesRoundTrip(
+      kStyleNames, [](Style v) { return ToString(v); }, ParseStyle);
+  ExpectNamesRoundTrip(
+      kTerminationNames, [](Termination v) { return ToString(v); }, ParseTermination);
+  ExpectNamesRoundTrip(
+      features::kSplineOrderNames, [](features::SplineOrder v) { return features::ToString(v); },
+      features::ParseSplineOrder);
+  ExpectNamesRoundTrip(
+      features::kHessianTermsNames, [](features::HessianTerms v) { return features::ToString(v); },
+      features::ParseHessianTerms);
+  ExpectNamesRoundTrip(
+      features::kGradientFilterNames,
+      [](features::GradientFilter v) { return features::ToString(v); },
+      features::ParseGradientFilter);
   for (const EnumName<Mode>& e : kModeNames) {
     TourConfig c;
     ApplyConfigJson(json{{"mode", e.name}}, &c, "cfg.json");

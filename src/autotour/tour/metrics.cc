@@ -32,8 +32,8 @@ std::string Optional(double v, int decimals) {
 
 std::string FormatMetricsLine(const control::StepRecord& r) {
   return fmt::format(
-      "{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:.5f}\n", r.step,
-      control::ToString(r.phase), r.entropy, r.obstacle_cost, r.obstacles, r.flow_mean,
+      "{},{},{:.6f},{:.6g},{},{:.4f},{:.6g},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:.5f}\n",
+      r.step, control::ToString(r.phase), r.entropy, r.obstacle_cost, r.obstacles, r.flow_mean,
       r.step_length, r.pose.eye.x(), r.pose.eye.y(), r.pose.eye.z(), RadToDeg(r.pose.pan),
       RadToDeg(r.pose.tilt), Optional(r.flow_cosine, 4), Optional(RadToDeg(r.move_angle), 3),
       r.surface_seen);
@@ -41,11 +41,11 @@ std::string FormatMetricsLine(const control::StepRecord& r) {
 
 std::string FormatDiagnosticsLine(const control::StepRecord& r, double coverage) {
   const control::StepDiagnostics& d = r.diagnostics;
-  return fmt::format("{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f},{:d},{:d},{:.4g},{},{:d},{:.4g},{}\n",
-                     r.step, d.damped, d.gradient_fallback, d.flow_clamped, d.safety_clamped,
-                     d.lambda, d.scale, r.nearest_obstacle, coverage, d.shifted, d.braked,
-                     d.target_speed, Optional(r.direction_cosine, 4), r.to_goal, r.goal_flow,
-                     Optional(r.above_floor, 4));
+  return fmt::format(
+      "{},{:d},{:d},{:d},{:d},{:.6g},{:.6g},{:.6g},{:.4f},{:d},{:d},{:.4g},{},{:d},{:.4g},{}\n",
+      r.step, d.damped, d.gradient_fallback, d.flow_clamped, d.safety_clamped, d.lambda, d.scale,
+      r.nearest_obstacle, coverage, d.shifted, d.braked, d.target_speed,
+      Optional(r.direction_cosine, 4), r.to_goal, r.goal_flow, Optional(r.above_floor, 4));
 }
 
 int CsvTable::Column(std::string_view name) const {

@@ -43,8 +43,7 @@ void SyncDirectory(const fs::path& dir) {
 std::vector<std::string> OwnedEntries() {
   std::vector<std::string> names;
   for (std::string_view n : {kTrajectoryFile, kMetricsFile, kDiagnosticsFile, kSummaryFile,
-                             kFramesDir, kVideoFile, kReportFile, kTempFramesDir,
-                             kStateFile}) {
+                             kFramesDir, kVideoFile, kReportFile, kTempFramesDir, kStateFile}) {
     names.emplace_back(n);
     names.push_back(std::string(n) + ".tmp");
   }

@@ -2,12 +2,11 @@
 
 #include <fmt/format.h>
 
-#include <limits>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
@@ -193,13 +192,13 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
     }
     resume.render(cam_from_world, &frame);
     frame_writer_->Push(
-        (fs::path(frames_dir_) / fmt::format("{:06d}.png", k)).string(), frame.width,
-        frame.height,
+        (fs::path(frames_dir_) / fmt::format("{:06d}.png", k)).string(), frame.width, frame.height,
         std::vector<std::uint8_t>(frame.rgb.begin(), frame.rgb.begin() + frame.pixels() * 3));
     ++rendered;
   }
   frame_writer_->Flush();
-  if (rendered > 0) spdlog::info("resume: rendered {} frame(s) the stopped run had not written", rendered);
+  if (rendered > 0)
+    spdlog::info("resume: rendered {} frame(s) the stopped run had not written", rendered);
   if (from_tum > 0) {
     spdlog::warn("resume: {} of them from trajectory.tum's poses (6 decimals), not the exact ones",
                  from_tum);
@@ -212,7 +211,8 @@ int TourRecorder::ResumeFrames(const ResumeInput& resume, int steps) {
 }
 
 void TourRecorder::ResumeSmoothness(const CsvTable& metrics) {
-  const int x = metrics.Column("x"), pan = metrics.Column("pan_deg"), cosine = metrics.Column("flow_cosine");
+  const int x = metrics.Column("x"), pan = metrics.Column("pan_deg"),
+            cosine = metrics.Column("flow_cosine");
   if (x < 0 || pan < 0 || cosine < 0) return;  // an older tour's file: no figures for its steps
   auto at = [](const std::vector<std::string>& row, int c) {
     return std::strtod(row[static_cast<std::size_t>(c)].c_str(), nullptr);
@@ -245,7 +245,8 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metri
     const auto& d = diagnostics.rows[static_cast<std::size_t>(k)];
     control::StepRecord r;
     r.step = k;
-    r.phase = control::ParsePhase(m[static_cast<std::size_t>(metrics.Column("phase"))]).value_or(control::Phase::kMax);
+    r.phase = control::ParsePhase(m[static_cast<std::size_t>(metrics.Column("phase"))])
+                  .value_or(control::Phase::kMax);
     r.entropy = number(m, metrics, "entropy");
     r.obstacle_cost = number(m, metrics, "obstacle_cost");
     r.obstacles = static_cast<std::int64_t>(number(m, metrics, "obstacles"));
@@ -266,14 +267,16 @@ void TourRecorder::ResumeReport(const ResumeInput& resume, const CsvTable& metri
     {
       // Empty where undefined (the first step): NaN, a gap in the report's plot.
       const int c = metrics.Column("flow_cosine");
-      if (c >= 0 && static_cast<std::size_t>(c) < m.size() && !m[static_cast<std::size_t>(c)].empty()) {
+      if (c >= 0 && static_cast<std::size_t>(c) < m.size() &&
+          !m[static_cast<std::size_t>(c)].empty()) {
         r.flow_cosine = std::strtod(m[static_cast<std::size_t>(c)].c_str(), nullptr);
       }
     }
     r.coverage = number(d, diagnostics, "coverage");
     {
       const int c = diagnostics.Column("above_floor");
-      if (c >= 0 && static_cast<std::size_t>(c) < d.size() && !d[static_cast<std::size_t>(c)].empty()) {
+      if (c >= 0 && static_cast<std::size_t>(c) < d.size() &&
+          !d[static_cast<std::size_t>(c)].empty()) {
         r.above_floor = std::strtod(d[static_cast<std::size_t>(c)].c_str(), nullptr);
       }
     }
@@ -407,7 +410,8 @@ void TourRecorder::Record(const control::StepRecord& record, const render::Frame
     ++frames_queued_;
   }
   stats_.Add(record);
-  smoothness_.Add(record.pose.eye, AxesInWorld(record.pose, info_.frame).forward, record.flow_cosine);
+  smoothness_.Add(record.pose.eye, AxesInWorld(record.pose, info_.frame).forward,
+                  record.flow_cosine);
   recent_.push_back({record.step, record.cam_from_world});
   if (static_cast<int>(recent_.size()) > kRecentPoses) recent_.pop_front();
   if (options_.report) records_.push_back(record);
@@ -480,9 +484,11 @@ void TourRecorder::Finish(const control::ExplorerSummary& summary) {
     input.map = map_ ? &*map_ : nullptr;
     CoverageOverlay coverage;
     if (!summary.surface_seen.empty() || !summary.surface_unseen.empty()) {
-      const double voxel = info_.scene.contains("surface_voxels") ? info_.scene["surface_voxels"].value("voxel", 0.0)
-                                                                   : 0.0;
-      coverage = ComputeCoverageOverlay(summary.surface_seen, summary.surface_unseen, info_.frame, voxel);
+      const double voxel = info_.scene.contains("surface_voxels")
+                               ? info_.scene["surface_voxels"].value("voxel", 0.0)
+                               : 0.0;
+      coverage =
+          ComputeCoverageOverlay(summary.surface_seen, summary.surface_unseen, info_.frame, voxel);
       input.coverage = &coverage;
     }
     input.frame = info_.frame;

@@ -164,8 +164,8 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
       "fill=\"#fff\" stroke=\"#999\"/>\n",
       sx(a_lo), sy(b_hi), scale * (a_hi - a_lo), scale * (b_hi - b_lo));
   // A raster on the (a, b) plane, from (a_min, b_min) to (a_max, b_max), stretched over the plot.
-  const auto grid_image = [&](const char* cls, const char* style, double a_min, double b_min, double a_max,
-                              double b_max, const std::string& uri) {
+  const auto grid_image = [&](const char* cls, const char* style, double a_min, double b_min,
+                              double a_max, double b_max, const std::string& uri) {
     svg += fmt::format(
         "<image class=\"{}\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
         "preserveAspectRatio=\"none\"{} href=\"{}\"/>\n",
@@ -173,12 +173,13 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
   };
   if (has_map) {
     const TopDownMap& m = *input.map;
-    grid_image("density", "", m.a_min, m.b_min, m.a_max(), m.b_max(), PngDataUri(m.width, m.height, 1, m.grey.data()));
+    grid_image("density", "", m.a_min, m.b_min, m.a_max(), m.b_max(),
+               PngDataUri(m.width, m.height, 1, m.grey.data()));
   }
   if (input.coverage != nullptr && input.coverage->width > 0) {
     const CoverageOverlay& c = *input.coverage;
-    grid_image("coverage", " style=\"image-rendering:pixelated\"", c.a_min, c.b_min, c.a_max(), c.b_max(),
-               PngDataUri(c.width, c.height, 4, c.rgba.data()));
+    grid_image("coverage", " style=\"image-rendering:pixelated\"", c.a_min, c.b_min, c.a_max(),
+               c.b_max(), PngDataUri(c.width, c.height, 4, c.rgba.data()));
   }
   // Ticks on both axes, in scene units.
   for (double t : NiceTicks(a_lo, a_hi, 8)) {
@@ -264,7 +265,8 @@ std::string RenderTopDownSvg(const ReportInput& input, int width, int height) {
       "x=\"{14:.0f}\" "
       "y=\"36\">end</text></g>\n",
       lx, lx + 16, kMaxColor, lx + 20, lx + 100, lx + 116, kMinColor, lx + 120, lx + 200, lx + 216,
-      lx + 220, lx + 370, lx + 377, lx + 420, lx + 432, FrontierLeave(input.summary) ? "leave" : "minimisation");
+      lx + 220, lx + 370, lx + 377, lx + 420, lx + 432,
+      FrontierLeave(input.summary) ? "leave" : "minimisation");
   svg += "</svg>\n";
   return svg;
 }
@@ -320,8 +322,9 @@ std::string RenderReportHtml(const ReportInput& input) {
     html += card(Short(Get(s, {"smoothness", "flow_cosine_median"})),
                  "successive flow fields, median cosine");
     const nlohmann::json& seen = Get(s, {"statistics", "surface_seen"});
-    html += card(seen.is_number() ? fmt::format("{:.1f} %", 100.0 * seen.get<double>()) : std::string("-"),
-                 "of the scan's surface seen");
+    html += card(
+        seen.is_number() ? fmt::format("{:.1f} %", 100.0 * seen.get<double>()) : std::string("-"),
+        "of the scan's surface seen");
   }
   html += "</div>\n";
 
@@ -351,7 +354,8 @@ std::string RenderReportHtml(const ReportInput& input) {
   // Plots over the steps.
   const std::vector<PlotBand> bands = MinPhaseBands(records);
   const std::vector<std::pair<std::string, std::string>> band_legend = {
-      {kMinBand, FrontierLeave(s) ? "leave phase (heading for unseen surface)" : "minimisation phase"}};
+      {kMinBand,
+       FrontierLeave(s) ? "leave phase (heading for unseen surface)" : "minimisation phase"}};
   html += "<h2>Over the tour</h2>\n<section id=\"plots\">\n";
   {
     PlotSpec p;
@@ -378,7 +382,9 @@ std::string RenderReportHtml(const ReportInput& input) {
   }
   {
     PlotSpec p;
-    p.title = "Smoothness: cosine of successive optical-flow fields (1 = the image keeps moving the same way)";
+    p.title =
+        "Smoothness: cosine of successive optical-flow fields (1 = the image keeps moving the same "
+        "way)";
     p.y_label = "cosine";
     p.x_label = "step";
     p.series.push_back(Series(
@@ -444,7 +450,8 @@ std::string RenderReportHtml(const ReportInput& input) {
                  "more points, log scale).</div>\n"
                : "<div class=\"note\">No density map of the scan.</div>\n") +
           (input.coverage != nullptr && input.coverage->width > 0
-               ? "<div class=\"note\">Tint: the scan's surface the tour saw (green) and did not see (red), "
+               ? "<div class=\"note\">Tint: the scan's surface the tour saw (green) and did not "
+                 "see (red), "
                  "per column of the coverage map's voxels seen from above.</div>\n"
                : std::string()) +
           "</section>\n";

@@ -80,10 +80,13 @@ CoverageOverlay ComputeCoverageOverlay(const std::vector<Eigen::Vector3d>& seen,
   o.b_min = b_lo - 0.5 * o.cell;
   o.width = std::clamp(static_cast<int>(std::ceil((a_hi - a_lo) / o.cell)) + 1, 1, max_side + 1);
   o.height = std::clamp(static_cast<int>(std::ceil((b_hi - b_lo) / o.cell)) + 1, 1, max_side + 1);
-  std::vector<std::uint32_t> count_seen(static_cast<std::size_t>(o.width) * o.height, 0), total(count_seen.size(), 0);
+  std::vector<std::uint32_t> count_seen(static_cast<std::size_t>(o.width) * o.height, 0),
+      total(count_seen.size(), 0);
   auto cell_of = [&](const Eigen::Vector3d& x) {
-    const int i = std::clamp(static_cast<int>((x.dot(frame.f0) - o.a_min) / o.cell), 0, o.width - 1);
-    const int j = std::clamp(static_cast<int>((x.dot(frame.l0) - o.b_min) / o.cell), 0, o.height - 1);
+    const int i =
+        std::clamp(static_cast<int>((x.dot(frame.f0) - o.a_min) / o.cell), 0, o.width - 1);
+    const int j =
+        std::clamp(static_cast<int>((x.dot(frame.l0) - o.b_min) / o.cell), 0, o.height - 1);
     return static_cast<std::size_t>(o.height - 1 - j) * o.width + i;
   };
   for (const Eigen::Vector3d& x : seen) {

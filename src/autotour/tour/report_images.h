@@ -50,7 +50,7 @@ TopDownMap ComputeTopDownMap(const PointCloud& cloud, const CameraFrame& frame, 
 // alpha 0 where no voxel projects.
 struct CoverageOverlay {
   int width = 0, height = 0;
-  std::vector<std::uint8_t> rgba;   // row-major, top row = largest b
+  std::vector<std::uint8_t> rgba;  // row-major, top row = largest b
   double a_min = 0.0, b_min = 0.0, cell = 1.0;
   double a_max() const { return a_min + width * cell; }
   double b_max() const { return b_min + height * cell; }

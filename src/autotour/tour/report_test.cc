@@ -81,7 +81,9 @@ TEST(CoverageOverlay, SeenIsGreenUnseenRedNothingClear) {
   ASSERT_EQ(o.height, 3);
   EXPECT_NEAR(o.a_min, -0.5, 1e-12);
   EXPECT_NEAR(o.b_max(), 2.5, 1e-12);
-  const auto px = [&](int i, int j) { return &o.rgba[4 * (static_cast<std::size_t>(j) * o.width + i)]; };
+  const auto px = [&](int i, int j) {
+    return &o.rgba[4 * (static_cast<std::size_t>(j) * o.width + i)];
+  };
   const std::uint8_t* green = px(0, 2);  // (a, b) = (0, 0): bottom-left
   const std::uint8_t* red = px(4, 0);    // (4, 2): top-right
   EXPECT_GT(green[1], green[0]);
@@ -151,15 +153,16 @@ TEST(Report, IsOneOfflineFileWithThePlots) {
   input.thumbnails = {MakeThumbnail(0, testing::SyntheticFrame(0)),
                       MakeThumbnail(39, testing::SyntheticFrame(39))};
   input.map = &map;
-  const CoverageOverlay coverage = ComputeCoverageOverlay({{0, 0, 0}}, {{1, 1, 0}}, CameraFrame{}, 0.5);
+  const CoverageOverlay coverage =
+      ComputeCoverageOverlay({{0, 0, 0}}, {{1, 1, 0}}, CameraFrame{}, 0.5);
   input.coverage = &coverage;
   input.flow_target = 3.0;
   const std::string html = RenderReportHtml(input);
   EXPECT_EQ(Count(html, "class=\"coverage\""), 1);
   EXPECT_THAT(html, HasSubstr("<!DOCTYPE html>"));
-  for (const char* id : {"entropy-plot", "flow-plot", "smoothness-plot", "coverage-plot", "obstacles-plot",
-                         "obstacle-cost-plot", "step-plot", "topdown", "frames", "summary",
-                         "options"}) {
+  for (const char* id :
+       {"entropy-plot", "flow-plot", "smoothness-plot", "coverage-plot", "obstacles-plot",
+        "obstacle-cost-plot", "step-plot", "topdown", "frames", "summary", "options"}) {
     EXPECT_THAT(html, HasSubstr(std::string("id=\"") + id + "\"")) << id;
   }
   // Phases: steps 8-15 and 24-31 are minimisation, shaded in each plot that has data (six: the
@@ -168,7 +171,8 @@ TEST(Report, IsOneOfflineFileWithThePlots) {
   EXPECT_EQ(Count(html, "class=\"ref\""), 2);   // the flow target, the smoothness plot's 0
   EXPECT_GE(Count(html, "class=\"path\""), 5);  // max, min, max, min, max runs
   EXPECT_EQ(Count(html, "class=\"density\""), 1);
-  EXPECT_EQ(Count(html, "src=\"data:image/png;base64,"), 2);  // the thumbnails (the map images use href)
+  EXPECT_EQ(Count(html, "src=\"data:image/png;base64,"),
+            2);  // the thumbnails (the map images use href)
   EXPECT_THAT(html, HasSubstr("a&amp;b.ply"));
   EXPECT_THAT(html, HasSubstr("controller.flow"));
   // Offline: no scripts, no external resources (xmlns is a name, not a fetch).

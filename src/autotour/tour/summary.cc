@@ -89,11 +89,12 @@ nlohmann::json MakeSummary(const TourStatistics& stats, const SummaryState& stat
   j["phase_switches"] = state.phase_switches;
   j["frontier"] = {{"goals", state.goals}, {"reached", state.goals_reached}};
   if (state.near_start_voxels >= 0) {
-    j["near_start"] = {{"voxels", state.near_start_voxels},
-                       {"seen", state.near_start_seen},
-                       {"fraction", state.near_start_voxels > 0 ? static_cast<double>(state.near_start_seen) /
-                                                                      static_cast<double>(state.near_start_voxels)
-                                                                : 0.0}};
+    j["near_start"] = {
+        {"voxels", state.near_start_voxels},
+        {"seen", state.near_start_seen},
+        {"fraction", state.near_start_voxels > 0 ? static_cast<double>(state.near_start_seen) /
+                                                       static_cast<double>(state.near_start_voxels)
+                                                 : 0.0}};
   }
   j["started_at"] = state.started_at;
   j["updated_at"] = state.updated_at;
