@@ -29,14 +29,10 @@ struct RenderArgs {
   render::LodOptions lod;
 };
 
-// The names of --projection (render::Projection has no names of its own yet).
-constexpr EnumName<render::Projection> kProjectionNames[] = {
-    {render::Projection::kPinhole, "pinhole"}, {render::Projection::kEquirectangular, "equirect"}};
-
 int RunRender(const RenderArgs& args) {
   const CameraSetup cam = ResolveCamera(args.camera);
   render::RenderOptions options = args.render;
-  options.projection = ValueOrThrow(kProjectionNames, args.projection, "--projection");
+  options.projection = ValueOrThrow(render::kProjectionNames, args.projection, "--projection");
   pipeline::ScanSource source = args.scan;
   source.no_lod = source.no_lod || args.local_spacing;  // per-point spacing codes: every point
   std::string why;
@@ -74,7 +70,7 @@ void AddRenderCommand(CLI::App* app, Runner* runner) {
                   "Also write the depth (scene units, +inf on background) as PFM");
   cmd->add_option("--projection", args->projection,
                   "pinhole or equirect (360 degrees around the eye)")
-      ->check(CLI::IsMember(NameList(kProjectionNames)))
+      ->check(CLI::IsMember(NameList(render::kProjectionNames)))
       ->capture_default_str();
   cmd->add_option("--splat-scale", args->render.splat_scale,
                   "Splat side as a multiple of the point spacing")

@@ -327,12 +327,7 @@ py::tuple Render(const Scan& scan, const std::vector<double>& pose, const std::p
   const pipeline::Camera camera = CameraFrom(size, fov, intrinsics, up);
   const Pose5 q = PoseFrom(pose, "pose");
   render::RenderOptions options;
-  if (projection != "pinhole" && projection != "equirect") {
-    throw InputError("projection must be 'pinhole' or 'equirect', not '" + projection + "'",
-                     "projection");
-  }
-  options.projection = projection == "equirect" ? render::Projection::kEquirectangular
-                                                : render::Projection::kPinhole;
+  options.projection = ValueOrThrow(render::kProjectionNames, projection, "projection");
   options.splat_scale = splat_scale;
   options.fill_levels = fill_levels;
   options.far = far;

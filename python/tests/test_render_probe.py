@@ -91,7 +91,7 @@ def test_bad_arguments_are_input_errors(scan):
         scan.render((0, 0, 1))
     with pytest.raises(autotour.InputError, match=r"field of view must be in \(0, 180\) degrees \(fov\)"):
         scan.render(POSE, fov=180)
-    with pytest.raises(autotour.InputError, match=r"projection must be 'pinhole' or 'equirect'"):
+    with pytest.raises(autotour.InputError, match=r"'fisheye' is not one of: pinhole, equirect \(projection\)"):
         scan.render(POSE, projection="fisheye")
     with pytest.raises(autotour.InputError, match=r"spline must be"):
         scan.probe(POSE, spline="linear")

@@ -33,12 +33,16 @@
 #include "autotour/camera/intrinsics.h"
 #include "autotour/camera/se3.h"
 #include "autotour/cloud/point_cloud.h"
+#include "autotour/core/enum_names.h"
 #include "autotour/render/frame.h"
 #include "autotour/render/post_passes.h"
 
 namespace autotour::render {
 
 enum class Projection { kPinhole, kEquirectangular };
+// Names of the projections (render --projection, the Python module's projection=).
+inline constexpr EnumName<Projection> kProjectionNames[] = {
+    {Projection::kPinhole, "pinhole"}, {Projection::kEquirectangular, "equirect"}};
 
 // The pinhole splatting kernel (splat_kernels.h). The vector kernels give the same z-buffer bits;
 // the scalar one rounds the projection differently, so a few pixels near splat edges may show
