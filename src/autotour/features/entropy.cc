@@ -14,6 +14,20 @@ using entropy_sums::kP;
 using entropy_sums::kStride;
 using entropy_sums::kTriangle;
 
+// The two passes below hold 512-bit vectors (GCC's vector extension): one zmm register each with
+// AVX-512, two ymm with AVX2, where RowMoments' 15 accumulators no longer fit the 16 registers
+// and the bins' vectors are assembled through the stack (2.8x slower in entropy_bench at
+// x86-64-v3 than at -march=native on an AVX-512 CPU). So on x86-64 GCC, when the baseline is
+// below AVX-512, they are compiled twice (target_clones) and the CPU picks at load time. The
+// arithmetic is the same lane for lane in both clones (no FP contraction in ISO C++ mode), so the
+// results are the same bits whichever runs. Clones hold no Eigen vector code of their own
+// (Eigen's kernels are chosen by preprocessor macros, which a target attribute does not set).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__AVX512F__)
+#define AUTOTOUR_AVX512_CLONES __attribute__((target_clones("avx512f", "default")))
+#else
+#define AUTOTOUR_AVX512_CLONES
+#endif
+
 // One bin's sums (entropy_sums::kStride doubles) as a vector (GCC/Clang vector extension: one
 // 512-bit or two 256-bit adds).
 typedef double Vector8 __attribute__((vector_size(64)));
@@ -138,10 +152,12 @@ constexpr int kMonomialPairs = 15;  // upper triangle of mu mu^T, row by row
 // Adds the moments of n pixels to m[0..45): m[w * 15 + p] += weight_w(u) * (mu mu^T)_p(u) for the
 // weights w = alpha, beta, gamma. Eight pixels at a time in vector registers (the arrays hold a
 // multiple of 8 entries; the weights of the padding are 0).
-[[gnu::noinline]] void RowMoments(int n, const double* __restrict x_of_u,
-                                  const double* __restrict inv_z, const double* __restrict alpha,
-                                  const double* __restrict beta, const double* __restrict gamma,
-                                  double* __restrict m) {
+[[gnu::noinline]] AUTOTOUR_AVX512_CLONES void RowMoments(int n, const double* __restrict x_of_u,
+                                                         const double* __restrict inv_z,
+                                                         const double* __restrict alpha,
+                                                         const double* __restrict beta,
+                                                         const double* __restrict gamma,
+                                                         double* __restrict m) {
   typedef double V __attribute__((vector_size(64)));
   for (int w = 0; w < 3; ++w) {
     const double* weight = w == 0 ? alpha : w == 1 ? beta : gamma;
@@ -204,7 +220,8 @@ void RowHessian(const double* m, double y, double fx, double fy, Matrix6d* h) {
 // moments (RowMoments), turned into the row's Hessian sum at the end of the row (RowHessian).
 // `bins` holds kCopies copies.
 template <class Kernel, HessianTerms kTerms>
-void FrameSums(const FrameInputs& in, std::vector<double>* scratch, double* bins, Matrix6d* hsum) {
+AUTOTOUR_AVX512_CLONES void FrameSums(const FrameInputs& in, std::vector<double>* scratch,
+                                      double* bins, Matrix6d* hsum) {
   // A row is processed in chunks of at most kChunk pixels so that the row arrays stay in the L1
   // cache: m is their stride (a multiple of 8: RowMoments reads 8 at a time), n the pixel count
   // of the chunk.
