@@ -167,6 +167,35 @@ TEST(RunTour, StoppedByItsCallerAndResumedIsTheTourInOneGo) {
   EXPECT_THROW(RunTour(SmallTour(root + "/whole", 5)), InputError);
 }
 
+TEST(ResumeTour, FindsAScanGivenByARelativePathFromAnotherDirectory) {
+  const std::string root = testing::MakeTempDir();
+  std::filesystem::create_directories(root + "/scans");
+  std::filesystem::copy_file(RoomFile(), root + "/scans/room.ply");
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  std::filesystem::current_path(root + "/scans");
+  TourRequest r = SmallTour(root + "/part", 12);
+  r.scan.path = "room.ply";
+  std::atomic<bool> stop{false};
+  TourCallbacks callbacks;
+  callbacks.stop = &stop;
+  callbacks.on_step = [&](const control::StepRecord& record, const render::Frame&) {
+    if (record.step == 4) stop = true;
+  };
+  EXPECT_TRUE(RunTour(r, callbacks).summary.interrupted);
+  std::filesystem::current_path(root);  // elsewhere
+  const nlohmann::json summary = nlohmann::json::parse(ReadAll(root + "/part/summary.json"));
+  EXPECT_EQ(summary["options"]["command"]["scene"], root + "/scans/room.ply");
+  int steps = 0;
+  try {
+    steps = ResumeTour(root + "/part").summary.steps;
+  } catch (...) {
+    std::filesystem::current_path(cwd);
+    throw;
+  }
+  std::filesystem::current_path(cwd);
+  EXPECT_EQ(steps, 12);
+}
+
 TEST(RunTour, RefusesSpacingOptionsTheSceneWasNotOpenedWith) {
   const std::string root = testing::MakeTempDir();
   LoadedScene scene = LoadedScene::Open(RoomSource());

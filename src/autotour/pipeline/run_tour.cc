@@ -253,7 +253,13 @@ TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCal
         box.max.z());
   }
   tour::RunInfo info = MakeRunInfo(scene, config, request.camera);
-  info.options = RequestToJson(request, result.start, result.start_choice);
+  // The scan and its cache directory by absolute paths, so that `--resume DIR` finds them from any
+  // working directory.
+  TourRequest recorded = request;
+  for (std::string* path : {&recorded.scan.path, &recorded.scan.cache_dir}) {
+    if (!path->empty()) *path = std::filesystem::absolute(*path).lexically_normal().string();
+  }
+  info.options = RequestToJson(recorded, result.start, result.start_choice);
   info.scene = scene.Json();
   info.scene["surface_voxels"] = {{"count", explorer.surface().size()},
                                   {"voxel", explorer.surface().voxel()},
