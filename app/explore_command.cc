@@ -237,9 +237,14 @@ int RunWithProgress(
   const bool log_progress = spdlog::default_logger()->should_log(spdlog::level::info);
   std::optional<Progress> progress;
   pipeline::TourResult result;
+  // The stop signals are caught around the loop only: while the scan loads (minutes for a large
+  // scan's first octree) or the outputs are finished, Ctrl-C ends the process at once, as it
+  // always did; within the loop it stops the tour after the current step.
+  std::optional<StopSignals> signals;
   pipeline::TourCallbacks callbacks;
   callbacks.stop = &g_stop;
   callbacks.on_loop_start = [&](int first_step, int planned_steps) {
+    signals.emplace();
     progress.emplace(planned_steps - first_step, log_progress);
   };
   callbacks.on_step = [&](const control::StepRecord& r, const render::Frame&) {
@@ -247,11 +252,10 @@ int RunWithProgress(
   };
   callbacks.on_loop_end = [&] {
     if (progress) progress->Done();
+    signals.reset();
   };
-  {
-    const StopSignals signals;
-    result = run(callbacks);
-  }
+  result = run(callbacks);
+  signals.reset();
   const control::ExplorerSummary& summary = result.summary;
   const int stop_signal = g_signal;
   if (stop_signal != 0 && !summary.interrupted) {
