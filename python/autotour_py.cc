@@ -94,19 +94,7 @@ Pose5 PoseFrom(const std::vector<double>& p, const std::string& where) {
     throw InputError(
         "a pose is 5 numbers (x, y, z, pan_deg, tilt_deg), got " + std::to_string(p.size()), where);
   }
-  for (double v : p) {
-    if (!std::isfinite(v)) throw InputError("a pose's numbers must be finite", where);
-  }
-  if (!(std::abs(p[4]) < 90.0)) {
-    throw InputError("tilt must be strictly between -90 and 90 degrees, got " +
-                         fmt::format("{}", p[4]) +
-                         " (at +-90 the view direction is parallel to up)",
-                     where);
-  }
-  Pose5 q;
-  q.eye = Eigen::Vector3d(p[0], p[1], p[2]);
-  q.pan = DegToRad(p[3]);
-  q.tilt = DegToRad(p[4]);
+  const Pose5 q = PoseFromDegrees(p[0], p[1], p[2], p[3], p[4], where);
   return ClampTilt(q);
 }
 

@@ -63,20 +63,28 @@ CameraFrame ParseUp(std::string_view text, std::string_view flag) {
   return CameraFrame::FromUp(Eigen::Vector3d(x, y, z), flag);
 }
 
-Pose5 ParsePose(std::string_view text, std::string_view flag) {
-  const auto [x, y, z, pan_deg, tilt_deg] = ParseNumbers<5>(text, flag);
+Pose5 PoseFromDegrees(double x, double y, double z, double pan_deg, double tilt_deg,
+                      std::string_view where) {
+  for (const double v : {x, y, z, pan_deg, tilt_deg}) {
+    if (!std::isfinite(v)) throw InputError("a pose's numbers must be finite", std::string(where));
+  }
   if (!(std::abs(tilt_deg) < 90.0)) {
     throw InputError(
         fmt::format("tilt must be strictly between -90 and 90 degrees, got {} (at +-90 the view "
                     "direction is parallel to up)",
                     tilt_deg),
-        std::string(flag));
+        std::string(where));
   }
   Pose5 q;
   q.eye = Eigen::Vector3d(x, y, z);
   q.pan = DegToRad(pan_deg);
   q.tilt = DegToRad(tilt_deg);
   return q;
+}
+
+Pose5 ParsePose(std::string_view text, std::string_view flag) {
+  const auto [x, y, z, pan_deg, tilt_deg] = ParseNumbers<5>(text, flag);
+  return PoseFromDegrees(x, y, z, pan_deg, tilt_deg, flag);
 }
 
 CameraAxes AxesInWorld(const Pose5& q, const CameraFrame& frame) {

@@ -84,6 +84,11 @@ struct CameraFrame {
 // Parses `--up ux,uy,uz` into a CameraFrame. Throws InputError(what, flag).
 CameraFrame ParseUp(std::string_view text, std::string_view flag = "--up");
 
+// The pose X,Y,Z (scene units), PAN, TILT (degrees) as the CLI's --pose gives it (the Python
+// module's tuples too): InputError naming `where` for a non-finite number or |tilt| >= 90.
+Pose5 PoseFromDegrees(double x, double y, double z, double pan_deg, double tilt_deg,
+                      std::string_view where);
+
 // Parses `--pose X,Y,Z,PAN,TILT` (world units, then degrees) into a Pose5 in radians. Throws
 // InputError(what, flag) unless there are five finite numbers with |TILT| < 90 (at +-90 the view
 // direction is parallel to up and the camera's horizontal axis is undefined, see ClampTilt).

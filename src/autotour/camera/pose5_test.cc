@@ -473,5 +473,15 @@ TEST(InteractionMatrixUV, ChainRuleThroughTheRobotJacobian) {
   }
 }
 
+TEST(PoseFromDegrees, IsParsePoseWithoutTheText) {
+  const Pose5 q = PoseFromDegrees(1.0, 2.0, 3.0, 90.0, -30.0, "pose");
+  const Pose5 p = ParsePose("1,2,3,90,-30");
+  EXPECT_EQ(q.eye, p.eye);
+  EXPECT_DOUBLE_EQ(q.pan, p.pan);
+  EXPECT_DOUBLE_EQ(q.tilt, p.tilt);
+  EXPECT_THROW(PoseFromDegrees(std::nan(""), 0, 0, 0, 0, "pose"), InputError);
+  EXPECT_THROW(PoseFromDegrees(0, 0, 0, 0, 90.0, "pose"), InputError);
+}
+
 }  // namespace
 }  // namespace autotour
