@@ -23,6 +23,8 @@
 #include <utility>
 #include <vector>
 
+#include "autotour/core/hash.h"
+
 namespace autotour {
 
 constexpr int kCellKeyBits = 21;  // bits an axis in a packed key
@@ -43,14 +45,7 @@ inline std::array<std::int64_t, 3> UnpackCellKey(std::uint64_t key) {
 
 // Slot hash of a packed key: murmur3's 64-bit finaliser (fmix64), every key bit reaching the low
 // bits that the table's mask keeps.
-inline std::uint64_t CellKeyHash(std::uint64_t k) {
-  k ^= k >> 33;
-  k *= 0xff51afd7ed558ccdULL;
-  k ^= k >> 33;
-  k *= 0xc4ceb9fe1a85ec53ULL;
-  k ^= k >> 33;
-  return k;
-}
+inline std::uint64_t CellKeyHash(std::uint64_t k) { return Fmix64(k); }
 
 // The table's slot functions: the first slot probed for `key` in a table of 2^bits slots.
 struct MixedCellSlot {  // the default: CellKeyHash, low bits

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "autotour/core/error.h"
+#include "autotour/core/hash.h"
 
 namespace autotour {
 namespace {
@@ -45,15 +46,6 @@ struct CacheHeader {
   std::uint64_t header_hash;  // of every byte above
 };
 static_assert(sizeof(CacheHeader) <= kHeaderBytes);
-
-std::uint64_t Mix(std::uint64_t h) {
-  h ^= h >> 33;
-  h *= 0xff51afd7ed558ccdULL;
-  h ^= h >> 33;
-  h *= 0xc4ceb9fe1a85ec53ULL;
-  h ^= h >> 33;
-  return h;
-}
 
 std::uint64_t FullOptionsHash(const OctreeCacheKey& key, const OctreeOptions& options) {
   const std::uint64_t o[3] = {key.options_hash, options.leaf_points,
@@ -149,7 +141,7 @@ bool WellFormed(const OctreeNode* nodes, std::uint64_t count, std::uint64_t poin
 
 std::uint64_t HashBytes(const void* data, std::size_t bytes, std::uint64_t seed) {
   const auto* p = static_cast<const std::uint8_t*>(data);
-  std::uint64_t h = Mix(seed ^ 0x9e3779b97f4a7c15ULL ^ bytes);
+  std::uint64_t h = Fmix64(seed ^ 0x9e3779b97f4a7c15ULL ^ bytes);
   std::size_t i = 0;
   // Four independent lanes over 32-byte blocks (fast), then the tail.
   std::uint64_t lane[4] = {h, h ^ 1, h ^ 2, h ^ 3};
@@ -161,9 +153,9 @@ std::uint64_t HashBytes(const void* data, std::size_t bytes, std::uint64_t seed)
       lane[k] ^= lane[k] >> 29;
     }
   }
-  h = Mix(lane[0] ^ Mix(lane[1] ^ Mix(lane[2] ^ Mix(lane[3]))));
+  h = Fmix64(lane[0] ^ Fmix64(lane[1] ^ Fmix64(lane[2] ^ Fmix64(lane[3]))));
   for (; i < bytes; ++i) h = (h ^ p[i]) * 0x100000001b3ULL;
-  return Mix(h);
+  return Fmix64(h);
 }
 
 ScanFingerprint FingerprintScan(const std::string& path) {
