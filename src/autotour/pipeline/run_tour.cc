@@ -209,15 +209,27 @@ TourRequest RequestFromJson(const nlohmann::json& options, const std::string& wh
   return request;
 }
 
+namespace {
+// RunTour after CheckRequest.
+TourResult RunChecked(LoadedScene& scene, const TourRequest& request,
+                      const TourCallbacks& callbacks);
+}  // namespace
+
 TourResult RunTour(const TourRequest& request, const TourCallbacks& callbacks) {
   // Refuse early, before loading a scan that may take minutes.
   CheckRequest(request);
   LoadedScene scene = LoadedScene::Open(request.scan, request.config.spacing);
-  return RunTour(scene, request, callbacks);
+  return RunChecked(scene, request, callbacks);
 }
 
 TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCallbacks& callbacks) {
   CheckRequest(request);
+  return RunChecked(scene, request, callbacks);
+}
+
+namespace {
+TourResult RunChecked(LoadedScene& scene, const TourRequest& request,
+                      const TourCallbacks& callbacks) {
   // The spacing estimate (splat size, LOD) was made when the scan was opened: a tour recorded with
   // other spacing options would not be the one its summary.json describes.
   const SpacingOptions& opened = scene.spacing_options();
@@ -274,6 +286,8 @@ TourResult RunTour(LoadedScene& scene, const TourRequest& request, const TourCal
                            recorder, callbacks);
   return result;
 }
+
+}  // namespace
 
 TourResult ResumeTour(const std::string& dir, const ResumeOverrides& overrides,
                       const TourCallbacks& callbacks) {
