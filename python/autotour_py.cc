@@ -402,6 +402,17 @@ py::dict StepDict(const control::StepRecord& r) {
   return d;
 }
 
+// What a tour run from Python returns to autotour/__init__.py (the Tour object reads the rest from
+// its directory).
+py::dict ResultDict(const pipeline::TourResult& result) {
+  py::dict d;
+  d["out"] = result.out;
+  d["steps"] = result.summary.steps;
+  d["termination"] = control::ToString(result.summary.termination);
+  d["interrupted"] = result.summary.interrupted;
+  return d;
+}
+
 // A tour into `out` (an empty or new directory unless force): RunTour on this scan, with
 // `options` (TourConfig keys, nested or dotted) applied over the defaults, then steps and mode.
 // `callback(step_dict)` after each step; False stops the tour. Ctrl-C stops it cleanly too, and
@@ -487,11 +498,7 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
                           : pipeline::RunTour(request, callbacks);
   }
   if (error) throw std::move(*error);
-  py::dict d;
-  d["out"] = result.out;
-  d["steps"] = result.summary.steps;
-  d["termination"] = control::ToString(result.summary.termination);
-  d["interrupted"] = result.summary.interrupted;
+  py::dict d = ResultDict(result);
   d["start"] = py::make_tuple(result.start.eye.x(), result.start.eye.y(), result.start.eye.z(),
                               RadToDeg(result.start.pan), RadToDeg(result.start.tilt));
   d["planned_steps"] = result.planned_steps;
@@ -520,12 +527,7 @@ py::dict Resume(const std::string& dir, std::optional<int> threads) {
     result = pipeline::ResumeTour(dir, overrides, callbacks);
   }
   if (error) throw std::move(*error);
-  py::dict d;
-  d["out"] = result.out;
-  d["steps"] = result.summary.steps;
-  d["termination"] = control::ToString(result.summary.termination);
-  d["interrupted"] = result.summary.interrupted;
-  return d;
+  return ResultDict(result);
 }
 
 }  // namespace
