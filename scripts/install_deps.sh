@@ -5,6 +5,8 @@ set -euo pipefail
 packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libcli11-dev
           nlohmann-json3-dev libspdlog-dev libfmt-dev libpng-dev googletest libgtest-dev
           libgmock-dev ffmpeg clang libclang-rt-14-dev clang-format
+          # the E57 reader's XML section (io/e57)
+          libpugixml-dev
           # test-only: OpenCV's Farneback flow for the independent check of the regulated optical
           # flow (flow_crosscheck_tests); the library and the tool never link it.
           libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev
