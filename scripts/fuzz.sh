@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-25}"
 shift || true
 targets=("$@")
-if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text read_scan config); fi
+if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text read_scan config layered_chunk); fi
 peer="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_pdal"
 
 [[ -f build-san/build.ninja ]] || scripts/configure_sanitize.sh
@@ -27,12 +27,13 @@ for t in "${targets[@]}"; do
     ply | pcd | las | text) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
     read_scan) for d in ply pcd las text; do dirs+=(fuzz/seeds/"$d" "$peer/$d"); done ;;
     config) dirs=(fuzz/seeds/config) ;;
+    layered_chunk) dirs=(fuzz/seeds/layered_chunk) ;;
     *) echo "fuzz.sh: unknown target '$t'" >&2; exit 2 ;;
   esac
   seeds=()
   for d in "${dirs[@]}"; do if [[ -d "$d" ]]; then seeds+=("$d"); fi; done
   # LAS headers and VLRs need room; text-like formats find their bugs in short inputs.
-  case "$t" in las | pcd | read_scan) max_len=8192 ;; *) max_len=4096 ;; esac
+  case "$t" in las | pcd | read_scan | layered_chunk) max_len=8192 ;; *) max_len=4096 ;; esac
   corpus="build-san/corpus/$t"
   artifacts="build-san/artifacts/$t/"
   mkdir -p "$corpus" "$artifacts"

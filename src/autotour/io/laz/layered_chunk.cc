@@ -45,8 +45,9 @@ constexpr std::size_t kWavePacketSize = 29;
 // Layers of the POINT14 item, in chunk order.
 constexpr std::size_t kPoint14Layers = 9;
 // How often (in points) the decoders are checked for reads past their layer: a garbage chunk
-// that declares millions of points stops after this many instead of decoding zeros to the end.
-constexpr std::uint32_t kOverrunCheckPoints = 4096;
+// that declares millions of points stops soon after its bytes run out instead of decoding zeros
+// to the end. A check is a dozen comparisons, nothing next to 256 points.
+constexpr std::uint32_t kOverrunCheckPoints = 256;
 // A GPS time code may first switch to another of the four time sequences, then code the time in
 // it. The encoder switches at most once per point; more hops in a row mean a corrupt layer (and
 // bounding them keeps a garbage layer from looping).

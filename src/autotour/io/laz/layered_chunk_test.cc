@@ -18,6 +18,8 @@
 #include <tuple>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "autotour/core/error.h"
 #include "autotour/io/binary.h"
 #include "autotour/io/laz/arithmetic_decoder.h"
@@ -264,6 +266,214 @@ TEST(LayeredChunkTest, LoneStarCopcDecodesAllPointsInItsBounds) {
     EXPECT_NEAR(lo[a], f.bbox_min[a], f.scale[a]) << "axis " << a;
     EXPECT_NEAR(hi[a], f.bbox_max[a], f.scale[a]) << "axis " << a;
   }
+}
+
+
+// ---- corrupt chunks ---------------------------------------------------------------------------
+
+// One chunk of a real file, copied out (the tests edit it), with what it takes to decode it.
+struct TestChunk {
+  LaszipInfo info;
+  std::size_t record_length = 0;
+  std::size_t layers = 0;  // number of layers
+  std::vector<std::uint8_t> bytes;
+  std::uint32_t count = 0;
+
+  // Byte offset of layer size `i` (after the raw point and the count), and of the first layer.
+  std::size_t LayerSizeAt(std::size_t i) const { return record_length + 4 + 4 * i; }
+  std::size_t LayersBegin() const { return LayerSizeAt(layers); }
+  std::uint32_t LayerSize(std::size_t i) const {
+    return LoadLE<std::uint32_t>(bytes.data() + LayerSizeAt(i));
+  }
+  void SetLayerSize(std::vector<std::uint8_t>* chunk, std::size_t i, std::uint32_t v) const {
+    std::memcpy(chunk->data() + LayerSizeAt(i), &v, 4);
+  }
+
+  // Decodes `chunk` (edited from `bytes`) and returns the InputError's message, or "" when the
+  // decode succeeded (garbage values are a success: nothing in the bytes says they are wrong).
+  std::string Error(const std::vector<std::uint8_t>& chunk, std::uint32_t points = 0) const {
+    if (points == 0) points = count;
+    std::vector<std::uint8_t> records(std::size_t{points} * record_length);
+    try {
+      DecodeLayeredChunk(info, chunk, points, records.data(), "chunk.laz");
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where(), "chunk.laz");
+      EXPECT_EQ(e.message().find('\n'), std::string::npos) << "one line: " << e.message();
+      return e.message();
+    }
+    return "";
+  }
+};
+
+// The chunk of `f` whose point count is the largest (largest = true) or the smallest above 1000.
+TestChunk PickChunk(const LasFile& f, std::size_t layers, bool largest) {
+  const LasFile::ChunkSpan* best = nullptr;
+  for (const LasFile::ChunkSpan& c : f.chunks) {
+    if (!largest && c.count < 1000) continue;
+    if (!best || (largest ? c.count > best->count : c.count < best->count)) best = &c;
+  }
+  TestChunk t;
+  t.info = f.info;
+  t.record_length = f.record_length;
+  t.layers = layers;
+  if (!best) return t;
+  t.bytes.assign(f.bytes.begin() + static_cast<std::ptrdiff_t>(best->offset),
+                 f.bytes.begin() + static_cast<std::ptrdiff_t>(best->offset + best->bytes));
+  t.count = best->count;
+  return t;
+}
+
+class CorruptChunkTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto dir = testing::SharedDataDir();
+    if (!dir) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";
+    // PDRF 6 (POINT14: 9 layers), chunks of up to 126,731 points; PDRF 7 (+ RGB14: 10 layers),
+    // chunks of up to 24 points.
+    const LasFile lone_star = ParseLas(*dir + "/peer_pdal/copc/lone-star.copc.laz");
+    const LasFile color = ParseLas(*dir + "/peer_pdal/copc/1.2-with-color.copc.laz");
+    big_ = PickChunk(lone_star, 9, /*largest=*/true);
+    small_ = PickChunk(lone_star, 9, /*largest=*/false);
+    color_ = PickChunk(color, 10, /*largest=*/true);
+    ASSERT_EQ(big_.count, 126731u);
+    ASSERT_GT(small_.count, 1000u);
+    ASSERT_LT(small_.count, 50000u);
+    ASSERT_EQ(color_.count, 24u);
+    // The untouched chunks decode.
+    for (const TestChunk* t : {&big_, &small_, &color_}) ASSERT_EQ(t->Error(t->bytes), "");
+  }
+
+  TestChunk big_, small_, color_;
+};
+
+TEST_F(CorruptChunkTest, TruncatedChunkIsOneClearError) {
+  for (const TestChunk* t : {&big_, &color_}) {
+    const std::size_t size = t->bytes.size();
+    for (std::size_t keep : {std::size_t{0}, std::size_t{1}, t->record_length - 1, t->record_length,
+                             t->record_length + 3, t->LayersBegin() - 1, t->LayersBegin(),
+                             size / 2, size - 1}) {
+      const std::vector<std::uint8_t> cut(t->bytes.begin(),
+                                          t->bytes.begin() + static_cast<std::ptrdiff_t>(keep));
+      const std::string e = t->Error(cut);
+      EXPECT_NE(e.find("LAZ chunk"), std::string::npos) << keep << " bytes kept: '" << e << "'";
+    }
+    EXPECT_NE(t->Error({}).find("truncated LAZ chunk: 0 bytes"), std::string::npos);
+  }
+}
+
+TEST_F(CorruptChunkTest, LayerSizesThatDoNotAddUpAreRejected) {
+  for (const TestChunk* t : {&big_, &color_}) {
+    for (std::size_t layer = 0; layer < t->layers; ++layer) {
+      const std::uint32_t size = t->LayerSize(layer);
+      for (std::uint32_t lie : {size + 1, size ^ 0x80000000u, 0xFFFFFFFFu}) {
+        std::vector<std::uint8_t> c = t->bytes;
+        t->SetLayerSize(&c, layer, lie);
+        EXPECT_NE(t->Error(c).find("layer sizes add up to"), std::string::npos)
+            << "layer " << layer;
+      }
+    }
+  }
+}
+
+TEST_F(CorruptChunkTest, PointCountThatDisagreesIsRejected) {
+  const std::string e = color_.Error(color_.bytes, color_.count + 1);
+  EXPECT_NE(e.find(fmt::format("it declares {} points, the chunk table {}", color_.count,
+                               color_.count + 1)),
+            std::string::npos)
+      << e;
+}
+
+// A layer cut short while the sizes still add up (its last bytes become trailing zeros of the
+// chunk's last layer): its decoder runs past its end, which must be reported, not read from the
+// neighbour.
+TEST_F(CorruptChunkTest, LayerThatEndsBeforeItsPointsIsReported) {
+  const TestChunk& t = big_;
+  const std::size_t last = t.layers - 1;
+  for (std::size_t layer : {std::size_t{0}, std::size_t{1}, std::size_t{4}}) {
+    ASSERT_GT(t.LayerSize(layer), 16u) << layer;
+    std::vector<std::uint8_t> c = t.bytes;
+    const std::uint32_t cut = t.LayerSize(layer) / 2;
+    std::size_t begin = t.LayersBegin();
+    for (std::size_t i = 0; i < layer; ++i) begin += t.LayerSize(i);
+    const auto end = static_cast<std::ptrdiff_t>(begin + t.LayerSize(layer));
+    c.erase(c.begin() + end - cut, c.begin() + end);
+    c.insert(c.end(), cut, 0);
+    t.SetLayerSize(&c, layer, t.LayerSize(layer) - cut);
+    t.SetLayerSize(&c, last, t.LayerSize(last) + cut);
+    const std::string e = t.Error(c);
+    EXPECT_NE(e.find("ends before its " + std::to_string(t.count) + " points do"),
+              std::string::npos)
+        << "layer " << layer << ": '" << e << "'";
+  }
+}
+
+TEST_F(CorruptChunkTest, EmptyFirstLayerIsRejected) {
+  std::vector<std::uint8_t> c = color_.bytes;
+  color_.SetLayerSize(&c, 0, 0);
+  color_.SetLayerSize(&c, 1, color_.LayerSize(1) + color_.LayerSize(0));
+  EXPECT_NE(color_.Error(c).find("channel/returns/XY layer is empty"), std::string::npos);
+}
+
+// Garbage: random bytes over the layers, the layer table or everything. Any outcome but a crash,
+// a hang or a read outside the chunk (ASan) is acceptable; random layer tables must be caught.
+TEST_F(CorruptChunkTest, GarbageNeverCrashes) {
+  std::mt19937_64& rng = testing::TestRng();
+  for (const TestChunk* t : {&color_, &small_}) {
+    const int trials = t == &color_ ? 400 : 40;
+    int errors = 0, random_tables = 0, random_tables_rejected = 0;
+    for (int trial = 0; trial < trials; ++trial) {
+      std::vector<std::uint8_t> c = t->bytes;
+      const int mode = trial % 4;  // 0, 1: layers; 2: table and layers; 3: whole chunk
+      const std::size_t from = mode < 2 ? t->LayersBegin() : (mode == 2 ? t->record_length : 0);
+      const std::size_t flips = 1 + rng() % 64;
+      for (std::size_t k = 0; k < flips; ++k) {
+        c[from + rng() % (c.size() - from)] = static_cast<std::uint8_t>(rng());
+      }
+      const bool random_table = trial % 8 == 7;
+      if (random_table) {
+        for (std::size_t i = t->record_length; i < c.size(); ++i) {
+          c[i] = static_cast<std::uint8_t>(rng());
+        }
+      }
+      const bool error = !t->Error(c).empty();
+      errors += error;
+      random_tables += random_table;
+      random_tables_rejected += random_table && error;
+    }
+    EXPECT_GT(errors, 0);
+    EXPECT_EQ(random_tables_rejected, random_tables);
+  }
+}
+
+TEST(LayeredChunkTest, ItemListsThatAreNotLayeredAreRejected) {
+  std::vector<std::uint8_t> chunk(64, 0);
+  std::vector<std::uint8_t> records(64);
+  auto error = [&](const LaszipInfo& info) -> std::string {
+    try {
+      DecodeLayeredChunk(info, chunk, 1, records.data(), "x.laz");
+    } catch (const InputError& e) {
+      return e.message();
+    }
+    return "";
+  };
+  LaszipInfo info;
+  EXPECT_NE(error(info).find("no items"), std::string::npos);
+  info.items = {{ItemType::kRgb14, 6, 3}, {ItemType::kPoint14, 30, 3}};
+  EXPECT_NE(error(info).find("exactly one POINT14 item, first"), std::string::npos);
+  info.items = {{ItemType::kPoint14, 28, 3}};
+  EXPECT_NE(error(info).find("has 28 bytes, 30 expected"), std::string::npos);
+  info.items = {{ItemType::kPoint10, 20, 2}};
+  EXPECT_NE(error(info).find("cannot be in a layered chunk"), std::string::npos);
+  info.items = {{ItemType::kPoint14, 30, 5}};
+  EXPECT_NE(error(info).find("version 5"), std::string::npos);
+  info.items = {{ItemType::kPoint14, 30, 3}, {ItemType::kRgb14, 6, 3}, {ItemType::kRgbNir14, 8, 3}};
+  EXPECT_NE(error(info).find("appears twice"), std::string::npos);
+  // A valid list and a one-point chunk of exactly one raw record: that record.
+  info.items = {{ItemType::kPoint14, 30, 3}};
+  chunk.assign(30, 7);
+  EXPECT_EQ(error(info), "");
+  EXPECT_EQ(records[0], 7);
+  EXPECT_EQ(records[29], 7);
 }
 
 }  // namespace
