@@ -8,7 +8,8 @@
 //    against the bytes that are really there (garbage_nVariableLength.las declares ~10^9 VLRs);
 //  * the points start at offset_to_points, never at header_size (LAS 1.0 pad bytes, 0xCCDD);
 //  * points outside the header bbox are kept: the bbox is computed from the data elsewhere;
-//  * LAZ (compressed) files are recognised and refused with a hint on how to decompress them.
+//  * LAZ (LASzip-compressed LAS, PDRF bit 7 set) is decoded chunk by chunk (laz/): the chunks'
+//    records are rebuilt in the LAS layout and then converted by the same record arithmetic.
 //
 // The decode itself is one tight loop per thread, writing straight into the pre-sized point
 // array (no per-point builder call): the real scans are millions of points.
@@ -21,6 +22,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <span>
 #include <string>
 #include <vector>
 #if defined(__linux__)
@@ -30,6 +32,8 @@
 #include "autotour/core/memory.h"
 #include "autotour/core/parallel.h"
 #include "autotour/io/binary.h"
+#include "autotour/io/laz/chunk_decoder.h"
+#include "autotour/io/laz/laszip_vlr.h"
 #include "autotour/io/readers.h"
 
 namespace autotour::io {
@@ -77,6 +81,7 @@ struct Header {
   std::size_t offset_to_points = 0;  // byte offset of the first point record
   std::uint32_t vlr_count = 0;       // declared number of VLRs (unchecked until WalkVlrs)
   int pdrf = 0;                      // point data record format, compression bits masked off
+  bool compressed = false;           // LAZ: PDRF bit 7 (or LASzip 1.x's bit 6) set
   std::size_t record_length = 0;     // bytes per point record: the stride
   std::uint32_t legacy_count = 0;    // the 32-bit point count of every version
   std::uint64_t count64 = 0;         // the 1.4 64-bit point count (0 before 1.4)
@@ -131,12 +136,7 @@ Header ParseHeader(const InputBytes& file, CloudBuilder* builder) {
   }
 
   // LASzip marks compressed files by setting bit 7 (and, in early versions, bit 6) of the PDRF.
-  if (raw_pdrf & 0xC0) {
-    throw InputError(
-        "LAZ (compressed LAS) is not supported: decompress it first, e.g. "
-        "`laszip -i scan.laz -o scan.las` or `pdal translate scan.laz scan.las`",
-        path);
-  }
+  h.compressed = (raw_pdrf & 0xC0) != 0;
   h.pdrf = raw_pdrf & 0x3F;
   if (h.pdrf >= static_cast<int>(kPdrfLayouts.size())) {
     throw InputError(
@@ -241,16 +241,24 @@ void CheckPointsFit(const Header& h, const InputBytes& file) {
   }
 }
 
-// Walks the VLRs only to check their count: each one must fit between the header and the point
-// data. The loop is bounded by those bytes (each step moves >= 54 bytes), never by the count alone.
-void WalkVlrs(const Header& h, const InputBytes& file, CloudBuilder* builder) {
+// Walks the VLRs to check their count: each one must fit between the header and the point data.
+// The loop is bounded by those bytes (each step moves >= 54 bytes), never by the count alone.
+// Returns the payload of the LASzip VLR (user "laszip encoded", record 22204; empty if none).
+std::span<const std::uint8_t> WalkVlrs(const Header& h, const InputBytes& file,
+                                       CloudBuilder* builder) {
   const std::uint8_t* d = file.bytes().data();
   std::size_t pos = h.header_size;
   const std::size_t end = h.offset_to_points;
   std::uint32_t present = 0;
+  std::span<const std::uint8_t> laszip;
+  static constexpr char kLaszipUser[16] = "laszip encoded";
   while (present < h.vlr_count && end - pos >= kVlrHeaderSize) {
     const std::size_t length = LoadLE<std::uint16_t>(d + pos + 20);  // may be 0: valid
     if (end - pos - kVlrHeaderSize < length) break;
+    if (std::memcmp(d + pos + 2, kLaszipUser, sizeof(kLaszipUser)) == 0 &&
+        LoadLE<std::uint16_t>(d + pos + 18) == 22204 && laszip.empty()) {
+      laszip = file.bytes().subspan(pos + kVlrHeaderSize, length);
+    }
     pos += kVlrHeaderSize + length;
     ++present;
   }
@@ -262,6 +270,7 @@ void WalkVlrs(const Header& h, const InputBytes& file, CloudBuilder* builder) {
     }
     builder->Warn(message);
   }
+  return laszip;
 }
 
 // Returns the right shift that maps the file's 16-bit colours to 8 bits: 0 when every R, G, B is
@@ -282,66 +291,204 @@ int ColorShift(const std::uint8_t* points, std::size_t stride, std::uint64_t n, 
   return ColorShiftFor16Bit(*std::max_element(chunk_max.begin(), chunk_max.end()));
 }
 
-// Decodes all points into `out` (pre-sized to n). Positions are (integer * scale + offset) in
-// double, minus the origin, then stored as float: the same arithmetic as CloudBuilder::Add.
-// With colour, R, G, B are shifted right by `shift`; without it, `intensity` (pre-sized to n)
-// receives the intensity field. Returns whether the intensities vary (false without them).
-bool DecodePoints(const Header& h, const std::uint8_t* points, std::uint64_t n,
-                  const Eigen::Vector3d& origin, int shift, int threads, Point* out,
-                  float* intensity) {
+// Converts `n` point records (stride h.record_length) into out[0, n). Positions are
+// (integer * scale + offset) in double, minus the origin, then stored as float: the same
+// arithmetic as CloudBuilder::Add. With colour, R, G, B are shifted right by `shift`; without
+// it, intensity[0, n) receives the intensity field and [*lo, *hi] is widened to its range.
+inline void ConvertRecords(const Header& h, const std::uint8_t* points, std::size_t n,
+                           const Eigen::Vector3d& origin, int shift, Point* out, float* intensity,
+                           std::uint16_t* lo, std::uint16_t* hi) {
   const std::size_t stride = h.record_length;
   const int rgb = kPdrfLayouts[h.pdrf].rgb_offset;
   const double sx = h.scale[0], sy = h.scale[1], sz = h.scale[2];
   const double ox = h.offset[0], oy = h.offset[1], oz = h.offset[2];
   const double cx = origin.x(), cy = origin.y(), cz = origin.z();
+  std::uint16_t ilo = *lo, ihi = *hi;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t* p = points + i * stride;
+    Point q;
+    q.x = static_cast<float>((LoadLE<std::int32_t>(p) * sx + ox) - cx);
+    q.y = static_cast<float>((LoadLE<std::int32_t>(p + 4) * sy + oy) - cy);
+    q.z = static_cast<float>((LoadLE<std::int32_t>(p + 8) * sz + oz) - cz);
+    if (rgb >= 0) {
+      // After the shift every value is <= 255: the shift is 8 unless all values are <= 255.
+      q.r = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb) >> shift);
+      q.g = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb + 2) >> shift);
+      q.b = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb + 4) >> shift);
+    } else {
+      q.r = q.g = q.b = 0;
+      const std::uint16_t v = LoadLE<std::uint16_t>(p + kIntensityOffset);
+      intensity[i] = v;
+      ilo = std::min(ilo, v);
+      ihi = std::max(ihi, v);
+    }
+    q.spacing_code = 0;
+    out[i] = q;
+  }
+  *lo = ilo;
+  *hi = ihi;
+}
+
+// Decodes all points into `out` (pre-sized to n), split over `threads`; `intensity` (pre-sized
+// to n without colour, else null) as in ConvertRecords. Returns whether the intensities vary
+// (false without them).
+bool DecodePoints(const Header& h, const std::uint8_t* points, std::uint64_t n,
+                  const Eigen::Vector3d& origin, int shift, int threads, Point* out,
+                  float* intensity) {
+  const std::size_t stride = h.record_length;
+  const int rgb = kPdrfLayouts[h.pdrf].rgb_offset;
   std::array<std::uint16_t, kMaxReadThreads> lo{}, hi{};
   lo.fill(std::numeric_limits<std::uint16_t>::max());
   ParallelChunks(n, threads, [&](std::size_t begin, std::size_t end, int chunk) {
-    std::uint16_t ilo = std::numeric_limits<std::uint16_t>::max(), ihi = 0;
-    for (std::size_t i = begin; i < end; ++i) {
-      const std::uint8_t* p = points + i * stride;
-      Point q;
-      q.x = static_cast<float>((LoadLE<std::int32_t>(p) * sx + ox) - cx);
-      q.y = static_cast<float>((LoadLE<std::int32_t>(p + 4) * sy + oy) - cy);
-      q.z = static_cast<float>((LoadLE<std::int32_t>(p + 8) * sz + oz) - cz);
-      if (rgb >= 0) {
-        // After the shift every value is <= 255: the shift is 8 unless all values are <= 255.
-        q.r = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb) >> shift);
-        q.g = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb + 2) >> shift);
-        q.b = static_cast<std::uint8_t>(LoadLE<std::uint16_t>(p + rgb + 4) >> shift);
-      } else {
-        q.r = q.g = q.b = 0;
-        const std::uint16_t v = LoadLE<std::uint16_t>(p + kIntensityOffset);
-        intensity[i] = v;
-        ilo = std::min(ilo, v);
-        ihi = std::max(ihi, v);
-      }
-      q.spacing_code = 0;
-      out[i] = q;
-    }
-    lo[chunk] = ilo;
-    hi[chunk] = ihi;
+    ConvertRecords(h, points + begin * stride, end - begin, origin, shift, out + begin,
+                   intensity != nullptr ? intensity + begin : nullptr, &lo[chunk], &hi[chunk]);
   });
   if (rgb >= 0) return false;
   return *std::max_element(hi.begin(), hi.end()) > *std::min_element(lo.begin(), lo.end());
+}
+
+// The LAZ side of a LAS header: the LASzip VLR parsed and checked against the PDRF, and where
+// the chunks are. `points_end` bounds the point data (the extended VLRs follow it in 1.4).
+struct LazLayout {
+  laz::LaszipInfo info;
+  laz::ChunkTable table;
+};
+
+LazLayout ReadLazLayout(const Header& h, const InputBytes& file,
+                        std::span<const std::uint8_t> laszip_vlr) {
+  const std::string& path = file.path();
+  if (laszip_vlr.data() == nullptr) {
+    throw InputError(
+        "LAZ file without a LASzip VLR (\"laszip encoded\", record 22204): cannot "
+        "tell how its points are compressed",
+        path);
+  }
+  LazLayout laz;
+  laz.info = laz::ParseLaszipVlr(laszip_vlr, path);
+  laz::CheckItems(laz.info, h.pdrf, h.record_length, path);
+  std::size_t end = file.size();
+  if (h.evlr_count > 0 && h.evlr_start >= h.offset_to_points && h.evlr_start <= file.size()) {
+    end = static_cast<std::size_t>(h.evlr_start);
+  }
+  laz.table =
+      laz::ReadChunkTable(laz.info, file.bytes(), h.offset_to_points, end, h.point_count, path);
+  return laz;
+}
+
+// Points to allocate before the first LAZ chunks are decoded: what the compressed bytes could
+// plausibly hold (real LAZ takes 1-10 bytes per point, so 16 points per byte is generous). Past
+// it the point array grows as chunks really decode (laz::DecodeChunks), so a header claiming
+// billions of points in a few bytes cannot make the reader allocate for them.
+constexpr std::uint64_t kLazPointsPerByte = 16;
+
+// Decodes a LAZ file's points into the builder: chunks decoded on `threads` threads into
+// per-thread record batches, each batch converted at its final index by ConvertRecords.
+void ReadLazPoints(const Header& h, const InputBytes& file, const LazLayout& laz,
+                   CloudBuilder* builder, IntensityVector* intensity) {
+  const std::uint64_t n = h.point_count;
+  const int rgb = kPdrfLayouts[h.pdrf].rgb_offset;
+  ScanInfo& info = builder->scan().info;
+  if (!laz.table.warning.empty()) {
+    if (builder->options().strict) throw InputError("LAZ " + laz.table.warning, file.path());
+    builder->Warn("LAZ " + laz.table.warning + ": decoding the chunks in order");
+  }
+  // The first point of the first chunk is stored raw: the origin comes from it, as for LAS.
+  const std::uint8_t* first = file.bytes().data() + laz.table.chunks.front().offset;
+  builder->set_origin(OriginFor(LoadLE<std::int32_t>(first) * h.scale[0] + h.offset[0],
+                                LoadLE<std::int32_t>(first + 4) * h.scale[1] + h.offset[1],
+                                LoadLE<std::int32_t>(first + 8) * h.scale[2] + h.offset[2]));
+  builder->CheckMemoryFor(n);
+  const Eigen::Vector3d origin = builder->scan().cloud.origin;
+  PointVector& out = builder->scan().cloud.points;
+  const int threads = n >= kParallelMinPoints ? std::min(DefaultThreadCount(), kMaxReadThreads) : 1;
+
+  // Colour: ReadLas picks one 8-bit shift from the maximum of all colours, which a LAZ file only
+  // knows once decoded. Each batch is converted with its own shift (0 when its maximum is
+  // <= 255) and remembered; if the file's maximum turns out > 255 (shift 8), the batches stored
+  // with shift 0 are fixed up by zeroing their colours: all their values are <= 255, so v >> 8
+  // is 0 for each. Both cases give exactly what ReadLas gives on the uncompressed twin.
+  struct Batch {
+    std::uint64_t first;
+    std::uint32_t count;
+  };
+  std::array<std::vector<Batch>, kMaxReadThreads> unshifted;
+  std::array<unsigned, kMaxReadThreads> color_max{};
+  std::array<std::uint16_t, kMaxReadThreads> lo{}, hi{};
+  lo.fill(std::numeric_limits<std::uint16_t>::max());
+  const std::uint64_t first_wave =
+      std::max<std::uint64_t>(kParallelMinPoints, kLazPointsPerByte * file.size());
+  laz::DecodeChunks(
+      laz.info, laz.table, file.bytes(), threads, first_wave,
+      [&](std::uint64_t points) {
+        if (points <= out.size()) return;
+        if (out.empty()) {
+          out.reserve(points);
+          AdviseHugePages(out.data(), points * sizeof(Point));
+        }
+        out.resize(points);
+        if (rgb < 0) intensity->resize(points);
+      },
+      [&](int t, std::uint64_t first_point, const std::uint8_t* records, std::uint32_t count) {
+        int shift = 0;
+        if (rgb >= 0) {
+          unsigned m = 0;
+          for (std::uint32_t i = 0; i < count; ++i) {
+            const std::uint8_t* c = records + i * h.record_length + rgb;
+            m = std::max({m, unsigned{LoadLE<std::uint16_t>(c)},
+                          unsigned{LoadLE<std::uint16_t>(c + 2)},
+                          unsigned{LoadLE<std::uint16_t>(c + 4)}});
+          }
+          shift = ColorShiftFor16Bit(m);
+          color_max[t] = std::max(color_max[t], m);
+          if (shift == 0) unshifted[t].push_back({first_point, count});
+        }
+        ConvertRecords(h, records, count, origin, shift, out.data() + first_point,
+                       rgb < 0 ? intensity->data() + first_point : nullptr, &lo[t], &hi[t]);
+      },
+      file.path());
+  AT_CHECK(out.size() == n);
+  if (rgb >= 0) {
+    const int shift = ColorShiftFor16Bit(*std::max_element(color_max.begin(), color_max.end()));
+    if (shift != 0) {
+      for (const auto& batches : unshifted) {
+        for (const Batch& b : batches) {
+          for (std::uint64_t i = b.first; i < b.first + b.count; ++i)
+            out[i].r = out[i].g = out[i].b = 0;
+        }
+      }
+    }
+    info.has_color = true;
+    info.color_bits = 16;
+    info.color_source = shift == 0 ? ColorSource::kRgb8 : ColorSource::kRgb16;
+  } else if (*std::max_element(hi.begin(), hi.end()) <= *std::min_element(lo.begin(), lo.end())) {
+    intensity->clear();  // constant intensity: the height ramp instead (as for LAS)
+  }
 }
 
 }  // namespace
 
 void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity) {
   const Header h = ParseHeader(file, builder);
-  CheckPointsFit(h, file);
-  WalkVlrs(h, file, builder);
+  if (!h.compressed) CheckPointsFit(h, file);
+  const std::span<const std::uint8_t> laszip_vlr = WalkVlrs(h, file, builder);
   spdlog::debug(
-      "LAS {}.{} pdrf {}: {} points of {} bytes at {}, {} VLRs, header bbox "
+      "LAS {}.{} pdrf {}{}: {} points of {} bytes at {}, {} VLRs, header bbox "
       "[{}, {}, {}]..[{}, {}, {}] ({})",
-      h.version_major, h.version_minor, h.pdrf, h.point_count, h.record_length, h.offset_to_points,
-      h.vlr_count, h.bbox_min[0], h.bbox_min[1], h.bbox_min[2], h.bbox_max[0], h.bbox_max[1],
-      h.bbox_max[2], file.path());
+      h.version_major, h.version_minor, h.pdrf, h.compressed ? " (LAZ)" : "", h.point_count,
+      h.record_length, h.offset_to_points, h.vlr_count, h.bbox_min[0], h.bbox_min[1], h.bbox_min[2],
+      h.bbox_max[0], h.bbox_max[1], h.bbox_max[2], file.path());
 
   ScanInfo& info = builder->scan().info;
   info.format = fmt::format("las {}.{} pdrf {}", h.version_major, h.version_minor, h.pdrf);
   info.declared_points = h.point_count;
+  if (h.compressed) {
+    const LazLayout laz = ReadLazLayout(h, file, laszip_vlr);
+    info.format = fmt::format("laz {}.{} pdrf {} ({})", h.version_major, h.version_minor, h.pdrf,
+                              laz.info.Describe());
+    if (h.point_count == 0) return;  // FinishScan reports "no points"
+    ReadLazPoints(h, file, laz, builder, intensity);
+    return;
+  }
   const std::uint64_t n = h.point_count;
   if (n == 0) return;  // FinishScan reports "no points"
 
@@ -376,6 +523,26 @@ void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
   // A constant intensity (often all 0: not recorded) would make a flat grey cloud with nothing
   // for the entropy to see; the height ramp is the more useful fallback then.
   if (rgb < 0 && !intensity_varies) intensity->clear();
+}
+
+std::vector<std::uint8_t> DecodeLazRecords(const InputBytes& file) {
+  ReadOptions options;
+  Scan scan;
+  CloudBuilder builder(&scan, options);
+  const Header h = ParseHeader(file, &builder);
+  if (!h.compressed) throw InputError("not a LAZ file (PDRF compression bits clear)", file.path());
+  const LazLayout laz = ReadLazLayout(h, file, WalkVlrs(h, file, &builder));
+  std::vector<std::uint8_t> records;
+  const int threads = std::min(DefaultThreadCount(), kMaxReadThreads);
+  laz::DecodeChunks(
+      laz.info, laz.table, file.bytes(), threads, kLazPointsPerByte * file.size(),
+      [&](std::uint64_t points) { records.resize(points * h.record_length); },
+      [&](int, std::uint64_t first_point, const std::uint8_t* batch, std::uint32_t count) {
+        std::memcpy(records.data() + first_point * h.record_length, batch,
+                    std::size_t{count} * h.record_length);
+      },
+      file.path());
+  return records;
 }
 
 }  // namespace autotour::io

@@ -727,13 +727,13 @@ TEST(LasReject, TrillionPointsBeforeAllocating) {
             "LAS header declares 4000000000 points, the file holds 3");
 }
 
-TEST(LasReject, LazCompressionFlag) {
+TEST(LasReject, LazCompressionFlagWithoutLaszipVlr) {
   for (const int flag : {0x80, 0x40}) {  // LASzip sets bit 7; early versions bit 6
     SyntheticLas las = ThreePoints(3);
     las.pdrf_byte = static_cast<std::uint8_t>(3 | flag);
-    const std::string message = ReadError(WriteLas("scan.laz", las));
-    EXPECT_NE(message.find("LAZ (compressed LAS) is not supported"), std::string::npos) << flag;
-    EXPECT_NE(message.find("laszip -i scan.laz -o scan.las"), std::string::npos) << flag;
+    EXPECT_NE(ReadError(WriteLas("scan.laz", las)).find("LAZ file without a LASzip VLR"),
+              std::string::npos)
+        << flag;
   }
   // Same with a .las extension: the flag, not the name, decides.
   SyntheticLas las = ThreePoints(3);

@@ -30,12 +30,7 @@ Format Detect(const InputBytes& f) {
   if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply "))
     return Format::kPly;
   if (StartsWith(f, "LASF")) return Format::kLas;
-  if (ext == ".laz") {
-    throw InputError(
-        "LAZ (compressed LAS) is not supported: decompress it first, e.g. "
-        "`laszip -i scan.laz -o scan.las` or `pdal translate scan.laz scan.las`",
-        f.path());
-  }
+  if (ext == ".laz") return Format::kLas;  // lets the LAS reader say what is wrong
   if (ext == ".pcd") return Format::kPcd;
   // PCD files without the .pcd extension: a header of '#' comments and VERSION/FIELDS lines.
   if (StartsWith(f, "# .PCD") || StartsWith(f, "VERSION") || StartsWith(f, "FIELDS")) {

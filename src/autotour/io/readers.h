@@ -40,6 +40,11 @@ void ReadPcd(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
 void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 void ReadText(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 
+// The point records of a LAZ file decoded back to the uncompressed LAS layout (header record
+// length each, in file order): what ReadLas converts. For the tests (which compare them with the
+// uncompressed twin byte for byte) and the benchmark. Throws InputError.
+std::vector<std::uint8_t> DecodeLazRecords(const InputBytes& file);
+
 // Helpers shared by the readers.
 // 16-bit colour channels hold either 8-bit values (max <= 255, common in LAS) or full 16-bit
 // values; returns the right shift (0 or 8) that maps them to 8 bits.
