@@ -12,6 +12,11 @@
 // Points 2..count are coded field group by field group, each group in its own layer, with models
 // kept per scanner channel (4 "contexts"): a reader can skip the layers it does not need, and an
 // empty layer means the field keeps the first point's value through the chunk.
+//
+// Contract with the pointwise side (chunk_decoder.h, branch laz): `info` passed CheckItems() for
+// a layered compressor; `chunk` is exactly the chunk's bytes (from the chunk table), `count` its
+// point count; `records` receives count * info.point_size() bytes of uncompressed LAS records;
+// corrupt or truncated data throws InputError with `where`, never reads outside `chunk`.
 
 #include <cstdint>
 #include <span>
