@@ -59,3 +59,7 @@ target_link_libraries(lod_bench PRIVATE autotour_pipeline autotour_warnings)
 # The 1 M / 10 M / 100 M point scans of the LOD benchmark, made from a real scan.
 add_executable(make_big_scan make_big_scan.cc)
 target_link_libraries(make_big_scan PRIVATE autotour_io autotour_warnings)
+
+# LAZ decode vs its uncompressed twin (issue 16); reads ../shared/data/peer_pdal/laz in place.
+add_executable(laz_bench laz_bench.cc)
+target_link_libraries(laz_bench PRIVATE autotour_io autotour_warnings)

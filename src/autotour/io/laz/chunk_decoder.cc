@@ -100,64 +100,93 @@ void DecodeChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk, st
   decoder.End();
 }
 
+namespace {
+
+// Throws unless the decoder consumed exactly the chunk's bytes. The encoder pads its stream so
+// that the decoder's reads end exactly at the chunk's end: anything else means the bytes are not
+// the stream that was written (only checked where the table gives the size).
+void CheckConsumed(const ChunkTable& table, std::size_t used, const Chunk& chunk, std::size_t index,
+                   const std::string& where) {
+  if (table.exact_sizes && used != chunk.bytes) {
+    throw InputError(fmt::format("corrupt LAZ chunk {} ({} bytes): its {} points decode from {} "
+                                 "bytes",
+                                 index, chunk.bytes, chunk.count, used),
+                     where);
+  }
+}
+
+}  // namespace
+
 void DecodeChunks(const LaszipInfo& info, const ChunkTable& table,
                   std::span<const std::uint8_t> file, int threads, std::uint64_t first_wave_points,
                   const GrowFn& grow, const ConsumeFn& consume, const std::string& where) {
   const std::vector<Chunk>& chunks = table.chunks;
-  const std::size_t point_size = info.point_size();
   if (chunks.empty()) return;
+  const std::size_t point_size = info.point_size();
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(chunks.size())));
+  std::vector<std::unique_ptr<ChunkDecoder>> decoders;
+  std::vector<std::vector<std::uint8_t>> buffers;
+  for (int t = 0; t < threads; ++t) {
+    decoders.push_back(std::make_unique<ChunkDecoder>(info));
+    buffers.emplace_back(std::size_t{kBatchPoints} * point_size);
+  }
+  // Points the caller's output holds so far; it at most doubles before each step, and only
+  // after the points before it have really decoded.
+  std::uint64_t grown = 0;
+  auto allowance = [&] { return std::max(grown * 2, first_wave_points); };
 
-  if (table.sequential) {
-    // No chunk offsets: one thread, each chunk starting where the last one ended.
-    ChunkDecoder decoder(info);
-    std::vector<std::uint8_t> records(std::size_t{kBatchPoints} * point_size);
-    std::uint64_t offset = chunks.front().offset, grown = 0;
-    const std::uint64_t end = chunks.front().offset + chunks.front().bytes;
-    for (std::size_t c = 0; c < chunks.size(); ++c) {
-      const Chunk& chunk = chunks[c];
-      const std::uint64_t last = chunk.first_point + chunk.count;
-      if (last > grown) {
-        grown = std::min<std::uint64_t>(chunks.back().first_point + chunks.back().count,
-                                        std::max(last, std::max(grown * 2, first_wave_points)));
+  // One chunk on the calling thread, growing the output batch by batch: for a chunk larger than
+  // the allowance (a pointwise file is one chunk of all points) and for chunks without offsets.
+  // Returns the bytes the chunk occupied.
+  auto decode_alone = [&](std::span<const std::uint8_t> bytes, const Chunk& chunk,
+                          std::size_t index) {
+    ChunkDecoder& decoder = *decoders[0];
+    decoder.Begin(bytes, chunk.count, index, where);
+    for (std::uint32_t done = 0; done < chunk.count;) {
+      const std::uint32_t n = std::min(kBatchPoints, chunk.count - done);
+      const std::uint64_t end = chunk.first_point + done + n;
+      if (end > grown) {
+        grown =
+            std::min<std::uint64_t>(chunk.first_point + chunk.count, std::max(end, allowance()));
         grow(grown);
       }
+      decoder.Next(n, buffers[0].data());
+      consume(0, chunk.first_point + done, buffers[0].data(), n);
+      done += n;
+    }
+    return decoder.End();
+  };
+
+  if (table.sequential) {
+    // No chunk offsets: each chunk starts where the previous one ended.
+    std::uint64_t offset = chunks.front().offset;
+    const std::uint64_t end = chunks.front().offset + chunks.front().bytes;
+    for (std::size_t c = 0; c < chunks.size(); ++c) {
       if (offset >= end) {
         throw InputError(fmt::format("truncated LAZ file: chunk {} of {} would start at byte {}, "
                                      "the point data ends at {}",
                                      c, chunks.size(), offset, end),
                          where);
       }
-      decoder.Begin(file.subspan(offset, end - offset), chunk.count, c, where);
-      for (std::uint32_t done = 0; done < chunk.count;) {
-        const std::uint32_t n = std::min(kBatchPoints, chunk.count - done);
-        decoder.Next(n, records.data());
-        consume(0, chunk.first_point + done, records.data(), n);
-        done += n;
-      }
-      offset += decoder.End();
+      offset += decode_alone(file.subspan(offset, end - offset), chunks[c], c);
     }
     return;
   }
 
   // Waves of consecutive chunks: the output grows before each (no decode running), then the
   // wave's chunks are shared out dynamically between the threads (chunks differ in cost).
-  const std::uint64_t total = chunks.back().first_point + chunks.back().count;
   std::size_t wave_begin = 0;
-  std::uint64_t grown = 0;
-  std::vector<std::unique_ptr<ChunkDecoder>> decoders;
-  std::vector<std::vector<std::uint8_t>> buffers;
-  threads = std::max(1, std::min<int>(threads, static_cast<int>(chunks.size())));
-  for (int t = 0; t < threads; ++t) {
-    decoders.push_back(std::make_unique<ChunkDecoder>(info));
-    buffers.emplace_back(std::size_t{kBatchPoints} * point_size);
-  }
   while (wave_begin < chunks.size()) {
-    const std::uint64_t target =
-        std::min(total, std::max(chunks[wave_begin].first_point + chunks[wave_begin].count,
-                                 std::max(grown * 2, first_wave_points)));
+    const Chunk& head = chunks[wave_begin];
+    if (head.first_point + head.count > allowance()) {
+      CheckConsumed(table, decode_alone(file.subspan(head.offset, head.bytes), head, wave_begin),
+                    head, wave_begin, where);
+      ++wave_begin;
+      continue;
+    }
     std::size_t wave_end = wave_begin;
     while (wave_end < chunks.size() &&
-           chunks[wave_end].first_point + chunks[wave_end].count <= target) {
+           chunks[wave_end].first_point + chunks[wave_end].count <= allowance()) {
       ++wave_end;
     }
     grown = chunks[wave_end - 1].first_point + chunks[wave_end - 1].count;
@@ -178,15 +207,7 @@ void DecodeChunks(const LaszipInfo& info, const ChunkTable& table,
                 consume(t, chunk.first_point + done, records, n);
                 done += n;
               }
-              // The encoder pads its stream so that the decoder's reads end exactly
-              // at the chunk's end: anything else means the bytes are not the stream.
-              const std::size_t used = decoder.End();
-              if (used != chunk.bytes) {
-                throw InputError(fmt::format("corrupt LAZ chunk {} ({} bytes): its {} points "
-                                             "decode from {} bytes",
-                                             c, chunk.bytes, chunk.count, used),
-                                 where);
-              }
+              CheckConsumed(table, decoder.End(), chunk, c, where);
             }
           } catch (...) {
             failed = true;  // the other threads stop at their next chunk

@@ -44,28 +44,4 @@ void IntegerDecompressor::Reset() {
   k_ = 0;
 }
 
-std::int32_t IntegerDecompressor::ReadCorrector(std::uint32_t context) {
-  AT_CHECK_MSG(context < contexts_, "IntegerDecompressor: context out of range");
-  // k <= corr_bits: the k model has corr_bits + 1 symbols.
-  k_ = dec_->DecodeSymbol(&k_models_[context]);
-  if (k_ == 0) return static_cast<std::int32_t>(dec_->DecodeBit(&corrector0_));
-  if (k_ >= 32) return corr_min_;
-  std::uint32_t c;
-  if (k_ <= bits_high_) {
-    c = dec_->DecodeSymbol(&corrector_models_[k_ - 1]);
-  } else {
-    const std::uint32_t low_bits = k_ - bits_high_;
-    c = dec_->DecodeSymbol(&corrector_models_[k_ - 1]);
-    c = (c << low_bits) | dec_->ReadBits(low_bits);
-  }
-  // Index c in [0, 2^k) back to the corrector: the upper half are the positive values
-  // 2^(k-1) + 1 .. 2^k, the lower half the negative ones -(2^k - 1) .. -2^(k-1).
-  if (c >= (1u << (k_ - 1))) {
-    c += 1;
-  } else {
-    c -= (1u << k_) - 1;
-  }
-  return static_cast<std::int32_t>(c);
-}
-
 }  // namespace autotour::io::laz

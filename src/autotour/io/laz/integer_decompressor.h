@@ -47,7 +47,28 @@ class IntegerDecompressor {
   std::uint32_t k() const { return k_; }
 
  private:
-  std::int32_t ReadCorrector(std::uint32_t context);
+  // Inline: three of these run per coordinate of every point. `context` < contexts is the
+  // caller's invariant (every caller derives it from bounded fields), not checked here.
+  std::int32_t ReadCorrector(std::uint32_t context) {
+    // k <= corr_bits: the k model has corr_bits + 1 symbols.
+    k_ = dec_->DecodeSymbol(&k_models_[context]);
+    if (k_ == 0) return static_cast<std::int32_t>(dec_->DecodeBit(&corrector0_));
+    if (k_ >= 32) return corr_min_;
+    std::uint32_t c = dec_->DecodeSymbol(&corrector_models_[k_ - 1]);
+    if (k_ > bits_high_) {
+      // The top bits_high bits came from the model, the low k - bits_high bits are raw.
+      const std::uint32_t low_bits = k_ - bits_high_;
+      c = (c << low_bits) | dec_->ReadBits(low_bits);
+    }
+    // Index c in [0, 2^k) back to the corrector: the upper half are the positive values
+    // 2^(k-1) + 1 .. 2^k, the lower half the negative ones -(2^k - 1) .. -2^(k-1).
+    if (c >= (1u << (k_ - 1))) {
+      c += 1;
+    } else {
+      c -= (1u << k_) - 1;
+    }
+    return static_cast<std::int32_t>(c);
+  }
 
   ArithmeticDecoder* dec_;
   std::uint32_t contexts_;

@@ -226,6 +226,7 @@ ChunkTable ReadChunkTable(const LaszipInfo& info, std::span<const std::uint8_t> 
                        where);
     }
     table.sequential = true;
+    table.exact_sizes = false;
     table.warning = std::move(why);
     for (std::uint64_t i = 0; i < fixed_chunks; ++i) {
       const std::uint64_t first = i * info.chunk_size;

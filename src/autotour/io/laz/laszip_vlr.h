@@ -106,6 +106,10 @@ struct ChunkTable {
   // data, and every following chunk starts where the decoder stopped reading the previous one,
   // so the chunks must be decoded in order.
   bool sequential = false;
+  // Whether each chunk's `bytes` is its exact size (from the table), so that a decoder stopping
+  // elsewhere proves corruption. Not for a pointwise stream (it runs to the end of the point
+  // data, which may hold padding) nor without a table.
+  bool exact_sizes = true;
   std::string warning;  // why the table was not used ("" when it was)
 };
 
