@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "autotour/core/error.h"
-#include "autotour/io/laz/layered_chunk.h"
 #include "autotour/io/laz/laszip_vlr.h"
+#include "autotour/io/laz/layered_chunk.h"
 
 namespace {
 

@@ -6,6 +6,7 @@
 
 #include "autotour/io/laz/layered_chunk.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -18,12 +19,10 @@
 #include <tuple>
 #include <vector>
 
-#include <fmt/format.h>
-
 #include "autotour/core/error.h"
 #include "autotour/io/binary.h"
-#include "autotour/io/laz/arithmetic_decoder.h"
-#include "autotour/io/laz/integer_decompressor.h"
+#include "autotour/io/read_scan.h"
+#include "autotour/io/readers.h"
 #include "tests/test_utils.h"
 
 namespace autotour::io::laz {
@@ -76,57 +75,36 @@ LasFile ParseLas(const std::string& path) {
   }
   if (!f.compressed) return f;
 
-  // The LASzip VLR (user "laszip encoded", record 22204).
+  // The LASzip VLR (user "laszip encoded", record 22204) and the chunk table, by branch laz's
+  // parsers (laszip_vlr.h).
   std::size_t pos = header_size;
   bool found = false;
   for (std::uint32_t v = 0; v < vlrs; ++v) {
     const std::string user(reinterpret_cast<const char*>(d + pos + 2), 14);
     const std::uint16_t record = LoadLE<std::uint16_t>(d + pos + 18);
     const std::uint16_t length = LoadLE<std::uint16_t>(d + pos + 20);
-    const std::uint8_t* p = d + pos + 54;
     if (user == "laszip encoded" && record == 22204) {
       found = true;
-      f.info.compressor = static_cast<Compressor>(LoadLE<std::uint16_t>(p));
-      f.info.chunk_size = LoadLE<std::uint32_t>(p + 12);
-      const std::uint16_t items = LoadLE<std::uint16_t>(p + 32);
-      for (std::uint16_t i = 0; i < items; ++i) {
-        f.info.items.push_back({static_cast<ItemType>(LoadLE<std::uint16_t>(p + 34 + 6 * i)),
-                                LoadLE<std::uint16_t>(p + 36 + 6 * i),
-                                LoadLE<std::uint16_t>(p + 38 + 6 * i)});
-      }
+      f.info = ParseLaszipVlr(std::span<const std::uint8_t>(d + pos + 54, length), path);
     }
     pos += 54 + length;
   }
   EXPECT_TRUE(found) << path;
-
-  // The chunk table (LASzip's lasreadpoint.cpp, read_chunk_table): its offset is the i64 at the
-  // start of the point data; then u32 version, u32 chunk count, and the counts (variable chunks)
-  // and byte sizes, each predicted from the previous one by a 32-bit, 2-context integer coder.
-  const std::size_t table = static_cast<std::size_t>(LoadLE<std::int64_t>(d + f.offset_to_points));
-  const std::uint32_t chunk_count = LoadLE<std::uint32_t>(d + table + 4);
-  ArithmeticDecoder dec(std::span<const std::uint8_t>(f.bytes).subspan(table + 8));
-  IntegerDecompressor ic(&dec, 32, 2);
-  const bool variable = f.info.chunk_size == kVariableChunkSize;
-  std::int32_t last_count = 0, last_bytes = 0;
-  std::size_t start = f.offset_to_points + 8;
-  std::uint64_t remaining = f.point_count;
-  for (std::uint32_t c = 0; c < chunk_count; ++c) {
-    std::uint32_t count;
-    if (variable) {
-      last_count = ic.Decompress(last_count, 0);
-      count = static_cast<std::uint32_t>(last_count);
-    } else {
-      count = static_cast<std::uint32_t>(std::min<std::uint64_t>(f.info.chunk_size, remaining));
-    }
-    last_bytes = ic.Decompress(last_bytes, 1);
-    f.chunks.push_back({start, static_cast<std::size_t>(last_bytes), count});
-    start += static_cast<std::size_t>(last_bytes);
-    remaining -= count;
+  std::size_t end = f.bytes.size();
+  const std::uint64_t evlr_start = LoadLE<std::uint64_t>(d + 235);
+  if (d[25] >= 4 && evlr_start > f.offset_to_points && evlr_start <= end) {
+    end = static_cast<std::size_t>(evlr_start);
+  }
+  for (const Chunk& c :
+       ReadChunkTable(f.info, f.bytes, f.offset_to_points, end, f.point_count, path).chunks) {
+    f.chunks.push_back(
+        {static_cast<std::size_t>(c.offset), static_cast<std::size_t>(c.bytes), c.count});
   }
   return f;
 }
 
-// Decodes every chunk of `f` in file order into uncompressed records.
+// Decodes every chunk of `f` in file order into uncompressed records, one DecodeLayeredChunk
+// call per chunk (the LAS reader's path is DecodeLazRecords).
 std::vector<std::uint8_t> DecodeFlat(const LasFile& f, std::uint32_t layers = kLayersAll) {
   std::vector<std::uint8_t> records(f.point_count * f.record_length);
   std::size_t point = 0;
@@ -202,6 +180,39 @@ std::vector<Pt> Points(const LasFile& f, const std::vector<std::uint8_t>& record
 
 // ---- real files -------------------------------------------------------------------------------
 
+// The uncompressed records of a LAS file.
+std::vector<std::uint8_t> LasRecords(const LasFile& f) {
+  return std::vector<std::uint8_t>(
+      f.bytes.begin() + static_cast<std::ptrdiff_t>(f.offset_to_points),
+      f.bytes.begin() +
+          static_cast<std::ptrdiff_t>(f.offset_to_points + f.point_count * f.record_length));
+}
+
+// The records of a LAZ file as the LAS reader decodes them (branch laz's chunk driver, which
+// calls DecodeLayeredChunk per chunk on 2 threads).
+std::vector<std::uint8_t> ReaderRecords(const LasFile& f, const std::string& name) {
+  return DecodeLazRecords(InputBytes(f.bytes, name));
+}
+
+std::string Describe(const Pt& p) {
+  return fmt::format("({}, {}, {}) i {} ret {}/{} class {} rgb {},{},{} t {}", p.x, p.y, p.z,
+                     p.intensity, p.return_number, p.number_of_returns, p.classification, p.r, p.g,
+                     p.b, p.gps_time);
+}
+
+// Expects two sorted point sets to be equal (coordinates to 1e-6, the rest exactly).
+void ExpectSameSet(const std::vector<Pt>& a, const std::vector<Pt>& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (!a[i].Near(b[i]) && differ++ < 5) {
+      ADD_FAILURE() << what << ", sorted point " << i << ": " << Describe(a[i]) << " vs "
+                    << Describe(b[i]);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << what;
+}
+
 TEST(LayeredChunkTest, ColorCopcEqualsItsLasTwin) {
   AT_SHARED_DATA_OR_SKIP(copc_path, "peer_pdal/copc/1.2-with-color.copc.laz");
   AT_SHARED_DATA_OR_SKIP(las_path, "peer_pdal/las/1.2-with-color.las");
@@ -210,48 +221,39 @@ TEST(LayeredChunkTest, ColorCopcEqualsItsLasTwin) {
   ASSERT_EQ(copc.pdrf, 7);
   ASSERT_EQ(copc.info.compressor, Compressor::kLayeredChunked);
   ASSERT_EQ(copc.point_count, 1065u);
+  ASSERT_EQ(copc.chunks.size(), 65u);  // octree nodes of 1 to 24 points
   ASSERT_EQ(las.point_count, 1065u);
+  const std::vector<Pt> twin = Points(las, LasRecords(las));
+  // x, y, z, intensity, returns, classification, RGB and GPS time of every point.
+  ExpectSameSet(Points(copc, DecodeFlat(copc)), twin, "chunk by chunk");
+  ExpectSameSet(Points(copc, ReaderRecords(copc, copc_path)), twin, "through the LAS reader");
+  // PDAL's sample values (EXPECTATIONS.md): p0 and the last point of the LAS file, with colour.
   const std::vector<Pt> a = Points(copc, DecodeFlat(copc));
-  const std::vector<Pt> b = Points(
-      las,
-      las.bytes.size() >= las.offset_to_points
-          ? std::vector<std::uint8_t>(las.bytes.begin() + las.offset_to_points, las.bytes.end())
-          : std::vector<std::uint8_t>());
-  ASSERT_EQ(a.size(), b.size());
-  int differ = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (!a[i].Near(b[i]) && differ++ < 5) {
-      ADD_FAILURE() << "sorted point " << i << ": copc (" << a[i].x << ", " << a[i].y << ", "
-                    << a[i].z << ") i " << a[i].intensity << " rgb " << a[i].r << "," << a[i].g
-                    << "," << a[i].b << " ret " << a[i].return_number << "/"
-                    << a[i].number_of_returns << " class " << a[i].classification << " t "
-                    << a[i].gps_time << "; las (" << b[i].x << ", " << b[i].y << ", " << b[i].z
-                    << ") i " << b[i].intensity << " rgb " << b[i].r << "," << b[i].g << ","
-                    << b[i].b << " ret " << b[i].return_number << "/" << b[i].number_of_returns
-                    << " class " << b[i].classification << " t " << b[i].gps_time;
-    }
-  }
-  EXPECT_EQ(differ, 0);
-  // PDAL's sample values (EXPECTATIONS.md): p0 of the LAS file is in the set, with its colour.
-  const Pt p0{637012.24, 849028.31, 431.66, 143, 0, 0, 0, 68, 77, 88, 0};
-  EXPECT_TRUE(std::any_of(a.begin(), a.end(), [&](const Pt& p) {
-    return std::abs(p.x - p0.x) < 1e-6 && std::abs(p.y - p0.y) < 1e-6 &&
-           std::abs(p.z - p0.z) < 1e-6 && p.intensity == 143 && p.r == 68 && p.g == 77 && p.b == 88;
-  }));
+  auto has = [&](double x, double y, double z, int r, int g, int b) {
+    return std::any_of(a.begin(), a.end(), [&](const Pt& p) {
+      return std::abs(p.x - x) < 1e-6 && std::abs(p.y - y) < 1e-6 && std::abs(p.z - z) < 1e-6 &&
+             p.r == r && p.g == g && p.b == b;
+    });
+  };
+  EXPECT_TRUE(has(637012.24, 849028.31, 431.66, 68, 77, 88));
+  EXPECT_TRUE(has(637342.85, 853240.32, 423.92, 138, 107, 136));
 }
 
-TEST(LayeredChunkTest, LoneStarCopcDecodesAllPointsInItsBounds) {
-  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
-  const LasFile f = ParseLas(path);
-  ASSERT_EQ(f.pdrf, 6);
-  ASSERT_EQ(f.point_count, 518862u);
-  EXPECT_EQ(f.scale[0], 0.00025);
-  EXPECT_EQ(f.scale[1], 0.00025);
-  EXPECT_EQ(f.scale[2], 0.00025);
-  const std::vector<Pt> pts = Points(f, DecodeFlat(f));
-  // The header's bounding box (x 515,368.6-515,401.0, y 4,918,340.4-4,918,381.1, z 2,322.9-2,338.6,
-  // EXPECTATIONS.md) is the data's, to the 0.00025 grid: wrong decoded coordinates would fall
-  // outside it or leave it unfilled.
+TEST(LayeredChunkTest, LoneStarCopcEqualsThePointwiseLaz) {
+  AT_SHARED_DATA_OR_SKIP(copc_path, "peer_pdal/copc/lone-star.copc.laz");
+  AT_SHARED_DATA_OR_SKIP(laz_path, "peer_pdal/laz/lone-star.laz");
+  const LasFile copc = ParseLas(copc_path);
+  const LasFile laz = ParseLas(laz_path);
+  ASSERT_EQ(copc.pdrf, 6);
+  ASSERT_EQ(laz.pdrf, 1);
+  ASSERT_EQ(copc.point_count, 518862u);
+  ASSERT_EQ(copc.chunks.size(), 15u);
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(copc.scale[a], 0.00025);
+  const std::vector<Pt> pts = Points(copc, ReaderRecords(copc, copc_path));
+  // x, y, z, intensity, returns, classification and GPS time of every point (PDRF 1 has no RGB).
+  ExpectSameSet(pts, Points(laz, ReaderRecords(laz, laz_path)), "lone-star");
+  // The header's bounding box (x 515,368.6-515,401.0, y 4,918,340.4-4,918,381.1, z 2,322.9-
+  // 2,338.6) is the data's, to the 0.00025 grid.
   std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (const Pt& p : pts) {
     const std::array<double, 3> w = {p.x, p.y, p.z};
@@ -259,15 +261,67 @@ TEST(LayeredChunkTest, LoneStarCopcDecodesAllPointsInItsBounds) {
       lo[a] = std::min(lo[a], w[a]);
       hi[a] = std::max(hi[a], w[a]);
     }
-    ASSERT_TRUE(p.return_number >= 1 && p.return_number <= p.number_of_returns)
-        << p.return_number << "/" << p.number_of_returns;
   }
   for (int a = 0; a < 3; ++a) {
-    EXPECT_NEAR(lo[a], f.bbox_min[a], f.scale[a]) << "axis " << a;
-    EXPECT_NEAR(hi[a], f.bbox_max[a], f.scale[a]) << "axis " << a;
+    EXPECT_NEAR(lo[a], copc.bbox_min[a], copc.scale[a]) << "axis " << a;
+    EXPECT_NEAR(hi[a], copc.bbox_max[a], copc.scale[a]) << "axis " << a;
   }
 }
 
+// Layers left out keep the chunk's first-point value; the layers read are unaffected.
+TEST(LayeredChunkTest, SkippedLayersKeepTheFirstPointValue) {
+  // 1.2-with-color (PDRF 7): its GPS times, classes and scan angles vary within a chunk, so a
+  // skipped layer is seen to be skipped (lone-star varies only in x, y, z and intensity).
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/1.2-with-color.copc.laz");
+  const LasFile f = ParseLas(path);
+  ASSERT_EQ(f.record_length, 36u);
+  const std::vector<std::uint8_t> all = DecodeFlat(f);
+  const std::vector<std::uint8_t> some = DecodeFlat(f, kLayersForCloud);
+  ASSERT_EQ(all.size(), some.size());
+  const std::size_t n = f.record_length;
+  std::size_t point = 0, differ = 0, not_first = 0, skipped_vary = 0;
+  for (const LasFile::ChunkSpan& c : f.chunks) {
+    const std::uint8_t* first = some.data() + point * n;
+    const std::uint8_t* first_all = all.data() + point * n;
+    for (std::uint32_t i = 0; i < c.count; ++i, ++point) {
+      const std::uint8_t* a = all.data() + point * n;
+      const std::uint8_t* b = some.data() + point * n;
+      // x, y, z, intensity (0-13), the returns (14) and RGB (30-35) are decoded in both.
+      differ += std::memcmp(a, b, 15) != 0 || std::memcmp(a + 30, b + 30, 6) != 0;
+      // Flags and channel (15), classification (16), user data (17), scan angle (18-19), point
+      // source (20-21) and GPS time (22-29) are skipped: the first point's.
+      not_first += std::memcmp(b + 15, first + 15, 15) != 0;
+      skipped_vary += std::memcmp(a + 15, first_all + 15, 15) != 0;
+    }
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(not_first, 0u);
+  // So the full decode did decode the skipped layers, and they do vary in this file.
+  EXPECT_GT(skipped_vary, 900u);  // 1,000 of the 1,065 points
+}
+
+TEST(LayeredChunkTest, ReadScanReadsCopcFlat) {
+  AT_SHARED_DATA_OR_SKIP(copc_path, "peer_pdal/copc/1.2-with-color.copc.laz");
+  AT_SHARED_DATA_OR_SKIP(las_path, "peer_pdal/las/1.2-with-color.las");
+  const Scan copc = ReadScan(copc_path);
+  const Scan las = ReadScan(las_path);
+  EXPECT_EQ(copc.info.format.rfind("laz 1.4 pdrf 7 (", 0), 0u) << copc.info.format;
+  EXPECT_EQ(copc.info.color_source, ColorSource::kRgb8);
+  ASSERT_EQ(copc.cloud.size(), 1065u);
+  // Same world positions (float storage: 1e-3 at 10^6) and colours, as sets.
+  auto world = [](const Scan& s) {
+    std::vector<std::array<double, 6>> v;
+    for (std::size_t i = 0; i < s.cloud.size(); ++i) {
+      const Eigen::Vector3d w = s.cloud.WorldPosition(i);
+      const Point& p = s.cloud.points[i];
+      v.push_back({std::round(w.x() * 100), std::round(w.y() * 100), std::round(w.z() * 100),
+                   static_cast<double>(p.r), static_cast<double>(p.g), static_cast<double>(p.b)});
+    }
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  EXPECT_EQ(world(copc), world(las));
+}
 
 // ---- corrupt chunks ---------------------------------------------------------------------------
 
@@ -349,9 +403,9 @@ class CorruptChunkTest : public ::testing::Test {
 TEST_F(CorruptChunkTest, TruncatedChunkIsOneClearError) {
   for (const TestChunk* t : {&big_, &color_}) {
     const std::size_t size = t->bytes.size();
-    for (std::size_t keep : {std::size_t{0}, std::size_t{1}, t->record_length - 1, t->record_length,
-                             t->record_length + 3, t->LayersBegin() - 1, t->LayersBegin(),
-                             size / 2, size - 1}) {
+    for (std::size_t keep :
+         {std::size_t{0}, std::size_t{1}, t->record_length - 1, t->record_length,
+          t->record_length + 3, t->LayersBegin() - 1, t->LayersBegin(), size / 2, size - 1}) {
       const std::vector<std::uint8_t> cut(t->bytes.begin(),
                                           t->bytes.begin() + static_cast<std::ptrdiff_t>(keep));
       const std::string e = t->Error(cut);
