@@ -445,7 +445,9 @@ void ReadLazPoints(const Header& h, const InputBytes& file, const LazLayout& laz
         ConvertRecords(h, records, count, origin, shift, out.data() + first_point,
                        rgb < 0 ? intensity->data() + first_point : nullptr, &lo[t], &hi[t]);
       },
-      file.path());
+      // ConvertRecords reads x, y, z, intensity and RGB only: a layered (LAS 1.4) chunk skips the
+      // layers of the other fields (classification, flags, angles, GPS time...).
+      file.path(), laz::kLayersForCloud);
   AT_CHECK(out.size() == n);
   if (rgb >= 0) {
     const int shift = ColorShiftFor16Bit(*std::max_element(color_max.begin(), color_max.end()));

@@ -19,10 +19,11 @@ constexpr std::uint32_t kBatchPoints = 4096;
 
 }  // namespace
 
-ChunkDecoder::ChunkDecoder(const LaszipInfo& info)
+ChunkDecoder::ChunkDecoder(const LaszipInfo& info, std::uint32_t layers)
     : info_(info),
       point_size_(info.point_size()),
-      layered_(info.compressor == Compressor::kLayeredChunked) {
+      layered_(info.compressor == Compressor::kLayeredChunked),
+      layers_(layers) {
   if (layered_) return;
   std::size_t offset = 0;
   for (const LaszipItem& item : info.items) {
@@ -47,7 +48,7 @@ void ChunkDecoder::Begin(std::span<const std::uint8_t> bytes, std::uint32_t coun
   if (layered_) {
     layered_records_.resize(std::size_t{count} * point_size_);
     layered_next_ = 0;
-    DecodeLayeredChunk(info_, bytes, count, layered_records_.data(), where);
+    DecodeLayeredChunk(info_, bytes, count, layered_records_.data(), where, layers_);
     return;
   }
   if (count > 0 && bytes.size() < point_size_ + 4) {
@@ -119,7 +120,8 @@ void CheckConsumed(const ChunkTable& table, std::size_t used, const Chunk& chunk
 
 void DecodeChunks(const LaszipInfo& info, const ChunkTable& table,
                   std::span<const std::uint8_t> file, int threads, std::uint64_t first_wave_points,
-                  const GrowFn& grow, const ConsumeFn& consume, const std::string& where) {
+                  const GrowFn& grow, const ConsumeFn& consume, const std::string& where,
+                  std::uint32_t layers) {
   const std::vector<Chunk>& chunks = table.chunks;
   if (chunks.empty()) return;
   const std::size_t point_size = info.point_size();
@@ -127,7 +129,7 @@ void DecodeChunks(const LaszipInfo& info, const ChunkTable& table,
   std::vector<std::unique_ptr<ChunkDecoder>> decoders;
   std::vector<std::vector<std::uint8_t>> buffers;
   for (int t = 0; t < threads; ++t) {
-    decoders.push_back(std::make_unique<ChunkDecoder>(info));
+    decoders.push_back(std::make_unique<ChunkDecoder>(info, layers));
     buffers.emplace_back(std::size_t{kBatchPoints} * point_size);
   }
   // Points the caller's output holds so far; it at most doubles before each step, and only

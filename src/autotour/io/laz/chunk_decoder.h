@@ -18,6 +18,7 @@
 
 #include "autotour/io/laz/arithmetic_decoder.h"
 #include "autotour/io/laz/laszip_vlr.h"
+#include "autotour/io/laz/layered_chunk.h"
 #include "autotour/io/laz/pointwise_items.h"
 
 namespace autotour::io::laz {
@@ -27,7 +28,9 @@ namespace autotour::io::laz {
 // decoders, whose models restart with every chunk.
 class ChunkDecoder {
  public:
-  explicit ChunkDecoder(const LaszipInfo& info);
+  // `layers`: the optional layers of a layered chunk to decode (LayeredLayer bits; the fields of
+  // the others keep the chunk's first value). Pointwise chunks always decode every field.
+  explicit ChunkDecoder(const LaszipInfo& info, std::uint32_t layers = kLayersAll);
   ChunkDecoder(const ChunkDecoder&) = delete;
   ChunkDecoder& operator=(const ChunkDecoder&) = delete;
 
@@ -47,6 +50,7 @@ class ChunkDecoder {
   const LaszipInfo& info_;
   std::size_t point_size_;
   bool layered_;
+  std::uint32_t layers_;
   ArithmeticDecoder dec_;
   std::vector<std::unique_ptr<ItemDecoder>> items_;
   std::vector<std::size_t> item_offsets_;
@@ -72,12 +76,14 @@ void DecodeChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk, st
 //  * consume(thread, first_point, records, count): a batch of decoded records of points
 //    first_point .. first_point + count - 1; called from the decoding threads, each batch once.
 // A table without chunk offsets (ChunkTable::sequential) is decoded on one thread, each chunk
-// starting where the previous one ended. Throws InputError (the first error of any thread).
+// starting where the previous one ended. `layers` as for ChunkDecoder. Throws InputError (the
+// first error of any thread).
 using GrowFn = std::function<void(std::uint64_t points)>;
 using ConsumeFn = std::function<void(int thread, std::uint64_t first_point,
                                      const std::uint8_t* records, std::uint32_t count)>;
 void DecodeChunks(const LaszipInfo& info, const ChunkTable& table,
                   std::span<const std::uint8_t> file, int threads, std::uint64_t first_wave_points,
-                  const GrowFn& grow, const ConsumeFn& consume, const std::string& where);
+                  const GrowFn& grow, const ConsumeFn& consume, const std::string& where,
+                  std::uint32_t layers = kLayersAll);
 
 }  // namespace autotour::io::laz
