@@ -31,6 +31,8 @@ endif()
 option(AUTOTOUR_NATIVE "Tune for this machine's CPU (-march=native instead of AUTOTOUR_ARCH): a local build, not for packages" OFF)
 option(AUTOTOUR_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
 option(AUTOTOUR_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see scripts/fuzz.sh)" OFF)
+set(AUTOTOUR_SANITIZERS "address,undefined" CACHE STRING
+    "What AUTOTOUR_SANITIZE and AUTOTOUR_FUZZ compile with: address,undefined, or undefined alone for long fuzzing runs (several times the executions per second; scripts/fuzz.sh with FUZZ_FAST=1)")
 option(AUTOTOUR_PYTHON "Build the Python module in python/ (needs pybind11 and Python 3 development files)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -100,10 +102,11 @@ if(AUTOTOUR_SANITIZE)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     set(_autotour_ub undefined,float-cast-overflow)
   endif()
-  add_compile_options(-fsanitize=address,${_autotour_ub} -fno-sanitize-recover=all
+  string(REPLACE "undefined" "${_autotour_ub}" _autotour_sanitizers "${AUTOTOUR_SANITIZERS}")
+  add_compile_options(-fsanitize=${_autotour_sanitizers} -fno-sanitize-recover=all
                       -fno-omit-frame-pointer
                       $<IF:$<CXX_COMPILER_ID:Clang>,-gline-tables-only,-g1>)
-  add_link_options(-fsanitize=address,${_autotour_ub})
+  add_link_options(-fsanitize=${_autotour_sanitizers})
 endif()
 
 include(cmake/autotour_module.cmake)

@@ -9,7 +9,9 @@
 //    two full 50,000-point chunks repeated --copies times (a valid LAZ file: its chunk table is
 //    re-encoded with the test encoder, laz/test_arithmetic_encoder.h), and its twin made of the
 //    same records. Enough chunks to keep both threads busy, like a real 10^7-point file;
-//  * lone-star.laz (518,862 points, PDRF 1, no twin): LAZ alone.
+//  * lone-star.laz (518,862 points, PDRF 1, pointwise): LAZ alone (its twin is a COPC file);
+//  * ../copc/lone-star.copc.laz (the same points, LAS 1.4 PDRF 6, layered chunks): LAZ 1.4 read
+//    flat, only the layers a cloud needs decoded.
 // Prints points per second and the ratio LAZ time / LAS time.
 //
 // Usage: laz_bench [--reps R] [--copies C] [--data DIR]
@@ -25,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "autotour/core/logging.h"
 #include "autotour/io/laz/laszip_vlr.h"
 #include "autotour/io/laz/test_arithmetic_encoder.h"
 #include "autotour/io/read_scan.h"
@@ -165,6 +168,7 @@ void Row(const char* what, std::size_t points, Timing laz, Timing las) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  autotour::SetLogLevel(autotour::LogLevel::kQuiet);  // the colour fallback's warning per read
   int reps = 11, copies = 50;
   std::string dir = "../shared/data/peer_pdal/laz";
   if (const char* env = std::getenv("AUTOTOUR_SHARED_DATA"))
@@ -181,6 +185,7 @@ int main(int argc, char** argv) {
   const Bytes autzen_laz = Load(dir + "/autzen_trim.laz"),
               autzen_las = Load(dir + "/autzen_trim.las");
   const Bytes lone_star = Load(dir + "/lone-star.laz");
+  const Bytes lone_star_copc = Load(dir + "/../copc/lone-star.copc.laz");
   Bytes big_laz, big_las;
   SpliceBigAutzen(autzen_laz, autzen_las, copies, &big_laz, &big_las);
   const std::size_t big_n = 100000u * static_cast<std::size_t>(copies);
@@ -194,6 +199,8 @@ int main(int argc, char** argv) {
   Row(big_name.c_str(), big_n, TimeRead(big_laz, "big.laz", big_n, std::max(3, reps / 3)),
       TimeRead(big_las, "big.las", big_n, std::max(3, reps / 3)));
   Row("lone-star", 518862, TimeRead(lone_star, "lone-star.laz", 518862, reps), Timing{});
+  Row("lone-star.copc (1.4 layered)", 518862,
+      TimeRead(lone_star_copc, "lone-star.copc.laz", 518862, reps), Timing{});
   std::printf(
       "\nReadScanFromBytes from memory, 2 threads; LAZ %.1f MB vs LAS %.1f MB for the big "
       "file; median of %d rounds (%d for the big file)\n",

@@ -10,6 +10,11 @@
 # when present, the PDAL test files in ../shared/data/peer_pdal/ (read in place, never copied into
 # the repository). A finding is saved to build-san/artifacts/<target>/; reproduce it with
 # build-san/fuzz/<target> <file>, then add it as a regression test to the reader's *_test.cc.
+# FUZZ_FAST=1: the targets without AddressSanitizer (UndefinedBehaviorSanitizer only, -O2) in
+# build-fuzz/, several times the executions per second, for long runs (e.g. 10^6 executions of a
+# reader whose inputs decode thousands of points); crashes, UB, hangs and the RSS limit are still
+# findings, the 64 MB allocation limit is not (it needs ASan's allocator). Then the ASan runs
+# (the default, and CI's scripts/sanitize.sh) replay the grown corpus.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-25}"
@@ -18,8 +23,16 @@ targets=("$@")
 if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las laz layered_chunk text read_scan config); fi
 peer="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_pdal"
 
-[[ -f build-san/build.ninja ]] || scripts/configure_sanitize.sh
-ninja -C build-san "${targets[@]/%/_fuzz}"
+dir=build-san
+if [[ "${FUZZ_FAST:-0}" == "1" ]]; then
+  dir=build-fuzz
+  [[ -f $dir/build.ninja ]] || cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" -DAUTOTOUR_FUZZ=ON \
+    -DAUTOTOUR_SANITIZERS=undefined -DAUTOTOUR_BUILD_BENCH=OFF -DAUTOTOUR_BUILD_TESTS=OFF -DAUTOTOUR_PYTHON=OFF -DAUTOTOUR_WERROR=ON >/dev/null
+else
+  [[ -f $dir/build.ninja ]] || scripts/configure_sanitize.sh
+fi
+ninja -C "$dir" "${targets[@]/%/_fuzz}"
 
 for t in "${targets[@]}"; do
   dirs=()
@@ -36,22 +49,22 @@ for t in "${targets[@]}"; do
   # LAS headers and VLRs need room; text-like formats find their bugs in short inputs.
   # LAZ: room for the small PDAL files whole (simple.laz is 18 KB), so mutations reach the chunks.
   case "$t" in
-    laz) max_len=32768 ;;
+    laz) max_len="${FUZZ_MAX_LEN:-32768}" ;;
     las | pcd | read_scan | layered_chunk) max_len=8192 ;;
     *) max_len=4096 ;;
   esac
-  corpus="build-san/corpus/$t"
-  artifacts="build-san/artifacts/$t/"
+  corpus="build-san/corpus/$t"  # one corpus for both builds
+  artifacts="$dir/artifacts/$t/"
   mkdir -p "$corpus" "$artifacts"
   limit=(-max_total_time="$seconds")
   if [[ -n "${FUZZ_RUNS:-}" ]]; then limit=(-runs="$FUZZ_RUNS"); fi
   echo "fuzz.sh: $t for ${FUZZ_RUNS:+$FUZZ_RUNS runs}${FUZZ_RUNS:-$seconds s} (max_len $max_len)" >&2
-  nice -n 10 "build-san/fuzz/${t}_fuzz" "${limit[@]}" -max_len="$max_len" -timeout=10 \
+  nice -n 10 "$dir/fuzz/${t}_fuzz" "${limit[@]}" -max_len="$max_len" -timeout=10 \
     -rss_limit_mb=1024 -malloc_limit_mb=64 -print_final_stats=1 \
-    -artifact_prefix="$artifacts" "$corpus" "${seeds[@]}" 2>"build-san/$t.log" || {
-    tail -n 60 "build-san/$t.log" >&2
+    -artifact_prefix="$artifacts" "$corpus" "${seeds[@]}" 2>"$dir/$t.log" || {
+    tail -n 60 "$dir/$t.log" >&2
     echo "fuzz.sh: $t found a problem; the input is in $artifacts" >&2
     exit 1
   }
-  grep -E '^stat::number_of_executed_units|^#[0-9]+.*DONE' "build-san/$t.log" | tail -n 2 >&2
+  grep -E '^stat::number_of_executed_units|^#[0-9]+.*DONE' "$dir/$t.log" | tail -n 2 >&2
 done

@@ -19,7 +19,9 @@ void BitModel::Update() {
   bits_until_update_ = update_cycle_;
 }
 
-SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(symbols) {
+SymbolModel::SymbolModel(std::uint32_t symbols) : SymbolModel(symbols, Deferred{}) { Reset(); }
+
+SymbolModel::SymbolModel(std::uint32_t symbols, Deferred) : symbols_(symbols) {
   AT_CHECK_MSG(symbols >= 2 && symbols <= 2048, "SymbolModel needs 2..2048 symbols");
   if (symbols > 16) {
     // Decoder table of 2^table_bits slots, about one slot per 4 symbols (at least 8).
@@ -31,7 +33,6 @@ SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(symbols) {
   }
   distribution_.resize(symbols);
   symbol_count_.resize(symbols);
-  Reset();
 }
 
 void SymbolModel::Reset() {

@@ -68,6 +68,10 @@ class BitModel {
 class SymbolModel {
  public:
   explicit SymbolModel(std::uint32_t symbols);
+  // Sized but not initialised: Reset() must run before the model is used (for owners that reset
+  // their models lazily, IntegerDecompressor).
+  struct Deferred {};
+  SymbolModel(std::uint32_t symbols, Deferred);
   // Back to the uniform initial distribution without reallocating.
   void Reset();
 

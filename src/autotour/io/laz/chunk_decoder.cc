@@ -75,14 +75,16 @@ void ChunkDecoder::Next(std::uint32_t n, std::uint8_t* records) {
     first_ = false;
     i = 1;
   }
+  // A LASzip stream is read exactly to its end, never beyond: an overrun means the chunk is cut
+  // short or its bytes are not what the encoder wrote. Checked after every point (a predictable
+  // branch), so a cut or garbled chunk stops where its bytes end, not thousands of points later.
   for (; i < n; ++i) {
     std::uint8_t* record = records + i * point_size_;
     for (std::size_t k = 0; k < items_.size(); ++k) items_[k]->Decode(record + item_offsets_[k]);
-  }
-  // A LASzip stream is read exactly to its end, never beyond: an overrun means the chunk is cut
-  // short or its bytes are not what the encoder wrote. Checked per batch, so garbage stops early.
-  if (dec_.overrun() > 0) {
-    ThrowCorrupt(fmt::format("the compressed stream ends before its points ({} left)", left_));
+    if (dec_.overrun() > 0) {
+      ThrowCorrupt(fmt::format("the compressed stream ends before its points ({} left)",
+                               left_ + (n - i - 1)));
+    }
   }
 }
 

@@ -30,17 +30,20 @@ IntegerDecompressor::IntegerDecompressor(ArithmeticDecoder* dec, std::uint32_t b
     corr_min_ = std::numeric_limits<std::int32_t>::min();
   }
   k_models_.reserve(contexts);
-  for (std::uint32_t i = 0; i < contexts; ++i) k_models_.emplace_back(corr_bits_ + 1);
+  for (std::uint32_t i = 0; i < contexts; ++i) {
+    k_models_.emplace_back(corr_bits_ + 1, SymbolModel::Deferred{});
+  }
   corrector_models_.reserve(corr_bits_);
   for (std::uint32_t i = 1; i <= corr_bits_; ++i) {
-    corrector_models_.emplace_back(1u << std::min(i, bits_high_));
+    corrector_models_.emplace_back(1u << std::min(i, bits_high_), SymbolModel::Deferred{});
   }
+  Reset();
 }
 
 void IntegerDecompressor::Reset() {
-  for (SymbolModel& m : k_models_) m.Reset();
+  k_stale_.assign(k_models_.size(), 1);
   corrector0_.Reset();
-  for (SymbolModel& m : corrector_models_) m.Reset();
+  corrector_stale_.assign(corrector_models_.size(), 1);
   k_ = 0;
 }
 

@@ -51,10 +51,11 @@ class IntegerDecompressor {
   // caller's invariant (every caller derives it from bounded fields), not checked here.
   std::int32_t ReadCorrector(std::uint32_t context) {
     // k <= corr_bits: the k model has corr_bits + 1 symbols.
-    k_ = dec_->DecodeSymbol(&k_models_[context]);
+    k_ = dec_->DecodeSymbol(Fresh(&k_models_[context], &k_stale_[context]));
     if (k_ == 0) return static_cast<std::int32_t>(dec_->DecodeBit(&corrector0_));
     if (k_ >= 32) return corr_min_;
-    std::uint32_t c = dec_->DecodeSymbol(&corrector_models_[k_ - 1]);
+    std::uint32_t c =
+        dec_->DecodeSymbol(Fresh(&corrector_models_[k_ - 1], &corrector_stale_[k_ - 1]));
     if (k_ > bits_high_) {
       // The top bits_high bits came from the model, the low k - bits_high bits are raw.
       const std::uint32_t low_bits = k_ - bits_high_;
@@ -70,6 +71,17 @@ class IntegerDecompressor {
     return static_cast<std::int32_t>(c);
   }
 
+  // Models are reset when first used after Reset(), not all at Reset(): a decompressor holds up
+  // to ~10^4 model symbols of which a chunk uses a few classes (and a one-point chunk none), so
+  // restarting each chunk costs what it uses. The state a model starts from is the same.
+  static SymbolModel* Fresh(SymbolModel* m, std::uint8_t* stale) {
+    if (*stale != 0) {
+      m->Reset();
+      *stale = 0;
+    }
+    return m;
+  }
+
   ArithmeticDecoder* dec_;
   std::uint32_t contexts_;
   std::uint32_t bits_high_;
@@ -77,9 +89,10 @@ class IntegerDecompressor {
   std::uint32_t corr_range_ = 0;  // 2^bits or `range`; 0 for the full 32-bit range
   std::int32_t corr_min_ = 0;     // the smallest corrector (k == 32 codes it)
   std::uint32_t k_ = 0;
-  std::vector<SymbolModel> k_models_;          // [contexts]: corr_bits + 1 symbols each
-  BitModel corrector0_;                        // c in {0, 1} (k == 0)
-  std::vector<SymbolModel> corrector_models_;  // [corr_bits]: class k = index k - 1
+  std::vector<SymbolModel> k_models_;                    // [contexts]: corr_bits + 1 symbols each
+  BitModel corrector0_;                                  // c in {0, 1} (k == 0)
+  std::vector<SymbolModel> corrector_models_;            // [corr_bits]: class k = index k - 1
+  std::vector<std::uint8_t> k_stale_, corrector_stale_;  // 1: reset before the next use
 };
 
 }  // namespace autotour::io::laz
