@@ -48,6 +48,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(PNG REQUIRED)
+find_package(pugixml REQUIRED)  # the E57 reader's XML section
 find_package(Threads REQUIRED)
 
 # The warnings of the project's own code (linked PRIVATE; exported with the libraries only because

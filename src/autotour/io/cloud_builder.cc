@@ -146,8 +146,9 @@ void FinishScan(CloudBuilder* builder, const IntensityVector& intensity) {
                          : std::string("no points"),
                      scan.info.path);
   }
+  // PCD drops its missing returns silently; E57 warns itself (its drops are invalid states).
   if (scan.info.dropped > 0 && !builder->options().drop_invalid &&
-      scan.info.format.rfind("pcd", 0) != 0) {
+      scan.info.format.rfind("pcd", 0) != 0 && scan.info.format.rfind("e57", 0) != 0) {
     builder->Warn(std::to_string(scan.info.dropped) + " non-finite points dropped");
   }
   if (!scan.info.has_color) {

@@ -11,7 +11,7 @@
 namespace autotour::io {
 namespace {
 
-enum class Format { kPly, kPcd, kLas, kText, kUnknown };
+enum class Format { kPly, kPcd, kLas, kE57, kText, kUnknown };
 
 std::string LowerExtension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
@@ -30,6 +30,7 @@ Format Detect(const InputBytes& f) {
   if (StartsWith(f, "ply\n") || StartsWith(f, "ply\r") || StartsWith(f, "ply "))
     return Format::kPly;
   if (StartsWith(f, "LASF")) return Format::kLas;
+  if (StartsWith(f, "ASTM-E57")) return Format::kE57;
   if (ext == ".laz") {
     throw InputError(
         "LAZ (compressed LAS) is not supported: decompress it first, e.g. "
@@ -43,6 +44,7 @@ Format Detect(const InputBytes& f) {
   }
   if (ext == ".ply") return Format::kPly;  // lets the PLY reader say what is wrong
   if (ext == ".las") return Format::kLas;
+  if (ext == ".e57") return Format::kE57;  // lets the E57 reader say what is wrong
   if (ext == ".xyz" || ext == ".txt" || ext == ".pts" || ext == ".csv" || ext == ".asc" ||
       ext == ".xyzrgb" || ext == ".xyzn") {
     return Format::kText;
@@ -71,6 +73,13 @@ Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& n
 
   // PCD marks the missing returns of organised clouds with NaN (see ReadOptions::drop_invalid).
   const Format format = Detect(input);
+  std::string why;
+  if (!options.Check(&why)) throw InputError(why, name);
+  if (options.e57_scan >= 0 && format != Format::kE57) {
+    throw InputError("--scan " + std::to_string(options.e57_scan) +
+                         " selects a scan of an E57 file; this file is not E57",
+                     name);
+  }
   IntensityVector intensity{FileArenaAllocator<float>(options.point_storage)};
   CloudBuilder builder(&scan, options, /*nan_is_missing_return=*/format == Format::kPcd,
                        &intensity);
@@ -79,9 +88,11 @@ Scan ReadScanFromBytes(std::span<const std::uint8_t> bytes, const std::string& n
     case Format::kLas: ReadLas(input, &builder, &intensity); break;
     case Format::kText: ReadText(input, &builder, &intensity); break;
     case Format::kPcd: ReadPcd(input, &builder, &intensity); break;
+    case Format::kE57: ReadE57(input, &builder, &intensity); break;
     case Format::kUnknown:
       throw InputError(
-          "unknown point-cloud format (expected PLY, PCD, LAS, or text .xyz/.txt/.pts/.csv)", name);
+          "unknown point-cloud format (expected PLY, PCD, LAS, E57, or text .xyz/.txt/.pts/.csv)",
+          name);
   }
   FinishScan(&builder, intensity);
   scan.info.load_seconds =

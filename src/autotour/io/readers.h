@@ -39,6 +39,9 @@ void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
 void ReadPcd(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 void ReadText(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
+// E57 (ASTM E2807): every scan of data3D moved by its pose into one cloud, or the one that
+// ReadOptions::e57_scan selects (io/e57/e57_reader.cc).
+void ReadE57(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 
 // Helpers shared by the readers.
 // 16-bit colour channels hold either 8-bit values (max <= 255, common in LAS) or full 16-bit
