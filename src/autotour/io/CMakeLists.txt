@@ -2,6 +2,7 @@ autotour_module(io
   SOURCES read_scan.cc cloud_builder.cc ply_reader.cc ply_writer.cc pcd_reader.cc lzf.cc
           las_reader.cc text_reader.cc image_io.cc
           e57/e57_pages.cc e57/e57_xml.cc e57/e57_compressed_vector.cc e57/e57_reader.cc
+          e57/e57_writer.cc
   DEPS autotour_cloud PNG::PNG
   TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc text_reader_test.cc
         read_scan_test.cc cloud_builder_test.cc e57_reader_test.cc)
