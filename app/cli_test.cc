@@ -227,6 +227,122 @@ TEST(Cli, PeerCorpusNeverCrashes) {
   EXPECT_GE(files, 32);
 }
 
+// ---- E57 ----------------------------------------------------------------------------------------
+
+// `info` lists the scans of an E57 file with their counts and poses; `--scan N` reads one; the
+// two scans of PDAL's A_B file add up to the whole.
+TEST(CliE57, InfoListsScansAndScanSelectsOne) {
+  AT_SHARED_DATA_OR_SKIP(lion, "peer_e57/lion_takanawa_3scans.e57");
+  AT_SHARED_DATA_OR_SKIP(ab, "peer_e57/pdal_A_B.e57");
+  const Result text = RunAutotour("info --no-lod " + Quote(lion));
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, ::testing::HasSubstr("format      e57 1.0 (3 scans)"));
+  EXPECT_THAT(text.out, ::testing::HasSubstr(
+                            "scan 1      'station 2': 78241 records, 78241 points read, pose q "
+                            "(w x y z) 0.865893504 0.00872620322 0.0151142273 -0.499923848"));
+  const Result one = RunAutotour("info --no-lod --json --scan 1 " + Quote(lion));
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const nlohmann::json j = nlohmann::json::parse(one.out);
+  EXPECT_EQ(j["points"], 78241);
+  ASSERT_EQ(j["scans"].size(), 3u);
+  EXPECT_EQ(j["scans"][0]["selected"], false);
+  EXPECT_EQ(j["scans"][1]["points"], 78241);
+  EXPECT_EQ(j["scans"][2]["records"], 113218);
+  ExpectInputError(RunAutotour("info --no-lod --scan 3 " + Quote(lion)), lion,
+                   "--scan 3: the E57 file has 3 scans (0 to 2)");
+  auto points = [&](const std::string& extra) {
+    const Result r = RunAutotour("info --no-lod --json " + extra + Quote(ab));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out)["points"].get<int>();
+  };
+  EXPECT_EQ(points("--scan 0 "), 2);
+  EXPECT_EQ(points("--scan 1 "), 4);
+  EXPECT_EQ(points(""), 6);
+  // A scan of its own is also a cache of its own.
+  const std::string cache = testing::MakeTempDir();
+  const Result lod0 =
+      RunAutotour("info --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
+  const Result lod2 =
+      RunAutotour("info --json --scan 2 --cache " + Quote(cache) + " " + Quote(lion));
+  ASSERT_EQ(lod0.exit_code, 0) << lod0.err;
+  ASSERT_EQ(lod2.exit_code, 0) << lod2.err;
+  EXPECT_EQ(nlohmann::json::parse(lod0.out)["points"], 150530);
+  EXPECT_EQ(nlohmann::json::parse(lod2.out)["points"], 113218);
+  const Result again =
+      RunAutotour("info --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
+  const nlohmann::json a = nlohmann::json::parse(again.out);
+  EXPECT_EQ(a["points"], 150530);
+  EXPECT_EQ(a["lod"]["cache_status"], "loaded");
+  EXPECT_EQ(a["scans"][0]["points"], 150530);  // the listing survives the cache
+  // --scan is for E57 files alone, and an index.
+  AT_SHARED_DATA_OR_SKIP(ply, "statue_lion_takanawa/lion_takanawa.ply");
+  ExpectInputError(RunAutotour("info --no-lod --scan 0 " + Quote(ply)), ply,
+                   "--scan 0 selects a scan of an E57 file; this file is not E57");
+  for (const char* bad : {"-1", "one"}) {
+    ExpectInputError(
+        RunAutotour("info --no-lod --scan " + std::string(bad) + " " + Quote(lion)),
+        "run 'autotour --help'",
+        "--scan: a scan index is 0 or more (as `info` lists the scans), not " + std::string(bad));
+  }
+  // explore reads the one scan, and its summary (what --resume reads back) keeps the selection.
+  const std::string tour = testing::MakeTempDir() + "/tour";
+  const Result explore = RunAutotour("explore --no-lod --scan 1 --steps 2 --no-video --no-report " +
+                                     Quote(lion) + " --out " + Quote(tour));
+  ASSERT_EQ(explore.exit_code, 0) << explore.err;
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(tour + "/summary.json"));
+  EXPECT_EQ(summary["options"]["command"]["scan"], 1);
+  EXPECT_EQ(summary["scene"]["points"], 78241);
+  ExpectInputError(RunAutotour("explore --no-lod --scan 7 --steps 2 " + Quote(lion) + " --out " +
+                               Quote(tour + "2")),
+                   lion, "--scan 7: the E57 file has 3 scans (0 to 2)");
+  // render takes --scan too.
+  const std::string png = testing::MakeTempDir() + "/lion.png";
+  const Result render = RunAutotour("render --no-lod --scan 0 " + Quote(lion) +
+                                    " --pose -2.9,9,0,-90,-10 -o " + Quote(png));
+  EXPECT_EQ(render.exit_code, 0) << render.err;
+  EXPECT_TRUE(std::filesystem::exists(png));
+}
+
+// Every file of peer_e57, and truncated, lying and random E57 files, load or give the one-line
+// error with exit 2.
+TEST(CliE57, DamagedFilesAreOneLineErrors) {
+  const auto dir = testing::SharedDataDir();
+  if (!dir) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";
+  int loaded = 0, refused = 0;
+  for (const auto& e : std::filesystem::directory_iterator(*dir + "/peer_e57")) {
+    if (e.path().extension() != ".e57") continue;
+    const std::string f = e.path().string();
+    const Result r = RunAutotour("info --no-lod --json " + Quote(f));
+    if (r.exit_code == 0) {
+      EXPECT_TRUE(nlohmann::json::accept(r.out)) << f;
+      ++loaded;
+    } else {
+      ExpectInputError(r, f);
+      ++refused;
+    }
+  }
+  EXPECT_EQ(loaded, 13);
+  EXPECT_EQ(refused, 6);
+  const std::string a4 = ReadFile(*dir + "/peer_e57/pdal_A4.e57");
+  ASSERT_EQ(a4.size(), 4096u);
+  for (std::size_t n : {8, 47, 48, 1023, 1024, 2048, 3000, 4095}) {
+    const std::string f = testing::WriteTempFile("cut.e57", a4.substr(0, n));
+    ExpectInputError(RunAutotour("info --no-lod " + Quote(f)), f);
+  }
+  std::string random(8192, '\0');
+  std::mt19937 rng(57);
+  for (char& c : random) c = static_cast<char>(rng());
+  const std::string r1 = testing::WriteTempFile("random.e57", random);
+  ExpectInputError(RunAutotour("info --no-lod " + Quote(r1)), r1);
+  const std::string r2 = testing::WriteTempFile("random.bin", "ASTM-E57" + random);
+  ExpectInputError(RunAutotour("info --no-lod " + Quote(r2)), r2);
+  // A header that lies about the file length.
+  std::string lying = a4;
+  lying[16] = 0x10;
+  const std::string r3 = testing::WriteTempFile("lying.e57", lying);
+  ExpectInputError(RunAutotour("info --no-lod " + Quote(r3)), r3, "CRC-32C");
+}
+
 // ---- explore -------------------------------------------------------------------------------
 
 const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";

@@ -21,7 +21,8 @@ namespace autotour::app {
 // What a parsed subcommand will run; returns the process exit code.
 using Runner = std::function<int()>;
 
-// Adds the positional SCENE and the read options (--drop-invalid, --strict) to a subcommand.
+// Adds the positional SCENE and the read options (--drop-invalid, --strict, --scan) to a
+// subcommand.
 void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source);
 // --no-lod and --cache; with `lod`, also --point-budget and --lod-spacing-px (explore takes those
 // from its config: lod.point_budget, lod.min_spacing_px).

@@ -33,7 +33,8 @@ int RunInfo(const InfoCommandArgs& args) {
   std::printf("format      %s\n", info.format.c_str());
   std::printf("points      %llu", static_cast<unsigned long long>(info.points));
   if (info.dropped > 0)
-    std::printf(" (%llu non-finite dropped)", static_cast<unsigned long long>(info.dropped));
+    std::printf(info.sub_scans.empty() ? " (%llu non-finite dropped)" : " (%llu invalid dropped)",
+                static_cast<unsigned long long>(info.dropped));
   if (info.declared_points != 0 && info.declared_points != info.points + info.dropped) {
     std::printf(" (header declares %llu)", static_cast<unsigned long long>(info.declared_points));
   }
@@ -49,6 +50,18 @@ int RunInfo(const InfoCommandArgs& args) {
   std::printf("origin      %.3f %.3f %.3f\n", scan.origin.x(), scan.origin.y(), scan.origin.z());
   std::printf("spacing     %.6g median, %.6g p90 (nearest neighbour, %d samples)\n", spacing.median,
               spacing.p90, spacing.queries);
+  for (std::size_t k = 0; k < info.sub_scans.size(); ++k) {
+    // E57: one line per scan of the file, with its pose (world = R(q) p + t).
+    const io::SubScanInfo& s = info.sub_scans[k];
+    const auto& q = s.rotation_wxyz;
+    const auto& t = s.translation;
+    std::printf(
+        "scan %-6zu '%s': %llu records, %s, pose q (w x y z) %.9g %.9g %.9g %.9g, "
+        "t %.9g %.9g %.9g\n",
+        k, s.name.c_str(), static_cast<unsigned long long>(s.records),
+        s.selected ? (std::to_string(s.points) + " points read").c_str() : "not read", q[0], q[1],
+        q[2], q[3], t[0], t[1], t[2]);
+  }
   std::printf("load time   %.3f s\n", info.load_seconds);
   if (scan.octree) {
     const OctreeStats stats = scan.octree->Stats();

@@ -15,12 +15,22 @@
 namespace autotour::app {
 
 void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
-  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")
+  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, E57, XYZ/TXT/PTS/CSV)")
       ->required();
   cmd->add_flag("--drop-invalid", source->read.drop_invalid,
                 "Drop points with NaN/Inf coordinates instead of rejecting the file");
   cmd->add_flag("--strict", source->read.strict,
                 "Reject files with header anomalies that are otherwise warnings");
+  cmd->add_option("--scan", source->read.e57_scan,
+                  "E57 files: read scan N alone (0-based, as `info` lists them); default: every "
+                  "scan, each moved by its pose into one cloud")
+      ->check(CLI::Validator(
+          [](const std::string& v) -> std::string {
+            return !v.empty() && v.find_first_not_of("0123456789") == std::string::npos
+                       ? std::string()
+                       : "a scan index is 0 or more (as `info` lists the scans), not " + v;
+          },
+          "N"));
 }
 
 void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptions* lod) {

@@ -185,11 +185,12 @@ class ScanLock {
 };
 
 std::shared_ptr<Scan> ReadScan(const std::string& path, bool drop_invalid, bool strict, bool no_lod,
-                               const std::string& cache) {
+                               const std::string& cache, int scan) {
   pipeline::ScanSource source;
   source.path = path;
   source.read.drop_invalid = drop_invalid;
   source.read.strict = strict;
+  source.read.e57_scan = scan;
   source.no_lod = no_lod;
   source.cache_dir = cache;
   std::optional<pipeline::LoadedScene> scene;
@@ -591,7 +592,8 @@ PYBIND11_MODULE(_autotour, m) {
            "interrupted, start, "
            "planned_steps");
   m.def("read_scan", &ReadScan, py::arg("path"), py::arg("drop_invalid"), py::arg("strict"),
-        py::arg("no_lod"), py::arg("cache"), "Opens a scan file (see autotour.read_scan)");
+        py::arg("no_lod"), py::arg("cache"), py::arg("scan"),
+        "Opens a scan file (see autotour.read_scan)");
   m.def("from_arrays", &FromArrays, py::arg("xyz"), py::arg("rgb"), py::arg("name"),
         py::arg("drop_invalid"), py::arg("no_lod"),
         "A scan of NumPy points (see autotour.Scan.from_arrays)");

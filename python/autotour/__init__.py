@@ -34,16 +34,20 @@ def set_log_level(level):
     _autotour.set_log_level(level)
 
 
-def read_scan(path, drop_invalid=False, strict=False, no_lod=False, cache=""):
-    """Opens the scan file `path` (PLY, PCD, LAS, XYZ/TXT/PTS/CSV) and returns a Scan.
+def read_scan(path, drop_invalid=False, strict=False, no_lod=False, cache="", scan=None):
+    """Opens the scan file `path` (PLY, PCD, LAS, E57, XYZ/TXT/PTS/CSV) and returns a Scan.
 
     The reader options are the CLI's: drop_invalid (--drop-invalid: drop points with NaN/Inf
     coordinates instead of rejecting the file), strict (--strict: header anomalies are errors),
     no_lod (--no-lod: render every point instead of the level-of-detail octree), cache (--cache:
-    the directory of the LOD cache; "" = beside the scan, else ~/.cache/autotour). Raises
-    InputError for a missing, unreadable or malformed file."""
+    the directory of the LOD cache; "" = beside the scan, else ~/.cache/autotour), scan (--scan:
+    the index of one scan of an E57 file, as info()["scans"] lists them; None = every scan, each
+    moved by its pose into one cloud). Raises InputError for a missing, unreadable or malformed
+    file, and for a scan index out of range or given for a file that is not E57."""
+    if scan is not None and (isinstance(scan, bool) or int(scan) != scan or scan < 0):
+        raise ValueError("scan is a scan index, 0 or more (or None: every scan), not %r" % (scan,))
     return Scan(_autotour.read_scan(_os.fspath(path), bool(drop_invalid), bool(strict), bool(no_lod),
-                                    _os.fspath(cache)))
+                                    _os.fspath(cache), -1 if scan is None else int(scan)))
 
 
 def resume(out, threads=None):

@@ -1,11 +1,13 @@
 """Scans from files and from NumPy arrays: info() equals `autotour info --json`, arrays are stored
 as a file's points are, and bad input raises the CLI's one-line error."""
 
+import os
+
 import numpy as np
 import pytest
 
 import autotour
-from conftest import cli_json, run_cli
+from conftest import SOURCE_DIR, cli_json, run_cli
 
 # What differs between two opens of the same scan: wall times, and whether the cache was built
 # or loaded.
@@ -143,3 +145,32 @@ def test_no_colour_is_the_height_ramp():
     info = autotour.Scan.from_arrays(xyz).info()
     assert (info["has_color"], info["color_source"]) == (False, "height-ramp")
     assert any("height ramp" in w for w in info["warnings"])
+
+
+def shared_file(rel):
+    """A file of ../shared/data (AUTOTOUR_SHARED_DATA overrides), or a loud skip when absent."""
+    root = os.environ.get("AUTOTOUR_SHARED_DATA") or os.path.join(SOURCE_DIR, "..", "shared", "data")
+    path = os.path.join(root, rel)
+    if not os.path.exists(path):
+        pytest.skip("SKIPPED LOUDLY: %s is absent" % path)
+    return path
+
+
+def test_e57_scan_selects_one_scan(binary, room):
+    # PDAL's A_B file: two scans of 2 and 4 points.
+    ab = shared_file("peer_e57/pdal_A_B.e57")
+    whole = autotour.read_scan(ab, no_lod=True)
+    assert len(whole) == 6
+    one = autotour.read_scan(ab, no_lod=True, scan=1)
+    assert len(one) == 4
+    info = one.info()
+    assert [s["selected"] for s in info["scans"]] == [False, True]
+    assert [s["records"] for s in info["scans"]] == [2, 4]
+    assert without_times(info) == without_times(cli_json(binary, "info", ab, "--json", "--no-lod",
+                                                         "--scan", "1"))
+    with pytest.raises(autotour.InputError, match=r"--scan 2: the E57 file has 2 scans \(0 to 1\)"):
+        autotour.read_scan(ab, no_lod=True, scan=2)
+    with pytest.raises(autotour.InputError, match="this file is not E57"):
+        autotour.read_scan(room, no_lod=True, scan=0)
+    with pytest.raises(ValueError):
+        autotour.read_scan(ab, scan=-1)

@@ -31,6 +31,39 @@ std::string Hex(std::uint64_t x) {
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
+// The sub-scans of an E57 file (`info` lists them; the cache keeps them for the next `info`).
+nlohmann::json SubScansJson(const std::vector<io::SubScanInfo>& scans) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    const io::SubScanInfo& s = scans[k];
+    out.push_back({{"index", k},
+                   {"name", s.name},
+                   {"guid", s.guid},
+                   {"records", s.records},
+                   {"points", s.points},
+                   {"selected", s.selected},
+                   {"rotation_wxyz", s.rotation_wxyz},
+                   {"translation", s.translation}});
+  }
+  return out;
+}
+
+std::vector<io::SubScanInfo> SubScansFromJson(const nlohmann::json& j) {
+  std::vector<io::SubScanInfo> out;
+  for (const nlohmann::json& e : j) {
+    io::SubScanInfo s;
+    s.name = e.at("name").get<std::string>();
+    s.guid = e.at("guid").get<std::string>();
+    s.records = e.at("records").get<std::uint64_t>();
+    s.points = e.at("points").get<std::uint64_t>();
+    s.selected = e.at("selected").get<bool>();
+    s.rotation_wxyz = e.at("rotation_wxyz").get<std::array<double, 4>>();
+    s.translation = e.at("translation").get<std::array<double, 3>>();
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
 // The cache's metadata: what reading the scan told (the rest is in the octree itself).
 nlohmann::json CacheMetadata(const io::ScanInfo& i, const SpacingEstimate& s) {
   return {{"path", i.path},
@@ -42,6 +75,7 @@ nlohmann::json CacheMetadata(const io::ScanInfo& i, const SpacingEstimate& s) {
           {"color_bits", i.color_bits},
           {"color_source", ToString(i.color_source)},
           {"warnings", i.warnings},
+          {"scans", SubScansJson(i.sub_scans)},
           {"load_seconds", i.load_seconds},
           {"spacing", s.median},
           {"spacing_p90", s.p90},
@@ -68,6 +102,7 @@ void InfoFromJson(const nlohmann::json& j, io::ScanInfo* i, SpacingEstimate* s) 
   i->color_bits = j.at("color_bits").get<int>();
   i->color_source = ColorSourceFromJson(j.at("color_source"));
   i->warnings = j.at("warnings").get<std::vector<std::string>>();
+  if (j.contains("scans")) i->sub_scans = SubScansFromJson(j.at("scans"));  // caches before E57
   i->load_seconds = j.at("load_seconds").get<double>();
   s->median = j.at("spacing").get<double>();
   s->p90 = j.at("spacing_p90").get<double>();
@@ -95,18 +130,20 @@ void SetBounds(OpenedScan* out) {
 
 }  // namespace
 
-std::string CachePath(const std::string& scan_path, const std::string& cache_dir) {
+std::string CachePath(const std::string& scan_path, const std::string& cache_dir, int e57_scan) {
   const fs::path scan = fs::absolute(scan_path).lexically_normal();
+  // One cache per selected E57 scan (--scan N), beside the one of the whole file.
+  const std::string suffix = e57_scan >= 0 ? ".scan" + std::to_string(e57_scan) : std::string();
   auto in_dir = [&](const fs::path& dir) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     const std::string abs = scan.string();
     return (dir / (scan.filename().string() + "-" +
-                   Hex(HashBytes(abs.data(), abs.size())).substr(0, 12) + ".atlod"))
+                   Hex(HashBytes(abs.data(), abs.size())).substr(0, 12) + suffix + ".atlod"))
         .string();
   };
   if (!cache_dir.empty()) return in_dir(cache_dir);
-  if (WritableDir(scan.parent_path())) return scan.string() + ".atlod";
+  if (WritableDir(scan.parent_path())) return scan.string() + suffix + ".atlod";
   const char* xdg = std::getenv("XDG_CACHE_HOME");
   const char* home = std::getenv("HOME");
   const fs::path base = xdg != nullptr && *xdg != '\0'     ? fs::path(xdg)
@@ -129,7 +166,13 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
                                    static_cast<std::uint64_t>(spacing_options.queries),
                                    spacing_options.seed};
     key.options_hash = HashBytes(opts, sizeof(opts), 0xa7);
-    out.cache_path = CachePath(args.path, lod.cache_dir);
+    // The selected E57 scan is part of the key (mixed in only when set, so that the caches of
+    // every other file keep their keys).
+    if (args.read.e57_scan >= 0) {
+      const std::int64_t selected = args.read.e57_scan;
+      key.options_hash = HashBytes(&selected, sizeof(selected), key.options_hash);
+    }
+    out.cache_path = CachePath(args.path, lod.cache_dir, args.read.e57_scan);
     auto cached = LoadOctreeCache(out.cache_path, key, lod.octree, &why);
     if (cached) {
       try {
@@ -262,6 +305,7 @@ nlohmann::json ScanJson(const OpenedScan& scan) {
           {"read_seconds", scan.read_seconds},
           {"spacing_seconds", scan.spacing_seconds},
           {"warnings", i.warnings},
+          {"scans", SubScansJson(i.sub_scans)},
           {"lod", lod}};
 }
 

@@ -55,7 +55,8 @@ OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod,
                      const OctreeOptions& octree = {}, const SpacingOptions& spacing_options = {});
 
 // Where the cache of `scan_path` goes (see the top of the file).
-std::string CachePath(const std::string& scan_path, const std::string& cache_dir);
+std::string CachePath(const std::string& scan_path, const std::string& cache_dir,
+                      int e57_scan = -1);
 
 // The scan's description, the one JSON form of `info --json`, of summary.json's "scene" and of the
 // cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,

@@ -118,12 +118,14 @@ TEST(RequestJson, RoundTrips) {
   r.config.explorer.controller.flow = 2.5;
   r.camera.intrinsics = Intrinsics::FromFov(200, 100, 70.0);
   r.scan.read.drop_invalid = true;
+  r.scan.read.e57_scan = 2;
   const nlohmann::json j = RequestToJson(r, *r.start, std::nullopt);
   const TourRequest back = RequestFromJson(j, "test");
   EXPECT_EQ(RequestToJson(back, *back.start, std::nullopt), j);
   EXPECT_EQ(back.config.explorer.steps, 42);
   EXPECT_EQ(back.camera.intrinsics.width, 200);
   EXPECT_TRUE(back.scan.read.drop_invalid);
+  EXPECT_EQ(back.scan.read.e57_scan, 2);
   EXPECT_NEAR(back.start->pan, 0.3, 1e-12);
   nlohmann::json broken = j;
   broken["camera"].erase("fx");

@@ -163,6 +163,7 @@ nlohmann::json RequestToJson(const TourRequest& request, const Pose5& start,
       {"force", request.force},
       {"drop_invalid", request.scan.read.drop_invalid},
       {"strict", request.scan.read.strict},
+      {"scan", request.scan.read.e57_scan},
       {"no_lod", request.scan.no_lod},
       {"cache", request.scan.cache_dir}};
   return options;
@@ -196,6 +197,7 @@ TourRequest RequestFromJson(const nlohmann::json& options, const std::string& wh
     request.scan.path = command.at("scene").get<std::string>();
     request.scan.read.drop_invalid = command.at("drop_invalid").get<bool>();
     request.scan.read.strict = command.at("strict").get<bool>();
+    request.scan.read.e57_scan = command.value("scan", -1);
     request.scan.no_lod = command.value("no_lod", false);
     request.scan.cache_dir = command.value("cache", std::string());
     request.out = command.value("out", std::string());
