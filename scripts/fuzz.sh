@@ -7,16 +7,24 @@
 # Usage: scripts/fuzz.sh [seconds-per-target] [target...]     (default 25 s, every target)
 #   e.g. scripts/fuzz.sh 600 las     FUZZ_RUNS=10000000 scripts/fuzz.sh 0 ply   (by executions)
 # Corpora grow in build-san/corpus/<target>/ (kept between runs), seeded from fuzz/seeds/ and,
-# when present, the PDAL test files in ../shared/data/peer_pdal/ (read in place, never copied into
-# the repository). A finding is saved to build-san/artifacts/<target>/; reproduce it with
+# when present, the PDAL test files in ../shared/data/peer_pdal/ and the small E57 files of
+# ../shared/data/peer_e57/ (read in place, never copied into the repository). A finding is saved to build-san/artifacts/<target>/; reproduce it with
 # build-san/fuzz/<target> <file>, then add it as a regression test to the reader's *_test.cc.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-25}"
 shift || true
 targets=("$@")
-if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text read_scan config); fi
+if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text e57 read_scan config); fi
 peer="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_pdal"
+peer_e57="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_e57"
+# The small files of peer_e57 (the big ones would only be cut to max_len): links in build-san/,
+# so that they are read in place.
+small_e57="build-san/seeds/e57-peer"
+mkdir -p "$small_e57"
+if [[ -d "$peer_e57" ]]; then
+  find "$peer_e57" -maxdepth 1 -name '*.e57' -size -13k -exec ln -sf {} "$small_e57/" \;
+fi
 
 [[ -f build-san/build.ninja ]] || scripts/configure_sanitize.sh
 ninja -C build-san "${targets[@]/%/_fuzz}"
@@ -25,14 +33,16 @@ for t in "${targets[@]}"; do
   dirs=()
   case "$t" in
     ply | pcd | las | text) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
-    read_scan) for d in ply pcd las text; do dirs+=(fuzz/seeds/"$d" "$peer/$d"); done ;;
+    e57) dirs=(fuzz/seeds/e57 "$small_e57") ;;
+    read_scan) for d in ply pcd las text; do dirs+=(fuzz/seeds/"$d" "$peer/$d"); done; dirs+=(fuzz/seeds/e57) ;;
     config) dirs=(fuzz/seeds/config) ;;
     *) echo "fuzz.sh: unknown target '$t'" >&2; exit 2 ;;
   esac
   seeds=()
   for d in "${dirs[@]}"; do if [[ -d "$d" ]]; then seeds+=("$d"); fi; done
   # LAS headers and VLRs need room; text-like formats find their bugs in short inputs.
-  case "$t" in las | pcd | read_scan) max_len=8192 ;; *) max_len=4096 ;; esac
+  # E57 files are whole 1024-byte pages: a header page, the binary sections, the XML section.
+  case "$t" in las | pcd | read_scan) max_len=8192 ;; e57) max_len=12288 ;; *) max_len=4096 ;; esac
   corpus="build-san/corpus/$t"
   artifacts="build-san/artifacts/$t/"
   mkdir -p "$corpus" "$artifacts"

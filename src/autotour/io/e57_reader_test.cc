@@ -12,7 +12,9 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <random>
 #include <string>
 #include <tuple>
@@ -420,6 +422,67 @@ TEST(E57Reader, LyingRecordCountsAreOneClearError) {
   const InputError o =
       testing::ExpectInputError([&] { ReadScanFromBytes(Bytes(offset), "offset.e57"); });
   EXPECT_NE(o.message().find("inside a page checksum"), std::string::npos) << o.message();
+}
+
+// Scans whose binary sections overlap would let a small file declare many times the records it
+// holds (each scan's count is bounded by its own section): refused, naming both scans.
+TEST(E57Reader, ScansSharingABinarySectionAreOneClearError) {
+  std::string file = e57::WriteE57({RandomScan(1000, 10), RandomScan(1000, 11)});
+  const std::size_t second = file.find("fileOffset=\"", file.find("fileOffset=\"48\"") + 1);
+  ASSERT_NE(second, std::string::npos);
+  const std::size_t begin = second + std::string("fileOffset=\"").size();
+  const std::string offset = file.substr(begin, file.find('"', begin) - begin);
+  ASSERT_GT(offset.size(), 2u);
+  Patch(&file, "fileOffset=\"" + offset + "\"",
+        "fileOffset=\"" + std::string(offset.size() - 2, '0') + "48\"");
+  const InputError e = testing::ExpectInputError([&] { ReadScanFromBytes(Bytes(file), "x.e57"); });
+  EXPECT_NE(e.message().find("the binary sections of scan 0 ('random 10') and scan 1 ('random "
+                             "11') overlap"),
+            std::string::npos)
+      << e.message();
+  // Either scan alone still reads.
+  ReadOptions one;
+  one.e57_scan = 1;
+  EXPECT_EQ(ReadScanFromBytes(Bytes(file), "x.e57", one).info.points, 1000u);
+}
+
+// The committed E57 fuzz seeds (fuzz/seeds/e57/) are the writer's files below, byte for byte:
+// tiny, so that the fuzzer's mutations land in every layout the writer makes (double and single
+// floats, colour, a 2-bit invalid state across several packets, spherical scans with poses).
+// AUTOTOUR_WRITE_E57_SEEDS=1 rewrites them (then commit them).
+std::vector<std::pair<std::string, std::vector<e57::WriterScan>>> FuzzSeeds() {
+  e57::WriterScan a = RandomScan(3, 21);
+  e57::WriterScan b = RandomScan(5, 22);
+  b.single = true;
+  b.rgb.clear();
+  b.invalid_state = {0, 1, 2, 0, 0};
+  b.records_per_packet = 2;
+  e57::WriterScan c = RandomScan(3, 23, /*spherical=*/true);
+  c.pose.rotation_wxyz = {0.8658935039207541, 0.0087262032186418, 0.0151142273, -0.4999238475};
+  c.pose.translation = {-4.887, 7.3456, -0.6605};
+  e57::WriterScan d = RandomScan(2, 24, /*spherical=*/true);
+  d.invalid_state = {2, 0};
+  d.pose.rotation_wxyz = {0.0, 0.0, -0.0348994967, 0.9993908270};
+  return {{"cartesian_double_rgb.e57", {a}},
+          {"single_invalid_packets.e57", {b}},
+          {"spherical_two_posed_scans.e57", {c, d}}};
+}
+
+TEST(E57Reader, FuzzSeedsAreTheWritersFilesAndRead) {
+  const bool write = std::getenv("AUTOTOUR_WRITE_E57_SEEDS") != nullptr;
+  const std::vector<std::size_t> points = {3, 3, 4};
+  const auto seeds = FuzzSeeds();
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    const auto& [name, scans] = seeds[k];
+    SCOPED_TRACE(name);
+    const std::string bytes = e57::WriteE57(scans);
+    const std::string path = testing::SourcePath("fuzz/seeds/e57/" + name);
+    if (write) {
+      std::ofstream(path, std::ios::binary) << bytes;
+    }
+    EXPECT_EQ(testing::ReadFile(path), bytes);
+    EXPECT_EQ(ReadScan(path).info.points, points[k]);
+  }
 }
 
 TEST(E57Reader, TruncatedAndDamagedFilesNeverCrash) {

@@ -51,6 +51,7 @@ CompressedVectorReader::CompressedVectorReader(const PagedFile& file, const Scan
                     "in the file",
                     scan.file_offset, length));
   }
+  section_begin_ = start;
   section_end_ = start + length;
   if (records_left_ == 0) return;
   next_packet_ = file.LogicalFromPhysical(data_physical, "the data packets of " + label_);

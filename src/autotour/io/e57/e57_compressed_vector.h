@@ -32,6 +32,9 @@ class CompressedVectorReader {
   std::size_t Next(std::size_t max, const std::vector<double*>& columns);
 
   std::uint64_t records_left() const { return records_left_; }
+  // The section's logical byte range [begin, end) (no two scans may share bytes of it).
+  std::uint64_t section_begin() const { return section_begin_; }
+  std::uint64_t section_end() const { return section_end_; }
 
  private:
   // A field's bytestream: the bytes received so far (with kPadding zero bytes after `size`, so
@@ -50,8 +53,9 @@ class CompressedVectorReader {
   const PagedFile& file_;
   const ScanDescription& scan_;
   std::string label_;
-  std::uint64_t section_end_ = 0;  // logical offset just past the section
-  std::uint64_t next_packet_ = 0;  // logical offset of the next packet to read
+  std::uint64_t section_begin_ = 0;  // logical offset of the section header
+  std::uint64_t section_end_ = 0;    // logical offset just past the section
+  std::uint64_t next_packet_ = 0;    // logical offset of the next packet to read
   std::uint64_t records_left_ = 0;
   std::vector<Stream> streams_;
   std::vector<std::uint8_t> packet_;  // the current packet's bytes

@@ -250,6 +250,11 @@ void ReadE57(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
   // bytes present before anything is allocated.
   std::vector<ScanPlan> plans(count);
   std::uint64_t declared = 0;
+  struct Section {
+    std::uint64_t begin, end;
+    std::size_t scan;
+  };
+  std::vector<Section> sections;
   for (std::size_t i : chosen) {
     const e57::ScanDescription& s = doc.scans[i];
     if (s.record_count == 0) {
@@ -259,8 +264,23 @@ void ReadE57(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
       continue;
     }
     plans[i] = reader.Plan(i);
-    e57::CompressedVectorReader(reader.pages(), s, reader.Label(i));
+    const e57::CompressedVectorReader check(reader.pages(), s, reader.Label(i));
+    sections.push_back({check.section_begin(), check.section_end(), i});
     declared += s.record_count;
+  }
+  // Each section bounds its own scan's records; sections that overlap would let many scans claim
+  // the same bytes (a small file declaring a huge cloud), so they are refused: then the declared
+  // records of all scans together are bounded by the file's size.
+  std::sort(sections.begin(), sections.end(),
+            [](const Section& a, const Section& b) { return a.begin < b.begin; });
+  for (std::size_t k = 1; k < sections.size(); ++k) {
+    if (sections[k].begin < sections[k - 1].end) {
+      const std::size_t a = std::min(sections[k - 1].scan, sections[k].scan);
+      const std::size_t b = std::max(sections[k - 1].scan, sections[k].scan);
+      throw InputError(fmt::format("malformed E57 file: the binary sections of {} and {} overlap",
+                                   reader.Label(a), reader.Label(b)),
+                       file.path());
+    }
   }
   info.declared_points = declared;
   for (std::size_t i = 0; i < count; ++i) {
