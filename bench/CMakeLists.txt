@@ -59,3 +59,7 @@ target_link_libraries(lod_bench PRIVATE autotour_pipeline autotour_warnings)
 # The 1 M / 10 M / 100 M point scans of the LOD benchmark, made from a real scan.
 add_executable(make_big_scan make_big_scan.cc)
 target_link_libraries(make_big_scan PRIVATE autotour_io autotour_warnings)
+
+# E57 reading (issue 16): ReadScan of E57 Float fields vs the same points in a binary PLY.
+add_executable(e57_bench e57_bench.cc)
+target_link_libraries(e57_bench PRIVATE autotour_io autotour_warnings)

@@ -124,9 +124,10 @@ TEST(Crc32c, KnownValue) {
 
 TEST(Crc32c, TableAndHardwareAgree) {
   if (!e57::HasHardwareCrc32c()) GTEST_SKIP() << "SKIPPED LOUDLY: no SSE4.2 on this CPU";
-  std::vector<std::uint8_t> data(3000);
+  std::vector<std::uint8_t> data(3100);
   for (auto& b : data) b = static_cast<std::uint8_t>(testing::TestRng()());
-  for (std::size_t n : {0, 1, 7, 8, 9, 63, 1020, 1021, 3000}) {
+  // Below, at and above the three-lane block (1008 bytes) and several blocks.
+  for (std::size_t n : {0, 1, 7, 8, 9, 63, 1007, 1008, 1009, 1020, 1021, 2016, 2030, 3000}) {
     for (std::size_t offset : {0, 1, 3}) {
       if (offset + n > data.size()) continue;
       EXPECT_EQ(e57::Crc32cHardware(data.data() + offset, n),

@@ -169,11 +169,28 @@ void CompressedVectorReader::Decode(std::size_t field, std::size_t n, double* ou
     // value = minimum + raw, in wrapping unsigned arithmetic: exact over the whole int64 range.
     const std::uint64_t minimum = static_cast<std::uint64_t>(f.minimum);
     const bool scaled = f.type == FieldType::kScaledInteger;
-    std::uint64_t bit = s.bit;
-    for (std::size_t j = 0; j < n; ++j, bit += static_cast<std::uint64_t>(w)) {
-      const std::uint64_t raw = w == 0 ? 0 : ExtractBits(b, bit, w);
-      const double v = static_cast<double>(static_cast<std::int64_t>(minimum + raw));
-      out[j] = scaled ? v * f.scale + f.offset : v;
+    const double scale = scaled ? f.scale : 1.0, offset = scaled ? f.offset : 0.0;
+    // Byte-aligned 8-, 16- and 32-bit values (colour, intensity, 32-bit scaled coordinates) are
+    // loaded whole; any other width goes through ExtractBits.
+    auto whole = [&]<typename U>(U) {
+      const std::uint8_t* p = b + (s.bit >> 3);
+      for (std::size_t j = 0; j < n; ++j) {
+        const std::uint64_t raw = LoadLE<U>(p + sizeof(U) * j);
+        out[j] = static_cast<double>(static_cast<std::int64_t>(minimum + raw)) * scale + offset;
+      }
+    };
+    if ((s.bit & 7) == 0 && w == 8) {
+      whole(std::uint8_t{});
+    } else if ((s.bit & 7) == 0 && w == 16) {
+      whole(std::uint16_t{});
+    } else if ((s.bit & 7) == 0 && w == 32) {
+      whole(std::uint32_t{});
+    } else {
+      std::uint64_t bit = s.bit;
+      for (std::size_t j = 0; j < n; ++j, bit += static_cast<std::uint64_t>(w)) {
+        const std::uint64_t raw = w == 0 ? 0 : ExtractBits(b, bit, w);
+        out[j] = static_cast<double>(static_cast<std::int64_t>(minimum + raw)) * scale + offset;
+      }
     }
   }
   s.bit += n * static_cast<std::uint64_t>(w);

@@ -39,6 +39,34 @@ const Crc32cTables& Tables() {
   return tables;
 }
 
+// The hardware path runs three CRCs at once over three lanes of kLane bytes (the CRC32
+// instruction has a latency of 3 cycles and a throughput of 1), then joins them. The CRC register
+// is linear over GF(2): the state after data D from state s is Z(s) ^ crc(D from 0), where Z feeds
+// len(D) zero bytes. So crc(A B C) = Z(Z(a) ^ b) ^ c with a = crc(A from s), b and c from 0. Z for
+// kLane bytes is linear in s, hence four 256-entry tables, one per byte of s (as slicing-by-N).
+constexpr std::size_t kLane = 336;  // 3 lanes = 1008 bytes, a page's payload is 1020
+struct ZeroShiftTables {
+  std::array<std::array<std::uint32_t, 256>, 4> t{};
+  ZeroShiftTables() {
+    const auto& t0 = Tables().t[0];
+    for (int k = 0; k < 4; ++k) {
+      for (std::uint32_t v = 0; v < 256; ++v) {
+        std::uint32_t c = v << (8 * k);
+        for (std::size_t i = 0; i < kLane; ++i) c = (c >> 8) ^ t0[c & 0xFF];  // one zero byte
+        t[k][v] = c;
+      }
+    }
+  }
+  std::uint32_t Shift(std::uint32_t c) const {
+    return t[0][c & 0xFF] ^ t[1][(c >> 8) & 0xFF] ^ t[2][(c >> 16) & 0xFF] ^ t[3][c >> 24];
+  }
+};
+
+[[maybe_unused]] const ZeroShiftTables& ZeroShift() {
+  static const ZeroShiftTables tables;
+  return tables;
+}
+
 }  // namespace
 
 std::uint32_t Crc32cTable(const std::uint8_t* data, std::size_t n) {
@@ -66,6 +94,22 @@ bool HasHardwareCrc32c() {
 __attribute__((target("sse4.2"))) std::uint32_t Crc32cHardware(const std::uint8_t* data,
                                                                std::size_t n) {
   std::uint64_t crc = 0xFFFFFFFFu;
+  if (n >= 3 * kLane) {
+    const ZeroShiftTables& z = ZeroShift();
+    while (n >= 3 * kLane) {
+      std::uint64_t a = crc, b = 0, c = 0;
+      for (std::size_t i = 0; i < kLane; i += 8) {
+        a = _mm_crc32_u64(a, LoadLE<std::uint64_t>(data + i));
+        b = _mm_crc32_u64(b, LoadLE<std::uint64_t>(data + kLane + i));
+        c = _mm_crc32_u64(c, LoadLE<std::uint64_t>(data + 2 * kLane + i));
+      }
+      const std::uint32_t ab =
+          z.Shift(static_cast<std::uint32_t>(a)) ^ static_cast<std::uint32_t>(b);
+      crc = z.Shift(ab) ^ static_cast<std::uint32_t>(c);
+      data += 3 * kLane;
+      n -= 3 * kLane;
+    }
+  }
   while (n >= 8) {
     crc = _mm_crc32_u64(crc, LoadLE<std::uint64_t>(data));
     data += 8;

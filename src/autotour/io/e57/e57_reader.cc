@@ -151,6 +151,9 @@ std::uint64_t Reader::Decode(std::size_t i, const std::function<void(const Batch
     return u >= 255.0 ? std::uint8_t{255} : static_cast<std::uint8_t>(u + 0.5);
   };
 
+  // The common layout (cartesian, no invalid state, identity pose) passes the decoded columns on
+  // as they are; the others are compacted and transformed into x, y, z below.
+  const bool pass_through = !plan.spherical && plan.invalid_state < 0 && identity;
   std::uint64_t first = 0, dropped = 0;
   for (;;) {
     const std::size_t n = records.Next(kBatchRecords, out);
@@ -159,6 +162,35 @@ std::uint64_t Reader::Decode(std::size_t i, const std::function<void(const Batch
     const double* c1 = out[plan.coordinates[1]];
     const double* c2 = out[plan.coordinates[2]];
     const double* state = plan.invalid_state >= 0 ? out[plan.invalid_state] : nullptr;
+    Batch batch;
+    if (pass_through) {
+      for (std::size_t j = 0; j < n; ++j) record[j] = first + j;
+      if (plan.has_color()) {
+        for (int c = 0; c < 3; ++c) {
+          const double* v = out[plan.color[c]];
+          std::uint8_t* dst = c == 0 ? r.data() : c == 1 ? g.data() : b.data();
+          for (std::size_t j = 0; j < n; ++j) dst[j] = to8(c, v[j]);
+        }
+      }
+      if (plan.intensity >= 0) {
+        const double* v = out[plan.intensity];
+        for (std::size_t j = 0; j < n; ++j) intensity[j] = static_cast<float>(v[j]);
+      }
+      first += n;
+      batch.size = n;
+      batch.x = c0;
+      batch.y = c1;
+      batch.z = c2;
+      if (plan.has_color()) {
+        batch.r = r.data();
+        batch.g = g.data();
+        batch.b = b.data();
+      }
+      if (plan.intensity >= 0) batch.intensity = intensity.data();
+      batch.record = record.data();
+      sink(batch);
+      continue;
+    }
     std::size_t k = 0;
     for (std::size_t j = 0; j < n; ++j) {
       // Invalid states (E2807 tables for cartesianInvalidState / sphericalInvalidState): 0 valid,
@@ -198,7 +230,6 @@ std::uint64_t Reader::Decode(std::size_t i, const std::function<void(const Batch
       ++k;
     }
     first += n;
-    Batch batch;
     batch.size = k;
     batch.x = x.data();
     batch.y = y.data();
