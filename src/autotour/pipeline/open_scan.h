@@ -61,7 +61,8 @@ std::string CachePath(const std::string& scan_path, const std::string& cache_dir
 // The scan's description, the one JSON form of `info --json`, of summary.json's "scene" and of the
 // cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,
 // has_color, color_bits, color_source (a name: "file", ...), warnings, load_seconds, spacing,
-// spacing_p90, spacing_queries, spacing_seconds, and "lod" (null without an octree).
+// spacing_p90, spacing_queries, spacing_seconds, scans (an E57 file's scans, else empty), and
+// "lod" (null without an octree).
 nlohmann::json ScanJson(const OpenedScan& scan);
 
 }  // namespace autotour::pipeline
