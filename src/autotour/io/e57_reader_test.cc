@@ -381,6 +381,38 @@ TEST(E57Reader, WrittenFileReadsBackExactly) {
   EXPECT_EQ(s.info.format, "e57 1.0 (3 scans)");
 }
 
+// ScaledInteger coordinates of 17 bits (not byte-aligned) and of 16 (the whole-load path), a
+// 12-bit intensity: the values are the stored integers times the scale, exactly; without colour
+// the intensity becomes the grey.
+TEST(E57Reader, ScaledIntegersAndIntensityReadBackExactly) {
+  e57::WriterScan a = RandomScan(700, 31);  // coordinates in +-20
+  a.scale = 0.0005;                         // +-40000: 17 bits
+  a.rgb.clear();
+  a.records_per_packet = 11;
+  for (std::size_t i = 0; i < 700; ++i) a.intensity.push_back(static_cast<std::uint16_t>(i * 5));
+  e57::WriterScan b = RandomScan(300, 32);
+  b.scale = 0.001;  // +-20000: 16 bits
+  b.rgb.clear();
+  b.intensity.assign(300, 1000);
+  const std::string bytes = e57::WriteE57({a, b});
+  ASSERT_NE(bytes.find("type=\"ScaledInteger\""), std::string::npos);
+  const std::vector<WorldPoint> w = ReadWorld(InputBytes(Bytes(bytes), "scaled.e57"));
+  ASSERT_EQ(w.size(), 1000u);
+  for (std::size_t i = 0; i < 1000; ++i) {
+    const e57::WriterScan& s = i < 700 ? a : b;
+    const std::size_t j = i < 700 ? i : i - 700;
+    EXPECT_EQ(w[i].x, static_cast<double>(std::llround(s.coordinates[0][j] / s.scale)) * s.scale);
+    EXPECT_EQ(w[i].z, static_cast<double>(std::llround(s.coordinates[2][j] / s.scale)) * s.scale);
+    EXPECT_NEAR(w[i].y, s.coordinates[1][j], s.scale / 2 + 1e-12);
+  }
+  const Scan scan = ReadScanFromBytes(Bytes(bytes), "scaled.e57");
+  EXPECT_EQ(scan.info.points, 1000u);
+  EXPECT_EQ(scan.info.color_source, ColorSource::kIntensity);
+  // Grey rises with the intensity of scan 0 (0, 5, ..., 3495).
+  EXPECT_LT(scan.cloud.points[10].r, scan.cloud.points[600].r);
+  EXPECT_EQ(scan.cloud.points[10].r, scan.cloud.points[10].g);
+}
+
 TEST(E57Reader, AllRecordsInvalidIsOneClearError) {
   e57::WriterScan a = RandomScan(10, 4);
   a.invalid_state.assign(10, 2);
@@ -449,7 +481,8 @@ TEST(E57Reader, ScansSharingABinarySectionAreOneClearError) {
 
 // The committed E57 fuzz seeds (fuzz/seeds/e57/) are the writer's files below, byte for byte:
 // tiny, so that the fuzzer's mutations land in every layout the writer makes (double and single
-// floats, colour, a 2-bit invalid state across several packets, spherical scans with poses).
+// floats, colour, a 2-bit invalid state across several packets, spherical scans with poses,
+// 17-bit scaled integers with a 12-bit intensity).
 // AUTOTOUR_WRITE_E57_SEEDS=1 rewrites them (then commit them).
 std::vector<std::pair<std::string, std::vector<e57::WriterScan>>> FuzzSeeds() {
   e57::WriterScan a = RandomScan(3, 21);
@@ -464,14 +497,20 @@ std::vector<std::pair<std::string, std::vector<e57::WriterScan>>> FuzzSeeds() {
   e57::WriterScan d = RandomScan(2, 24, /*spherical=*/true);
   d.invalid_state = {2, 0};
   d.pose.rotation_wxyz = {0.0, 0.0, -0.0348994967, 0.9993908270};
+  e57::WriterScan e = RandomScan(4, 25);
+  e.scale = 0.0005;
+  e.rgb.clear();
+  e.intensity = {1, 20, 300, 4000};
+  e.records_per_packet = 3;
   return {{"cartesian_double_rgb.e57", {a}},
           {"single_invalid_packets.e57", {b}},
-          {"spherical_two_posed_scans.e57", {c, d}}};
+          {"spherical_two_posed_scans.e57", {c, d}},
+          {"scaled_integer_intensity.e57", {e}}};
 }
 
 TEST(E57Reader, FuzzSeedsAreTheWritersFilesAndRead) {
   const bool write = std::getenv("AUTOTOUR_WRITE_E57_SEEDS") != nullptr;
-  const std::vector<std::size_t> points = {3, 3, 4};
+  const std::vector<std::size_t> points = {3, 3, 4, 4};
   const auto seeds = FuzzSeeds();
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     const auto& [name, scans] = seeds[k];

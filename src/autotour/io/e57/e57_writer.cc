@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
 #include <cstring>
 
 #include "autotour/core/error.h"
@@ -37,17 +39,48 @@ struct BitWriter {
   }
 };
 
+// A ScaledInteger coordinate: the stored integers' extremes and the bits per value.
+struct Scaled {
+  std::int64_t minimum = 0, maximum = 0;
+  int bits = 0;
+};
+Scaled ScaledOf(const std::vector<double>& v, double scale) {
+  Scaled s;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::int64_t q = std::llround(v[i] / scale);
+    s.minimum = i == 0 ? q : std::min(s.minimum, q);
+    s.maximum = i == 0 ? q : std::max(s.maximum, q);
+  }
+  const std::uint64_t range = static_cast<std::uint64_t>(s.maximum - s.minimum);
+  s.bits = range == 0 ? 0 : 64 - std::countl_zero(range);
+  return s;
+}
+
+int CoordinateBits(const WriterScan& s, int c) {
+  if (s.scale > 0) return ScaledOf(s.coordinates[c], s.scale).bits;
+  return s.single ? 32 : 64;
+}
+
 // The binary section of one scan at logical offset `start` of `out`.
 void WriteSection(const WriterScan& s, std::vector<std::uint8_t>* out) {
   const std::size_t n = s.coordinates[0].size();
   std::vector<std::vector<std::uint8_t>> streams;
   for (const std::vector<double>& c : s.coordinates) {
     std::vector<std::uint8_t> bytes;
-    for (double v : c) {
-      if (s.single) {
-        PutLE(&bytes, static_cast<float>(v));
-      } else {
-        PutLE(&bytes, v);
+    if (s.scale > 0) {
+      const Scaled q = ScaledOf(c, s.scale);
+      BitWriter w;
+      for (double v : c) {
+        w.Append(static_cast<std::uint64_t>(std::llround(v / s.scale) - q.minimum), q.bits);
+      }
+      bytes = std::move(w.bytes);
+    } else {
+      for (double v : c) {
+        if (s.single) {
+          PutLE(&bytes, static_cast<float>(v));
+        } else {
+          PutLE(&bytes, v);
+        }
       }
     }
     streams.push_back(std::move(bytes));
@@ -57,13 +90,19 @@ void WriteSection(const WriterScan& s, std::vector<std::uint8_t>* out) {
     for (const auto& rgb : s.rgb) bytes.push_back(rgb[c]);
     streams.push_back(std::move(bytes));
   }
-  std::vector<int> record_bits = {s.single ? 32 : 64, s.single ? 32 : 64, s.single ? 32 : 64};
+  std::vector<int> record_bits = {CoordinateBits(s, 0), CoordinateBits(s, 1), CoordinateBits(s, 2)};
   if (!s.rgb.empty()) record_bits.insert(record_bits.end(), {8, 8, 8});
   if (!s.invalid_state.empty()) {
     BitWriter w;
     for (std::uint8_t v : s.invalid_state) w.Append(v, 2);
     streams.push_back(std::move(w.bytes));
     record_bits.push_back(2);
+  }
+  if (!s.intensity.empty()) {
+    BitWriter w;
+    for (std::uint16_t v : s.intensity) w.Append(std::min<std::uint16_t>(v, 4095), 12);
+    streams.push_back(std::move(w.bytes));
+    record_bits.push_back(12);
   }
 
   const std::size_t start = out->size();
@@ -165,7 +204,17 @@ std::string WriteE57(const std::vector<WriterScan>& scans) {
         p.translation[0], p.translation[1], p.translation[2], offsets[i], s.coordinates[0].size());
     const char* names[2][3] = {{"cartesianX", "cartesianY", "cartesianZ"},
                                {"sphericalRange", "sphericalAzimuth", "sphericalElevation"}};
-    for (int c = 0; c < 3; ++c) xml += FloatField(names[s.spherical][c], s, s.coordinates[c]);
+    for (int c = 0; c < 3; ++c) {
+      if (s.scale > 0) {
+        const Scaled q = ScaledOf(s.coordinates[c], s.scale);
+        xml += fmt::format(
+            "<{} type=\"ScaledInteger\" minimum=\"{}\" maximum=\"{}\" scale=\"{:.17g}\" "
+            "offset=\"0\"/>\n",
+            names[s.spherical][c], q.minimum, q.maximum, s.scale);
+      } else {
+        xml += FloatField(names[s.spherical][c], s, s.coordinates[c]);
+      }
+    }
     if (!s.rgb.empty()) {
       for (const char* c : {"colorRed", "colorGreen", "colorBlue"}) {
         xml += fmt::format("<{} type=\"Integer\" minimum=\"0\" maximum=\"255\"/>\n", c);
@@ -174,6 +223,9 @@ std::string WriteE57(const std::vector<WriterScan>& scans) {
     if (!s.invalid_state.empty()) {
       xml += fmt::format("<{}InvalidState type=\"Integer\" minimum=\"0\" maximum=\"2\"/>\n",
                          s.spherical ? "spherical" : "cartesian");
+    }
+    if (!s.intensity.empty()) {
+      xml += "<intensity type=\"Integer\" minimum=\"0\" maximum=\"4095\"/>\n";
     }
     xml +=
         "</prototype>\n<codecs type=\"Vector\" allowHeterogeneousChildren=\"1\"></codecs>\n"
