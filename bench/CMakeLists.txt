@@ -63,3 +63,7 @@ target_link_libraries(make_big_scan PRIVATE autotour_io autotour_warnings)
 # LAZ decode vs its uncompressed twin (issue 16); reads ../shared/data/peer_pdal/laz in place.
 add_executable(laz_bench laz_bench.cc)
 target_link_libraries(laz_bench PRIVATE autotour_io autotour_warnings)
+
+# E57 reading (issue 16): ReadScan of E57 Float fields vs the same points in a binary PLY.
+add_executable(e57_bench e57_bench.cc)
+target_link_libraries(e57_bench PRIVATE autotour_io autotour_warnings)

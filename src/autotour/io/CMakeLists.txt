@@ -3,7 +3,9 @@ autotour_module(io
           las_reader.cc text_reader.cc image_io.cc
           laz/arithmetic_decoder.cc laz/integer_decompressor.cc laz/laszip_vlr.cc
           laz/pointwise_items.cc laz/chunk_decoder.cc laz/layered_chunk.cc
+          e57/e57_pages.cc e57/e57_xml.cc e57/e57_compressed_vector.cc e57/e57_reader.cc
+          e57/e57_writer.cc
   DEPS autotour_cloud PNG::PNG
   TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc text_reader_test.cc
         read_scan_test.cc cloud_builder_test.cc laz/arithmetic_decoder_test.cc
-        laz_reader_test.cc laz/layered_chunk_test.cc)
+        laz_reader_test.cc laz/layered_chunk_test.cc e57_reader_test.cc)

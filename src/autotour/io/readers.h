@@ -39,6 +39,9 @@ void ReadPly(const InputBytes& file, CloudBuilder* builder, IntensityVector* int
 void ReadPcd(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 void ReadLas(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 void ReadText(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
+// E57 (ASTM E2807): every scan of data3D moved by its pose into one cloud, or the one that
+// ReadOptions::e57_scan selects (io/e57/e57_reader.cc).
+void ReadE57(const InputBytes& file, CloudBuilder* builder, IntensityVector* intensity);
 
 // The point records of a LAZ file decoded back to the uncompressed LAS layout (header record
 // length each, in file order): what ReadLas converts. For the tests (which compare them with the

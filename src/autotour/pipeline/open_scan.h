@@ -55,12 +55,14 @@ OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod,
                      const OctreeOptions& octree = {}, const SpacingOptions& spacing_options = {});
 
 // Where the cache of `scan_path` goes (see the top of the file).
-std::string CachePath(const std::string& scan_path, const std::string& cache_dir);
+std::string CachePath(const std::string& scan_path, const std::string& cache_dir,
+                      int e57_scan = -1);
 
 // The scan's description, the one JSON form of `info --json`, of summary.json's "scene" and of the
 // cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,
 // has_color, color_bits, color_source (a name: "file", ...), warnings, load_seconds, spacing,
-// spacing_p90, spacing_queries, spacing_seconds, and "lod" (null without an octree).
+// spacing_p90, spacing_queries, spacing_seconds, scans (an E57 file's scans, else empty), and
+// "lod" (null without an octree).
 nlohmann::json ScanJson(const OpenedScan& scan);
 
 }  // namespace autotour::pipeline
