@@ -9,3 +9,5 @@ autotour_module(io
   TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc text_reader_test.cc
         read_scan_test.cc cloud_builder_test.cc laz/arithmetic_decoder_test.cc
         laz_reader_test.cc laz/layered_chunk_test.cc e57_reader_test.cc)
+# The E57 reader's XML section (Debian libpugixml-dev); private: no io header includes it.
+target_link_libraries(autotour_io PRIVATE pugixml::pugixml)
