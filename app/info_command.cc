@@ -55,6 +55,8 @@ int RunInfo(const InfoCommandArgs& args) {
     std::printf("lod         %d levels, %zu nodes (%zu leaves), points per level", stats.levels,
                 stats.nodes, stats.leaves);
     for (const std::size_t n : stats.points_per_level) std::printf(" %zu", n);
+    std::printf(", nodes per level");
+    for (const std::size_t n : stats.nodes_per_level) std::printf(" %zu", n);
     std::printf("\n");
     if (!scan.cache_path.empty()) {
       std::printf("lod cache   %s, %.1f MiB, %s\n", scan.cache_path.c_str(),

@@ -268,6 +268,13 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points,
     table[i].child_mask = mask;
     table[i].first_child = mask != 0 ? first_child : 0;
   }
+  SortAndBoundNodes(points, &table, threads);
+  return table;
+}
+
+void Octree::SortAndBoundNodes(std::span<Point> points, std::vector<OctreeNode>* table,
+                               int threads) {
+  std::vector<OctreeNode>& nodes = *table;
   // Within each node, the points in Morton order of a 16^3 grid of its cube (counting sort): the
   // splatting of a node then writes the z-buffer coherently instead of at random (the selection
   // passes leave the points of a node scattered). The tree itself does not change.
@@ -277,8 +284,8 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points,
       std::vector<Point> tmp;
       std::vector<std::uint32_t> start(4097);
       std::vector<std::uint16_t> key;
-      for (std::size_t i = next_node++; i < table.size(); i = next_node++) {
-        const OctreeNode& n = table[i];
+      for (std::size_t i = next_node++; i < nodes.size(); i = next_node++) {
+        const OctreeNode& n = nodes[i];
         if (n.count < kMortonSortedPoints) continue;
         Point* p = points.data() + n.first;
         key.resize(n.count);
@@ -295,9 +302,9 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points,
     });
   }
   // Tight boxes: each node's own points (in parallel), then bottom-up (children follow parents).
-  ParallelChunks(table.size(), threads, [&](std::size_t b, std::size_t e, int) {
+  ParallelChunks(nodes.size(), threads, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t i = b; i < e; ++i) {
-      OctreeNode& n = table[i];
+      OctreeNode& n = nodes[i];
       float mn[3] = {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(),
                      std::numeric_limits<float>::infinity()};
       float mx[3] = {-mn[0], -mn[1], -mn[2]};
@@ -311,17 +318,16 @@ std::vector<OctreeNode> Octree::BuildInPlace(std::span<Point> points,
       std::copy(mx, mx + 3, n.box_max);
     }
   });
-  for (std::size_t i = table.size(); i-- > 0;) {
-    OctreeNode& n = table[i];
+  for (std::size_t i = nodes.size(); i-- > 0;) {
+    OctreeNode& n = nodes[i];
     for (int k = 0; k < n.child_count(); ++k) {
-      const OctreeNode& c = table[n.first_child + static_cast<std::size_t>(k)];
+      const OctreeNode& c = nodes[n.first_child + static_cast<std::size_t>(k)];
       for (int a = 0; a < 3; ++a) {
         n.box_min[a] = std::min(n.box_min[a], c.box_min[a]);
         n.box_max[a] = std::max(n.box_max[a], c.box_max[a]);
       }
     }
   }
-  return table;
 }
 
 void SplitMortonCell(const OctreeNode& n, std::span<const Point> points, int level,
@@ -379,14 +385,21 @@ Octree Octree::Build(const PointCloud& cloud, double spacing, const OctreeOption
 }
 
 Octree Octree::Build(PointCloud&& cloud, double spacing, const OctreeOptions& options) {
-  auto storage = std::make_shared<PointVector>(std::move(cloud.points));
+  PointVector points = std::move(cloud.points);
   Eigen::Vector3f lo;
   float side = 0;
-  RootCube(*storage, &lo, &side);
-  auto nodes = std::make_shared<std::vector<OctreeNode>>(BuildInPlace(*storage, lo, side, options));
+  RootCube(points, &lo, &side);
+  std::vector<OctreeNode> nodes = BuildInPlace(points, lo, side, options);
+  return FromParts(std::move(points), std::move(nodes), cloud.origin, spacing);
+}
+
+Octree Octree::FromParts(PointVector&& points, std::vector<OctreeNode>&& table,
+                         const Eigen::Vector3d& origin, double spacing) {
+  auto storage = std::make_shared<PointVector>(std::move(points));
+  auto nodes = std::make_shared<std::vector<OctreeNode>>(std::move(table));
   BoundingBox box;
   for (const Point& p : *storage) {
-    const Eigen::Vector3d x = cloud.origin + Eigen::Vector3d(p.x, p.y, p.z);
+    const Eigen::Vector3d x = origin + Eigen::Vector3d(p.x, p.y, p.z);
     box.min = box.min.cwiseMin(x);
     box.max = box.max.cwiseMax(x);
   }
@@ -395,7 +408,7 @@ Octree Octree::Build(PointCloud&& cloud, double spacing, const OctreeOptions& op
     std::shared_ptr<std::vector<OctreeNode>> nodes;
   };
   auto both = std::make_shared<Both>(Both{storage, nodes});
-  return FromStorage(*storage, *nodes, cloud.origin, spacing, box, both);
+  return FromStorage(*storage, *nodes, origin, spacing, box, both);
 }
 
 Octree Octree::FromStorage(std::span<const Point> points, std::span<const OctreeNode> nodes,

@@ -122,6 +122,16 @@ class Octree {
   static std::vector<OctreeNode> BuildInPlace(std::span<Point> points,
                                               const Eigen::Vector3f& cube_lo, float cube_side,
                                               const OctreeOptions& options);
+  // The last steps of BuildInPlace, for node tables made elsewhere (pipeline/copc_octree.h): the
+  // points of each node of at least kMortonSortedPoints in Morton order of its 16^3 grid, and the
+  // tight boxes (box_min, box_max) of every subtree. `table` must be breadth-first with valid
+  // spans and cubes; threads >= 1.
+  static void SortAndBoundNodes(std::span<Point> points, std::vector<OctreeNode>* table,
+                                int threads);
+  // Takes points already in node order and their node table (from BuildInPlace or
+  // SortAndBoundNodes); computes the world bounding box.
+  static Octree FromParts(PointVector&& points, std::vector<OctreeNode>&& nodes,
+                          const Eigen::Vector3d& origin, double spacing);
   // The root cube of a set of points: the bounding box's low corner and its longest side (a
   // little enlarged so that no point lies on the high faces).
   static void RootCube(std::span<const Point> points, Eigen::Vector3f* lo, float* side);

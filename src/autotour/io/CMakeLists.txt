@@ -1,6 +1,6 @@
 autotour_module(io
   SOURCES read_scan.cc cloud_builder.cc ply_reader.cc ply_writer.cc pcd_reader.cc lzf.cc
-          las_reader.cc text_reader.cc image_io.cc
+          las_reader.cc copc.cc text_reader.cc image_io.cc
   DEPS autotour_cloud PNG::PNG
-  TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc text_reader_test.cc
+  TESTS ply_reader_test.cc pcd_reader_test.cc las_reader_test.cc copc_test.cc text_reader_test.cc
         read_scan_test.cc cloud_builder_test.cc)

@@ -13,6 +13,7 @@
 #include "autotour/core/file_arena.h"
 #include "autotour/core/logging.h"
 #include "autotour/core/mapped_file.h"
+#include "autotour/pipeline/copc_octree.h"
 
 namespace autotour::pipeline {
 namespace {
@@ -121,6 +122,18 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
   OpenedScan out;
   std::string why;
   if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
+  if (!lod.no_lod && IsCopcFile(args.path)) {
+    // COPC: its own octree is the LOD (pipeline/copc_octree.h); nothing is built or cached.
+    CopcOctree copc = ReadCopcOctree(args.path, args.read, spacing_options, lod.octree.threads);
+    out.info = std::move(copc.info);
+    out.spacing = copc.spacing;
+    out.octree = std::move(copc.octree);
+    out.read_seconds = out.info.load_seconds;
+    out.cache_status = "none needed (the COPC file's own octree)";
+    SetBounds(&out);
+    out.total_seconds = Since(start);
+    return out;
+  }
   OctreeCacheKey key;
   if (!lod.no_lod) {
     CheckReadableFile(args.path);           // the readers' error for a missing file or a directory
@@ -237,6 +250,7 @@ nlohmann::json ScanJson(const OpenedScan& scan) {
            {"nodes", stats.nodes},
            {"leaves", stats.leaves},
            {"points_per_level", stats.points_per_level},
+           {"nodes_per_level", stats.nodes_per_level},
            {"cache",
             scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
            {"cache_bytes", scan.cache_bytes},

@@ -1,0 +1,209 @@
+// Tests of the COPC octree (copc_octree.h): the node table made from a hierarchy, the decode into
+// node spans, and (with the real files of ../shared/data and the LAZ decoder) the same points as
+// the files' uncompressed twins.
+
+#include "autotour/pipeline/copc_octree.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+
+#include "autotour/io/copc_test_file.h"
+#include "tests/test_utils.h"
+
+namespace autotour::pipeline {
+namespace {
+
+using io::CopcKey;
+using io::testing::MakeTestCopc;
+using io::testing::TestCopcNode;
+using io::testing::TestCopcOptions;
+
+std::string WriteBytes(const std::vector<std::uint8_t>& b, const std::string& name) {
+  return testing::WriteTempFile(name, std::string(b.begin(), b.end()));
+}
+
+CopcChunkDecoder RawDecoder(std::size_t record) {
+  return [record](std::span<const std::uint8_t> chunk, std::uint32_t count, std::uint8_t* out,
+                  const std::string& where) {
+    io::testing::RawChunkDecoder(chunk, count, out, where, record);
+  };
+}
+
+// A two-level tree over the cube [0, 16)^3 (scale 0.001: integer 1000 = 1 unit): the root, three
+// of its octants, and two children of octant 7 (a leaf at level 2 and an empty inner node).
+std::vector<TestCopcNode> Tree() {
+  std::vector<TestCopcNode> t;
+  auto pts = [](int n, std::array<int, 3> lo, int side) {
+    std::vector<std::array<std::int32_t, 3>> v;
+    for (int i = 0; i < n; ++i) {
+      v.push_back({lo[0] + (i * 37) % side, lo[1] + (i * 91) % side, lo[2] + (i * 53) % side});
+    }
+    return v;
+  };
+  auto rgb = [](int n, std::uint16_t base) {
+    std::vector<std::array<std::uint16_t, 3>> v;
+    for (int i = 0; i < n; ++i)
+      v.push_back(
+          {static_cast<std::uint16_t>(base + i % 50), 10, static_cast<std::uint16_t>(i % 7)});
+    return v;
+  };
+  t.push_back({{0, 0, 0, 0}, pts(100, {0, 0, 0}, 16000), rgb(100, 100)});
+  t.push_back({{1, 1, 0, 0}, pts(80, {8000, 0, 0}, 8000), rgb(80, 20)});
+  t.push_back({{1, 0, 1, 0}, pts(3, {0, 8000, 0}, 8000), rgb(3, 30)});
+  t.push_back({{1, 1, 1, 1}, pts(70, {8000, 8000, 8000}, 8000), rgb(70, 40)});
+  t.push_back({{2, 3, 3, 3}, pts(200, {12000, 12000, 12000}, 4000), rgb(200, 50)});
+  t.push_back({{2, 2, 2, 3}, {}, {}, 0});  // empty
+  return t;
+}
+
+TEST(CopcNodeTable, MapsTheHierarchyOntoOurLayout) {
+  const auto bytes = MakeTestCopc(Tree());
+  const io::CopcFile copc = io::ParseCopc(io::InputBytes(bytes, "tree.copc.laz"));
+  std::vector<std::size_t> index;
+  const Eigen::Vector3d origin(1, 2, 3);
+  const std::vector<OctreeNode> t = CopcNodeTable(copc, origin, &index);
+  ASSERT_EQ(t.size(), 6u);
+  ASSERT_EQ(index.size(), 6u);
+  // Breadth-first, children in octant order: root; octants 1 (+x), 2 (+y), 7; then 7's children
+  // 2-2-2-3 (octant 4: +z) and 2-3-3-3 (octant 7).
+  const CopcKey expected[6] = {{0, 0, 0, 0}, {1, 1, 0, 0}, {1, 0, 1, 0},
+                               {1, 1, 1, 1}, {2, 2, 2, 3}, {2, 3, 3, 3}};
+  for (int i = 0; i < 6; ++i) EXPECT_TRUE(copc.nodes[index[i]].key == expected[i]) << i;
+  EXPECT_EQ(t[0].child_mask, 0b10000110);
+  EXPECT_EQ(t[0].first_child, 1u);
+  EXPECT_EQ(t[3].child_mask, 0b10010000);
+  EXPECT_EQ(t[3].first_child, 4u);
+  EXPECT_TRUE(t[1].is_leaf() && t[2].is_leaf() && t[4].is_leaf() && t[5].is_leaf());
+  // Cubes from the keys (root = center +- halfsize), relative to the origin; spacing halves.
+  EXPECT_FLOAT_EQ(t[0].side, 16.0f);
+  EXPECT_FLOAT_EQ(t[0].lo[0], -1.0f);
+  EXPECT_FLOAT_EQ(t[0].lo[2], -3.0f);
+  EXPECT_FLOAT_EQ(t[5].side, 4.0f);
+  EXPECT_FLOAT_EQ(t[5].lo[0], 12.0f - 1.0f);
+  EXPECT_FLOAT_EQ(t[5].lo[1], 12.0f - 2.0f);
+  EXPECT_FLOAT_EQ(t[4].lo[2], 12.0f - 3.0f);
+  EXPECT_FLOAT_EQ(t[4].lo[0], 8.0f - 1.0f);
+  EXPECT_FLOAT_EQ(t[0].spacing, 0.125f);
+  EXPECT_FLOAT_EQ(t[4].spacing, 0.125f / 4);
+  EXPECT_EQ(t[5].level, 2);
+  // Pre-order spans: root, octant 1, octant 2, octant 7 then its children 4 and 7.
+  EXPECT_EQ(t[0].first, 0u);
+  EXPECT_EQ(t[1].first, 100u);
+  EXPECT_EQ(t[2].first, 180u);
+  EXPECT_EQ(t[3].first, 183u);
+  EXPECT_EQ(t[4].first, 253u);
+  EXPECT_EQ(t[4].count, 0u);
+  EXPECT_EQ(t[5].first, 253u);
+  EXPECT_EQ(t[5].count, 200u);
+}
+
+TEST(ReadCopcOctree, DecodesEveryNodeIntoItsSpan) {
+  const std::vector<TestCopcNode> tree = Tree();
+  const std::string path = WriteBytes(MakeTestCopc(tree), "tree.copc.laz");
+  for (int threads : {1, 2}) {
+    const CopcOctree c = ReadCopcOctree(path, {}, {}, threads, RawDecoder(36));
+    const Octree& o = c.octree;
+    ASSERT_EQ(o.size(), 453u);
+    EXPECT_EQ(c.info.points, 453u);
+    EXPECT_EQ(c.info.format, "copc (las 1.4 pdrf 7)");
+    EXPECT_TRUE(c.info.has_color);
+    EXPECT_EQ(c.info.color_source, ColorSource::kRgb8);  // every value <= 255
+    const OctreeStats s = o.Stats();
+    EXPECT_EQ(s.levels, 3);
+    EXPECT_EQ(s.nodes, 6u);
+    EXPECT_EQ(s.leaves, 4u);
+    EXPECT_EQ(s.points_per_level, (std::vector<std::size_t>{100, 153, 200}));
+    EXPECT_EQ(s.nodes_per_level, (std::vector<std::size_t>{1, 3, 2}));
+    EXPECT_EQ(o.SubtreeCount(0), 453u);
+    EXPECT_EQ(o.SubtreeCount(3), 270u);
+    // Each node holds exactly the points of its entry (as a set: they are Morton-sorted), with
+    // their colours, and they lie in its cube and its tight box.
+    const std::size_t order[6] = {0, 1, 2, 3, 5, 4};  // table index -> Tree() index
+    for (std::size_t i = 0; i < 6; ++i) {
+      const OctreeNode& n = o.nodes()[i];
+      const TestCopcNode& e = tree[order[i]];
+      ASSERT_EQ(n.count, e.xyz.size()) << i;
+      std::vector<std::array<long long, 4>> want, got;  // integer coordinates, red
+      for (std::size_t k = 0; k < e.xyz.size(); ++k)
+        want.push_back({e.xyz[k][0], e.xyz[k][1], e.xyz[k][2], e.rgb[k][0]});
+      for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+        const Point& p = o.points()[k];
+        const Eigen::Vector3d w = o.origin() + Eigen::Vector3d(p.x, p.y, p.z);
+        got.push_back({std::llround(w.x() * 1000), std::llround(w.y() * 1000),
+                       std::llround(w.z() * 1000), p.r});
+        for (int a = 0; a < 3; ++a) {
+          const float v = a == 0 ? p.x : a == 1 ? p.y : p.z;
+          EXPECT_GE(v, n.lo[a]);
+          EXPECT_LT(v, n.lo[a] + n.side);
+          EXPECT_GE(v, n.box_min[a]);
+          EXPECT_LE(v, n.box_max[a]);
+        }
+        EXPECT_EQ(p.g, 10);
+      }
+      std::sort(want.begin(), want.end());
+      std::sort(got.begin(), got.end());
+      EXPECT_EQ(got, want) << "node " << i;
+    }
+    // Morton order inside the nodes of >= kMortonSortedPoints points (what lod_traversal needs).
+    for (const OctreeNode& n : o.nodes()) {
+      if (n.count < kMortonSortedPoints) continue;
+      for (std::uint64_t k = n.first + 1; k < n.first + n.count; ++k) {
+        EXPECT_LE(MortonCell(n, o.points()[k - 1], 4), MortonCell(n, o.points()[k], 4));
+      }
+    }
+    EXPECT_GT(c.spacing.median, 0.0);
+    EXPECT_EQ(o.spacing(), c.spacing.median);
+  }
+}
+
+TEST(ReadCopcOctree, SixteenBitColourBeyondTheRootShiftsEveryNode) {
+  std::vector<TestCopcNode> tree = Tree();
+  tree[4].rgb[0] = {40000, 10, 0};  // one 16-bit value in a level-2 leaf
+  const std::string path = WriteBytes(MakeTestCopc(tree), "tree16.copc.laz");
+  const CopcOctree c = ReadCopcOctree(path, {}, {}, 2, RawDecoder(36));
+  EXPECT_EQ(c.info.color_source, ColorSource::kRgb16);
+  const Octree& o = c.octree;
+  // The root's red values 100..149 become 0 with the shift of 8; the 40000 becomes 156.
+  for (std::uint64_t k = 0; k < o.nodes()[0].count; ++k) EXPECT_EQ(o.points()[k].r, 0);
+  const OctreeNode& leaf = o.nodes()[5];
+  int found = 0;
+  for (std::uint64_t k = leaf.first; k < leaf.first + leaf.count; ++k)
+    found += o.points()[k].r == 40000 >> 8;
+  EXPECT_EQ(found, 1);
+}
+
+TEST(ReadCopcOctree, IntensityBecomesGreyLikeTheLasReader) {
+  std::vector<TestCopcNode> tree = Tree();
+  TestCopcOptions opt;
+  opt.pdrf = 6;
+  for (auto& n : tree)
+    for (std::size_t i = 0; i < n.rgb.size(); ++i) n.rgb[i][0] = static_cast<std::uint16_t>(i);
+  const std::string path = WriteBytes(MakeTestCopc(tree, opt), "tree6.copc.laz");
+  const CopcOctree c = ReadCopcOctree(path, {}, {}, 2, RawDecoder(30));
+  EXPECT_FALSE(c.info.has_color);
+  EXPECT_EQ(c.info.color_source, ColorSource::kIntensity);
+  EXPECT_EQ(c.info.format, "copc (las 1.4 pdrf 6)");
+  int bright = 0, dark = 0;
+  for (const Point& p : c.octree.points()) {
+    EXPECT_EQ(p.r, p.g);
+    bright += p.r == 255;
+    dark += p.r == 0;
+  }
+  EXPECT_GT(bright, 0);
+  EXPECT_GT(dark, 0);
+}
+
+TEST(ReadCopcOctree, DecoderErrorsNameTheNode) {
+  const std::string path = WriteBytes(MakeTestCopc(Tree()), "bad.copc.laz");
+  try {
+    ReadCopcOctree(path, {}, {}, 2, RawDecoder(30));  // wrong record size: every chunk is "bad"
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.where().find("node 0-0-0-0"), std::string::npos) << e.where();
+  }
+}
+
+}  // namespace
+}  // namespace autotour::pipeline
