@@ -123,6 +123,61 @@ void ParseInfo(const InputBytes& file, CopcFile* c) {
   }
 }
 
+// The LASzip VLR (user "laszip encoded", record 22204; layout in io/laz/laszip_vlr.h), found by
+// walking the VLRs between the header and the points (each step >= 54 bytes, bounded by them).
+void ParseLaszip(const InputBytes& file, CopcFile* c) {
+  const std::string& path = file.path();
+  const std::uint8_t* d = file.bytes().data();
+  const std::uint32_t vlr_count = LoadLE<std::uint32_t>(d + 100);
+  std::size_t pos = LoadLE<std::uint16_t>(d + 94);
+  const std::size_t end = c->offset_to_points;
+  static constexpr char kUser[16] = "laszip encoded";
+  for (std::uint32_t v = 0; v < vlr_count && pos <= end && end - pos >= 54; ++v) {
+    const std::size_t length = LoadLE<std::uint16_t>(d + pos + 20);
+    if (end - pos - 54 < length) break;
+    const std::uint8_t* p = d + pos + 54;
+    if (std::memcmp(d + pos + 2, kUser, sizeof(kUser)) == 0 &&
+        LoadLE<std::uint16_t>(d + pos + 18) == 22204) {
+      if (length < 34) break;
+      laz::LaszipInfo& z = c->laszip;
+      z.compressor = static_cast<laz::Compressor>(LoadLE<std::uint16_t>(p));
+      z.coder = LoadLE<std::uint16_t>(p + 2);
+      z.version_major = p[4];
+      z.version_minor = p[5];
+      z.revision = LoadLE<std::uint16_t>(p + 6);
+      z.options = LoadLE<std::uint32_t>(p + 8);
+      z.chunk_size = LoadLE<std::uint32_t>(p + 12);
+      const std::size_t items = LoadLE<std::uint16_t>(p + 32);
+      if (34 + 6 * items > length) {
+        throw InputError(fmt::format("malformed LASzip VLR: {} items in {} bytes", items, length),
+                         path);
+      }
+      std::size_t bytes = 0;
+      for (std::size_t i = 0; i < items; ++i) {
+        z.items.push_back({static_cast<laz::ItemType>(LoadLE<std::uint16_t>(p + 34 + 6 * i)),
+                           LoadLE<std::uint16_t>(p + 36 + 6 * i),
+                           LoadLE<std::uint16_t>(p + 38 + 6 * i)});
+        bytes += z.items.back().size;
+      }
+      if (z.compressor != laz::Compressor::kLayeredChunked || z.coder != 0) {
+        throw InputError(fmt::format("COPC needs LASzip's layered chunks (compressor 3, coder 0), "
+                                     "the file has compressor {}, coder {}",
+                                     static_cast<int>(z.compressor), z.coder),
+                         path);
+      }
+      if (bytes != c->record_length) {
+        throw InputError(fmt::format("malformed LASzip VLR: its items make {}-byte records, the "
+                                     "header says {}",
+                                     bytes, c->record_length),
+                         path);
+      }
+      return;
+    }
+    pos += 54 + length;
+  }
+  throw InputError("COPC file without a LASzip VLR (user \"laszip encoded\", record 22204)", path);
+}
+
 // Reads one page's entries into `nodes`, queueing the child pages it references.
 struct PageWalk {
   const InputBytes& file;
@@ -228,6 +283,7 @@ CopcFile ParseCopc(const InputBytes& file) {
   CopcFile c;
   ParseHeader(file, &c);
   ParseInfo(file, &c);
+  ParseLaszip(file, &c);
   PageWalk walk{file, &c, {}, {}, 0};
   walk.Queue(c.info.root_page_offset, c.info.root_page_size, "the root page");
   for (std::size_t i = 0; i < walk.queue.size(); ++i) {

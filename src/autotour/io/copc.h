@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "autotour/cloud/point_cloud.h"
+#include "autotour/io/laz/laszip_vlr.h"
 #include "autotour/io/readers.h"
 
 namespace autotour::io {
@@ -77,6 +78,7 @@ struct CopcFile {
   std::array<double, 3> scale{}, offset{};  // world = integer * scale + offset
   std::uint64_t point_count = 0;            // the header's (64-bit) count = the sum over the nodes
   std::uint64_t offset_to_points = 0;
+  laz::LaszipInfo laszip;       // the LASzip VLR: the items of the layered chunks
   std::vector<CopcNode> nodes;  // sorted by key (level, then x, y, z): parents first
   std::size_t pages = 0;        // hierarchy pages read
   int levels = 0;               // deepest level + 1
@@ -88,7 +90,8 @@ struct CopcFile {
 // 395 bytes. ParseCopc does the checks.
 bool LooksLikeCopc(std::span<const std::uint8_t> bytes);
 
-// Parses the header fields, the info VLR and the whole hierarchy. Throws InputError.
+// Parses the header fields, the info VLR, the LASzip VLR (layered chunks, items summing to the
+// record length) and the whole hierarchy. Throws InputError.
 CopcFile ParseCopc(const InputBytes& file);
 
 // Converts `count` LAS 1.4 point records (PDRF 6-8, copc.record_length bytes each) to points:

@@ -49,8 +49,6 @@ inline std::vector<std::uint8_t> MakeTestCopc(const std::vector<TestCopcNode>& n
   b[24] = 1;
   b[25] = 4;
   PutLE<std::uint16_t>(&b, 94, 375);
-  PutLE<std::uint32_t>(&b, 96, static_cast<std::uint32_t>(b.size()));
-  PutLE<std::uint32_t>(&b, 100, 1);
   b[104] = static_cast<std::uint8_t>(o.pdrf | 0x80);
   PutLE<std::uint16_t>(&b, 105, static_cast<std::uint16_t>(record));
   for (int a = 0; a < 3; ++a) {
@@ -63,6 +61,31 @@ inline std::vector<std::uint8_t> MakeTestCopc(const std::vector<TestCopcNode>& n
   for (int a = 0; a < 3; ++a) PutLE<double>(&b, kCopcInfoOffset + 8 * a, o.center[a]);
   PutLE<double>(&b, kCopcInfoOffset + 24, o.halfsize);
   PutLE<double>(&b, kCopcInfoOffset + 32, o.spacing);
+  // The LASzip VLR: layered chunks, POINT14 (+ RGB14 for PDRF 7), version 3.
+  {
+    const std::size_t v = b.size();
+    const std::uint16_t items = o.pdrf == 6 ? 1 : 2;
+    b.resize(v + 54 + 34 + 6 * items, 0);
+    std::memcpy(b.data() + v + 2, "laszip encoded", 14);
+    PutLE<std::uint16_t>(&b, v + 18, 22204);
+    PutLE<std::uint16_t>(&b, v + 20, static_cast<std::uint16_t>(34 + 6 * items));
+    const std::size_t p = v + 54;
+    PutLE<std::uint16_t>(&b, p, 3);  // compressor: layered chunked
+    b[p + 4] = 3;                    // LASzip 3.4
+    b[p + 5] = 4;
+    PutLE<std::uint32_t>(&b, p + 12, 0xFFFFFFFFu);  // variable chunks
+    PutLE<std::uint16_t>(&b, p + 32, items);
+    PutLE<std::uint16_t>(&b, p + 34, 10);  // POINT14
+    PutLE<std::uint16_t>(&b, p + 36, 30);
+    PutLE<std::uint16_t>(&b, p + 38, 3);
+    if (items == 2) {
+      PutLE<std::uint16_t>(&b, p + 40, 11);  // RGB14
+      PutLE<std::uint16_t>(&b, p + 42, 6);
+      PutLE<std::uint16_t>(&b, p + 44, 3);
+    }
+    PutLE<std::uint32_t>(&b, 96, static_cast<std::uint32_t>(b.size()));
+    PutLE<std::uint32_t>(&b, 100, 2);
+  }
   std::vector<std::array<std::uint64_t, 2>> chunks;  // offset, size
   std::uint64_t total = 0;
   for (const TestCopcNode& n : nodes) {

@@ -13,6 +13,7 @@
 #include "autotour/core/parallel.h"
 #include "autotour/io/binary.h"
 #include "autotour/io/cloud_builder.h"
+#include "autotour/io/laz/layered_chunk.h"
 
 namespace autotour::pipeline {
 namespace {
@@ -28,9 +29,12 @@ std::int64_t Find(const std::vector<io::CopcNode>& nodes, const io::CopcKey& key
   return it != nodes.end() && it->key == key ? it - nodes.begin() : -1;
 }
 
-CopcChunkDecoder LazDecoder(const io::CopcFile&) {
-  return [](std::span<const std::uint8_t>, std::uint32_t, std::uint8_t*, const std::string& where) {
-    throw InputError("COPC chunks need the LAZ 1.4 layered-chunk decoder, not built in yet", where);
+// The LAZ 1.4 layered-chunk decoder (io/laz/layered_chunk.h), decoding only the layers our
+// points use (positions, intensity, colour).
+CopcChunkDecoder LazDecoder(const io::CopcFile& copc) {
+  return [info = copc.laszip](std::span<const std::uint8_t> chunk, std::uint32_t count,
+                              std::uint8_t* records, const std::string& where) {
+    io::laz::DecodeLayeredChunk(info, chunk, count, records, where, io::laz::kLayersForCloud);
   };
 }
 
@@ -145,22 +149,15 @@ CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& option
   auto where = [&](const io::CopcNode& e) {
     return fmt::format("{}, node {}-{}-{}-{}", path, e.key.level, e.key.x, e.key.y, e.key.z);
   };
-  // The root first: its colours give the shift, its first point the origin (the LAS reader
-  // takes the file's first point; both are rounded to a multiple of 1024 units, cloud_builder.h,
-  // so they agree unless the scan straddles such a multiple).
+  // The origin from the octree's centre (the policy of cloud_builder.h, rounded to a multiple of
+  // 1024 units): known before any point is decoded, as decoding nodes on demand needs. The root is
+  // decoded first: its colours choose the shift.
+  builder.set_origin(io::OriginFor(copc.info.center[0], copc.info.center[1], copc.info.center[2]));
   std::vector<std::uint8_t> root_records(static_cast<std::size_t>(copc.nodes[0].point_count) *
                                          copc.record_length);
   if (copc.nodes[0].point_count > 0) {
     decoder(chunk_of(copc.nodes[0]), copc.nodes[0].point_count, root_records.data(),
             where(copc.nodes[0]));
-    const std::uint8_t* p = root_records.data();
-    builder.set_origin(
-        io::OriginFor(io::LoadLE<std::int32_t>(p) * copc.scale[0] + copc.offset[0],
-                      io::LoadLE<std::int32_t>(p + 4) * copc.scale[1] + copc.offset[1],
-                      io::LoadLE<std::int32_t>(p + 8) * copc.scale[2] + copc.offset[2]));
-  } else {
-    builder.set_origin(
-        io::OriginFor(copc.info.center[0], copc.info.center[1], copc.info.center[2]));
   }
   const Eigen::Vector3d origin = scan.cloud.origin;
   std::vector<std::size_t> copc_index;

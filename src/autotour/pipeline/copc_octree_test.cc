@@ -205,5 +205,82 @@ TEST(ReadCopcOctree, DecoderErrorsNameTheNode) {
   }
 }
 
+// The points of a cloud as integer world coordinates (units of `scale`) and RGB, sorted: the set
+// comparison of EXPECTATIONS.md (COPC reorders the points).
+std::vector<std::array<long long, 6>> SortedPoints(std::span<const Point> points,
+                                                   const Eigen::Vector3d& origin, double scale) {
+  std::vector<std::array<long long, 6>> v;
+  v.reserve(points.size());
+  for (const Point& p : points) {
+    const Eigen::Vector3d w = origin + Eigen::Vector3d(p.x, p.y, p.z);
+    v.push_back({std::llround(w.x() / scale), std::llround(w.y() / scale),
+                 std::llround(w.z() / scale), p.r, p.g, p.b});
+  }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+// Every point of every node lies in the node's cube (up to float rounding of the cube's corner).
+void ExpectPointsInTheirCubes(const Octree& o) {
+  std::size_t outside = 0;
+  for (const OctreeNode& n : o.nodes()) {
+    const float tol = n.side * 1e-5f;
+    for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+      const Point& p = o.points()[k];
+      const float v[3] = {p.x, p.y, p.z};
+      for (int a = 0; a < 3; ++a) outside += v[a] < n.lo[a] - tol || v[a] > n.lo[a] + n.side + tol;
+    }
+  }
+  EXPECT_EQ(outside, 0u);
+}
+
+TEST(ReadCopcOctree, ColorFileEqualsItsLasTwin) {
+  AT_SHARED_DATA_OR_SKIP(copc_path, "peer_pdal/copc/1.2-with-color.copc.laz");
+  AT_SHARED_DATA_OR_SKIP(las_path, "peer_pdal/las/1.2-with-color.las");
+  const CopcOctree c = ReadCopcOctree(copc_path, {}, {});
+  const io::Scan las = io::ReadScan(las_path);
+  ASSERT_EQ(c.octree.size(), 1065u);
+  EXPECT_EQ(c.info.color_source, las.info.color_source);
+  // The octree's centre rounded to 1024 units (the twin's first point gives 636928).
+  EXPECT_EQ(c.octree.origin(), Eigen::Vector3d(637952, 850944, 3072));
+  const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.01);
+  const auto b = SortedPoints(las.cloud.points, las.cloud.origin, 0.01);
+  EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAS twin's";
+  const OctreeStats s = c.octree.Stats();
+  EXPECT_EQ(s.nodes_per_level, (std::vector<std::size_t>{1, 4, 12, 48}));
+  EXPECT_EQ(s.points_per_level, (std::vector<std::size_t>{24, 66, 197, 778}));
+  ExpectPointsInTheirCubes(c.octree);
+}
+
+TEST(ReadCopcOctree, LoneStarEqualsItsLazTwin) {
+  AT_SHARED_DATA_OR_SKIP(copc_path, "peer_pdal/copc/lone-star.copc.laz");
+  AT_SHARED_DATA_OR_SKIP(laz_path, "peer_pdal/laz/lone-star.laz");
+  const CopcOctree c = ReadCopcOctree(copc_path, {}, {});
+  ASSERT_EQ(c.octree.size(), 518862u);
+  EXPECT_EQ(c.info.color_source, ColorSource::kIntensity);
+  const OctreeStats s = c.octree.Stats();
+  EXPECT_EQ(s.nodes_per_level, (std::vector<std::size_t>{1, 4, 10}));
+  EXPECT_EQ(s.points_per_level, (std::vector<std::size_t>{58393, 105600, 354869}));
+  ExpectPointsInTheirCubes(c.octree);
+  // The header's bounding box (EXPECTATIONS.md: x 515,368-515,401, y 4,918,340-4,918,381,
+  // z 2,322-2,338).
+  const BoundingBox& box = c.octree.box();
+  EXPECT_GT(box.min.x(), 515368.0);
+  EXPECT_LT(box.max.x(), 515402.0);
+  EXPECT_GT(box.min.y(), 4918340.0);
+  EXPECT_LT(box.max.y(), 4918382.0);
+  EXPECT_GT(box.min.z(), 2322.0);
+  EXPECT_LT(box.max.z(), 2339.0);
+  io::Scan laz;
+  try {
+    laz = io::ReadScan(laz_path);
+  } catch (const InputError& e) {
+    GTEST_SKIP() << "SKIPPED LOUDLY: the LAZ reader cannot read the twin yet: " << e.message();
+  }
+  const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.00025);
+  const auto b = SortedPoints(laz.cloud.points, laz.cloud.origin, 0.00025);
+  EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAZ twin's";
+}
+
 }  // namespace
 }  // namespace autotour::pipeline

@@ -40,9 +40,9 @@ enum class ItemType : std::uint16_t {
   kGpsTime11 = 7,  // the 8-byte GPS time of PDRF 1, 3, 4, 5
   kRgb12 = 8,      // the 6-byte R, G, B of PDRF 2, 3, 5
   kWavePacket13 = 9,
-  kPoint14 = 10,    // the 30 core bytes of PDRF 6-10 (with GPS time)
-  kRgb14 = 11,      // R, G, B of PDRF 7, 10
-  kRgbNir14 = 12,   // R, G, B, NIR of PDRF 8, 10
+  kPoint14 = 10,   // the 30 core bytes of PDRF 6-10 (with GPS time)
+  kRgb14 = 11,     // R, G, B of PDRF 7, 10
+  kRgbNir14 = 12,  // R, G, B, NIR of PDRF 8, 10
   kWavePacket14 = 13,
   kByte14 = 14,  // extra bytes (LAS 1.4 layered)
 };
