@@ -227,6 +227,32 @@ TEST(Cli, PeerCorpusNeverCrashes) {
   EXPECT_GE(files, 32);
 }
 
+// A COPC file opens through its own hierarchy: `info` shows its levels and nodes and says so, and
+// writes no cache; a damaged one is the one-line error.
+TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
+  AT_SHARED_DATA_OR_SKIP(f, "peer_pdal/copc/lone-star.copc.laz");
+  const std::string cache = testing::MakeTempDir();
+  const Result r = RunAutotour("info " + Quote(f) + " --cache " + Quote(cache));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("format      copc (las 1.4 pdrf 6)"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("points      518862\n"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("lod         3 levels, 15 nodes (12 leaves), points per "
+                                          "level 58393 105600 354869, nodes per level 1 4 10\n"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("lod source  the file's own COPC hierarchy: 1 page"));
+  EXPECT_TRUE(std::filesystem::is_empty(cache));
+  const Result j = RunAutotour("info --json " + Quote(f));
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const nlohmann::json lod = nlohmann::json::parse(j.out)["lod"];
+  EXPECT_EQ(lod["source"], "copc");
+  EXPECT_EQ(lod["copc"]["pages"], 1);
+  EXPECT_NEAR(lod["copc"]["halfsize"].get<double>(), 20.38, 0.01);
+  // Truncated: the hierarchy (at the end) is cut off. Damaged chunks: pipeline's
+  // ReadCopcOctree.DamagedRealFilesGiveOneClearLine.
+  const std::string bytes = ReadFile(f);
+  const std::string t = testing::WriteTempFile("t.copc.laz", bytes.substr(0, bytes.size() / 2));
+  ExpectInputError(RunAutotour("info " + Quote(t)), t, "malformed COPC hierarchy");
+}
+
 // ---- explore -------------------------------------------------------------------------------
 
 const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";

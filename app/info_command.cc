@@ -58,6 +58,16 @@ int RunInfo(const InfoCommandArgs& args) {
     std::printf(", nodes per level");
     for (const std::size_t n : stats.nodes_per_level) std::printf(" %zu", n);
     std::printf("\n");
+    if (scan.copc) {
+      const pipeline::OpenedScan::CopcHierarchy& h = *scan.copc;
+      std::printf(
+          "lod source  the file's own COPC hierarchy: %zu page%s, cube centre %.3f %.3f %.3f "
+          "halfsize %.6g, root spacing %.6g\n",
+          h.pages, h.pages == 1 ? "" : "s", h.center.x(), h.center.y(), h.center.z(), h.halfsize,
+          h.root_spacing);
+    } else {
+      std::printf("lod source  autotour's octree, built from the points\n");
+    }
     if (!scan.cache_path.empty()) {
       std::printf("lod cache   %s, %.1f MiB, %s\n", scan.cache_path.c_str(),
                   static_cast<double>(scan.cache_bytes) / (1 << 20), scan.cache_status.c_str());

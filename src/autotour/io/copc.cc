@@ -190,10 +190,10 @@ struct PageWalk {
     const std::string& path = file.path();
     if (size == 0 || size % kCopcEntrySize != 0 || !Inside(offset, size, file.size()) ||
         offset < c->offset_to_points) {
-      throw InputError(fmt::format("malformed COPC hierarchy: {} at byte {} of {} bytes is not a "
+      throw InputError(fmt::format("malformed COPC hierarchy: {} ({} bytes at byte {}) is not a "
                                    "whole number of 32-byte entries after the points' start and "
                                    "inside the file's {} bytes",
-                                   what, offset, size, file.size()),
+                                   what, size, offset, file.size()),
                        path);
     }
     if (!seen.insert(offset).second) {

@@ -7,9 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 
 #include "autotour/io/copc_test_file.h"
+#include "autotour/io/image_io.h"
+#include "autotour/pipeline/loaded_scene.h"
+#include "autotour/pipeline/open_scan.h"
+#include "autotour/pipeline/run_tour.h"
 #include "tests/test_utils.h"
 
 namespace autotour::pipeline {
@@ -280,6 +285,231 @@ TEST(ReadCopcOctree, LoneStarEqualsItsLazTwin) {
   const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.00025);
   const auto b = SortedPoints(laz.cloud.points, laz.cloud.origin, 0.00025);
   EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAZ twin's";
+}
+
+// Reading `bytes` as a COPC octree either succeeds or throws one InputError: one line, with the
+// file as `where` (a node's name when a chunk is at fault). Returns the message ("" on success).
+std::string ReadOrMessage(const std::string& bytes, const std::string& name) {
+  const std::string path = testing::WriteTempFile(name, bytes);
+  try {
+    ReadCopcOctree(path, {}, {});
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.message().find('\n'), std::string::npos) << e.message();
+    EXPECT_FALSE(e.message().empty());
+    EXPECT_EQ(e.where().rfind(path, 0), 0u) << e.where();
+    return e.message() + " [" + e.where() + "]";
+  }
+  return "";
+}
+
+// The hierarchy entry of `key` in the root page of a real file (byte offset in the file).
+std::size_t EntryOffset(const std::string& bytes, const io::CopcFile& c, const CopcKey& key) {
+  for (std::uint64_t at = c.info.root_page_offset;
+       at < c.info.root_page_offset + c.info.root_page_size; at += io::kCopcEntrySize) {
+    std::int32_t k[4];
+    std::memcpy(k, bytes.data() + at, sizeof(k));
+    if (CopcKey{k[0], k[1], k[2], k[3]} == key) return static_cast<std::size_t>(at);
+  }
+  ADD_FAILURE() << "no entry";
+  return 0;
+}
+
+// Truncated, corrupt and lying versions of a real COPC file: one clear line each, never a crash.
+TEST(ReadCopcOctree, DamagedRealFilesGiveOneClearLine) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/1.2-with-color.copc.laz");
+  const std::string good = testing::ReadFile(path);
+  const io::CopcFile c = io::ParseCopc(io::InputBytes(
+      std::span(reinterpret_cast<const std::uint8_t*>(good.data()), good.size()), path));
+  ASSERT_EQ(c.pages, 1u);
+  // Truncated anywhere: the header, the VLRs, the chunks or the hierarchy (at the end).
+  for (const std::size_t n :
+       {std::size_t{0}, std::size_t{100}, std::size_t{400}, std::size_t{c.offset_to_points + 10},
+        good.size() / 2, good.size() - 300, good.size() - 1}) {
+    const std::string m = ReadOrMessage(good.substr(0, n), "truncated.copc.laz");
+    EXPECT_FALSE(m.empty()) << "truncated to " << n << " bytes";
+    std::printf("truncated to %zu bytes: %s\n", n, m.c_str());
+  }
+  // A node's chunk overwritten with noise: a clear error naming the node, or (the arithmetic
+  // coder cannot always tell) points that still decode; never a crash.
+  const io::CopcNode& node = c.nodes[1];
+  std::string noisy = good;
+  std::uint32_t r = 12345;
+  for (std::uint32_t i = node.byte_size / 4; i < node.byte_size; ++i) {
+    r = r * 1103515245u + 12345u;
+    noisy[node.offset + i] = static_cast<char>(r >> 24);
+  }
+  std::printf("noisy chunk: %s\n", ReadOrMessage(noisy, "noisy.copc.laz").c_str());
+  // Entries that lie about their chunk: too many points (the header's count raised with it, so
+  // the hierarchy itself adds up), a byte size cut short, an offset into the middle of another
+  // chunk.
+  const std::size_t e = EntryOffset(good, c, node.key);
+  {
+    std::string b = good;
+    const std::int32_t count = static_cast<std::int32_t>(node.point_count) + 5;
+    std::memcpy(b.data() + e + 28, &count, 4);
+    const std::uint64_t total = c.point_count + 5;
+    std::memcpy(b.data() + 247, &total, 8);
+    const std::string m = ReadOrMessage(b, "count.copc.laz");
+    EXPECT_NE(m.find("node 1-"), std::string::npos) << m;
+    std::printf("entry with 5 points too many: %s\n", m.c_str());
+  }
+  {
+    std::string b = good;
+    const std::int32_t size = static_cast<std::int32_t>(node.byte_size / 3);
+    std::memcpy(b.data() + e + 24, &size, 4);
+    const std::string m = ReadOrMessage(b, "size.copc.laz");
+    EXPECT_NE(m.find("node 1-"), std::string::npos) << m;
+    std::printf("entry with a third of its bytes: %s\n", m.c_str());
+  }
+  {
+    std::string b = good;
+    const std::uint64_t offset = c.nodes[2].offset + 7;
+    std::memcpy(b.data() + e + 16, &offset, 8);
+    std::printf("entry pointing into another chunk: %s\n",
+                ReadOrMessage(b, "offset.copc.laz").c_str());
+  }
+}
+
+// The start pose `autotour explore` chooses on lone-star (auto start, seed 1): in the scan, looking
+// at its richest view.
+Pose5 LoneStarPose() {
+  return Pose5{Eigen::Vector3d(515376.705244, 4918357.428823, 2326.371292), 15.0713 * M_PI / 180,
+               -10.0 * M_PI / 180};
+}
+
+double Psnr(const render::Frame& a, const render::Frame& b) {
+  EXPECT_EQ(a.rgb.size(), b.rgb.size());
+  double se = 0;
+  for (std::size_t i = 0; i < a.rgb.size(); ++i) {
+    const double d = static_cast<double>(a.rgb[i]) - b.rgb[i];
+    se += d * d;
+  }
+  const double mse = se / static_cast<double>(a.rgb.size());
+  return mse == 0 ? 99.0 : 10 * std::log10(255.0 * 255.0 / mse);
+}
+
+TEST(OpenScan, CopcIsExploredThroughItsOwnOctree) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
+  ScanSource source;
+  source.path = path;
+  source.cache_dir = testing::MakeTempDir();
+  const OpenedScan scan = OpenScan(source);
+  ASSERT_TRUE(scan.octree.has_value());
+  EXPECT_EQ(scan.size(), 518862u);
+  EXPECT_TRUE(scan.cache_path.empty());  // nothing written
+  EXPECT_TRUE(std::filesystem::is_empty(source.cache_dir));
+  EXPECT_EQ(scan.build_seconds, 0.0);
+  const nlohmann::json j = ScanJson(scan);
+  EXPECT_EQ(j["format"], "copc (las 1.4 pdrf 6)");
+  EXPECT_EQ(j["lod"]["levels"], 3);
+  EXPECT_EQ(j["lod"]["nodes"], 15);
+  EXPECT_EQ(j["lod"]["nodes_per_level"], nlohmann::json({1, 4, 10}));
+  EXPECT_EQ(j["lod"]["points_per_level"], nlohmann::json({58393, 105600, 354869}));
+  EXPECT_TRUE(j["lod"]["cache"].is_null());
+}
+
+// The same views rendered through the COPC octree and through the native LOD built from the same
+// points (the must-show: >= 30 dB PSNR). Five poses at the default budget; the trees differ
+// (3 COPC levels against the native tree's finer ones), so each draws its own subsample, and the
+// views agree because both subsamples are dense enough for the pixels. With a budget that makes
+// both trees stop refining early (100,000 points) the subsamples differ more than the splats can
+// hide on this noisy grey texture (about 14 dB): only the budget and the coverage are checked
+// there.
+TEST(CopcRender, SameViewsAsTheNativeLodOfTheSamePoints) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
+  ScanSource source;
+  source.path = path;
+  const OpenedScan copc = OpenScan(source);
+  ASSERT_TRUE(copc.octree.has_value());
+  PointCloud cloud;
+  cloud.origin = copc.octree->origin();
+  cloud.points.assign(copc.octree->points().begin(), copc.octree->points().end());
+  const OpenedScan native = OpenCloud(std::move(cloud), copc.info, /*no_lod=*/false);
+  ASSERT_TRUE(native.octree.has_value());
+  EXPECT_GT(native.octree->nodes().size(), copc.octree->nodes().size());  // its own, finer tree
+  const Camera camera;
+  const std::string dir = testing::MakeTempDir();
+  // The explorer's start pose, and four eyes 8 m around it, each looking along the heading (of
+  // twelve) that sees the most of the scan through the COPC tree.
+  std::vector<Pose5> poses = {LoneStarPose()};
+  for (const auto& [dx, dy] : {std::pair{8.0, 0.0}, {-8.0, 0.0}, {0.0, 8.0}, {0.0, -8.0}}) {
+    Pose5 best;
+    double best_coverage = -1;
+    for (int k = 0; k < 12; ++k) {
+      Pose5 q = LoneStarPose();
+      q.eye += Eigen::Vector3d(dx, dy, 0);
+      q.pan = k * M_PI / 6;
+      render::Frame f;
+      RenderView(copc, CamFromWorld(q, camera.frame), camera.intrinsics, {}, {}, &f);
+      if (f.Coverage() > best_coverage) best_coverage = f.Coverage(), best = q;
+    }
+    poses.push_back(best);
+  }
+  double worst = 99;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Rigid3 cam_from_world = CamFromWorld(poses[i], camera.frame);
+    render::Frame a, b;
+    const std::size_t drawn_copc = RenderView(copc, cam_from_world, camera.intrinsics, {}, {}, &a);
+    const std::size_t drawn_native =
+        RenderView(native, cam_from_world, camera.intrinsics, {}, {}, &b);
+    EXPECT_GT(a.Coverage(), 0.5) << "pose " << i;
+    EXPECT_GT(drawn_copc, 10000u) << "pose " << i;
+    const double psnr = Psnr(a, b);
+    worst = std::min(worst, psnr);
+    EXPECT_GE(psnr, 30.0) << "pose " << i;
+    const std::string tag = std::to_string(i);
+    io::WritePng(dir + "/copc_" + tag + ".png", a.width, a.height, 3, a.rgb.data());
+    io::WritePng(dir + "/native_" + tag + ".png", b.width, b.height, 3, b.rgb.data());
+    std::printf(
+        "pose %zu: COPC %zu points (coverage %.3f), native %zu points (%.3f), PSNR %.2f dB\n", i,
+        drawn_copc, a.Coverage(), drawn_native, b.Coverage(), psnr);
+  }
+  std::printf("worst PSNR %.2f dB over %zu poses (images in %s)\n", worst, poses.size(),
+              dir.c_str());
+  // A budget is honoured by the COPC tree as by the native one.
+  render::LodOptions lod;
+  lod.point_budget = 100000;
+  const Rigid3 cam_from_world = CamFromWorld(poses[0], camera.frame);
+  render::Frame a, b;
+  const std::size_t drawn_copc = RenderView(copc, cam_from_world, camera.intrinsics, {}, lod, &a);
+  const std::size_t drawn_native =
+      RenderView(native, cam_from_world, camera.intrinsics, {}, lod, &b);
+  EXPECT_LE(drawn_copc, lod.point_budget);
+  EXPECT_LE(drawn_native, lod.point_budget);
+  EXPECT_NEAR(a.Coverage(), b.Coverage(), 0.1);
+  std::printf("budget %zu: COPC %zu points, native %zu points, PSNR %.2f dB\n", lod.point_budget,
+              drawn_copc, drawn_native, Psnr(a, b));
+}
+
+// A short tour of lone-star through its hierarchy.
+TEST(CopcTour, LoneStarToursThroughItsHierarchy) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
+  const std::string root = testing::MakeTempDir();
+  TourRequest r;
+  r.scan.path = path;
+  r.start = LoneStarPose();
+  r.config.explorer.steps = 20;
+  r.config.recording.report = false;
+  r.config.recording.video = false;
+  r.out = root + "/tour";
+  int steps = 0;
+  double min_entropy = 1e9;
+  TourCallbacks callbacks;
+  callbacks.on_step = [&](const control::StepRecord& s, const render::Frame& frame) {
+    ++steps;
+    min_entropy = std::min(min_entropy, s.entropy);
+    EXPECT_GT(frame.Coverage(), 0.3) << "step " << s.step;
+  };
+  const TourResult t = RunTour(r, callbacks);
+  EXPECT_EQ(t.summary.steps, 20);
+  EXPECT_EQ(steps, 20);
+  EXPECT_FALSE(t.summary.interrupted);
+  EXPECT_GT(min_entropy, 2.5);
+  EXPECT_EQ(testing::CountLines(root + "/tour/trajectory.tum"), 20);
+  const nlohmann::json summary =
+      nlohmann::json::parse(testing::ReadFile(root + "/tour/summary.json"));
+  EXPECT_EQ(summary["scene"]["format"], "copc (las 1.4 pdrf 6)");
+  EXPECT_EQ(summary["scene"]["lod"]["nodes"], 15);
 }
 
 }  // namespace

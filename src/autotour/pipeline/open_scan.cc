@@ -129,7 +129,12 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
     out.spacing = copc.spacing;
     out.octree = std::move(copc.octree);
     out.read_seconds = out.info.load_seconds;
-    out.cache_status = "none needed (the COPC file's own octree)";
+    out.cache_status = "the COPC file's own octree (nothing to build or cache)";
+    out.lod_source = "copc";
+    const io::CopcInfo& ci = copc.copc.info;
+    out.copc = OpenedScan::CopcHierarchy{copc.copc.pages,
+                                         Eigen::Vector3d(ci.center[0], ci.center[1], ci.center[2]),
+                                         ci.halfsize, ci.spacing};
     SetBounds(&out);
     out.total_seconds = Since(start);
     return out;
@@ -208,6 +213,7 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
       out.build_seconds = Since(t0);
     }
   }
+  if (out.octree) out.lod_source = "autotour";
   SetBounds(&out);
   out.total_seconds = Since(start);
   if (out.cache_status == "loaded") out.info.load_seconds = out.total_seconds;  // no read happened
@@ -235,6 +241,7 @@ OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod, const Oct
     out.octree = Octree::Build(std::move(cloud), out.spacing.median, octree);
     out.build_seconds = Since(t0);
     out.cache_status = "in memory (not a file)";
+    out.lod_source = "autotour";
   }
   SetBounds(&out);
   out.total_seconds = Since(start);
@@ -256,7 +263,14 @@ nlohmann::json ScanJson(const OpenedScan& scan) {
            {"cache_bytes", scan.cache_bytes},
            {"cache_status", scan.cache_status},
            {"build_seconds", scan.build_seconds},
-           {"open_seconds", scan.total_seconds}};
+           {"open_seconds", scan.total_seconds},
+           {"source", scan.lod_source}};
+    if (scan.copc) {
+      lod["copc"] = {{"pages", scan.copc->pages},
+                     {"center", Vec(scan.copc->center)},
+                     {"halfsize", scan.copc->halfsize},
+                     {"root_spacing", scan.copc->root_spacing}};
+    }
   }
   return {{"path", i.path},
           {"format", i.format},

@@ -41,6 +41,15 @@ struct OpenedScan {
   std::string cache_path;           // empty when not cached
   std::uint64_t cache_bytes = 0;
   std::string cache_status;  // "loaded", "built (<why the cache was not used>)", "in memory", "off"
+  // Where the octree comes from: "autotour" (built here, or its cache) or "copc" (the file's own
+  // hierarchy, io/copc.h: then `copc` says what the file declared).
+  std::string lod_source;
+  struct CopcHierarchy {
+    std::size_t pages = 0;  // hierarchy pages read
+    Eigen::Vector3d center = Eigen::Vector3d::Zero();
+    double halfsize = 0, root_spacing = 0;
+  };
+  std::optional<CopcHierarchy> copc;
   double read_seconds = 0, spacing_seconds = 0, build_seconds = 0, total_seconds = 0;
   std::size_t size() const { return octree ? octree->size() : cloud ? cloud->size() : 0; }
 };
@@ -60,7 +69,8 @@ std::string CachePath(const std::string& scan_path, const std::string& cache_dir
 // The scan's description, the one JSON form of `info --json`, of summary.json's "scene" and of the
 // cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,
 // has_color, color_bits, color_source (a name: "file", ...), warnings, load_seconds, spacing,
-// spacing_p90, spacing_queries, spacing_seconds, and "lod" (null without an octree).
+// spacing_p90, spacing_queries, spacing_seconds, and "lod" (null without an octree; its "source" is
+// "autotour" or "copc", and a COPC file adds "copc": pages, center, halfsize, root_spacing).
 nlohmann::json ScanJson(const OpenedScan& scan);
 
 }  // namespace autotour::pipeline
