@@ -1,9 +1,10 @@
 # libFuzzer targets (configured only with -DAUTOTOUR_FUZZ=ON and clang; see scripts/fuzz.sh).
-# One target per reader, one for ReadScan's dispatch, one for the config parser. The whole project
-# is compiled with -fsanitize=address,undefined by the top-level CMakeLists.txt; the libraries the
-# fuzzers drive (core, io, tour's config parser) are also instrumented for coverage here, and only
-# these executables link the libFuzzer main.
-foreach(lib autotour_core autotour_cloud autotour_io autotour_tour)
+# One target per reader, one for ReadScan's dispatch, one for the config parser, one for a COPC
+# file read through its octree. The whole project is compiled with -fsanitize=address,undefined by
+# the top-level CMakeLists.txt; the libraries the fuzzers drive (core, cloud, io, tour's config
+# parser, pipeline's COPC octree) are also instrumented for coverage here, and only these
+# executables link the libFuzzer main.
+foreach(lib autotour_core autotour_cloud autotour_io autotour_tour autotour_pipeline)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 function(autotour_fuzz_target NAME)
@@ -20,3 +21,4 @@ autotour_fuzz_target(las_fuzz DEPS autotour_io)
 autotour_fuzz_target(text_fuzz DEPS autotour_io)
 autotour_fuzz_target(read_scan_fuzz DEPS autotour_io)
 autotour_fuzz_target(config_fuzz DEPS autotour_tour)
+autotour_fuzz_target(copc_fuzz DEPS autotour_pipeline)

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-25}"
 shift || true
 targets=("$@")
-if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text read_scan config); fi
+if [[ ${#targets[@]} -eq 0 ]]; then targets=(ply pcd las text read_scan config copc); fi
 peer="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_pdal"
 
 [[ -f build-san/build.ninja ]] || scripts/configure_sanitize.sh
@@ -24,7 +24,7 @@ ninja -C build-san "${targets[@]/%/_fuzz}"
 for t in "${targets[@]}"; do
   dirs=()
   case "$t" in
-    ply | pcd | las | text) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
+    ply | pcd | las | text | copc) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
     read_scan) for d in ply pcd las text; do dirs+=(fuzz/seeds/"$d" "$peer/$d"); done ;;
     config) dirs=(fuzz/seeds/config) ;;
     *) echo "fuzz.sh: unknown target '$t'" >&2; exit 2 ;;
@@ -32,7 +32,8 @@ for t in "${targets[@]}"; do
   seeds=()
   for d in "${dirs[@]}"; do if [[ -d "$d" ]]; then seeds+=("$d"); fi; done
   # LAS headers and VLRs need room; text-like formats find their bugs in short inputs.
-  case "$t" in las | pcd | read_scan) max_len=8192 ;; *) max_len=4096 ;; esac
+  # COPC: the peer 1.2-with-color.copc.laz (33,684 bytes) is a whole seed.
+  case "$t" in copc) max_len=40000 ;; las | pcd | read_scan) max_len=8192 ;; *) max_len=4096 ;; esac
   corpus="build-san/corpus/$t"
   artifacts="build-san/artifacts/$t/"
   mkdir -p "$corpus" "$artifacts"

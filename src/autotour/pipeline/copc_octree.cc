@@ -21,6 +21,10 @@ namespace {
 // Decoding is memory- and entropy-coder-bound; the target machines have two cores.
 constexpr int kMaxDecodeThreads = 2;
 
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // Index of `key` in the sorted nodes, or -1.
 std::int64_t Find(const std::vector<io::CopcNode>& nodes, const io::CopcKey& key) {
   const auto it =
@@ -118,10 +122,21 @@ bool IsCopcFile(const std::string& path) {
 
 CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& options,
                           const SpacingOptions& spacing_options, int threads,
-                          const CopcChunkDecoder& decoder_in) {
+                          const CopcChunkDecoder& decoder) {
   const auto start = std::chrono::steady_clock::now();
   const MappedFile file(path);
-  const io::InputBytes input(file.bytes(), path);
+  CopcOctree out =
+      ReadCopcOctreeFromBytes(file.bytes(), path, options, spacing_options, threads, decoder);
+  out.info.load_seconds = Since(start);
+  return out;
+}
+
+CopcOctree ReadCopcOctreeFromBytes(std::span<const std::uint8_t> bytes, const std::string& path,
+                                   const io::ReadOptions& options,
+                                   const SpacingOptions& spacing_options, int threads,
+                                   const CopcChunkDecoder& decoder_in) {
+  const auto start = std::chrono::steady_clock::now();
+  const io::InputBytes input(bytes, path);
   CopcOctree out;
   out.copc = io::ParseCopc(input);
   const io::CopcFile& copc = out.copc;
@@ -143,9 +158,7 @@ CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& option
   CheckMemory(static_cast<std::uint64_t>(largest) * copc.record_length * threads,
               "decoding the COPC nodes", path);
 
-  auto chunk_of = [&](const io::CopcNode& e) {
-    return file.bytes().subspan(e.offset, e.byte_size);
-  };
+  auto chunk_of = [&](const io::CopcNode& e) { return bytes.subspan(e.offset, e.byte_size); };
   auto where = [&](const io::CopcNode& e) {
     return fmt::format("{}, node {}-{}-{}-{}", path, e.key.level, e.key.x, e.key.y, e.key.z);
   };
@@ -211,8 +224,7 @@ CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& option
   }
   io::FinishScan(&builder, intensity);  // "no points", and the colour fallback without RGB
   intensity = io::IntensityVector();
-  scan.info.load_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  scan.info.load_seconds = Since(start);
 
   Octree::SortAndBoundNodes(points, &table, threads);
   SpacingOptions so = spacing_options;

@@ -62,6 +62,12 @@ CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& option
                           const SpacingOptions& spacing_options, int threads = 0,
                           const CopcChunkDecoder& decoder = nullptr);
 
+// The same on the file's bytes (`path` names it in messages): the fuzz target's entry.
+CopcOctree ReadCopcOctreeFromBytes(std::span<const std::uint8_t> bytes, const std::string& path,
+                                   const io::ReadOptions& options,
+                                   const SpacingOptions& spacing_options, int threads = 0,
+                                   const CopcChunkDecoder& decoder = nullptr);
+
 // Whether the file at `path` is COPC (io::LooksLikeCopc on its first bytes); false when it cannot
 // be read (the reader then reports why).
 bool IsCopcFile(const std::string& path);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 
@@ -285,6 +286,38 @@ TEST(ReadCopcOctree, LoneStarEqualsItsLazTwin) {
   const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.00025);
   const auto b = SortedPoints(laz.cloud.points, laz.cloud.origin, 0.00025);
   EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAZ twin's";
+}
+
+// One-point nodes make chunks that are a raw record (the layered format's one-point chunk), so
+// synthetic files decode with the real LAZ decoder. They are also the fuzz target's synthetic
+// seeds: AUTOTOUR_WRITE_SEEDS=fuzz/seeds/copc pipeline_tests --gtest_filter='CopcSeeds.*' writes
+// them.
+TEST(CopcSeeds, OnePointNodesDecodeWithTheLazDecoder) {
+  std::vector<TestCopcNode> tree;
+  const CopcKey keys[6] = {{0, 0, 0, 0}, {1, 1, 0, 0}, {1, 0, 1, 0},
+                           {1, 1, 1, 1}, {2, 3, 3, 3}, {2, 2, 2, 3}};
+  for (const CopcKey& k : keys) {
+    const std::int32_t side = 16000 >> k.level;
+    tree.push_back({k,
+                    {{k.x * side + side / 2, k.y * side + side / 3, k.z * side + side / 4}},
+                    {{static_cast<std::uint16_t>(40 * k.level + k.x), 200, 7}}});
+  }
+  const char* out = std::getenv("AUTOTOUR_WRITE_SEEDS");
+  for (const int pdrf : {6, 7}) {
+    TestCopcOptions opt;
+    opt.pdrf = pdrf;
+    const std::vector<std::uint8_t> bytes = MakeTestCopc(tree, opt);
+    const std::string name = "one_point_nodes_pdrf" + std::to_string(pdrf) + ".copc.laz";
+    const CopcOctree c = ReadCopcOctree(WriteBytes(bytes, name), {}, {}, 1);
+    EXPECT_EQ(c.octree.size(), 6u);
+    EXPECT_EQ(c.octree.nodes().size(), 6u);
+    EXPECT_EQ(c.octree.Stats().nodes_per_level, (std::vector<std::size_t>{1, 3, 2}));
+    if (out != nullptr) {
+      std::ofstream(std::string(out) + "/" + name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(bytes.data()),
+                 static_cast<std::streamsize>(bytes.size()));
+    }
+  }
 }
 
 // Reading `bytes` as a COPC octree either succeeds or throws one InputError: one line, with the
