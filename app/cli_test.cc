@@ -246,6 +246,11 @@ TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
   EXPECT_EQ(lod["source"], "copc");
   EXPECT_EQ(lod["copc"]["pages"], 1);
   EXPECT_NEAR(lod["copc"]["halfsize"].get<double>(), 20.38, 0.01);
+  // --no-lod: every point, read as the LAZ 1.4 file it also is.
+  const Result flat = RunAutotour("info --no-lod " + Quote(f));
+  ASSERT_EQ(flat.exit_code, 0) << flat.err;
+  EXPECT_THAT(flat.out, ::testing::HasSubstr("points      518862\n"));
+  EXPECT_THAT(flat.out, ::testing::HasSubstr("lod         off (--no-lod)"));
   // Truncated: the hierarchy (at the end) is cut off. Damaged chunks: pipeline's
   // ReadCopcOctree.DamagedRealFilesGiveOneClearLine.
   const std::string bytes = ReadFile(f);

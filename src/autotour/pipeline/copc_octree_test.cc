@@ -252,6 +252,8 @@ TEST(ReadCopcOctree, ColorFileEqualsItsLasTwin) {
   const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.01);
   const auto b = SortedPoints(las.cloud.points, las.cloud.origin, 0.01);
   EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAS twin's";
+  const io::Scan flat = io::ReadScan(copc_path);  // --no-lod: the LAS reader on the LAZ 1.4 file
+  EXPECT_TRUE(SortedPoints(flat.cloud.points, flat.cloud.origin, 0.01) == b);
   const OctreeStats s = c.octree.Stats();
   EXPECT_EQ(s.nodes_per_level, (std::vector<std::size_t>{1, 4, 12, 48}));
   EXPECT_EQ(s.points_per_level, (std::vector<std::size_t>{24, 66, 197, 778}));
@@ -277,15 +279,22 @@ TEST(ReadCopcOctree, LoneStarEqualsItsLazTwin) {
   EXPECT_LT(box.max.y(), 4918382.0);
   EXPECT_GT(box.min.z(), 2322.0);
   EXPECT_LT(box.max.z(), 2339.0);
-  io::Scan laz;
-  try {
-    laz = io::ReadScan(laz_path);
-  } catch (const InputError& e) {
-    GTEST_SKIP() << "SKIPPED LOUDLY: the LAZ reader cannot read the twin yet: " << e.message();
-  }
+  // x, y, z and the grey the intensity becomes (the same percentiles over the same set) equal the
+  // pointwise LAZ twin's; and the flat read of the COPC file (ReadScan, --no-lod: the LAS reader
+  // on the LAZ 1.4 file it also is) gives the same set.
+  const io::Scan laz = io::ReadScan(laz_path);
+  const io::Scan flat = io::ReadScan(copc_path);
+  EXPECT_EQ(laz.info.color_source, ColorSource::kIntensity);
   const auto a = SortedPoints(c.octree.points(), c.octree.origin(), 0.00025);
   const auto b = SortedPoints(laz.cloud.points, laz.cloud.origin, 0.00025);
+  const auto f = SortedPoints(flat.cloud.points, flat.cloud.origin, 0.00025);
+  ASSERT_EQ(a.size(), b.size());
   EXPECT_TRUE(a == b) << "the COPC octree's points differ from the LAZ twin's";
+  EXPECT_TRUE(f == b) << "the flat read of the COPC file differs from the LAZ twin";
+  std::array<bool, 256> seen{};
+  for (const auto& p : a) seen[static_cast<std::size_t>(p[3])] = true;
+  const auto grey_levels = std::count(seen.begin(), seen.end(), true);
+  EXPECT_GT(grey_levels, 100);  // the intensity really is compared, not a constant
 }
 
 // One-point nodes make chunks that are a raw record (the layered format's one-point chunk), so
