@@ -15,7 +15,8 @@
 namespace autotour::app {
 
 void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
-  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, XYZ/TXT/PTS/CSV)")
+  cmd->add_option("SCENE", source->path,
+                  "Point-cloud file (PLY, PCD, LAS/LAZ, COPC, XYZ/TXT/PTS/CSV)")
       ->required();
   cmd->add_flag("--drop-invalid", source->read.drop_invalid,
                 "Drop points with NaN/Inf coordinates instead of rejecting the file");
@@ -25,10 +26,11 @@ void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
 
 void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptions* lod) {
   cmd->add_flag("--no-lod", source->no_lod,
-                "Render every point brute force instead of through the level-of-detail octree");
+                "Render every point brute force instead of through the level-of-detail octree "
+                "(a COPC file's own octree, or the one built and cached for other scans)");
   cmd->add_option("--cache", source->cache_dir,
                   "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
-                  "when that is not writable)");
+                  "when that is not writable; a COPC file needs none)");
   if (lod != nullptr) {
     cmd->add_option("--point-budget", lod->point_budget,
                     "Most points drawn from the LOD octree (0: 16 per image pixel)")
