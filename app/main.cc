@@ -31,6 +31,12 @@ void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptio
   cmd->add_option("--cache", source->cache_dir,
                   "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
                   "when that is not writable; a COPC file needs none)");
+  cmd->add_option("--copc-cache-mb", source->copc_cache_mb,
+                  "A COPC file whose points fit in this many MiB is decoded whole when opened; a "
+                  "larger one node by node as views and obstacle queries need them, keeping at "
+                  "most this much resident")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 30));
   if (lod != nullptr) {
     cmd->add_option("--point-budget", lod->point_budget,
                     "Most points drawn from the LOD octree (0: 16 per image pixel)")

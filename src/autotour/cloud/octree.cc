@@ -461,6 +461,8 @@ PointCloud Octree::CoarseCloud(std::size_t max_points) const {
   c.origin = origin_;
   for (const OctreeNode& n : nodes_) {
     if (c.points.size() + n.count > max_points) break;
+    NodePins pin;
+    pin.Acquire(residency(), static_cast<std::uint32_t>(&n - nodes_.data()), /*force=*/true);
     c.points.insert(c.points.end(), points_.begin() + static_cast<std::ptrdiff_t>(n.first),
                     points_.begin() + static_cast<std::ptrdiff_t>(n.first + n.count));
   }

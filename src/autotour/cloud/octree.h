@@ -106,7 +106,51 @@ struct OctreeStats {
   std::vector<std::size_t> nodes_per_level;
 };
 
-// An octree over a point array it owns or maps (cloud/octree_cache.h). Immutable after build.
+// Points decoded on demand (a COPC file read through a bounded node cache, pipeline/copc_octree.h,
+// docs/lod.md "Nodes on demand"): the point array keeps its layout, but a node's span holds its
+// points only while the node is resident. A consumer acquires a node before it reads the node's
+// span and releases it when done; a node is never evicted while acquired. Thread-safe.
+class NodeResidency {
+ public:
+  virtual ~NodeResidency() = default;
+  // Makes node i resident (decoding it if needed) and pins it. With `force` false the request may
+  // be refused (false) when the pinned nodes fill the cache's bound: the caller then does without
+  // the node (the renderer draws its parent's points there). With `force` the node is always made
+  // resident (the bound is exceeded until it is released). Throws InputError on a corrupt chunk.
+  virtual bool Acquire(std::uint32_t node, bool force) = 0;
+  virtual void Release(std::uint32_t node) = 0;
+};
+
+// Acquired nodes of one tree, released together (at Clear or destruction).
+class NodePins {
+ public:
+  NodePins() = default;
+  NodePins(const NodePins&) = delete;
+  NodePins& operator=(const NodePins&) = delete;
+  ~NodePins() { Clear(); }
+  // Acquires node i of `residency` (null: every node is always resident, nothing to do).
+  bool Acquire(NodeResidency* residency, std::uint32_t node, bool force) {
+    if (residency == nullptr) return true;
+    if (residency_ != nullptr && residency_ != residency) Clear();
+    residency_ = residency;
+    if (!residency->Acquire(node, force)) return false;
+    nodes_.push_back(node);
+    return true;
+  }
+  void Clear() {
+    if (residency_ != nullptr) {
+      for (const std::uint32_t n : nodes_) residency_->Release(n);
+    }
+    nodes_.clear();
+  }
+
+ private:
+  NodeResidency* residency_ = nullptr;
+  std::vector<std::uint32_t> nodes_;
+};
+
+// An octree over a point array it owns or maps (cloud/octree_cache.h). Immutable after build,
+// except the residency of its nodes' points when it has a NodeResidency.
 class Octree {
  public:
   Octree() = default;
@@ -142,6 +186,9 @@ class Octree {
                             const Eigen::Vector3d& origin, double spacing, const BoundingBox& box,
                             std::shared_ptr<const void> keep_alive);
 
+  // Decodes nodes on demand (null: every point is present). Set by the COPC node cache.
+  NodeResidency* residency() const { return residency_.get(); }
+  void set_residency(std::shared_ptr<NodeResidency> r) { residency_ = std::move(r); }
   std::span<const Point> points() const { return points_; }
   std::span<const OctreeNode> nodes() const { return nodes_; }
   const OctreeNode& root() const { return nodes_[0]; }
@@ -162,7 +209,7 @@ class Octree {
   OctreeStats Stats() const;
 
   // The points of the nodes up to `max_points` in breadth-first order (a coarse copy of the scan,
-  // e.g. for the report's density map).
+  // e.g. for the report's density map); nodes decoded on demand are acquired while copied.
   PointCloud CoarseCloud(std::size_t max_points) const;
 
  private:
@@ -175,6 +222,7 @@ class Octree {
   BoundingBox box_;
   std::uint64_t uid_ = 0;
   std::shared_ptr<const void> storage_;
+  std::shared_ptr<NodeResidency> residency_;
 };
 
 }  // namespace autotour

@@ -158,6 +158,10 @@ ObstacleCost ObstacleField::EvaluateOctree(const Octree& octree, const Eigen::Ve
         stack.push_back(n.first_child + static_cast<std::uint32_t>(k));
     }
   }
+  // Nodes decoded on demand (Octree::residency): every visited node is made resident for the
+  // query (full resolution near the eye), released at its end.
+  NodePins pins;
+  for (const std::uint32_t i : visit) pins.Acquire(octree.residency(), i, /*force=*/true);
   ObstacleCost out;
   double cost = 0.0;
   Eigen::Vector3d grad_eye = Eigen::Vector3d::Zero();

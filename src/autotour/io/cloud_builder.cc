@@ -75,26 +75,29 @@ std::array<float, 2> SelectFinite(std::span<const float> values,
 
 }  // namespace
 
-void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud) {
-  AT_CHECK(intensity.size() == cloud->size());
-  if (intensity.empty()) return;
+std::array<double, 2> IntensityRange(std::span<const float> intensity) {
   // Robust range: 1st and 99th percentiles of the finite values, so a few hot returns do not
   // darken everything (NaN has no rank; +-Inf would make the range Inf).
   std::uint64_t finite = 0;
   for (const float v : intensity) finite += std::isfinite(v) ? 1 : 0;
-  double lo = 0, hi = 0;
-  if (finite > 0) {
-    const std::array<float, 2> r =
-        SelectFinite(intensity, {finite / 100, finite - 1 - finite / 100});
-    lo = r[0];
-    hi = r[1];
-  }
+  if (finite == 0) return {0.0, 0.0};
+  const std::array<float, 2> r = SelectFinite(intensity, {finite / 100, finite - 1 - finite / 100});
+  return {r[0], r[1]};
+}
+
+std::uint8_t IntensityGrey(float x, double lo, double hi) {
   // In double, hi - lo of two finite floats is finite; +-Inf values clamp to 255 / 0, NaN is 0.
   // Multiplied before dividing, the midpoint is exactly 127.5 (and rounds to 128).
+  const double v = std::isnan(x) ? 0.0 : hi > lo ? (x - lo) * 255.0 / (hi - lo) : 128.0;
+  return static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);
+}
+
+void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud) {
+  AT_CHECK(intensity.size() == cloud->size());
+  if (intensity.empty()) return;
+  const auto [lo, hi] = IntensityRange(intensity);
   for (std::size_t i = 0; i < cloud->size(); ++i) {
-    const float x = intensity[i];
-    const double v = std::isnan(x) ? 0.0 : hi > lo ? (x - lo) * 255.0 / (hi - lo) : 128.0;
-    const auto g = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);
+    const std::uint8_t g = IntensityGrey(intensity[i], lo, hi);
     Point& p = cloud->points[i];
     p.r = p.g = p.b = g;
   }
@@ -112,6 +115,22 @@ constexpr std::array<std::array<float, 3>, 8> kViridis = {{{68, 1, 84},
                                                            {253, 231, 37}}};
 }  // namespace
 
+void HeightRampColor(float z, float lo, float hi, Point* p) {
+  // In double: the z range of finite floats is finite and its inverse too (a float range of a
+  // few ulps near 0 is denormal and its float inverse infinite, which made t NaN).
+  const double range = static_cast<double>(hi) - lo;
+  const double to_t = range > 0 ? (kViridis.size() - 1) / range : 0.0;
+  const auto t = static_cast<float>((static_cast<double>(z) - lo) * to_t);  // in [0, 7]
+  const int i = std::clamp(static_cast<int>(t), 0, static_cast<int>(kViridis.size()) - 2);
+  const float w = std::clamp(t - static_cast<float>(i), 0.0f, 1.0f);
+  auto mix = [&](int c) {
+    return static_cast<std::uint8_t>(kViridis[i][c] * (1 - w) + kViridis[i + 1][c] * w + 0.5f);
+  };
+  p->r = mix(0);
+  p->g = mix(1);
+  p->b = mix(2);
+}
+
 void ColorizeByHeight(PointCloud* cloud) {
   if (cloud->empty()) return;
   float lo = cloud->points[0].z, hi = lo;
@@ -119,21 +138,7 @@ void ColorizeByHeight(PointCloud* cloud) {
     lo = std::min(lo, p.z);
     hi = std::max(hi, p.z);
   }
-  // In double: the z range of finite floats is finite and its inverse too (a float range of a
-  // few ulps near 0 is denormal and its float inverse infinite, which made t NaN).
-  const double range = static_cast<double>(hi) - lo;
-  const double to_t = range > 0 ? (kViridis.size() - 1) / range : 0.0;
-  for (Point& p : cloud->points) {
-    const auto t = static_cast<float>((static_cast<double>(p.z) - lo) * to_t);  // in [0, 7]
-    const int i = std::clamp(static_cast<int>(t), 0, static_cast<int>(kViridis.size()) - 2);
-    const float w = std::clamp(t - static_cast<float>(i), 0.0f, 1.0f);
-    auto mix = [&](int c) {
-      return static_cast<std::uint8_t>(kViridis[i][c] * (1 - w) + kViridis[i + 1][c] * w + 0.5f);
-    };
-    p.r = mix(0);
-    p.g = mix(1);
-    p.b = mix(2);
-  }
+  for (Point& p : cloud->points) HeightRampColor(p.z, lo, hi, &p);
 }
 
 void FinishScan(CloudBuilder* builder, const IntensityVector& intensity) {

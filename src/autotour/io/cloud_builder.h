@@ -9,6 +9,7 @@
 // scans thus keep their coordinates; georeferenced ones (10^5..10^6) keep sub-millimetre floats
 // across tens of kilometres.
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -157,6 +158,12 @@ class CloudBuilder {
 // them without a copy (the scan may be larger than the RAM).
 void ColorizeFromIntensity(std::span<const float> intensity, PointCloud* cloud);
 void ColorizeByHeight(PointCloud* cloud);
+// Their parts, for points coloured a few at a time (pipeline/copc_octree.h, nodes on demand):
+// the [p1, p99] range of the finite values ({0, 0} without any), one value's grey in that range,
+// and one point's height-ramp colour for z in [lo, hi].
+std::array<double, 2> IntensityRange(std::span<const float> intensity);
+std::uint8_t IntensityGrey(float x, double lo, double hi);
+void HeightRampColor(float z, float lo, float hi, Point* p);
 
 // Finishes a read: fills points count, checks that something was read, applies the colour
 // fallback when the file had none (intensity may be empty).

@@ -1,6 +1,8 @@
 #include "autotour/pipeline/copc_octree.h"
 
 #include <fmt/format.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -9,6 +11,7 @@
 #include <fstream>
 
 #include "autotour/core/error.h"
+#include "autotour/core/logging.h"
 #include "autotour/core/mapped_file.h"
 #include "autotour/core/parallel.h"
 #include "autotour/io/binary.h"
@@ -118,6 +121,13 @@ bool IsCopcFile(const std::string& path) {
   if (!in.read(reinterpret_cast<char*>(head.data()), static_cast<std::streamsize>(head.size())))
     return false;
   return io::LooksLikeCopc(head);
+}
+
+std::uint64_t CopcPointCount(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::uint8_t head[255] = {};
+  if (!in.read(reinterpret_cast<char*>(head), sizeof(head))) return 0;
+  return io::LoadLE<std::uint64_t>(head + 247);
 }
 
 CopcOctree ReadCopcOctree(const std::string& path, const io::ReadOptions& options,
@@ -232,6 +242,243 @@ CopcOctree ReadCopcOctreeFromBytes(std::span<const std::uint8_t> bytes, const st
   out.spacing = EstimateSpacing(points, so);
   out.info = scan.info;
   out.octree = Octree::FromParts(std::move(points), std::move(table), origin, out.spacing.median);
+  return out;
+}
+
+// ---- Nodes on demand ------------------------------------------------------------------------
+
+CopcNodeCache::~CopcNodeCache() {
+  if (points_ != nullptr) ::munmap(points_, mapped_bytes_);
+}
+
+bool CopcNodeCache::resident(std::uint32_t node) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return state_.at(node).resident;
+}
+
+CopcNodeCache::Stats CopcNodeCache::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Stats s = stats_;
+  s.resident_nodes = 0;
+  for (const State& st : state_) s.resident_nodes += st.resident;
+  return s;
+}
+
+bool CopcNodeCache::Acquire(std::uint32_t node, bool force) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  State& s = state_.at(node);
+  s.last_use = ++clock_;
+  if (s.resident) {
+    ++s.pins;
+    return true;
+  }
+  const std::uint64_t need = std::uint64_t{(*table_)[node].count} * sizeof(Point);
+  // Room: the least recently used unpinned nodes go first (ties: the lower index), never the root.
+  while (stats_.resident_bytes + need > stats_.bound_bytes) {
+    std::int64_t victim = -1;
+    for (std::size_t i = 1; i < state_.size(); ++i) {
+      const State& v = state_[i];
+      if (v.resident && v.pins == 0 && (*table_)[i].count > 0 &&
+          (victim < 0 || v.last_use < state_[static_cast<std::size_t>(victim)].last_use)) {
+        victim = static_cast<std::int64_t>(i);
+      }
+    }
+    if (victim < 0) break;
+    Evict(static_cast<std::uint32_t>(victim));
+  }
+  if (stats_.resident_bytes + need > stats_.bound_bytes && !force) {
+    ++stats_.refusals;
+    return false;
+  }
+  Decode(node);
+  s.resident = true;
+  ++s.pins;
+  stats_.resident_bytes += need;
+  stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.resident_bytes);
+  return true;
+}
+
+void CopcNodeCache::Release(std::uint32_t node) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  State& s = state_.at(node);
+  AT_CHECK(s.pins > 0);
+  --s.pins;
+}
+
+void CopcNodeCache::Decode(std::uint32_t node) {
+  const OctreeNode& n = (*table_)[node];
+  if (n.count == 0) return;
+  const io::CopcNode& e = copc_.nodes[copc_index_[node]];
+  records_.resize(static_cast<std::size_t>(n.count) * copc_.record_length);
+  decoder_(
+      file_->bytes().subspan(e.offset, e.byte_size), n.count, records_.data(),
+      fmt::format("{}, node {}-{}-{}-{}", file_->path(), e.key.level, e.key.x, e.key.y, e.key.z));
+  Point* p = points_ + n.first;
+  intensity_.resize(copc_.has_rgb() ? 0 : n.count);
+  const std::uint64_t saturated =
+      io::CopcRecordsToPoints(copc_, records_.data(), n.count, origin_, color_shift_, p,
+                              copc_.has_rgb() ? nullptr : intensity_.data());
+  if (saturated > 0 && !warned_saturation_) {
+    warned_saturation_ = true;
+    spdlog::warn("{}: node {}-{}-{}-{} has 16-bit colours after an 8-bit root: they saturate",
+                 file_->path(), e.key.level, e.key.x, e.key.y, e.key.z);
+  }
+  if (!copc_.has_rgb()) {
+    for (std::uint32_t k = 0; k < n.count; ++k) {
+      if (grey_) {
+        p[k].r = p[k].g = p[k].b = io::IntensityGrey(intensity_[k], grey_lo_, grey_hi_);
+      } else {
+        io::HeightRampColor(p[k].z, ramp_lo_, ramp_hi_, &p[k]);
+      }
+    }
+  }
+  // The node's Morton order (the same sort as the full decode: the node alone, as a leaf).
+  std::vector<OctreeNode> one = {n};
+  one[0].child_mask = 0;
+  one[0].first_child = 0;
+  Octree::SortAndBoundNodes(std::span<Point>(points_, copc_.point_count), &one, 1);
+  ++stats_.decodes;
+}
+
+void CopcNodeCache::Evict(std::uint32_t node) {
+  const OctreeNode& n = (*table_)[node];
+  // The whole pages inside the node's span go back to the kernel (the pages it shares with its
+  // neighbours stay: they may be resident).
+  const auto page = static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
+  const std::uint64_t begin = n.first * sizeof(Point), end = (n.first + n.count) * sizeof(Point);
+  const std::uint64_t lo = (begin + page - 1) / page * page, hi = end / page * page;
+  if (hi > lo) {
+    ::madvise(reinterpret_cast<std::uint8_t*>(points_) + lo, hi - lo, MADV_DONTNEED);
+  }
+  state_[node].resident = false;
+  stats_.resident_bytes -= std::uint64_t{n.count} * sizeof(Point);
+  ++stats_.evictions;
+}
+
+CopcOctree OpenCopcOnDemand(const std::string& path, std::uint64_t cache_bytes,
+                            const SpacingOptions& spacing_options,
+                            const CopcChunkDecoder& decoder_in) {
+  const auto start = std::chrono::steady_clock::now();
+  auto file = std::make_shared<const MappedFile>(path);
+  CopcOctree out;
+  out.copc = io::ParseCopc(io::InputBytes(file->bytes(), path));
+  const io::CopcFile& copc = out.copc;
+  auto cache = std::shared_ptr<CopcNodeCache>(new CopcNodeCache());
+  cache->file_ = file;
+  cache->copc_ = copc;
+  cache->decoder_ = decoder_in ? decoder_in : LazDecoder(copc);
+  cache->origin_ = io::OriginFor(copc.info.center[0], copc.info.center[1], copc.info.center[2]);
+  const Eigen::Vector3d origin = cache->origin_;
+  auto table =
+      std::make_shared<std::vector<OctreeNode>>(CopcNodeTable(copc, origin, &cache->copc_index_));
+  cache->table_ = table;
+  cache->state_.resize(table->size());
+  const std::uint64_t n = copc.point_count;
+  if (n == 0) throw InputError("the scan has no points", path);
+  // Address space for every point, committed only where nodes are decoded.
+  cache->mapped_bytes_ = static_cast<std::size_t>(n * sizeof(Point));
+  void* mem = ::mmap(nullptr, cache->mapped_bytes_, PROT_READ | PROT_WRITE,
+                     MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+  if (mem == MAP_FAILED) {
+    throw InputError(fmt::format("cannot reserve address space for {} points", n), path);
+  }
+  cache->points_ = static_cast<Point*>(mem);
+  std::uint32_t largest = 0;
+  for (const io::CopcNode& e : copc.nodes) largest = std::max(largest, e.point_count);
+  CheckMemory(static_cast<std::uint64_t>(largest) * copc.record_length, "decoding the COPC nodes",
+              path);
+  cache->stats_.bound_bytes =
+      std::max<std::uint64_t>(cache_bytes, std::uint64_t{(*table)[0].count} * sizeof(Point));
+
+  // The root's records choose the colour policy (a subsample of the whole scan).
+  const OctreeNode& root = (*table)[0];
+  const io::CopcNode& root_entry = copc.nodes[cache->copc_index_[0]];
+  std::vector<std::uint8_t> records(static_cast<std::size_t>(root.count) * copc.record_length);
+  if (root.count > 0) {
+    cache->decoder_(file->bytes().subspan(root_entry.offset, root_entry.byte_size), root.count,
+                    records.data(), path + ", node 0-0-0-0");
+  }
+  io::ScanInfo& info = out.info;
+  info.path = path;
+  info.format = fmt::format("copc (las 1.4 pdrf {})", copc.pdrf);
+  info.declared_points = n;
+  info.points = n;
+  if (copc.has_rgb()) {
+    cache->color_shift_ =
+        io::ColorShiftFor16Bit(io::CopcMaxColor(copc, records.data(), root.count));
+    info.has_color = true;
+    info.color_bits = 16;
+    info.color_source = cache->color_shift_ == 0 ? ColorSource::kRgb8 : ColorSource::kRgb16;
+  } else {
+    std::vector<Point> tmp(root.count);
+    std::vector<float> intensity(root.count);
+    io::CopcRecordsToPoints(copc, records.data(), root.count, origin, 0, tmp.data(),
+                            intensity.data());
+    const auto [lo, hi] = io::IntensityRange(intensity);
+    const auto [mn, mx] = std::minmax_element(intensity.begin(), intensity.end());
+    cache->grey_ = root.count > 0 && *mn != *mx;
+    cache->grey_lo_ = lo;
+    cache->grey_hi_ = hi;
+    // The height ramp over the header's z range (LAS 1.4 header: max z at 211, min z at 219).
+    const std::uint8_t* d = file->bytes().data();
+    cache->ramp_lo_ = static_cast<float>(io::LoadLE<double>(d + 219) - origin.z());
+    cache->ramp_hi_ = static_cast<float>(io::LoadLE<double>(d + 211) - origin.z());
+    info.color_source = cache->grey_ ? ColorSource::kIntensity : ColorSource::kHeightRamp;
+    info.warnings.push_back(cache->grey_
+                                ? "no colour in the file: intensity used as grey (the range of "
+                                  "the root node's)"
+                                : "no colour in the file: height ramp");
+  }
+  // The root stays resident (pinned for good); the largest leaf gives the spacing estimate (a
+  // leaf holds every remaining point of its cube).
+  // (the largest that fits in the bound beside the root; the root itself if none does).
+  cache->Acquire(0, /*force=*/true);
+  std::uint32_t leaf = 0;
+  const std::uint64_t room = cache->stats_.bound_bytes - cache->stats_.resident_bytes;
+  for (std::uint32_t i = 0; i < table->size(); ++i) {
+    const OctreeNode& l = (*table)[i];
+    if (l.is_leaf() && std::uint64_t{l.count} * sizeof(Point) <= room &&
+        l.count > (*table)[leaf].count) {
+      leaf = i;
+    }
+  }
+  {
+    NodePins pin;
+    pin.Acquire(cache.get(), leaf, /*force=*/true);
+    const OctreeNode& l = (*table)[leaf];
+    SpacingOptions so = spacing_options;
+    if (so.threads == 0) so.threads = 1;
+    out.spacing = EstimateSpacing(std::span<const Point>(cache->points_ + l.first, l.count), so);
+  }
+  // The bounding box: the header's (checked finite, else the root cube).
+  BoundingBox box;
+  {
+    const std::uint8_t* d = file->bytes().data();
+    bool ok = true;
+    for (int a = 0; a < 3; ++a) {
+      const double mx = io::LoadLE<double>(d + 179 + 16 * a),
+                   mn = io::LoadLE<double>(d + 187 + 16 * a);
+      ok = ok && std::isfinite(mn) && std::isfinite(mx) && mn <= mx;
+      box.min[a] = mn;
+      box.max[a] = mx;
+    }
+    if (!ok) {
+      for (int a = 0; a < 3; ++a) {
+        box.min[a] = copc.info.center[a] - copc.info.halfsize;
+        box.max[a] = copc.info.center[a] + copc.info.halfsize;
+      }
+    }
+  }
+  struct Keep {
+    std::shared_ptr<CopcNodeCache> cache;  // owns the reserved points
+    std::shared_ptr<std::vector<OctreeNode>> table;
+  };
+  auto keep = std::make_shared<Keep>(Keep{cache, table});
+  out.octree = Octree::FromStorage(std::span<const Point>(cache->points_, n), *table, origin,
+                                   out.spacing.median, box, keep);
+  out.octree.set_residency(cache);
+  out.cache = cache;
+  info.load_seconds = Since(start);
   return out;
 }
 

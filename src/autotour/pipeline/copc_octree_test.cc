@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "autotour/features/obstacle.h"
 #include "autotour/io/copc_test_file.h"
 #include "autotour/io/image_io.h"
 #include "autotour/pipeline/loaded_scene.h"
@@ -552,6 +553,132 @@ TEST(CopcTour, LoneStarToursThroughItsHierarchy) {
       nlohmann::json::parse(testing::ReadFile(root + "/tour/summary.json"));
   EXPECT_EQ(summary["scene"]["format"], "copc (las 1.4 pdrf 6)");
   EXPECT_EQ(summary["scene"]["lod"]["nodes"], 15);
+}
+
+// ---- Nodes on demand ------------------------------------------------------------------------
+
+// Lone-star (8.3 MB of points) opened within 3 MiB: every node decodes to the points of the full
+// decode, span for span (the same decode and the same Morton sort), the bound holds while nodes
+// come and go, and the root stays.
+TEST(CopcNodeCache, NodesOnDemandEqualTheFullDecodeWithinTheBound) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
+  const CopcOctree full = ReadCopcOctree(path, {}, {});
+  const CopcOctree od = OpenCopcOnDemand(path, 3u << 20, {});
+  ASSERT_TRUE(od.cache != nullptr);
+  ASSERT_EQ(od.octree.residency(), od.cache.get());
+  EXPECT_EQ(full.octree.residency(), nullptr);
+  EXPECT_EQ(od.octree.size(), full.octree.size());
+  EXPECT_EQ(od.octree.origin(), full.octree.origin());
+  EXPECT_EQ(od.info.color_source, ColorSource::kIntensity);
+  ASSERT_EQ(od.octree.nodes().size(), full.octree.nodes().size());
+  EXPECT_TRUE(od.cache->resident(0));
+  const auto nodes = od.octree.nodes();
+  for (int pass = 0; pass < 2; ++pass) {  // the second pass decodes evicted nodes again
+    for (std::uint32_t i = 0; i < nodes.size(); ++i) {
+      NodePins pin;
+      ASSERT_TRUE(pin.Acquire(od.octree.residency(), i, /*force=*/false)) << i;
+      const OctreeNode& n = nodes[i];
+      ASSERT_EQ(n.first, full.octree.nodes()[i].first);
+      ASSERT_EQ(n.count, full.octree.nodes()[i].count);
+      std::size_t differ = 0;
+      for (std::uint64_t k = n.first; k < n.first + n.count; ++k) {
+        const Point& a = od.octree.points()[k];
+        const Point& b = full.octree.points()[k];
+        differ += a.x != b.x || a.y != b.y || a.z != b.z;
+      }
+      EXPECT_EQ(differ, 0u) << "node " << i << " pass " << pass;
+      const CopcNodeCache::Stats st = od.cache->stats();
+      EXPECT_LE(st.resident_bytes, st.bound_bytes) << "node " << i;
+    }
+  }
+  const CopcNodeCache::Stats st = od.cache->stats();
+  EXPECT_EQ(st.bound_bytes, 3u << 20);
+  EXPECT_LE(st.peak_bytes, st.bound_bytes);
+  EXPECT_GT(st.evictions, 0u);
+  EXPECT_GT(st.decodes, nodes.size());  // evicted nodes were decoded again
+  EXPECT_TRUE(od.cache->resident(0));
+  std::printf("on demand within %.1f MiB: %llu decodes, %llu evictions, peak %.2f MiB\n",
+              st.bound_bytes / 1048576.0, static_cast<unsigned long long>(st.decodes),
+              static_cast<unsigned long long>(st.evictions), st.peak_bytes / 1048576.0);
+}
+
+// Rendering and obstacle queries through the on-demand octree, against the fully decoded COPC
+// octree at the render test's poses. With a bound that holds most of a frame's nodes (6 MiB)
+// nearly the same points are drawn; with one that does not (2 MiB) the refused nodes' parents
+// stand for them: coarser, never holed (the coverage stays). The PSNR is printed, not asserted:
+// the on-demand grey comes from the root's intensity percentiles, not the whole scan's, which
+// alone costs lone-star's pose 3 (the same 27,769 points drawn) 25.8 dB. Obstacles equal the full
+// decode's, and a short tour runs within the bound.
+TEST(CopcNodeCache, RendersObstaclesAndToursOnDemand) {
+  AT_SHARED_DATA_OR_SKIP(path, "peer_pdal/copc/lone-star.copc.laz");
+  ScanSource source;
+  source.path = path;
+  const OpenedScan full = OpenScan(source);
+  EXPECT_EQ(full.copc_cache, nullptr);
+  const Camera camera;
+  std::vector<Pose5> poses = {LoneStarPose()};
+  for (const double pan : {90.0, 180.0, 270.0}) {
+    Pose5 q = LoneStarPose();
+    q.pan += pan * M_PI / 180;
+    poses.push_back(q);
+  }
+  for (const std::uint64_t mb : {6, 2}) {
+    source.copc_cache_mb = mb;
+    const OpenedScan od = OpenScan(source);
+    ASSERT_TRUE(od.copc_cache != nullptr);
+    EXPECT_NE(od.cache_status.find("on demand"), std::string::npos) << od.cache_status;
+    double worst = 99;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const Rigid3 cam_from_world = CamFromWorld(poses[i], camera.frame);
+      render::Frame a, b;
+      const std::size_t drawn_full =
+          RenderView(full, cam_from_world, camera.intrinsics, {}, {}, &a);
+      const std::size_t drawn = RenderView(od, cam_from_world, camera.intrinsics, {}, {}, &b);
+      const double psnr = Psnr(a, b);
+      worst = std::min(worst, psnr);
+      if (mb == 6) {
+        EXPECT_GE(drawn, drawn_full * 3 / 4) << "pose " << i;
+      }
+      EXPECT_GE(b.Coverage(), a.Coverage() - 0.05) << mb << " MiB, pose " << i;
+      std::printf(
+          "%llu MiB, pose %zu: %zu points drawn (full decode %zu), coverage %.3f (%.3f), "
+          "PSNR %.2f dB\n",
+          static_cast<unsigned long long>(mb), i, drawn, drawn_full, b.Coverage(), a.Coverage(),
+          psnr);
+    }
+    const CopcNodeCache::Stats st = od.copc_cache->stats();
+    EXPECT_LE(st.peak_bytes, st.bound_bytes);
+    std::printf(
+        "%llu MiB: worst PSNR %.2f dB; peak %.2f MiB, %llu decodes, %llu evictions, %llu "
+        "refusals\n",
+        static_cast<unsigned long long>(mb), worst, st.peak_bytes / 1048576.0,
+        static_cast<unsigned long long>(st.decodes), static_cast<unsigned long long>(st.evictions),
+        static_cast<unsigned long long>(st.refusals));
+  }
+  source.copc_cache_mb = 3;
+  const OpenedScan od = OpenScan(source);
+  features::ObstacleOptions oo;
+  const features::ObstacleField of(*full.octree, oo), od_field(*od.octree, oo);
+  for (const Pose5& q : poses) {
+    const Rigid3 cam_from_world = CamFromWorld(q, camera.frame);
+    const features::ObstacleCost x = of.Evaluate(cam_from_world),
+                                 y = od_field.Evaluate(cam_from_world);
+    EXPECT_EQ(x.points, y.points);
+    EXPECT_NEAR(x.cost, y.cost, 1e-9 * (1 + std::abs(x.cost)));
+    EXPECT_FLOAT_EQ(static_cast<float>(x.nearest), static_cast<float>(y.nearest));
+  }
+  EXPECT_GT(od.copc_cache->stats().decodes, 1u);
+  const std::string root = testing::MakeTempDir();
+  TourRequest r;
+  r.scan = source;
+  r.start = LoneStarPose();
+  r.config.explorer.steps = 10;
+  r.config.recording.report = false;
+  r.config.recording.video = false;
+  r.out = root + "/tour";
+  const TourResult t = RunTour(r, {});
+  EXPECT_EQ(t.summary.steps, 10);
+  EXPECT_EQ(testing::CountLines(root + "/tour/trajectory.tum"), 10);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "autotour/pipeline/open_scan.h"
 
+#include <fmt/format.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -124,12 +125,25 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
   if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
   if (!lod.no_lod && IsCopcFile(args.path)) {
     // COPC: its own octree is the LOD (pipeline/copc_octree.h); nothing is built or cached.
-    CopcOctree copc = ReadCopcOctree(args.path, args.read, spacing_options, lod.octree.threads);
+    const std::uint64_t bound = args.copc_cache_mb << 20;
+    CopcOctree copc =
+        CopcPointCount(args.path) * sizeof(Point) <= bound
+            ? ReadCopcOctree(args.path, args.read, spacing_options, lod.octree.threads)
+            : OpenCopcOnDemand(args.path, bound, spacing_options);
+    out.copc_cache = copc.cache;
+    for (const std::string& w : copc.info.warnings) {
+      if (copc.cache) spdlog::warn("{} ({})", w, args.path);
+    }
     out.info = std::move(copc.info);
     out.spacing = copc.spacing;
     out.octree = std::move(copc.octree);
     out.read_seconds = out.info.load_seconds;
-    out.cache_status = "the COPC file's own octree (nothing to build or cache)";
+    out.cache_status = out.copc_cache
+                           ? fmt::format(
+                                 "the COPC file's own octree, nodes decoded on demand (at most "
+                                 "{} MiB resident)",
+                                 args.copc_cache_mb)
+                           : "the COPC file's own octree (nothing to build or cache)";
     out.lod_source = "copc";
     const io::CopcInfo& ci = copc.copc.info;
     out.copc = OpenedScan::CopcHierarchy{copc.copc.pages,

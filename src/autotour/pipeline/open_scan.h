@@ -19,6 +19,7 @@
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/pipeline/copc_octree.h"
 
 namespace autotour::pipeline {
 
@@ -29,6 +30,10 @@ struct ScanSource {
   bool no_lod = false;    // every point, brute force, instead of the LOD octree
   std::string cache_dir;  // empty: the default place (see the top of the file)
   OctreeOptions octree;
+  // A COPC file whose points (16 bytes each) fit in this many MiB is decoded whole when opened;
+  // a larger one is decoded node by node on demand, keeping at most this much resident
+  // (pipeline/copc_octree.h CopcNodeCache; docs/lod.md "Nodes on demand").
+  std::uint64_t copc_cache_mb = 2048;
 };
 
 struct OpenedScan {
@@ -50,6 +55,7 @@ struct OpenedScan {
     double halfsize = 0, root_spacing = 0;
   };
   std::optional<CopcHierarchy> copc;
+  std::shared_ptr<CopcNodeCache> copc_cache;  // nodes decoded on demand (null: all decoded)
   double read_seconds = 0, spacing_seconds = 0, build_seconds = 0, total_seconds = 0;
   std::size_t size() const { return octree ? octree->size() : cloud ? cloud->size() : 0; }
 };

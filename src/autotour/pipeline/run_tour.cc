@@ -164,7 +164,8 @@ nlohmann::json RequestToJson(const TourRequest& request, const Pose5& start,
       {"drop_invalid", request.scan.read.drop_invalid},
       {"strict", request.scan.read.strict},
       {"no_lod", request.scan.no_lod},
-      {"cache", request.scan.cache_dir}};
+      {"cache", request.scan.cache_dir},
+      {"copc_cache_mb", request.scan.copc_cache_mb}};
   return options;
 }
 
@@ -198,6 +199,7 @@ TourRequest RequestFromJson(const nlohmann::json& options, const std::string& wh
     request.scan.read.strict = command.at("strict").get<bool>();
     request.scan.no_lod = command.value("no_lod", false);
     request.scan.cache_dir = command.value("cache", std::string());
+    request.scan.copc_cache_mb = command.value("copc_cache_mb", ScanSource{}.copc_cache_mb);
     request.out = command.value("out", std::string());
     request.force = command.value("force", false);
     if (command.contains("config") && command["config"].is_string()) {

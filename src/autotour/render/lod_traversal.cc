@@ -83,7 +83,9 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world,
   out->points = 0;
   out->nodes = 0;
   out->budget_reached = false;
+  pins_.Clear();
   if (octree.empty()) return;
+  NodeResidency* residency = octree.residency();
   const std::size_t budget = options.BudgetFor(intrinsics);
   const auto nodes = octree.nodes();
   if (state_.size() != nodes.size()) state_.assign(nodes.size(), 0);
@@ -139,6 +141,10 @@ void LodTraversal::Select(const Octree& octree, const Rigid3& cam_from_world,
   while (!queue.empty()) {
     const Item item = queue.top();
     const OctreeNode& n = nodes[item.node];
+    if (!pins_.Acquire(residency, item.node, /*force=*/false)) {
+      queue.pop();  // not drawn: the parent's points stand for it (its pending_ stays counted)
+      continue;
+    }
     node_runs.clear();
     std::uint64_t count = 0;
     if (n.count < kMortonSortedPoints) {  // not sorted (cloud/octree.h): one run

@@ -16,6 +16,11 @@
 // The traversal stops when the next node's runs in view would exceed the point budget (by
 // default 16 points per pixel: LodOptions::kPointsPerPixel).
 //
+// Nodes decoded on demand (Octree::residency, docs/lod.md "Nodes on demand"): a node is acquired
+// (decoded if absent, synchronously, so that a frame depends on the poses only) before its runs
+// are read; if the cache refuses it (its pinned nodes fill the bound) the node is not drawn and
+// its parent's points stand for it there, at the parent's level spacing.
+//
 // Splat spacing. Every level's own points cover every occupied cell of its grid (a node keeps one
 // point per cell among the points its ancestors left), so the deepest drawn node of a region
 // closes the surface there on its own; a point should be drawn with the spacing of the deepest
@@ -82,6 +87,9 @@ class LodTraversal {
   static constexpr std::uint32_t kUnknownCells = 0xffffffffu;
   std::uint64_t cells_tree_ = 0;
   std::vector<std::uint32_t> cells_;
+  // Nodes decoded on demand (Octree::residency) that the last selection draws: pinned until the
+  // next Select (or the traversal's end), so that the splatting reads them.
+  NodePins pins_;
 };
 
 // Traversal + SplatRenderer: renders an octree as the explorer sees it.
