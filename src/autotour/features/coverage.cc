@@ -64,6 +64,9 @@ SurfaceVoxels::SurfaceVoxels(const Octree& lod, const CoverageOptions& o) {
     const std::span<const Point> points = lod.points();
     while (!queue.empty()) {
       const OctreeNode& n = nodes[queue.front()];
+      // Nodes decoded on demand (Octree::residency) are resident while read.
+      NodePins pin;
+      pin.Acquire(lod.residency(), static_cast<std::uint32_t>(queue.front()), /*force=*/true);
       queue.pop_front();
       for (std::uint64_t i = n.first; i < n.first + n.count; ++i) {
         const Point& p = points[i];

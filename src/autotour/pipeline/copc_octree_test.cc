@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "autotour/features/coverage.h"
 #include "autotour/features/obstacle.h"
 #include "autotour/io/copc_test_file.h"
 #include "autotour/io/image_io.h"
@@ -668,6 +669,13 @@ TEST(CopcNodeCache, RendersObstaclesAndToursOnDemand) {
     EXPECT_FLOAT_EQ(static_cast<float>(x.nearest), static_cast<float>(y.nearest));
   }
   EXPECT_GT(od.copc_cache->stats().decodes, 1u);
+  // The coverage map's surface voxels (read node by node) are the full decode's (the voxel
+  // lattice is anchored at the bounding box: the header's here, the points' there).
+  const features::SurfaceVoxels sv_full(*full.octree, {}), sv_od(*od.octree, {});
+  EXPECT_NEAR(static_cast<double>(sv_od.size()), static_cast<double>(sv_full.size()),
+              0.01 * static_cast<double>(sv_full.size()));
+  std::printf("surface voxels: %zu on demand, %zu full decode\n", sv_od.size(), sv_full.size());
+  EXPECT_LE(od.copc_cache->stats().resident_bytes, od.copc_cache->stats().bound_bytes);
   const std::string root = testing::MakeTempDir();
   TourRequest r;
   r.scan = source;
