@@ -1011,6 +1011,26 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
   }
 }
 
+// A COPC file decoded on demand within a bound its frames fill (from this start 6 MiB already
+// refuses 3 nodes of the first view, CopcNodeCache.RendersObstaclesAndToursOnDemand; their parents
+// are drawn): the decode is synchronous, so 1 and 2 threads still give the same tour.
+TEST(CliDeterminism, CopcOnDemandOneAndTwoThreadsGiveTheSameTrajectory) {
+  AT_SHARED_DATA_OR_SKIP(scene, "peer_pdal/copc/lone-star.copc.laz");
+  const std::string start = "515376.705244,4918357.428823,2326.371292,15.0713,-10";
+  const std::string flags = "--size 160x120 --no-video --no-report --copc-cache-mb 4";
+  const Tour one = RunTour(scene, start, 30, "--threads 1 " + flags);
+  const Tour two = RunTour(scene, start, 30, "--threads 2 " + flags);
+  ASSERT_EQ(one.summary["steps"], 30);
+  EXPECT_NE(one.summary["scene"]["lod"]["cache_status"].get<std::string>().find("on demand"),
+            std::string::npos);
+  const std::vector<std::string> a = Lines(one.out + "/trajectory.tum"),
+                                 b = Lines(two.out + "/trajectory.tum");
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i], b[i]) << "line " << i + 1 << " differs between 1 and 2 threads";
+  }
+}
+
 // A scan that does not fit in memory is refused with its size before the point array is
 // allocated (never the out-of-memory killer): a sparse 10 M-point PLY (143 MiB, no disk used)
 // under an address-space limit of 300 MiB, where the points need 191 MiB after the mapping.
