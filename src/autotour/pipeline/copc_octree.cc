@@ -45,6 +45,32 @@ CopcChunkDecoder LazDecoder(const io::CopcFile& copc) {
   };
 }
 
+// Every node's chunk declares its own point count (a u32 after its raw first record, layered
+// chunks, io/laz/layered_chunk.h): checked against the hierarchy's before anything is allocated
+// for the points, so a hierarchy that lies about a count is refused at once (a chunk lying the
+// same way is found by its decode).
+void CheckChunkCounts(const io::CopcFile& copc, std::span<const std::uint8_t> bytes,
+                      const std::string& path) {
+  const std::size_t record = copc.record_length;
+  for (const io::CopcNode& e : copc.nodes) {
+    if (e.point_count == 0 || (e.point_count == 1 && e.byte_size == record)) continue;
+    const std::string where =
+        fmt::format("{}, node {}-{}-{}-{}", path, e.key.level, e.key.x, e.key.y, e.key.z);
+    if (e.byte_size < record + 4) {
+      throw InputError(fmt::format("truncated LAZ chunk: {} bytes, its first point and point "
+                                   "count need {}",
+                                   e.byte_size, record + 4),
+                       where);
+    }
+    const auto stored = io::LoadLE<std::uint32_t>(bytes.data() + e.offset + record);
+    if (stored != e.point_count) {
+      throw InputError(fmt::format("the node's chunk holds {} points, the COPC hierarchy says {}",
+                                   stored, e.point_count),
+                       where);
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<OctreeNode> CopcNodeTable(const io::CopcFile& copc, const Eigen::Vector3d& origin,
@@ -150,6 +176,7 @@ CopcOctree ReadCopcOctreeFromBytes(std::span<const std::uint8_t> bytes, const st
   CopcOctree out;
   out.copc = io::ParseCopc(input);
   const io::CopcFile& copc = out.copc;
+  if (!decoder_in) CheckChunkCounts(copc, bytes, path);  // LAZ chunks (not the tests' raw ones)
   const CopcChunkDecoder decoder = decoder_in ? decoder_in : LazDecoder(copc);
   threads = std::clamp(threads > 0 ? threads : DefaultThreadCount(), 1, kMaxDecodeThreads);
 
@@ -363,6 +390,7 @@ CopcOctree OpenCopcOnDemand(const std::string& path, std::uint64_t cache_bytes,
   CopcOctree out;
   out.copc = io::ParseCopc(io::InputBytes(file->bytes(), path));
   const io::CopcFile& copc = out.copc;
+  if (!decoder_in) CheckChunkCounts(copc, file->bytes(), path);
   auto cache = std::shared_ptr<CopcNodeCache>(new CopcNodeCache());
   cache->file_ = file;
   cache->copc_ = copc;

@@ -395,6 +395,7 @@ TEST(ReadCopcOctree, DamagedRealFilesGiveOneClearLine) {
     std::memcpy(b.data() + 247, &total, 8);
     const std::string m = ReadOrMessage(b, "count.copc.laz");
     EXPECT_NE(m.find("node 1-"), std::string::npos) << m;
+    EXPECT_NE(m.find("the COPC hierarchy says"), std::string::npos) << m;  // before any decode
     std::printf("entry with 5 points too many: %s\n", m.c_str());
   }
   {
