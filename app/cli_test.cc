@@ -343,6 +343,37 @@ TEST(CliE57, DamagedFilesAreOneLineErrors) {
   ExpectInputError(RunAutotour("info --no-lod " + Quote(r3)), r3, "CRC-32C");
 }
 
+// A COPC file opens through its own hierarchy: `info` shows its levels and nodes and says so, and
+// writes no cache; a damaged one is the one-line error.
+TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
+  AT_SHARED_DATA_OR_SKIP(f, "peer_pdal/copc/lone-star.copc.laz");
+  const std::string cache = testing::MakeTempDir();
+  const Result r = RunAutotour("info " + Quote(f) + " --cache " + Quote(cache));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("format      copc (las 1.4 pdrf 6)"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("points      518862\n"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("lod         3 levels, 15 nodes (12 leaves), points per "
+                                          "level 58393 105600 354869, nodes per level 1 4 10\n"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("lod source  the file's own COPC hierarchy: 1 page"));
+  EXPECT_TRUE(std::filesystem::is_empty(cache));
+  const Result j = RunAutotour("info --json " + Quote(f));
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const nlohmann::json lod = nlohmann::json::parse(j.out)["lod"];
+  EXPECT_EQ(lod["source"], "copc");
+  EXPECT_EQ(lod["copc"]["pages"], 1);
+  EXPECT_NEAR(lod["copc"]["halfsize"].get<double>(), 20.38, 0.01);
+  // --no-lod: every point, read as the LAZ 1.4 file it also is.
+  const Result flat = RunAutotour("info --no-lod " + Quote(f));
+  ASSERT_EQ(flat.exit_code, 0) << flat.err;
+  EXPECT_THAT(flat.out, ::testing::HasSubstr("points      518862\n"));
+  EXPECT_THAT(flat.out, ::testing::HasSubstr("lod         off (--no-lod)"));
+  // Truncated: the hierarchy (at the end) is cut off. Damaged chunks: pipeline's
+  // ReadCopcOctree.DamagedRealFilesGiveOneClearLine.
+  const std::string bytes = ReadFile(f);
+  const std::string t = testing::WriteTempFile("t.copc.laz", bytes.substr(0, bytes.size() / 2));
+  ExpectInputError(RunAutotour("info " + Quote(t)), t, "malformed COPC hierarchy");
+}
+
 // ---- explore -------------------------------------------------------------------------------
 
 const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";
@@ -1093,6 +1124,26 @@ TEST(CliDeterminism, OneAndTwoThreadsGiveTheSameTrajectory) {
     for (std::size_t i = 0; i < a.size(); ++i) {
       ASSERT_EQ(a[i], b[i]) << f << " line " << i + 1 << " differs between 1 and 2 threads";
     }
+  }
+}
+
+// A COPC file decoded on demand within a bound its frames fill (from this start 6 MiB already
+// refuses 3 nodes of the first view, CopcNodeCache.RendersObstaclesAndToursOnDemand; their parents
+// are drawn): the decode is synchronous, so 1 and 2 threads still give the same tour.
+TEST(CliDeterminism, CopcOnDemandOneAndTwoThreadsGiveTheSameTrajectory) {
+  AT_SHARED_DATA_OR_SKIP(scene, "peer_pdal/copc/lone-star.copc.laz");
+  const std::string start = "515376.705244,4918357.428823,2326.371292,15.0713,-10";
+  const std::string flags = "--size 160x120 --no-video --no-report --copc-cache-mb 4";
+  const Tour one = RunTour(scene, start, 30, "--threads 1 " + flags);
+  const Tour two = RunTour(scene, start, 30, "--threads 2 " + flags);
+  ASSERT_EQ(one.summary["steps"], 30);
+  EXPECT_NE(one.summary["scene"]["lod"]["cache_status"].get<std::string>().find("on demand"),
+            std::string::npos);
+  const std::vector<std::string> a = Lines(one.out + "/trajectory.tum"),
+                                 b = Lines(two.out + "/trajectory.tum");
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i], b[i]) << "line " << i + 1 << " differs between 1 and 2 threads";
   }
 }
 

@@ -15,7 +15,8 @@
 namespace autotour::app {
 
 void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
-  cmd->add_option("SCENE", source->path, "Point-cloud file (PLY, PCD, LAS, E57, XYZ/TXT/PTS/CSV)")
+  cmd->add_option("SCENE", source->path,
+                  "Point-cloud file (PLY, PCD, LAS/LAZ, COPC, E57, XYZ/TXT/PTS/CSV)")
       ->required();
   cmd->add_flag("--drop-invalid", source->read.drop_invalid,
                 "Drop points with NaN/Inf coordinates instead of rejecting the file");
@@ -35,10 +36,17 @@ void AddScanOptions(CLI::App* cmd, pipeline::ScanSource* source) {
 
 void AddLodOptions(CLI::App* cmd, pipeline::ScanSource* source, render::LodOptions* lod) {
   cmd->add_flag("--no-lod", source->no_lod,
-                "Render every point brute force instead of through the level-of-detail octree");
+                "Render every point brute force instead of through the level-of-detail octree "
+                "(a COPC file's own octree, or the one built and cached for other scans)");
   cmd->add_option("--cache", source->cache_dir,
                   "Directory of the LOD cache (default: beside the scan, or ~/.cache/autotour "
-                  "when that is not writable)");
+                  "when that is not writable; a COPC file needs none)");
+  cmd->add_option("--copc-cache-mb", source->copc_cache_mb,
+                  "A COPC file whose points fit in this many MiB is decoded whole when opened; a "
+                  "larger one node by node as views and obstacle queries need them, keeping at "
+                  "most this much resident")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 30));
   if (lod != nullptr) {
     cmd->add_option("--point-budget", lod->point_budget,
                     "Most points drawn from the LOD octree (0: 16 per image pixel)")

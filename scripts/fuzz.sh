@@ -22,7 +22,7 @@ seconds="${1:-25}"
 shift || true
 targets=("$@")
 if [[ ${#targets[@]} -eq 0 ]]; then
-  targets=(ply pcd las laz layered_chunk e57 text read_scan config)
+  targets=(ply pcd las laz layered_chunk copc e57 text read_scan config)
 fi
 peer="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_pdal"
 peer_e57="${AUTOTOUR_SHARED_DATA:-$PWD/../shared/data}/peer_e57"
@@ -48,7 +48,7 @@ ninja -C "$dir" "${targets[@]/%/_fuzz}"
 for t in "${targets[@]}"; do
   dirs=()
   case "$t" in
-    ply | pcd | las | text) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
+    ply | pcd | las | text | copc) dirs=(fuzz/seeds/"$t" "$peer/$t") ;;
     laz) dirs=("$peer/laz") ;;
     e57) dirs=(fuzz/seeds/e57 "$small_e57") ;;
     read_scan)
@@ -62,10 +62,12 @@ for t in "${targets[@]}"; do
   seeds=()
   for d in "${dirs[@]}"; do if [[ -d "$d" ]]; then seeds+=("$d"); fi; done
   # LAS headers and VLRs need room; text-like formats find their bugs in short inputs.
-  # LAZ: room for the small PDAL files whole (simple.laz is 18 KB), so mutations reach the chunks.
+  # LAZ: room for the small PDAL files whole (simple.laz is 18 KB), so mutations reach the chunks;
+  # COPC: likewise for the peer 1.2-with-color.copc.laz (33,684 bytes).
   # E57 files are whole 1024-byte pages: a header page, the binary sections, the XML section.
   case "$t" in
     laz) max_len="${FUZZ_MAX_LEN:-32768}" ;;
+    copc) max_len=40000 ;;
     e57) max_len=12288 ;;
     las | pcd | read_scan | layered_chunk) max_len=8192 ;;
     *) max_len=4096 ;;

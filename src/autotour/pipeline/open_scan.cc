@@ -1,5 +1,6 @@
 #include "autotour/pipeline/open_scan.h"
 
+#include <fmt/format.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@
 #include "autotour/core/file_arena.h"
 #include "autotour/core/logging.h"
 #include "autotour/core/mapped_file.h"
+#include "autotour/pipeline/copc_octree.h"
 
 namespace autotour::pipeline {
 namespace {
@@ -158,6 +160,36 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
   OpenedScan out;
   std::string why;
   if (!lod.octree.Check(&why)) throw InputError(why, "octree options");
+  if (!lod.no_lod && IsCopcFile(args.path)) {
+    // COPC: its own octree is the LOD (pipeline/copc_octree.h); nothing is built or cached.
+    const std::uint64_t bound = args.copc_cache_mb << 20;
+    CopcOctree copc =
+        CopcPointCount(args.path) * sizeof(Point) <= bound
+            ? ReadCopcOctree(args.path, args.read, spacing_options, lod.octree.threads)
+            : OpenCopcOnDemand(args.path, bound, spacing_options);
+    out.copc_cache = copc.cache;
+    for (const std::string& w : copc.info.warnings) {
+      if (copc.cache) spdlog::warn("{} ({})", w, args.path);
+    }
+    out.info = std::move(copc.info);
+    out.spacing = copc.spacing;
+    out.octree = std::move(copc.octree);
+    out.read_seconds = out.info.load_seconds;
+    out.cache_status = out.copc_cache
+                           ? fmt::format(
+                                 "the COPC file's own octree, nodes decoded on demand (at most "
+                                 "{} MiB resident)",
+                                 args.copc_cache_mb)
+                           : "the COPC file's own octree (nothing to build or cache)";
+    out.lod_source = "copc";
+    const io::CopcInfo& ci = copc.copc.info;
+    out.copc = OpenedScan::CopcHierarchy{copc.copc.pages,
+                                         Eigen::Vector3d(ci.center[0], ci.center[1], ci.center[2]),
+                                         ci.halfsize, ci.spacing};
+    SetBounds(&out);
+    out.total_seconds = Since(start);
+    return out;
+  }
   OctreeCacheKey key;
   if (!lod.no_lod) {
     CheckReadableFile(args.path);           // the readers' error for a missing file or a directory
@@ -238,6 +270,7 @@ OpenedScan OpenScan(const ScanSource& args, const SpacingOptions& spacing_option
       out.build_seconds = Since(t0);
     }
   }
+  if (out.octree) out.lod_source = "autotour";
   SetBounds(&out);
   out.total_seconds = Since(start);
   if (out.cache_status == "loaded") out.info.load_seconds = out.total_seconds;  // no read happened
@@ -265,6 +298,7 @@ OpenedScan OpenCloud(PointCloud cloud, io::ScanInfo info, bool no_lod, const Oct
     out.octree = Octree::Build(std::move(cloud), out.spacing.median, octree);
     out.build_seconds = Since(t0);
     out.cache_status = "in memory (not a file)";
+    out.lod_source = "autotour";
   }
   SetBounds(&out);
   out.total_seconds = Since(start);
@@ -280,12 +314,20 @@ nlohmann::json ScanJson(const OpenedScan& scan) {
            {"nodes", stats.nodes},
            {"leaves", stats.leaves},
            {"points_per_level", stats.points_per_level},
+           {"nodes_per_level", stats.nodes_per_level},
            {"cache",
             scan.cache_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(scan.cache_path)},
            {"cache_bytes", scan.cache_bytes},
            {"cache_status", scan.cache_status},
            {"build_seconds", scan.build_seconds},
-           {"open_seconds", scan.total_seconds}};
+           {"open_seconds", scan.total_seconds},
+           {"source", scan.lod_source}};
+    if (scan.copc) {
+      lod["copc"] = {{"pages", scan.copc->pages},
+                     {"center", Vec(scan.copc->center)},
+                     {"halfsize", scan.copc->halfsize},
+                     {"root_spacing", scan.copc->root_spacing}};
+    }
   }
   return {{"path", i.path},
           {"format", i.format},

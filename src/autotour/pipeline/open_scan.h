@@ -19,6 +19,7 @@
 #include "autotour/cloud/point_cloud.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/io/read_scan.h"
+#include "autotour/pipeline/copc_octree.h"
 
 namespace autotour::pipeline {
 
@@ -29,6 +30,10 @@ struct ScanSource {
   bool no_lod = false;    // every point, brute force, instead of the LOD octree
   std::string cache_dir;  // empty: the default place (see the top of the file)
   OctreeOptions octree;
+  // A COPC file whose points (16 bytes each) fit in this many MiB is decoded whole when opened;
+  // a larger one is decoded node by node on demand, keeping at most this much resident
+  // (pipeline/copc_octree.h CopcNodeCache; docs/lod.md "Nodes on demand").
+  std::uint64_t copc_cache_mb = 2048;
 };
 
 struct OpenedScan {
@@ -41,6 +46,16 @@ struct OpenedScan {
   std::string cache_path;           // empty when not cached
   std::uint64_t cache_bytes = 0;
   std::string cache_status;  // "loaded", "built (<why the cache was not used>)", "in memory", "off"
+  // Where the octree comes from: "autotour" (built here, or its cache) or "copc" (the file's own
+  // hierarchy, io/copc.h: then `copc` says what the file declared).
+  std::string lod_source;
+  struct CopcHierarchy {
+    std::size_t pages = 0;  // hierarchy pages read
+    Eigen::Vector3d center = Eigen::Vector3d::Zero();
+    double halfsize = 0, root_spacing = 0;
+  };
+  std::optional<CopcHierarchy> copc;
+  std::shared_ptr<CopcNodeCache> copc_cache;  // nodes decoded on demand (null: all decoded)
   double read_seconds = 0, spacing_seconds = 0, build_seconds = 0, total_seconds = 0;
   std::size_t size() const { return octree ? octree->size() : cloud ? cloud->size() : 0; }
 };
@@ -62,7 +77,8 @@ std::string CachePath(const std::string& scan_path, const std::string& cache_dir
 // cache's metadata: path, format, declared_points, points, dropped, bbox_min, bbox_max, origin,
 // has_color, color_bits, color_source (a name: "file", ...), warnings, load_seconds, spacing,
 // spacing_p90, spacing_queries, spacing_seconds, scans (an E57 file's scans, else empty), and
-// "lod" (null without an octree).
+// "lod" (null without an octree; its "source" is "autotour" or "copc", and a COPC file adds
+// "copc": pages, center, halfsize, root_spacing).
 nlohmann::json ScanJson(const OpenedScan& scan);
 
 }  // namespace autotour::pipeline

@@ -165,7 +165,8 @@ nlohmann::json RequestToJson(const TourRequest& request, const Pose5& start,
       {"strict", request.scan.read.strict},
       {"scan", request.scan.read.e57_scan},
       {"no_lod", request.scan.no_lod},
-      {"cache", request.scan.cache_dir}};
+      {"cache", request.scan.cache_dir},
+      {"copc_cache_mb", request.scan.copc_cache_mb}};
   return options;
 }
 
@@ -200,6 +201,7 @@ TourRequest RequestFromJson(const nlohmann::json& options, const std::string& wh
     request.scan.read.e57_scan = command.value("scan", -1);
     request.scan.no_lod = command.value("no_lod", false);
     request.scan.cache_dir = command.value("cache", std::string());
+    request.scan.copc_cache_mb = command.value("copc_cache_mb", ScanSource{}.copc_cache_mb);
     request.out = command.value("out", std::string());
     request.force = command.value("force", false);
     if (command.contains("config") && command["config"].is_string()) {
