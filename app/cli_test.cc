@@ -374,6 +374,62 @@ TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
   ExpectInputError(RunAutotour("info " + Quote(t)), t, "malformed COPC hierarchy");
 }
 
+// Truncated, lying and garbled LAZ and COPC files (made from the peer files in a temp dir): one
+// line and exit 2 from `info`, which reads every point (through the COPC hierarchy for COPC).
+TEST(Cli, DamagedLazAndCopcFilesAreOneLineErrors) {
+  const auto dir = testing::SharedDataDir();
+  if (!dir) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";
+  int cases = 0;
+  for (const char* name : {"laz/autzen_trim.laz", "laz/lone-star.laz", "copc/lone-star.copc.laz",
+                           "copc/1.2-with-color.copc.laz"}) {
+    const std::string bytes = ReadFile(*dir + "/peer_pdal/" + name);
+    ASSERT_GT(bytes.size(), 4096u) << name;
+    const std::string base = std::filesystem::path(name).filename().string();
+    auto expect_error = [&](const std::string& variant, const std::string& data) {
+      const std::string f = testing::WriteTempFile(variant + "-" + base, data);
+      SCOPED_TRACE(variant + " " + name);
+      const Result r = RunAutotour("info " + Quote(f));
+      // A damaged COPC node is named after the file: "(<file>, node L-X-Y-Z)".
+      const std::size_t node = r.err.find(", node ");
+      if (node != std::string::npos && r.err.ends_with(")\n")) {
+        Result named = r;
+        named.err = r.err.substr(0, node) + ")\n";
+        ExpectInputError(named, f);
+      } else {
+        ExpectInputError(r, f);
+      }
+      ++cases;
+    };
+    // Cut inside the point data, and just before the end (the chunk table or the hierarchy).
+    expect_error("cut-half", bytes.substr(0, bytes.size() / 2));
+    expect_error("cut-end", bytes.substr(0, bytes.size() - 100));
+    // The header's point count (legacy u32 at 107, LAS 1.4's u64 at 247) lying x1000.
+    std::string lying = bytes;
+    std::uint32_t legacy = 0;
+    std::memcpy(&legacy, lying.data() + 107, 4);
+    if (legacy != 0) {
+      legacy *= 1000;
+      std::memcpy(lying.data() + 107, &legacy, 4);
+    }
+    if (static_cast<unsigned char>(lying[25]) >= 4) {
+      std::uint64_t count = 0;
+      std::memcpy(&count, lying.data() + 247, 8);
+      count *= 1000;
+      std::memcpy(lying.data() + 247, &count, 8);
+    }
+    expect_error("lying", lying);
+    // Random bytes over a stretch of the compressed points (after the header and VLRs).
+    std::string garbled = bytes;
+    std::uint32_t points_at = 0;
+    std::memcpy(&points_at, garbled.data() + 96, 4);
+    for (std::size_t i = points_at + 200;
+         i < std::min<std::size_t>(garbled.size(), points_at + 2200u); ++i)
+      garbled[i] = static_cast<char>((i * 2654435761u) >> 13);
+    expect_error("garbled", garbled);
+  }
+  EXPECT_EQ(cases, 16);
+}
+
 // ---- explore -------------------------------------------------------------------------------
 
 const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";
