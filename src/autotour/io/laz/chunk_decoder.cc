@@ -20,11 +20,11 @@ constexpr std::uint32_t kBatchPoints = 4096;
 }  // namespace
 
 ChunkDecoder::ChunkDecoder(const LaszipInfo& info, std::uint32_t layers)
-    : info_(info),
-      point_size_(info.point_size()),
-      layered_(info.compressor == Compressor::kLayeredChunked),
-      layers_(layers) {
-  if (layered_) return;
+    : point_size_(info.point_size()) {
+  if (info.compressor == Compressor::kLayeredChunked) {
+    layered_ = std::make_unique<LayeredChunkDecoder>(info, layers);
+    return;
+  }
   std::size_t offset = 0;
   for (const LaszipItem& item : info.items) {
     items_.push_back(MakePointwiseItemDecoder(item, &dec_));
@@ -46,9 +46,7 @@ void ChunkDecoder::Begin(std::span<const std::uint8_t> bytes, std::uint32_t coun
   index_ = index;
   where_ = &where;
   if (layered_) {
-    layered_records_.resize(std::size_t{count} * point_size_);
-    layered_next_ = 0;
-    DecodeLayeredChunk(info_, bytes, count, layered_records_.data(), where, layers_);
+    layered_->Begin(bytes, count, where);
     return;
   }
   if (count > 0 && bytes.size() < point_size_ + 4) {
@@ -60,8 +58,7 @@ void ChunkDecoder::Next(std::uint32_t n, std::uint8_t* records) {
   AT_CHECK(n <= left_);
   left_ -= n;
   if (layered_) {
-    std::memcpy(records, layered_records_.data() + layered_next_, std::size_t{n} * point_size_);
-    layered_next_ += std::size_t{n} * point_size_;
+    layered_->Next(n, records);
     return;
   }
   if (n == 0) return;

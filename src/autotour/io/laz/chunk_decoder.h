@@ -5,7 +5,7 @@
 //
 // A pointwise chunk (compressor 1 or 2, item versions 1 and 2): its first point raw (each item's
 // bytes as in the record), then one arithmetic-coded stream (arithmetic_decoder.h) of the other
-// points, item after item per point. A layered chunk (compressor 3): DecodeLayeredChunk
+// points, item after item per point. A layered chunk (compressor 3): LayeredChunkDecoder
 // (layered_chunk.h).
 
 #include <cstddef>
@@ -47,18 +47,14 @@ class ChunkDecoder {
  private:
   void ThrowCorrupt(const std::string& what) const;
 
-  const LaszipInfo& info_;
   std::size_t point_size_;
-  bool layered_;
-  std::uint32_t layers_;
   ArithmeticDecoder dec_;
   std::vector<std::unique_ptr<ItemDecoder>> items_;
   std::vector<std::size_t> item_offsets_;
   std::span<const std::uint8_t> bytes_;
-  std::uint32_t left_ = 0;                     // points of the chunk still to decode
-  bool first_ = true;                          // the raw first point is next
-  std::vector<std::uint8_t> layered_records_;  // a layered chunk, decoded at Begin
-  std::size_t layered_next_ = 0;
+  std::uint32_t left_ = 0;                        // points of the chunk still to decode
+  bool first_ = true;                             // the raw first point is next
+  std::unique_ptr<LayeredChunkDecoder> layered_;  // set for a layered compressor
   std::uint64_t index_ = 0;
   const std::string* where_ = nullptr;
 };

@@ -769,13 +769,56 @@ void CheckOverrun(const std::vector<Layer>& layers, std::uint32_t decoded, std::
 
 }  // namespace
 
-void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk,
-                        std::uint32_t count, std::uint8_t* records, const std::string& where,
-                        std::uint32_t selected) {
+// ---- LayeredChunkDecoder ------------------------------------------------------------------------
+
+// The decoding state of one chunk: its layers and the item decoders built on them. Kept between
+// Next() calls, so a chunk is decoded batch by batch and never needs all its records at once.
+struct LayeredChunkDecoder::State {
+  std::vector<ItemLayout> items;
+  std::size_t record_length = 0;
+  std::uint32_t selected = kLayersAll;
+  // Sized once (the item decoders keep pointers into it), re-initialised by every Begin().
+  std::vector<Layer> layers;
+  std::vector<std::uint8_t> first;  // the chunk's raw first record (wave packet zeroed)
+  std::uint32_t count = 0;
+  std::uint32_t decoded = 0;
+  bool coded = false;  // the chunk has a layer table (not a lone raw point)
+  const std::string* where = nullptr;
+  std::optional<Point14Decoder> point;
+  std::optional<RgbDecoder> rgb;
+  std::optional<BytesDecoder> bytes;
+  std::size_t rgb_offset = 0, bytes_offset = 0, wave_offset = 0;
+  bool wave = false;
+};
+
+LayeredChunkDecoder::LayeredChunkDecoder(const LaszipInfo& info, std::uint32_t layers)
+    : info_(info), state_(std::make_unique<State>()) {
+  state_->selected = layers;
+}
+
+LayeredChunkDecoder::~LayeredChunkDecoder() = default;
+
+void LayeredChunkDecoder::Begin(std::span<const std::uint8_t> chunk, std::uint32_t count,
+                                const std::string& where) {
+  State& s = *state_;
+  if (s.items.empty()) {
+    s.items = LayoutItems(info_, where);
+    s.record_length = s.items.back().offset + s.items.back().size;
+    s.layers.resize(s.items.back().first_layer + s.items.back().layers);
+    s.first.resize(s.record_length);
+  }
+  s.point.reset();
+  s.rgb.reset();
+  s.bytes.reset();
+  s.wave = false;
+  s.coded = false;
+  // Next() decodes nothing until Begin() has succeeded (a throw below leaves an empty chunk).
+  s.count = 0;
+  s.decoded = 0;
+  s.where = &where;
   if (count == 0) return;
-  const std::vector<ItemLayout> items = LayoutItems(info, where);
-  const std::size_t record_length = items.back().offset + items.back().size;
-  const std::size_t layer_count = items.back().first_layer + items.back().layers;
+  const std::size_t record_length = s.record_length;
+  std::vector<Layer>& layers = s.layers;
 
   // 1. The first point, raw.
   if (chunk.size() < record_length) {
@@ -783,16 +826,19 @@ void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> ch
                                  chunk.size(), record_length),
                      where);
   }
-  std::memcpy(records, chunk.data(), record_length);
-  for (const ItemLayout& item : items) {
-    if (item.kind == Kind::kWavePacket) std::memset(records + item.offset, 0, item.size);
+  std::memcpy(s.first.data(), chunk.data(), record_length);
+  for (const ItemLayout& item : s.items) {
+    if (item.kind == Kind::kWavePacket) std::memset(s.first.data() + item.offset, 0, item.size);
   }
   // A one-point chunk may end there (nothing else to code).
-  if (count == 1 && chunk.size() == record_length) return;
+  if (count == 1 && chunk.size() == record_length) {
+    s.count = 1;
+    return;
+  }
 
   // 2. The point count and 3. the layer sizes, all checked against the bytes present.
   std::size_t pos = record_length;
-  const std::size_t header = 4 + 4 * layer_count;
+  const std::size_t header = 4 + 4 * layers.size();
   if (chunk.size() - pos < header) {
     throw InputError(fmt::format("truncated LAZ chunk: {} bytes, its first point and layer table "
                                  "need {}",
@@ -801,14 +847,13 @@ void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> ch
   }
   const std::uint32_t stored_count = LoadLE<std::uint32_t>(chunk.data() + pos);
   if (stored_count != count) {
-    throw InputError(fmt::format("corrupt LAZ chunk: it declares {} points, the chunk table {}",
+    throw InputError(fmt::format("corrupt LAZ chunk: it declares {} points, the file's index {}",
                                  stored_count, count),
                      where);
   }
   pos += 4;
-  std::vector<Layer> layers(layer_count);
   std::uint64_t total = 0;
-  for (std::size_t i = 0; i < layer_count; ++i) {
+  for (std::size_t i = 0; i < layers.size(); ++i) {
     total += LoadLE<std::uint32_t>(chunk.data() + pos);
     pos += 4;
   }
@@ -820,54 +865,75 @@ void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> ch
   }
   // 4. The layers, each an arithmetic-coded stream of its own.
   std::size_t table = record_length + 4;
-  for (const ItemLayout& item : items) {
+  for (const ItemLayout& item : s.items) {
     for (std::size_t i = 0; i < item.layers; ++i) {
       Layer& l = layers[item.first_layer + i];
       const std::uint32_t size = LoadLE<std::uint32_t>(chunk.data() + table);
       table += 4;
       l.bytes = chunk.subspan(pos, size);
       pos += size;
-      l.name = LayerName(item.kind, i);
+      if (l.name.empty()) l.name = LayerName(item.kind, i);
       const std::uint32_t bit = LayerBit(item.kind, i);
       // An empty layer: the field does not change in this chunk.
-      l.active = size > 0 && bit != ~0u && (bit == 0 || (selected & bit) != 0);
+      l.active = size > 0 && bit != ~0u && (bit == 0 || (s.selected & bit) != 0);
       if (l.active) l.dec.Init(l.bytes);
     }
   }
   if (!layers[0].active && count > 1) {
     throw InputError("corrupt LAZ chunk: its channel/returns/XY layer is empty", where);
   }
+  s.coded = true;
 
-  // The item decoders, each on its own layers (`layers` is not resized from here on).
-  Point14Decoder point(layers.data(), records, where);
-  std::optional<RgbDecoder> rgb;
-  std::optional<BytesDecoder> bytes;
-  std::size_t rgb_offset = 0, bytes_offset = 0, wave_offset = 0;
-  bool wave = false;
-  for (const ItemLayout& item : items) {
+  // The item decoders, each on its own layers, seeded from the first record.
+  s.point.emplace(layers.data(), s.first.data(), where);
+  for (const ItemLayout& item : s.items) {
     if (item.kind == Kind::kRgb || item.kind == Kind::kRgbNir) {
       Layer* nir = item.kind == Kind::kRgbNir ? &layers[item.first_layer + 1] : nullptr;
-      rgb.emplace(&layers[item.first_layer], nir, records + item.offset, point.channel(), item.v4);
-      rgb_offset = item.offset;
+      s.rgb.emplace(&layers[item.first_layer], nir, s.first.data() + item.offset,
+                    s.point->channel(), item.v4);
+      s.rgb_offset = item.offset;
     } else if (item.kind == Kind::kBytes) {
-      bytes.emplace(&layers[item.first_layer], item.layers, records + item.offset, point.channel(),
-                    item.v4);
-      bytes_offset = item.offset;
+      s.bytes.emplace(&layers[item.first_layer], item.layers, s.first.data() + item.offset,
+                      s.point->channel(), item.v4);
+      s.bytes_offset = item.offset;
     } else if (item.kind == Kind::kWavePacket) {
-      wave = true;
-      wave_offset = item.offset;
+      s.wave = true;
+      s.wave_offset = item.offset;
     }
   }
-  for (std::uint32_t i = 1; i < count; ++i) {
-    std::uint8_t* out = records + std::size_t{i} * record_length;
-    point.Decode(out);
-    if (rgb) rgb->Decode(point.channel(), out + rgb_offset);
-    if (bytes) bytes->Decode(point.channel(), out + bytes_offset);
-    // Wave packets are not decoded: zeros ("no waveform"), as for the first point.
-    if (wave) std::memset(out + wave_offset, 0, kWavePacketSize);
-    if (i % kOverrunCheckPoints == 0) CheckOverrun(layers, i, count, where);
+  s.count = count;
+}
+
+void LayeredChunkDecoder::Next(std::uint32_t n, std::uint8_t* records) {
+  State& s = *state_;
+  AT_CHECK(n <= s.count - s.decoded);
+  if (n == 0) return;
+  const std::size_t record_length = s.record_length;
+  std::uint32_t i = 0;
+  if (s.decoded == 0) {
+    std::memcpy(records, s.first.data(), record_length);
+    s.decoded = 1;
+    i = 1;
   }
-  CheckOverrun(layers, count, count, where);
+  for (; i < n; ++i) {
+    std::uint8_t* out = records + std::size_t{i} * record_length;
+    s.point->Decode(out);
+    if (s.rgb) s.rgb->Decode(s.point->channel(), out + s.rgb_offset);
+    if (s.bytes) s.bytes->Decode(s.point->channel(), out + s.bytes_offset);
+    // Wave packets are not decoded: zeros ("no waveform"), as for the first point.
+    if (s.wave) std::memset(out + s.wave_offset, 0, kWavePacketSize);
+    if (s.decoded % kOverrunCheckPoints == 0) CheckOverrun(s.layers, s.decoded, s.count, *s.where);
+    ++s.decoded;
+  }
+  if (s.coded && s.decoded == s.count) CheckOverrun(s.layers, s.count, s.count, *s.where);
+}
+
+void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk,
+                        std::uint32_t count, std::uint8_t* records, const std::string& where,
+                        std::uint32_t layers) {
+  LayeredChunkDecoder decoder(info, layers);
+  decoder.Begin(chunk, count, where);
+  decoder.Next(count, records);
 }
 
 }  // namespace autotour::io::laz

@@ -13,12 +13,13 @@
 // kept per scanner channel (4 "contexts"): a reader can skip the layers it does not need, and an
 // empty layer means the field keeps the first point's value through the chunk.
 //
-// Contract with the pointwise side (chunk_decoder.h, branch laz): `info` passed CheckItems() for
-// a layered compressor; `chunk` is exactly the chunk's bytes (from the chunk table), `count` its
-// point count; `records` receives count * info.point_size() bytes of uncompressed LAS records;
-// corrupt or truncated data throws InputError with `where`, never reads outside `chunk`.
+// Contract with the callers (chunk_decoder.h for LAZ files, pipeline/copc_octree.cc for COPC
+// nodes): `info` passed CheckItems() for a layered compressor; `chunk` is exactly the chunk's
+// bytes, `count` its point count from the file's index (chunk table or COPC hierarchy); corrupt
+// or truncated data throws InputError with `where`, never reads outside `chunk`.
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 
@@ -46,12 +47,37 @@ enum LayeredLayer : std::uint32_t {
   kLayersForCloud = kLayerZ | kLayerIntensity | kLayerRgb,
 };
 
-// Decodes one layered chunk of `count` points into `records` (count * record_length bytes of
-// uncompressed LAS 1.4 point records, so las_reader's record decode is reused unchanged).
-// `chunk` is exactly the chunk's bytes (from the chunk table). `layers` selects the optional
-// layers (LayeredLayer bits); wave packets are never decoded (their 29 bytes are written as zeros:
-// descriptor index 0, "no waveform"). Throws InputError (with `where`) on a corrupt chunk: sizes
-// that do not add up, a point count that disagrees, a layer that ends before its points do.
+// Decodes the layered chunks of a file one after another, each in batches of records, so that a
+// chunk never needs all its records at once (a chunk whose count lies costs no memory: its
+// decode stops at the overrun check soon after its bytes run out). Records are uncompressed
+// LAS 1.4 point records (record_length bytes each), so las_reader's record decode is reused
+// unchanged. `layers` selects the optional layers (LayeredLayer bits); wave packets are never
+// decoded (their 29 bytes are written as zeros: descriptor index 0, "no waveform"). One object
+// per thread.
+class LayeredChunkDecoder {
+ public:
+  explicit LayeredChunkDecoder(const LaszipInfo& info, std::uint32_t layers = kLayersAll);
+  ~LayeredChunkDecoder();
+  LayeredChunkDecoder(const LayeredChunkDecoder&) = delete;
+  LayeredChunkDecoder& operator=(const LayeredChunkDecoder&) = delete;
+
+  // Starts a chunk of `count` points: `chunk` is exactly its bytes (from the chunk table or the
+  // COPC hierarchy), `count` the point count the file's index gives it. Reads and checks its
+  // first record, point count and layer table; throws InputError (with `where`, which must
+  // outlive the chunk's decode) when the sizes do not add up or the count disagrees.
+  void Begin(std::span<const std::uint8_t> chunk, std::uint32_t count, const std::string& where);
+  // Decodes the chunk's next `n` points (at most those left) into `records` (n * record_length
+  // bytes). Throws InputError when a layer ends before its points do.
+  void Next(std::uint32_t n, std::uint8_t* records);
+
+ private:
+  struct State;
+  const LaszipInfo& info_;
+  std::unique_ptr<State> state_;
+};
+
+// Decodes one layered chunk of `count` points into `records` (count * record_length bytes):
+// LayeredChunkDecoder's Begin and Next for the whole chunk.
 void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk,
                         std::uint32_t count, std::uint8_t* records, const std::string& where,
                         std::uint32_t layers = kLayersAll);

@@ -431,7 +431,7 @@ TEST_F(CorruptChunkTest, LayerSizesThatDoNotAddUpAreRejected) {
 
 TEST_F(CorruptChunkTest, PointCountThatDisagreesIsRejected) {
   const std::string e = color_.Error(color_.bytes, color_.count + 1);
-  EXPECT_NE(e.find(fmt::format("it declares {} points, the chunk table {}", color_.count,
+  EXPECT_NE(e.find(fmt::format("it declares {} points, the file's index {}", color_.count,
                                color_.count + 1)),
             std::string::npos)
       << e;
@@ -459,6 +459,50 @@ TEST_F(CorruptChunkTest, LayerThatEndsBeforeItsPointsIsReported) {
               std::string::npos)
         << "layer " << layer << ": '" << e << "'";
   }
+}
+
+// The streaming decoder gives in batches exactly the records of one call, whatever the batch
+// sizes, and one object decodes chunk after chunk (its state restarts with each Begin).
+TEST_F(CorruptChunkTest, BatchesGiveTheRecordsOfOneCall) {
+  for (const TestChunk* t : {&small_, &color_}) {
+    std::vector<std::uint8_t> whole(std::size_t{t->count} * t->record_length);
+    DecodeLayeredChunk(t->info, t->bytes, t->count, whole.data(), "chunk.laz");
+    LayeredChunkDecoder decoder(t->info);
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<std::uint8_t> batched(whole.size(), 0xAB);
+      decoder.Begin(t->bytes, t->count, "chunk.laz");
+      std::uint32_t done = 0;
+      for (std::uint32_t n : {1u, 5u, 17u, 256u, 1000u, 0u}) {
+        n = std::min(n, t->count - done);
+        decoder.Next(n, batched.data() + std::size_t{done} * t->record_length);
+        done += n;
+      }
+      decoder.Next(t->count - done, batched.data() + std::size_t{done} * t->record_length);
+      EXPECT_TRUE(batched == whole) << "pass " << pass << ", " << t->count << " points";
+    }
+  }
+}
+
+// A chunk that declares 2^32 - 1 points (in its own count and in the file's index) is decoded
+// batch by batch: the overrun check stops it soon after its bytes end, and nothing is ever
+// allocated for the points it claims (a whole-chunk buffer would be 2^32 * 30 bytes).
+TEST_F(CorruptChunkTest, HugeLyingCountCostsNoMemory) {
+  const TestChunk& t = small_;
+  constexpr std::uint32_t kLie = 0xFFFFFFFFu;
+  std::vector<std::uint8_t> c = t.bytes;
+  std::memcpy(c.data() + t.record_length, &kLie, 4);
+  LayeredChunkDecoder decoder(t.info);
+  decoder.Begin(c, kLie, "chunk.laz");
+  std::vector<std::uint8_t> batch(std::size_t{4096} * t.record_length);
+  std::string error;
+  std::uint64_t decoded = 0;
+  try {
+    for (; decoded < kLie; decoded += 4096) decoder.Next(4096, batch.data());
+  } catch (const InputError& e) {
+    error = e.message();
+  }
+  EXPECT_NE(error.find("ends before its 4294967295 points do"), std::string::npos) << error;
+  EXPECT_LT(decoded, std::uint64_t{t.count} + 2 * 4096);
 }
 
 TEST_F(CorruptChunkTest, EmptyFirstLayerIsRejected) {
