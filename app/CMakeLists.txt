@@ -18,7 +18,7 @@ endif()
 # no_asan: not run under the sanitizers, where they take ten times longer).
 if(AUTOTOUR_BUILD_TESTS)
   add_executable(real_tour_tests real_tour_test.cc)
-  target_link_libraries(real_tour_tests PRIVATE autotour_test_main autotour_tour nlohmann_json::nlohmann_json
+  target_link_libraries(real_tour_tests PRIVATE autotour_test_main autotour_pipeline nlohmann_json::nlohmann_json
                         Eigen3::Eigen autotour_warnings)
   target_compile_definitions(real_tour_tests PRIVATE AUTOTOUR_BINARY="$<TARGET_FILE:autotour>"
                              AUTOTOUR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "app/commands.h"
+#include "autotour/core/error.h"
 
 namespace autotour::app {
 
@@ -22,6 +23,12 @@ void AddCameraOptions(CLI::App* cmd, CameraArgs* args, const std::string& pose_f
 
 CameraSetup ResolveCamera(const CameraArgs& args) {
   CameraSetup setup;
+  if (args.up == "auto") {
+    throw InputError(
+        "auto is for explore; render and probe take the up axis itself (`autotour info SCENE` "
+        "prints the one explore would choose)",
+        "--up");
+  }
   setup.frame = ParseUp(args.up, "--up");
   setup.pose = ClampTilt(ParsePose(args.pose, args.pose_flag));
   const ImageSize size = ParseSize(args.size, "--size");

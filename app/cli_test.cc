@@ -436,6 +436,36 @@ const std::string kRoomStart = "--start 1.0,2.5,1.6,0,0";
 
 std::string Room() { return Quote(testing::SourcePath("data/sample/room.ply")); }
 
+// `info` suggests the up axis and the start explore would choose by itself (issue 19); render
+// and probe refuse --up auto with a line that says where to find it.
+TEST(Cli, InfoSuggestsTheUpAxisAndTheStart) {
+  const Result r = RunAutotour("info " + Room());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("up          auto: up (0.000, "));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("1.000) from planes ("));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("start       auto: "));
+  const Result j = RunAutotour("info --json " + Room());
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const nlohmann::json s = nlohmann::json::parse(j.out)["suggested"];
+  EXPECT_EQ(s["up"]["method"], "planes");
+  EXPECT_LT(s["up"]["degrees_from_z"].get<double>(), 1.0);
+  ASSERT_TRUE(s["start"].is_object()) << s.dump();
+  EXPECT_GT(s["start"]["entropy"].get<double>(), s["start"]["entropy_median"].get<double>());
+  // The same start as a tour's automatic one.
+  const std::string out = testing::MakeTempDir() + "/t";
+  const Result t = RunAutotour("explore " + Room() + " --steps 1 --out " + Quote(out));
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
+  EXPECT_EQ(summary["options"]["camera"]["start"]["eye"], s["start"]["eye"]);
+  EXPECT_EQ(summary["options"]["camera"]["up"], s["up"]["up"]);
+  const Result quiet = RunAutotour("info --no-suggest --json " + Room());
+  EXPECT_FALSE(nlohmann::json::parse(quiet.out).contains("suggested"));
+  const Result render = RunAutotour("render " + Room() + " --pose 1,2.5,1.6,0,0 --up auto -o " +
+                                    Quote(testing::MakeTempDir() + "/v.png"));
+  EXPECT_EQ(render.exit_code, 2);
+  EXPECT_THAT(render.err, ::testing::HasSubstr("auto is for explore"));
+}
+
 int CountFiles(const std::string& dir, const std::string& extension) {
   int n = 0;
   std::error_code ec;

@@ -308,9 +308,14 @@ int RunExplore(const ExploreArgs& args) {
   const bool auto_start = args.camera.pose.empty() || args.camera.pose == "auto";
   CameraArgs camera_args = args.camera;
   if (auto_start) camera_args.pose = "0,0,0,0,0";
+  // --up auto (the default with an automatic start; a given start's pan and tilt are about +Z
+  // unless --up says otherwise, DESIGN.md): chosen once the scan is loaded.
+  const bool auto_up = camera_args.up == "auto" || (camera_args.up.empty() && auto_start);
+  if (auto_up || camera_args.up.empty()) camera_args.up = "0,0,1";
   const CameraSetup camera = ResolveCamera(camera_args);
   request.scan = args.scan;
   request.camera = camera.Camera();
+  request.auto_up = auto_up;
   if (!auto_start) request.start = camera.pose;
   request.auto_start.seed = args.seed;
   request.out = args.out.empty() ? pipeline::DefaultOutDir(args.scan.path) : args.out;
@@ -335,6 +340,14 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   AddCameraOptions(cmd, &args->camera, /*pose_flag=*/"--start");
   // Required for a tour, but not for --print-config: checked in RunExplore.
   cmd->get_option("SCENE")->required(false);
+  args->camera.up.clear();
+  cmd->get_option("--up")
+      ->description(
+          "World up ux,uy,uz, or auto: LAS, LAZ, COPC and E57 are +Z by convention, other formats "
+          "get the normal of their floor and horizontal planes (or -Y for a single depth image in "
+          "its camera's frame); printed and recorded in summary.json (default: auto with an "
+          "automatic start, 0,0,1 with a given --start)")
+      ->default_str("");
   cmd->get_option("--start")->required(false)->description(
       "Start pose X,Y,Z (scene units),PAN,TILT (degrees), or auto (the default): a free place "
       "inside the scan with "

@@ -1,15 +1,18 @@
 // `autotour info SCENE [--json]`: what the file holds (format, counts, bounds, colour, origin,
-// spacing, load time).
+// spacing, load time, the LOD octree) and what explore would choose by itself (up axis, start).
 
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
 
 #include "app/commands.h"
 #include "autotour/cloud/spacing.h"
 #include "autotour/pipeline/open_scan.h"
+#include "autotour/pipeline/scene_up.h"
 
 namespace autotour::app {
 namespace {
@@ -17,15 +20,22 @@ namespace {
 struct InfoCommandArgs {
   pipeline::ScanSource scan;
   bool json = false;
+  bool suggest = true;
 };
 
 int RunInfo(const InfoCommandArgs& args) {
-  const pipeline::OpenedScan scan = pipeline::OpenScan(args.scan);
+  pipeline::LoadedScene scene(pipeline::OpenScan(args.scan), args.scan);
+  const pipeline::OpenedScan& scan = scene.scan();
   const BoundingBox& box = scan.box;
   const SpacingEstimate& spacing = scan.spacing;
   const io::ScanInfo& info = scan.info;
+  // What explore would choose by itself (--up auto, --start auto).
+  std::optional<pipeline::TourSuggestion> suggestion;
+  if (args.suggest) suggestion = pipeline::SuggestTour(scene);
   if (args.json) {
-    std::printf("%s\n", pipeline::ScanJson(scan).dump(2).c_str());
+    nlohmann::json j = pipeline::ScanJson(scan);
+    if (suggestion) j["suggested"] = suggestion->Json();
+    std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
   const Eigen::Vector3d ext = box.Extent();
@@ -91,6 +101,20 @@ int RunInfo(const InfoCommandArgs& args) {
   } else {
     std::printf("lod         off (--no-lod)\n");
   }
+  if (suggestion) {
+    std::printf("up          auto: %s\n", suggestion->up.Describe().c_str());
+    if (suggestion->start) {
+      const Pose5& p = suggestion->start->pose;
+      std::printf(
+          "start       auto: %.3f,%.3f,%.3f,%.1f,%.1f (entropy %.3f bits, median of the "
+          "candidates %.3f)\n",
+          p.eye.x(), p.eye.y(), p.eye.z(), p.pan * 180.0 / std::numbers::pi,
+          p.tilt * 180.0 / std::numbers::pi, suggestion->start->entropy,
+          suggestion->start->entropy_median);
+    } else {
+      std::printf("start       auto: none (%s)\n", suggestion->why.c_str());
+    }
+  }
   for (const auto& w : info.warnings) std::printf("warning     %s\n", w.c_str());
   return 0;
 }
@@ -103,6 +127,9 @@ void AddInfoCommand(CLI::App* app, Runner* runner) {
       "info", "Describe a scan: format, points, bounds, colour, spacing, level-of-detail octree");
   AddScanOptions(cmd, &args->scan);
   cmd->add_flag("--json", args->json, "Print one JSON object");
+  cmd->add_flag(
+      "--no-suggest{false}", args->suggest,
+      "Skip the up axis and the start that explore would choose by itself (lines up, start)");
   AddLodOptions(cmd, &args->scan);
   cmd->callback([args, runner] { *runner = [args] { return RunInfo(*args); }; });
 }

@@ -16,10 +16,14 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "autotour/camera/pose5.h"
+#include "autotour/pipeline/loaded_scene.h"
+#include "autotour/tour/config.h"
 #include "autotour/tour/metrics.h"
 #include "tests/test_utils.h"
 
@@ -290,24 +294,44 @@ std::string ScanUpName(const ::testing::TestParamInfo<ScanUpCase>& p) { return p
 
 class AutoStartOnRealScans : public ::testing::TestWithParam<ScanUpCase> {};
 
-// Issue 19: `explore SCAN` with no start runs a tour from a start it chose: inside the scan's box,
-// at least the safety distance (0.3) from every point (two, as chosen), whose first view is the
-// richest of the candidates' (above their median).
+std::string SceneOf(const ScanUpCase& c) {
+  if (std::string(c.scene) == "sample") {
+    return std::string(AUTOTOUR_SOURCE_DIR) + "/data/sample/room.ply";
+  }
+  const auto dir = testing::SharedDataDir();
+  return dir ? *dir + "/" + c.scene : std::string();
+}
+
+Eigen::Vector3d KnownUp(const ScanUpCase& c) {
+  Eigen::Vector3d up;
+  std::sscanf(c.up, "%lf,%lf,%lf", &up.x(), &up.y(), &up.z());
+  return up.normalized();
+}
+
+double DegreesBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+// Issue 19: `explore SCAN` with no other flag runs a tour, from the up axis and the start it chose
+// itself: up within 10 degrees of the scan's known one; the start inside the scan's box, at least
+// the safety distance (0.3) from every point, and its first view's entropy at least the 75th
+// percentile of the views from 50 random poses in free space (eyes drawn in the box, as far from
+// every point, random pan, tilt within +-30 degrees; the same camera).
 TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
   const ScanUpCase& c = GetParam();
-  std::string scene;
-  if (std::string(c.scene) == "sample") {
-    scene = std::string(AUTOTOUR_SOURCE_DIR) + "/data/sample/room.ply";
-  } else {
-    AT_SHARED_DATA_OR_SKIP(shared, c.scene);
-    scene = shared;
-  }
+  const std::string scene = SceneOf(c);
+  if (scene.empty()) GTEST_SKIP() << "SKIPPED LOUDLY: ../shared/data is absent";
   const std::string out = testing::MakeTempDir() + "/tour";
-  ASSERT_EQ(Explore(scene, std::string("--steps 3 --up ") + c.up, out), 0)
-      << ReadFile(out + ".log");
+  ASSERT_EQ(Explore(scene, "--steps 3", out), 0) << ReadFile(out + ".log");
   const nlohmann::json summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
-  const nlohmann::json& start = summary["options"]["camera"]["start"];
+  const nlohmann::json& camera = summary["options"]["camera"];
+  const nlohmann::json& start = camera["start"];
   ASSERT_TRUE(start["auto"].is_object()) << start.dump();
+  ASSERT_TRUE(camera["up_auto"].is_object()) << camera.dump();
+  const Eigen::Vector3d up(camera["up"][0].get<double>(), camera["up"][1].get<double>(),
+                           camera["up"][2].get<double>());
+  EXPECT_LE(DegreesBetween(up, KnownUp(c)), 10.0)
+      << camera["up_auto"].dump() << " known " << KnownUp(c).transpose();
   const nlohmann::json& a = start["auto"];
   const Eigen::Vector3d eye(start["eye"][0].get<double>(), start["eye"][1].get<double>(),
                             start["eye"][2].get<double>());
@@ -318,27 +342,61 @@ TEST_P(AutoStartOnRealScans, ChoosesAFreeStartWithARichView) {
   }
   const std::vector<MetricsRow> rows = ReadMetrics(out + "/metrics.csv");
   ASSERT_FALSE(rows.empty());
-  std::printf(
-      "%s: start (%.3f, %.3f, %.3f), entropy %.3f bits (median of %d views %.3f), %d eyes of %d "
-      "drawn\n",
-      c.name, eye.x(), eye.y(), eye.z(), a["entropy"].get<double>(), a["views"].get<int>(),
-      a["entropy_median"].get<double>(), a["eyes"].get<int>(), a["drawn"].get<int>());
   EXPECT_NEAR(rows[0].entropy, a["entropy"].get<double>(), 1e-5);
-  EXPECT_GT(a["entropy"].get<double>(), a["entropy_median"].get<double>());
-  EXPECT_GE(summary["statistics"]["nearest_obstacle_min"].get<double>(), 0.3 - 1e-9);
+  const double safety = summary["options"]["controller"]["safety_distance"].get<double>();
+  EXPECT_GE(summary["statistics"]["nearest_obstacle_min"].get<double>(), safety - 1e-9);
+
+  // The baseline: 50 random free-space views, rendered and scored as the explorer does.
+  pipeline::ScanSource source;
+  source.path = scene;
+  pipeline::LoadedScene loaded = pipeline::LoadedScene::Open(source);
+  pipeline::Camera cam;
+  cam.frame = CameraFrame::FromUp(up);
+  const tour::TourConfig config;
+  const features::ObstacleField& field = loaded.Obstacles(config.obstacles);
+  const BoundingBox& box = loaded.scan().box;
+  std::mt19937_64 rng(19);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<double> random_entropy;
+  int drawn = 0;
+  while (random_entropy.size() < 50 && drawn < 100000) {
+    ++drawn;
+    Pose5 pose;
+    for (int i = 0; i < 3; ++i) pose.eye[i] = box.min[i] + unit(rng) * (box.max[i] - box.min[i]);
+    pose.pan = 2 * M_PI * unit(rng);
+    pose.tilt = (unit(rng) - 0.5) * M_PI / 3;
+    if (field.Nearest(CamFromWorld(pose, cam.frame)) < safety) continue;
+    const pipeline::ProbeResult p =
+        pipeline::Probe(loaded, cam, pose, config.explorer, config.obstacles);
+    random_entropy.push_back(p.entropy.entropy);
+  }
+  ASSERT_EQ(random_entropy.size(), 50u) << drawn << " eyes drawn";
+  std::sort(random_entropy.begin(), random_entropy.end());
+  const double p75 = random_entropy[37];  // the 38th of 50 (0-based 36.75, rounded up)
+  std::printf(
+      "%s: up (%.3f, %.3f, %.3f) by %s, %.2f deg from the known; start (%.3f, %.3f, %.3f), "
+      "entropy %.3f bits (median of %d candidate views %.3f; 50 random free views: median %.3f, "
+      "75th percentile %.3f, max %.3f; %d eyes drawn)\n",
+      c.name, up.x(), up.y(), up.z(), camera["up_auto"]["method"].get<std::string>().c_str(),
+      DegreesBetween(up, KnownUp(c)), eye.x(), eye.y(), eye.z(), a["entropy"].get<double>(),
+      a["views"].get<int>(), a["entropy_median"].get<double>(), random_entropy[25], p75,
+      random_entropy.back(), drawn);
+  EXPECT_GE(a["entropy"].get<double>(), p75);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Scans, AutoStartOnRealScans,
-    ::testing::Values(ScanUpCase{"sample_room", "sample", "0,0,1"},
-                      ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
-                                 "0.025,-0.881,-0.473"},
-                      ScanUpCase{"office1", "indoor_office_kinect/office1_finite.ply", "0,-1,0"},
-                      ScanUpCase{"lion", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1"},
-                      ScanUpCase{"autzen", "urban_autzen_trim/autzen_trim.las", "0,0,1"},
-                      ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las",
-                                 "0,0,1"},
-                      ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
+    ::testing::Values(
+        ScanUpCase{"sample_room", "sample", "0,0,1"},
+        ScanUpCase{"kitchen", "indoor_kitchen_7scenes/redkitchen_fused_1cm.ply",
+                   "0.025,-0.881,-0.473"},
+        ScanUpCase{"office1", "indoor_office_kinect/office1_finite.ply", "0,-1,0"},
+        ScanUpCase{"office1_pcd", "indoor_office_kinect/office1.pcd", "0,-1,0"},
+        ScanUpCase{"lion", "statue_lion_takanawa/lion_takanawa.ply", "0,0,1"},
+        ScanUpCase{"autzen", "urban_autzen_trim/autzen_trim.las", "0,0,1"},
+        ScanUpCase{"autzen_stadium", "urban_autzen_stadium/autzen_stadium_crop.las", "0,0,1"},
+        ScanUpCase{"sorvilier", "village_sorvilier_aerial/sorvilier_vol_total.las", "0,0,1"},
+        ScanUpCase{"cathedral", "cathedral_sibenik/sibenik.ply", "0,0,1"}),
     ScanUpName);
 
 }  // namespace

@@ -423,8 +423,9 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
                  const py::object& callback, const py::dict& options, bool force,
                  const std::pair<int, int>& size, double fov,
                  const std::optional<std::vector<double>>& intrinsics,
-                 const std::vector<double>& up, std::optional<std::uint64_t> seed) {
+                 const std::vector<double>& up, bool auto_up, std::optional<std::uint64_t> seed) {
   pipeline::TourRequest request;
+  request.auto_up = auto_up;
   tour::TourConfig& config = request.config;
   // The options first, so that steps and mode given as arguments win (as the CLI's flags do).
   tour::ApplyConfigJson(ToJson(options, ""), &config, "explore options");
@@ -503,6 +504,9 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
   d["start"] = py::make_tuple(result.start.eye.x(), result.start.eye.y(), result.start.eye.z(),
                               RadToDeg(result.start.pan), RadToDeg(result.start.tilt));
   d["planned_steps"] = result.planned_steps;
+  const Eigen::Vector3d& u =
+      request.auto_up && result.up_choice ? result.up_choice->up : request.camera.frame.up;
+  d["up"] = py::make_tuple(u.x(), u.y(), u.z());
   return d;
 }
 
@@ -587,7 +591,8 @@ PYBIND11_MODULE(_autotour, m) {
            py::arg("threads"), "The dict of `autotour probe --json` (see autotour.Scan.probe)")
       .def("explore", &Explore, py::arg("start"), py::arg("steps"), py::arg("mode"), py::arg("out"),
            py::arg("callback"), py::arg("options"), py::arg("force"), py::arg("size"),
-           py::arg("fov"), py::arg("intrinsics"), py::arg("up"), py::arg("seed"),
+           py::arg("fov"), py::arg("intrinsics"), py::arg("up"), py::arg("auto_up"),
+           py::arg("seed"),
            "Runs a tour into `out` (see autotour.Scan.explore); returns out, steps, termination, "
            "interrupted, start, "
            "planned_steps");

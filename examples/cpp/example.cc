@@ -42,9 +42,11 @@ int main(int argc, char** argv) {
     std::printf("view: entropy %.3f bits, coverage %.0f %%\n", view.entropy.entropy,
                 100.0 * view.frame.Coverage());
 
-    // 3. A tour from the automatic start, with a progress callback.
+    // 3. A tour from the automatic start and up axis (the tool's defaults), with a progress
+    // callback.
     at::pipeline::TourRequest request;
     request.scan = source;
+    request.auto_up = true;
     request.out = out + "/tour";
     request.force = true;
     request.config.explorer.steps = argc > 3 ? std::atoi(argv[3]) : 100;

@@ -132,13 +132,15 @@ class Scan:
                                 float(lod_spacing_px), int(threads))
 
     def explore(self, start=None, steps=None, mode="alternate", out=None, callback=None, force=False,
-                size=(320, 240), fov=60.0, up=(0, 0, 1), intrinsics=None, seed=None, config=None, **options):
+                size=(320, 240), fov=60.0, up=None, intrinsics=None, seed=None, config=None, **options):
         """Runs a tour on this scan, as `autotour explore` does, and returns its Tour.
 
         seed: as the CLI's --seed, the seed of the point-spacing sample (spacing.seed, which reads
         the scan again when it changes) and of the automatic start (None: 1, spacing.seed as the
         options say). start: None or "auto" (the automatic start, deterministic for `seed`) or
-        (x, y, z, pan_deg, tilt_deg). steps: the control steps (None: the default cap of 3000; an
+        (x, y, z, pan_deg, tilt_deg). up: (ux, uy, uz), or "auto" (chosen from the scan as the
+        CLI's --up auto does: +Z for LAS, LAZ, COPC and E57, else from its planes); None: "auto"
+        with the automatic start, (0, 0, 1) with a given one. steps: the control steps (None: the default cap of 3000; an
         alternate tour ends by itself once the scan is explored). mode: "max", "min" or
         "alternate". out: the output directory (empty or new, unless force); None: a temporary
         directory, deleted when the Tour object is (Tour.keep() keeps it).
@@ -163,10 +165,20 @@ class Scan:
             tmp = _tempfile.TemporaryDirectory(prefix="autotour-tour-")
             out = tmp.name
         start_arg = start if start is None or isinstance(start, str) else _pose(start)
+        if up is None:
+            auto_up = start is None or (isinstance(start, str) and start == "auto")
+            up = (0, 0, 1)
+        elif isinstance(up, str):
+            if up != "auto":
+                raise InputError("up must be (ux, uy, uz) or 'auto', not '%s' (up)" % up)
+            auto_up, up = True, (0, 0, 1)
+        else:
+            auto_up = False
         try:
             result = self._core.explore(start_arg, None if steps is None else int(steps), mode, _os.fspath(out),
                                         callback, merged, bool(force), tuple(size), float(fov),
-                                        _opt_list(intrinsics), _pose(up), None if seed is None else int(seed))
+                                        _opt_list(intrinsics), _pose(up), auto_up,
+                                        None if seed is None else int(seed))
         except BaseException:
             if tmp is not None:
                 tmp.cleanup()

@@ -28,7 +28,7 @@ def test_version_is_the_tools(binary):
 
 
 def test_info_equals_cli(binary, room, scan):
-    cli = cli_json(binary, "info", room, "--json")
+    cli = cli_json(binary, "info", room, "--json", "--no-suggest")
     py = scan.info()
     assert set(py) == set(cli)
     assert without_times(py) == without_times(cli)
@@ -36,7 +36,7 @@ def test_info_equals_cli(binary, room, scan):
 
 
 def test_info_no_lod_equals_cli(binary, room):
-    cli = cli_json(binary, "info", room, "--json", "--no-lod")
+    cli = cli_json(binary, "info", room, "--json", "--no-lod", "--no-suggest")
     py = autotour.read_scan(room, no_lod=True).info()
     assert py["lod"] is None
     assert without_times(py) == without_times(cli)
@@ -166,7 +166,7 @@ def test_e57_scan_selects_one_scan(binary, room):
     info = one.info()
     assert [s["selected"] for s in info["scans"]] == [False, True]
     assert [s["records"] for s in info["scans"]] == [2, 4]
-    assert without_times(info) == without_times(cli_json(binary, "info", ab, "--json", "--no-lod",
+    assert without_times(info) == without_times(cli_json(binary, "info", ab, "--json", "--no-lod", "--no-suggest",
                                                          "--scan", "1"))
     with pytest.raises(autotour.InputError, match=r"--scan 2: the E57 file has 2 scans \(0 to 1\)"):
         autotour.read_scan(ab, no_lod=True, scan=2)

@@ -54,6 +54,17 @@ def test_tour_equals_cli(binary, tmp_path, room, scan):
     assert tour.summary["statistics"] == cli_summary["statistics"]
 
 
+def test_up_auto_is_the_clis_and_a_given_up_is_kept(tmp_path, scan):
+    auto = scan.explore(steps=2, out=tmp_path / "auto")
+    assert auto.summary["options"]["camera"]["up_auto"]["method"] == "planes"
+    assert np.allclose(auto.summary["options"]["camera"]["up"], [0, 0, 1], atol=0.01)
+    given = scan.explore(steps=2, out=tmp_path / "given", up=(0, 0, 1))
+    assert "up_auto" not in given.summary["options"]["camera"]
+    assert given.summary["options"]["camera"]["up"] == [0, 0, 1]
+    with pytest.raises(autotour.InputError, match="up must be"):
+        scan.explore(steps=2, out=tmp_path / "bad", up="down")
+
+
 def test_tour_with_options_equals_cli(binary, tmp_path, room, scan):
     run_cli(binary, "explore", room, "--steps", 40, "--out", tmp_path / "cli", "--no-video", "--no-report",
             "--start", "1.0,1.0,1.5,30.0,-10.0", "--mode", "max", "--flow", "2", "--size", "160x120", "--fov", "70")

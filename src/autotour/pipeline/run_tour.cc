@@ -248,8 +248,23 @@ TourResult RunChecked(LoadedScene& scene, const TourRequest& request,
         "spacing options");
   }
   const tour::TourConfig& config = request.config;
-  control::Explorer explorer(scene.View(request.camera, config.obstacles), config.explorer);
   TourResult result;
+  // --up auto: the frame chosen once the scan is loaded, recorded as an explicit up.
+  Camera camera = request.camera;
+  if (request.auto_up) {
+    result.up_choice = ChooseUp(scene.scan(), request.up_options);
+    camera.frame = CameraFrame::FromUp(result.up_choice->up);
+    spdlog::info("{}", result.up_choice->Describe());
+    if (result.up_choice->method == "default") {
+      spdlog::warn("the up axis could not be estimated (too few planar surfaces): +Z; give --up");
+    } else if (result.up_choice->estimate.margin < kUncertainUpMargin) {
+      spdlog::warn(
+          "the up axis is uncertain: another family of planes scores within {:.0f} % (a closed "
+          "room turned in its file?); check the first frames, or give --up",
+          100.0 * (result.up_choice->estimate.margin - 1.0));
+    }
+  }
+  control::Explorer explorer(scene.View(camera, config.obstacles), config.explorer);
   result.out = request.out;
   result.planned_steps = config.explorer.steps;
   if (request.start) {
@@ -268,14 +283,16 @@ TourResult RunChecked(LoadedScene& scene, const TourRequest& request,
         eye.x(), eye.y(), eye.z(), box.min.x(), box.min.y(), box.min.z(), box.max.x(), box.max.y(),
         box.max.z());
   }
-  tour::RunInfo info = MakeRunInfo(scene, config, request.camera);
+  tour::RunInfo info = MakeRunInfo(scene, config, camera);
   // The scan and its cache directory by absolute paths, so that `--resume DIR` finds them from any
   // working directory.
   TourRequest recorded = request;
+  recorded.camera = camera;
   for (std::string* path : {&recorded.scan.path, &recorded.scan.cache_dir}) {
     if (!path->empty()) *path = std::filesystem::absolute(*path).lexically_normal().string();
   }
   info.options = RequestToJson(recorded, result.start, result.start_choice);
+  if (result.up_choice) info.options["camera"]["up_auto"] = result.up_choice->Json();
   info.scene = scene.Json();
   info.scene["surface_voxels"] = {{"count", explorer.surface().size()},
                                   {"voxel", explorer.surface().voxel()},

@@ -21,6 +21,7 @@
 #include "autotour/control/auto_start.h"
 #include "autotour/control/explorer.h"
 #include "autotour/pipeline/loaded_scene.h"
+#include "autotour/pipeline/scene_up.h"
 #include "autotour/tour/config.h"
 
 namespace autotour::pipeline {
@@ -30,6 +31,10 @@ struct TourRequest {
   Camera camera;
   std::optional<Pose5> start;  // none: the automatic start (auto_start)
   control::AutoStartOptions auto_start;
+  // The up axis chosen from the scan (scene_up.h) instead of camera.frame's (`--up auto`):
+  // recorded as options.camera.up (and up_auto, how it was chosen).
+  bool auto_up = false;
+  UpOptions up_options;
   tour::TourConfig config;
   std::string out;          // the output directory (required)
   bool force = false;       // replace the tour files of a non-empty `out`
@@ -55,6 +60,7 @@ struct TourResult {
   std::string out;                                   // the output directory
   Pose5 start;                                       // q_0 (the chosen one when automatic)
   std::optional<control::StartChoice> start_choice;  // set when the start was automatic
+  std::optional<UpChoice> up_choice;                 // set when the up axis was (auto_up)
   int first_step = 0;  // the step this run began at (0, or the checkpoint's on resume)
   int planned_steps = 0;
   bool resumed = false;
