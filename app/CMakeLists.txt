@@ -1,5 +1,5 @@
 add_executable(autotour main.cc camera_args.cc info_command.cc render_command.cc probe_command.cc
-                        explore_command.cc)
+                        explore_command.cc export_command.cc)
 target_include_directories(autotour PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(autotour PRIVATE autotour_pipeline CLI11::CLI11 nlohmann_json::nlohmann_json
                       autotour_warnings)

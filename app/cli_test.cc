@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -1309,6 +1310,116 @@ TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
   ExpectInputError(heap, scan, "points needs 191 MiB of memory, only");
   EXPECT_THAT(heap.err, ::testing::HasSubstr("ulimit -d"));
   fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace autotour
+
+namespace autotour {
+namespace {
+
+// The poses of a COLMAP images.txt by image name: (qw qx qy qz, tx ty tz).
+std::map<std::string, std::array<double, 7>> ColmapImages(const std::string& path) {
+  std::map<std::string, std::array<double, 7>> images;
+  std::istringstream in(ReadFile(path));
+  bool points_line = false;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line[0] == '#') continue;
+    if (points_line) {
+      points_line = false;
+      continue;
+    }
+    std::istringstream ss(line);
+    int id = 0, camera = 0;
+    std::array<double, 7> p{};
+    std::string name;
+    if (!(ss >> id)) continue;
+    for (double& v : p) ss >> v;
+    ss >> camera >> name;
+    images[name] = p;
+    points_line = true;
+  }
+  return images;
+}
+
+// Issue 17: the exports read back by the real tools (COLMAP 3.8 and Open3D from Debian, installed
+// by scripts/install_deps.sh; skipped loudly where absent): COLMAP's model_analyzer reads the model
+// with as many registered images as steps, model_converter to binary and back keeps every pose
+// within 1e-6; Open3D reads the trajectory with our extrinsics and intrinsics.
+TEST(Cli, ExportsReadByColmapAndOpen3d) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string tour = dir + "/tour";
+  ASSERT_EQ(
+      RunAutotour("explore " + Room() + " --start 1.0,2.5,1.6,0,0 --steps 10 --out " + Quote(tour))
+          .exit_code,
+      0);
+  const std::string model = dir + "/colmap";
+  const Result e =
+      RunAutotour("export " + Quote(tour) + " --format colmap --size 640x480 -o " + Quote(model));
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(CountFiles(model + "/images", ".png"), 10);
+  const Result o =
+      RunAutotour("export " + Quote(tour) + " --format open3d -o " + Quote(dir + "/traj.json"));
+  ASSERT_EQ(o.exit_code, 0) << o.err;
+  // Bad input: one line, exit 2.
+  ExpectInputError(RunAutotour("export " + Quote(dir) + " --format tum -o " + Quote(dir + "/x")),
+                   dir, "not a tour directory");
+
+  if (!HaveProgram("colmap")) {
+    std::printf("SKIPPED LOUDLY: colmap is not installed (scripts/install_deps.sh installs it)\n");
+  } else {
+    const std::string log = dir + "/colmap.log";
+    ASSERT_EQ(testing::RunShell("colmap model_analyzer --path " + Quote(model + "/sparse/0") +
+                                " >" + Quote(log) + " 2>&1"),
+              0)
+        << ReadFile(log);
+    EXPECT_THAT(ReadFile(log), ::testing::HasSubstr("Registered images: 10"));
+    ASSERT_EQ(
+        testing::RunShell("mkdir -p " + Quote(dir + "/bin") + " " + Quote(dir + "/txt") +
+                          " && colmap model_converter --input_path " + Quote(model + "/sparse/0") +
+                          " --output_path " + Quote(dir + "/bin") + " --output_type BIN >>" +
+                          Quote(log) + " 2>&1 && colmap model_converter --input_path " +
+                          Quote(dir + "/bin") + " --output_path " + Quote(dir + "/txt") +
+                          " --output_type TXT >>" + Quote(log) + " 2>&1"),
+        0)
+        << ReadFile(log);
+    const auto ours = ColmapImages(model + "/sparse/0/images.txt");
+    const auto back = ColmapImages(dir + "/txt/images.txt");
+    ASSERT_EQ(ours.size(), 10u);
+    ASSERT_EQ(back.size(), 10u);
+    for (const auto& [name, p] : ours) {
+      ASSERT_TRUE(back.count(name)) << name;
+      for (int i = 0; i < 7; ++i) EXPECT_NEAR(back.at(name)[i], p[i], 1e-6) << name << " " << i;
+    }
+  }
+
+  const std::string py = "/usr/bin/python3 -c 'import open3d' >/dev/null 2>&1";
+  if (testing::RunShell(py) != 0) {
+    std::printf("SKIPPED LOUDLY: Open3D's Python bindings are not installed (python3-open3d)\n");
+  } else {
+    const std::string script = testing::WriteTempFile(
+        "read.py",
+        "import json, sys\n"
+        "import numpy as np\n"
+        "import open3d as o3d\n"
+        "t = o3d.io.read_pinhole_camera_trajectory(sys.argv[1])\n"
+        "ours = json.load(open(sys.argv[1]))['parameters']\n"
+        "assert len(t.parameters) == len(ours) == 10, len(t.parameters)\n"
+        "for p, q in zip(t.parameters, ours):\n"
+        "    e = np.array(q['extrinsic']).reshape(4, 4).T\n"
+        "    assert np.abs(p.extrinsic - e).max() < 1e-12, (p.extrinsic, e)\n"
+        "    k = np.array(q['intrinsic']['intrinsic_matrix']).reshape(3, 3).T\n"
+        "    assert np.abs(p.intrinsic.intrinsic_matrix - k).max() < 1e-12\n"
+        "    assert p.intrinsic.width == 320 and p.intrinsic.height == 240\n"
+        "    assert abs(p.extrinsic[0, 2]) < 1e-9  # the camera's x axis horizontal (+Z up)\n"
+        "print('open3d ok', len(t.parameters))\n");
+    const std::string log = dir + "/open3d.log";
+    EXPECT_EQ(testing::RunShell("/usr/bin/python3 " + Quote(script) + " " +
+                                Quote(dir + "/traj.json") + " >" + Quote(log) + " 2>&1"),
+              0)
+        << ReadFile(log);
+    EXPECT_THAT(ReadFile(log), ::testing::HasSubstr("open3d ok 10"));
+  }
 }
 
 }  // namespace

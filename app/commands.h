@@ -53,5 +53,7 @@ void AddRenderCommand(CLI::App* app, Runner* runner);
 void AddProbeCommand(CLI::App* app, Runner* runner);
 // `explore`: the automatic tour, recorded into an output directory (app/explore_command.cc).
 void AddExploreCommand(CLI::App* app, Runner* runner);
+// `export`: a tour's camera path for other tools (app/export_command.cc).
+void AddExportCommand(CLI::App* app, Runner* runner);
 
 }  // namespace autotour::app

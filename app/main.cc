@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   app::AddRenderCommand(&app, &runner);
   app::AddProbeCommand(&app, &runner);
   app::AddExploreCommand(&app, &runner);
+  app::AddExportCommand(&app, &runner);
 
   // An unknown command is named, with the real ones (CLI11 would say "A subcommand is required").
   if (argc >= 2 && argv[1][0] != '-') {

@@ -12,7 +12,10 @@ packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libc
           libopencv-core-dev libopencv-imgproc-dev libopencv-video-dev
           # the Python module (python/, AUTOTOUR_PYTHON) and its tests: pybind11, the headers of
           # Debian's python3, NumPy (the module's arrays) and pytest (ctest -L python).
-          pybind11-dev python3-dev python3-numpy python3-pytest)
+          pybind11-dev python3-dev python3-numpy python3-pytest
+          # test-only: the real tools that read `autotour export`'s files back (COLMAP 3.8's
+          # model_analyzer and model_converter, Open3D's Python reader; Cli.ExportsReadBy...)
+          colmap python3-open3d)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libopen3d-dev libnanoflann-dev)
 fi

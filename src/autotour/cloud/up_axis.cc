@@ -25,6 +25,10 @@ bool UpOptions::Check(std::string* why) const {
     return fail("up.mode_angle_deg must be in (0, 45)");
   }
   if (max_modes < 1) return fail("up.max_modes must be at least 1");
+  if (!(snap_deg >= 0.0 && snap_deg < 45.0)) return fail("up.snap_deg must be in [0, 45)");
+  if (!(depth_view_half_angle_deg > 0.0 && depth_view_half_angle_deg < 90.0)) {
+    return fail("up.depth_view_half_angle_deg must be in (0, 90)");
+  }
   return true;
 }
 
@@ -242,6 +246,18 @@ UpEstimate EstimateUp(const PointCloud& cloud, const UpOptions& options) {
     out.margin = out.modes.size() > 1 && out.modes[1].score > 0
                      ? out.modes[0].score / out.modes[1].score
                      : std::numeric_limits<double>::infinity();
+  }
+  // Most files whose up is a coordinate axis: an estimate this close to one is that axis (the
+  // planes' scatter, not a real tilt).
+  if (out.found) {
+    Eigen::Index axis = 0;
+    out.up.cwiseAbs().maxCoeff(&axis);
+    if (std::abs(out.up[axis]) >= std::cos(options.snap_deg * std::numbers::pi / 180.0)) {
+      const double sign = out.up[axis] > 0 ? 1.0 : -1.0;
+      out.up = Eigen::Vector3d::Zero();
+      out.up[axis] = sign;
+      out.snapped = true;
+    }
   }
   return out;
 }

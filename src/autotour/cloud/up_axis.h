@@ -23,8 +23,10 @@
 // +Z convention of most formats and tools, which decides a long nave whose side walls outweigh
 // its floor. A single depth image in its camera's frame (every point within a cone ahead of the
 // origin: a Kinect's PCD) is -Y up by the camera convention, refined by the floor's mode.
-// Measured on the shared scans and the sample room: within 4.4 degrees of the known up
-// (docs/control.md, "The up axis").
+// An estimate within snap_deg (5) of a coordinate axis becomes that axis: most files have one as
+// their up, and the planes' scatter is a few degrees. Measured on the shared scans and the sample
+// room: the known up exactly (the kitchen, not axis-aligned, within 2 degrees; docs/control.md,
+// "The up axis").
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -46,6 +48,8 @@ struct UpOptions {
   // Every point within this half angle of the +Z axis from the origin: a single depth image in
   // its camera's frame (up = -Y).
   double depth_view_half_angle_deg = 40;
+  // An estimate within this of a coordinate axis becomes that axis (0: never).
+  double snap_deg = 5;
   std::uint64_t seed = 1;
   bool Check(std::string* why) const;
 };
@@ -68,6 +72,7 @@ struct UpEstimate {
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   std::string method;           // "planes" or "depth view" (empty: not found)
   bool depth_view = false;      // the points lie in a depth camera's view from the origin
+  bool snapped = false;         // within snap_deg of a coordinate axis: that axis
   int samples = 0, planar = 0;  // samples fitted, of which planar
   std::vector<UpMode> modes;    // best first
   // The best mode's score over the runner-up's ("planes"; +inf when alone): near 1 the choice is

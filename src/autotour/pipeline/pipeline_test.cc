@@ -1,14 +1,23 @@
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "autotour/core/error.h"
 #include "autotour/io/ply_writer.h"
+#include "autotour/io/read_scan.h"
+#include "autotour/pipeline/export_tour.h"
 #include "autotour/pipeline/run_tour.h"
 #include "autotour/synth/synthetic_scenes.h"
+#include "autotour/tour/metrics.h"
+#include "autotour/tour/trajectory.h"
 #include "tests/test_utils.h"
 
 namespace autotour::pipeline {
@@ -219,6 +228,198 @@ TEST(RunTour, AutomaticStartIsRecorded) {
   EXPECT_EQ(summary["options"]["camera"]["start"]["auto"]["views"], t.start_choice->views);
   EXPECT_NEAR(summary["options"]["camera"]["start"]["eye"][0].get<double>(), t.start.eye.x(),
               1e-12);
+}
+
+}  // namespace
+}  // namespace autotour::pipeline
+
+namespace autotour::pipeline {
+namespace {
+
+using testing::ExpectInputError;
+using testing::ReadFile;
+
+// A 12-step tour of the small room, exported once per test.
+const std::string& ExportedTour() {
+  static const std::string dir = [] {
+    const std::string out = testing::MakeTempDir() + "/tour";
+    RunTour(SmallTour(out, 12));
+    return out;
+  }();
+  return dir;
+}
+
+ExportResult Export(ExportFormat format, const std::string& out, int width = 0, int height = 0) {
+  ExportRequest r;
+  r.format = format;
+  r.out = out;
+  r.width = width;
+  r.height = height;
+  r.points = 5000;
+  return ExportTour(ExportedTour(), r);
+}
+
+std::vector<Rigid3> TourPoses() {
+  std::vector<Rigid3> poses;
+  for (const tour::TumPose& p : tour::ReadTum(ExportedTour() + "/trajectory.tum")) {
+    poses.push_back(tour::CamFromWorldFromTumPose(p));
+  }
+  return poses;
+}
+
+TEST(ExportTour, TumAndCsvAreThePath) {
+  const std::string dir = testing::MakeTempDir();
+  EXPECT_EQ(Export(ExportFormat::kTum, dir + "/t.tum").poses, 12);
+  EXPECT_EQ(ReadFile(dir + "/t.tum"), ReadFile(ExportedTour() + "/trajectory.tum"));
+  Export(ExportFormat::kCsv, dir + "/t.csv");
+  const tour::CsvTable csv = tour::ReadCsv(dir + "/t.csv");
+  const tour::CsvTable metrics = tour::ReadCsv(ExportedTour() + "/metrics.csv");
+  ASSERT_EQ(csv.rows.size(), 12u);
+  for (std::size_t i = 0; i < csv.rows.size(); ++i) {
+    for (const char* c : {"x", "y", "z", "pan_deg", "tilt_deg"}) {
+      EXPECT_NEAR(std::stod(csv.rows[i][csv.Column(c)]),
+                  std::stod(metrics.rows[i][metrics.Column(c)]), 1e-4)
+          << c << " row " << i;
+    }
+    EXPECT_DOUBLE_EQ(std::stod(csv.rows[i][csv.Column("time")]), i / 25.0);
+  }
+  // An existing file is not replaced without force.
+  EXPECT_NE(ExpectInputError([&] { Export(ExportFormat::kTum, dir + "/t.tum"); })
+                .message()
+                .find("exists"),
+            std::string::npos);
+  EXPECT_NE(ExpectInputError([&] { Export(ExportFormat::kOpen3d, dir + "/t.txt"); })
+                .message()
+                .find(".json"),
+            std::string::npos);
+}
+
+// The Open3D JSON read back by its layout (column-major 4x4 world-to-camera, 3x3 intrinsics);
+// Open3D itself reads it in Cli.ExportsReadByColmapAndOpen3d.
+TEST(ExportTour, Open3dTrajectoryHoldsTheExtrinsics) {
+  const std::string path = testing::MakeTempDir() + "/traj.json";
+  Export(ExportFormat::kOpen3d, path);
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(path));
+  EXPECT_EQ(j["class_name"], "PinholeCameraTrajectory");
+  const std::vector<Rigid3> poses = TourPoses();
+  ASSERT_EQ(j["parameters"].size(), poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const nlohmann::json& e = j["parameters"][i]["extrinsic"];
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(e[c * 4 + r].get<double>(), poses[i].rotation(r, c), 1e-12);
+      }
+      EXPECT_NEAR(e[12 + r].get<double>(), poses[i].translation[r], 1e-12);
+    }
+    EXPECT_EQ(e[15].get<double>(), 1.0);
+  }
+  const nlohmann::json& k = j["parameters"][0]["intrinsic"];
+  EXPECT_EQ(k["width"], 320);
+  EXPECT_NEAR(k["intrinsic_matrix"][6].get<double>(), 159.5, 1e-12);  // cx, column-major
+}
+
+// nerfstudio's convention checked by an independent reader: transforms.json's camera-to-world
+// (OpenGL: x right, y up, z backward) and its intrinsics (pixel centres at +0.5) project the
+// scan's points where the exported images show them: for every pixel, the nearest point
+// projected there is at the depth the renderer drew (two frames, 640 x 480).
+TEST(ExportTour, NerfstudioFramesReprojectTheScanOntoTheirImages) {
+  const std::string out = testing::MakeTempDir() + "/ns";
+  const ExportResult r = Export(ExportFormat::kNerfstudio, out, 640, 480);
+  EXPECT_EQ(r.images, 12);
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(out + "/transforms.json"));
+  const int w = j["w"], h = j["h"];
+  ASSERT_EQ(w, 640);
+  ASSERT_EQ(h, 480);
+  const double fx = j["fl_x"], fy = j["fl_y"], cx = j["cx"], cy = j["cy"];
+  const io::Scan room = io::ReadScan(RoomFile());
+  const LoadedScene scene = LoadedScene::Open(RoomSource());
+  const tour::TourConfig config;
+  for (int f : {0, 11}) {
+    const nlohmann::json& frame = j["frames"][f];
+    EXPECT_EQ(frame["file_path"], fmt::format("images/{:06d}.png", f));
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + frame["file_path"].get<std::string>()));
+    Eigen::Matrix4d c2w;
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 0; b < 4; ++b) c2w(a, b) = frame["transform_matrix"][a][b];
+    }
+    const Eigen::Matrix4d w2c = c2w.inverse();
+    // The nearest point of each pixel, projected the OpenGL way.
+    std::vector<float> zbuf(static_cast<std::size_t>(w) * h,
+                            std::numeric_limits<float>::infinity());
+    for (std::size_t i = 0; i < room.cloud.size(); ++i) {
+      const Eigen::Vector4d p = w2c * room.cloud.WorldPosition(i).homogeneous();
+      if (p.z() > -0.05) continue;  // behind the camera (it looks along -z)
+      const double u = fx * p.x() / -p.z() + cx - 0.5, v = fy * -p.y() / -p.z() + cy - 0.5;
+      const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+      if (iu < 0 || iv < 0 || iu >= w || iv >= h) continue;
+      float& z = zbuf[static_cast<std::size_t>(iv) * w + iu];
+      z = std::min(z, static_cast<float>(-p.z()));
+    }
+    // Our render at the exported intrinsics (cx, cy back to centres at integers).
+    Intrinsics k;
+    k.width = w;
+    k.height = h;
+    k.fx = fx;
+    k.fy = fy;
+    k.cx = cx - 0.5;
+    k.cy = cy - 0.5;
+    render::Frame view;
+    RenderView(scene.scan(), TourPoses()[static_cast<std::size_t>(f)], k, config.explorer.render,
+               config.explorer.lod, &view);
+    // Where a point projects, the render shows its surface or a nearer one, never a farther
+    // one (a wrong axis or a mirrored image breaks that at most pixels); most pixels agree.
+    int compared = 0, agree = 0, farther = 0;
+    for (std::size_t px = 0; px < zbuf.size(); ++px) {
+      if (!std::isfinite(zbuf[px])) continue;
+      ++compared;
+      const float tol = 0.05f + 0.02f * zbuf[px];
+      agree += std::abs(zbuf[px] - view.depth[px]) < tol;
+      farther += !(view.depth[px] <= zbuf[px] + tol);  // background (+inf) included
+    }
+    EXPECT_GT(compared, 10000) << "frame " << f;
+    EXPECT_LT(farther, 0.03 * compared) << "frame " << f << ": " << farther << " of " << compared;
+    EXPECT_GT(agree, 0.5 * compared) << "frame " << f << ": " << agree << " of " << compared;
+  }
+}
+
+// COLMAP's text model by its layout (Cli.ExportsReadByColmapAndOpen3d runs COLMAP itself).
+TEST(ExportTour, ColmapModelLayout) {
+  const std::string out = testing::MakeTempDir() + "/colmap";
+  const ExportResult r = Export(ExportFormat::kColmap, out, 400, 300);
+  EXPECT_EQ(r.images, 12);
+  EXPECT_GT(r.points, 1000u);
+  EXPECT_LE(r.points, 5000u);
+  const std::string cameras = ReadFile(out + "/sparse/0/cameras.txt");
+  EXPECT_NE(cameras.find("\n1 PINHOLE 400 300 "), std::string::npos) << cameras;
+  EXPECT_NE(cameras.find(" 200 150\n"), std::string::npos) << cameras;  // (W - 1) / 2 + 0.5
+  std::istringstream images(ReadFile(out + "/sparse/0/images.txt"));
+  const std::vector<Rigid3> poses = TourPoses();
+  int n = 0;
+  for (std::string line; std::getline(images, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    int id = 0, camera = 0;
+    double qw, qx, qy, qz, tx, ty, tz;
+    std::string name;
+    ss >> id >> qw >> qx >> qy >> qz >> tx >> ty >> tz >> camera >> name;
+    ASSERT_EQ(id, n + 1);
+    const Eigen::Matrix3d rot = Eigen::Quaterniond(qw, qx, qy, qz).toRotationMatrix();
+    EXPECT_TRUE(rot.isApprox(poses[static_cast<std::size_t>(n)].rotation, 1e-12));
+    EXPECT_TRUE(Eigen::Vector3d(tx, ty, tz)
+                    .isApprox(poses[static_cast<std::size_t>(n)].translation, 1e-12));
+    EXPECT_EQ(name, fmt::format("{:06d}.png", n));
+    EXPECT_TRUE(std::filesystem::exists(out + "/images/" + name));
+    ++n;
+  }
+  EXPECT_EQ(n, 12);
+  // Into a non-empty directory only with force.
+  EXPECT_NE(
+      ExpectInputError([&] { Export(ExportFormat::kColmap, out); }).message().find("not empty"),
+      std::string::npos);
+  EXPECT_NE(ExpectInputError([&] { Export(ExportFormat::kColmap, ExportedTour()); })
+                .message()
+                .find("own directory"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -33,6 +33,7 @@ nlohmann::json UpChoice::Json() const {
     j["samples"] = estimate.samples;
     j["planar"] = estimate.planar;
     j["depth_view"] = estimate.depth_view;
+    j["snapped"] = estimate.snapped;
     if (std::isfinite(estimate.margin)) j["margin"] = estimate.margin;
     j["modes"] = modes;
   }
@@ -46,6 +47,7 @@ std::string UpChoice::Describe() const {
     const UpMode& m = estimate.modes.front();
     s += fmt::format(" ({:.0f} % of {} planar patches, {:.0f} % of them at the floor)",
                      100.0 * m.support, estimate.planar, 100.0 * m.low_plane);
+    if (estimate.snapped) s += ", the nearest axis";
     if (estimate.margin < kUncertainUpMargin) s += ", uncertain";
   }
   return s;
