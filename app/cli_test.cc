@@ -1424,3 +1424,69 @@ TEST(Cli, ExportsReadByColmapAndOpen3d) {
 
 }  // namespace
 }  // namespace autotour
+
+namespace autotour {
+namespace {
+
+// Issue 17: the Blender script run by Blender 3.4 (Debian's, installed by install_deps; skipped
+// loudly where absent) builds a camera whose world matrix at frames 1, N/2 and N is our pose
+// (trajectory.tum, read in Blender's own Python with mathutils, camera axes turned to OpenGL's,
+// minus the recorded origin) within 1e-5, with the focal length fx * 36 mm / W and the tour's fps.
+TEST(Cli, ExportBlenderScriptBuildsTheCamera) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string tour = dir + "/tour";
+  ASSERT_EQ(RunAutotour("explore " + Room() + " --start 1.0,2.5,1.6,30,-10 --steps 10 --out " +
+                        Quote(tour))
+                .exit_code,
+            0);
+  const std::string script = dir + "/tour.py";
+  const Result e =
+      RunAutotour("export " + Quote(tour) + " --format blender --points 500 -o " + Quote(script));
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  ExpectInputError(
+      RunAutotour("export " + Quote(tour) + " --format blender -o " + Quote(dir + "/tour.txt")),
+      dir + "/tour.txt", ".py");
+  if (!HaveProgram("blender")) {
+    std::printf("SKIPPED LOUDLY: blender is not installed (scripts/install_deps.sh installs it)\n");
+    return;
+  }
+  const std::string check = testing::WriteTempFile(
+      "check.py",
+      "import sys\n"
+      "import bpy\n"
+      "from mathutils import Matrix, Quaternion, Vector\n"
+      "tum = [list(map(float, l.split())) for l in open(sys.argv[sys.argv.index('--') + 1])]\n"
+      "scene = bpy.context.scene\n"
+      "cam = bpy.data.objects['autotour']\n"
+      "origin = Vector(scene['autotour_origin'])\n"
+      "n = len(tum)\n"
+      "assert scene.frame_end == n, scene.frame_end\n"
+      "worst = 0.0\n"
+      "for f in (1, n // 2, n):\n"
+      "    t, x, y, z, qx, qy, qz, qw = tum[f - 1]\n"
+      "    m = Quaternion((qw, qx, qy, qz)).to_matrix().to_4x4()\n"
+      "    m.translation = Vector((x, y, z)) - origin\n"
+      "    m = m @ Matrix.Diagonal((1.0, -1.0, -1.0, 1.0))\n"
+      "    scene.frame_set(f)\n"
+      "    worst = max(worst, max(abs(a - b) for ra, rb in zip(m, cam.matrix_world)\n"
+      "                           for a, b in zip(ra, rb)))\n"
+      "print('blender worst', worst)\n"
+      "print('blender lens', cam.data.lens, cam.data.sensor_width, scene.render.fps,\n"
+      "      scene.render.resolution_x, len(bpy.data.objects['autotour scan'].data.vertices))\n"
+      "assert worst < 1e-5, worst\n"
+      "print('blender ok')\n");
+  const std::string log = dir + "/blender.log";
+  EXPECT_EQ(testing::RunShell("blender -b --factory-startup --python " + Quote(script) +
+                              " --python " + Quote(check) + " -- " +
+                              Quote(tour + "/trajectory.tum") + " >" + Quote(log) + " 2>&1"),
+            0)
+      << ReadFile(log);
+  const std::string out = ReadFile(log);
+  EXPECT_THAT(out, ::testing::HasSubstr("blender ok")) << out;
+  // fx = 160 / tan(30 deg) = 277.128 px at 320 px wide: 31.177 mm on a 36 mm sensor.
+  EXPECT_THAT(out, ::testing::HasSubstr("blender lens 31.17691")) << out;
+  EXPECT_THAT(out, ::testing::HasSubstr(" 36.0 25 320 ")) << out;
+}
+
+}  // namespace
+}  // namespace autotour

@@ -58,11 +58,14 @@ void AddExportCommand(CLI::App* app, Runner* runner) {
   CLI::App* cmd = app->add_subcommand(
       "export",
       "Write a tour's camera path for other tools: a COLMAP model or a nerfstudio dataset (with "
-      "the views rendered along the path), an Open3D camera trajectory, TUM or CSV");
+      "the views rendered along the path), an Open3D camera trajectory, a Blender script, TUM or "
+      "CSV");
   cmd->add_option("DIR", args->dir, "Tour directory (written by explore)")->required();
   cmd->add_option("--format", args->format,
                   "colmap (DIR images/ + sparse/0/*.txt), nerfstudio (images/ + transforms.json), "
-                  "open3d (PinholeCameraTrajectory JSON), tum or csv")
+                  "open3d (PinholeCameraTrajectory .json), blender (a .py script building the "
+                  "camera and the "
+                  "scan), tum or csv")
       ->check(CLI::IsMember(NameList(pipeline::kExportFormatNames)))
       ->capture_default_str();
   cmd->add_option("-o,--output", args->out,
@@ -72,7 +75,8 @@ void AddExportCommand(CLI::App* app, Runner* runner) {
                   "Image size WxH of the rendered views (default: the tour's camera size; the "
                   "same horizontal field of view)");
   cmd->add_option("--points", args->points,
-                  "Scan points in COLMAP's points3D.txt (the LOD's top levels)")
+                  "Scan points in COLMAP's points3D.txt and Blender's point mesh (the LOD's top "
+                  "levels; 0: none)")
       ->capture_default_str();
   cmd->add_flag("--force", args->force, "Replace an existing output");
   cmd->callback([args, runner] { *runner = [args] { return RunExport(*args); }; });

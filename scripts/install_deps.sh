@@ -14,8 +14,9 @@ packages=(build-essential cmake ninja-build ccache pkg-config libeigen3-dev libc
           # Debian's python3, NumPy (the module's arrays) and pytest (ctest -L python).
           pybind11-dev python3-dev python3-numpy python3-pytest
           # test-only: the real tools that read `autotour export`'s files back (COLMAP 3.8's
-          # model_analyzer and model_converter, Open3D's Python reader; Cli.ExportsReadBy...)
-          colmap python3-open3d)
+          # model_analyzer and model_converter, Open3D's Python reader, Blender 3.4 running the
+          # camera script; Cli.ExportsReadByColmapAndOpen3d, Cli.ExportBlenderScriptBuildsTheCamera)
+          colmap python3-open3d blender)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libopen3d-dev libnanoflann-dev)
 fi

@@ -58,6 +58,31 @@ void CheckOut(const std::string& out, bool directory, bool force, const std::str
                    out);
 }
 
+// About `count` points of the scan, spread over it: its LOD's top levels (as many whole nodes as
+// fit; a root larger than that: the next budget that holds it, then a stride), or every point with
+// a stride.
+std::vector<tour::ExportPoint> ScanSample(const OpenedScan& scan, std::size_t count) {
+  std::vector<tour::ExportPoint> points;
+  auto add = [&](const PointCloud& cloud) {
+    const std::size_t stride = std::max<std::size_t>(1, (cloud.size() + count - 1) / count);
+    for (std::size_t i = 0; i < cloud.size(); i += stride) {
+      const Point& p = cloud.points[i];
+      points.push_back({cloud.origin + Eigen::Vector3d(p.x, p.y, p.z), p.r, p.g, p.b});
+    }
+  };
+  if (count == 0) return points;
+  if (scan.octree) {
+    PointCloud top;
+    for (std::size_t budget = count; top.points.empty() && budget / 4 < scan.size(); budget *= 4) {
+      top = scan.octree->CoarseCloud(budget);
+    }
+    add(top);
+  } else if (scan.cloud) {
+    add(*scan.cloud);
+  }
+  return points;
+}
+
 }  // namespace
 
 ExportResult ExportTour(const std::string& dir, const ExportRequest& request) {
@@ -79,6 +104,10 @@ ExportResult ExportTour(const std::string& dir, const ExportRequest& request) {
   if (request.format == ExportFormat::kOpen3d &&
       fs::path(request.out).extension().string() != ".json") {
     throw InputError("Open3D reads a camera trajectory from a .json file name", request.out);
+  }
+  if (request.format == ExportFormat::kBlender &&
+      fs::path(request.out).extension().string() != ".py") {
+    throw InputError("the Blender export is a Python script: name it .py", request.out);
   }
 
   std::vector<Rigid3> poses;
@@ -106,11 +135,19 @@ ExportResult ExportTour(const std::string& dir, const ExportRequest& request) {
     }
     case ExportFormat::kOpen3d: tour::WriteOpen3dTrajectory(request.out, k, poses); return result;
     case ExportFormat::kColmap:
-    case ExportFormat::kNerfstudio: break;
+    case ExportFormat::kNerfstudio:
+    case ExportFormat::kBlender: break;
   }
 
-  // The views along the path at the export's size, as the explorer renders them.
   LoadedScene scene = LoadedScene::Open(tour.scan, tour.config.spacing);
+  if (request.format == ExportFormat::kBlender) {
+    const std::vector<tour::ExportPoint> points = ScanSample(scene.scan(), request.points);
+    result.points = points.size();
+    tour::WriteBlenderScript(request.out, k, poses, tour.config.recording.fps, points,
+                             scene.scan().origin);
+    return result;
+  }
+  // The views along the path at the export's size, as the explorer renders them.
   const fs::path out(request.out);
   fs::create_directories(out / "images");
   std::vector<std::string> names;
@@ -131,29 +168,7 @@ ExportResult ExportTour(const std::string& dir, const ExportRequest& request) {
     return result;
   }
   // COLMAP: a subsample of the scan (the LOD's top levels, spatially even) as points3D.
-  std::vector<tour::ExportPoint> points;
-  const OpenedScan& scan = scene.scan();
-  auto add = [&](const PointCloud& cloud, std::size_t stride) {
-    for (std::size_t i = 0; i < cloud.size(); i += stride) {
-      const Point& p = cloud.points[i];
-      points.push_back({cloud.origin + Eigen::Vector3d(p.x, p.y, p.z), p.r, p.g, p.b});
-    }
-  };
-  if (request.points > 0) {
-    if (scan.octree) {
-      // The top levels, as many whole nodes as fit (a root larger than the request: the next
-      // budget that holds it, then a stride).
-      PointCloud top;
-      for (std::size_t budget = request.points; top.points.empty() && budget / 4 < scan.size();
-           budget *= 4) {
-        top = scan.octree->CoarseCloud(budget);
-      }
-      add(top, std::max<std::size_t>(1, (top.size() + request.points - 1) / request.points));
-    } else if (scan.cloud) {
-      add(*scan.cloud,
-          std::max<std::size_t>(1, (scan.cloud->size() + request.points - 1) / request.points));
-    }
-  }
+  const std::vector<tour::ExportPoint> points = ScanSample(scene.scan(), request.points);
   result.points = points.size();
   tour::WriteColmapModel((out / "sparse" / "0").string(), k, poses, names, points);
   return result;

@@ -15,18 +15,18 @@
 
 namespace autotour::pipeline {
 
-enum class ExportFormat { kTum, kCsv, kColmap, kNerfstudio, kOpen3d };
+enum class ExportFormat { kTum, kCsv, kColmap, kNerfstudio, kOpen3d, kBlender };
 inline constexpr EnumName<ExportFormat> kExportFormatNames[] = {
     {ExportFormat::kTum, "tum"},       {ExportFormat::kCsv, "csv"},
     {ExportFormat::kColmap, "colmap"}, {ExportFormat::kNerfstudio, "nerfstudio"},
-    {ExportFormat::kOpen3d, "open3d"},
+    {ExportFormat::kOpen3d, "open3d"}, {ExportFormat::kBlender, "blender"},
 };
 
 struct ExportRequest {
   ExportFormat format = ExportFormat::kColmap;
   // colmap, nerfstudio: a directory (new or empty unless force): images/NNNNNN.png and the model
   // (colmap: sparse/0/{cameras,images,points3D}.txt; nerfstudio: transforms.json). tum, csv,
-  // open3d: a file (not replaced unless force).
+  // open3d (.json), blender (.py): a file (not replaced unless force).
   std::string out;
   bool force = false;
   int width = 0, height = 0;     // of the images; 0: the tour's camera size

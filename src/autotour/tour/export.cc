@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -122,6 +124,93 @@ void WriteOpen3dTrajectory(const std::string& path, const Intrinsics& k,
                             {"version_major", 1},
                             {"version_minor", 0}};
   WriteFileAtomic(path, j.dump(2) + "\n");
+}
+
+void WriteBlenderScript(const std::string& path, const Intrinsics& k,
+                        const std::vector<Rigid3>& cam_from_world, double fps,
+                        const std::vector<ExportPoint>& points, const Eigen::Vector3d& origin) {
+  constexpr double kSensorWidthMm = 36.0;
+  const double larger = std::max(k.width, k.height);
+  std::string s = fmt::format(
+      "# Written by autotour export --format blender: the tour's camera, one keyframe per step,\n"
+      "# and (when exported with points) the scan subsampled as a mesh of vertices.\n"
+      "# Run: blender -b --python THIS.py [-- OUT.blend]   (or open it in Blender's text editor)\n"
+      "import sys\n"
+      "import bpy\n"
+      "from mathutils import Matrix\n\n"
+      "# Positions are relative to ORIGIN, the scan's coordinates minus it (Blender's are float).\n"
+      "ORIGIN = ({:.17g}, {:.17g}, {:.17g})\n"
+      "POSES = [  # camera-to-world 4x4, rows, OpenGL camera axes (x right, y up, z backward)\n",
+      origin.x(), origin.y(), origin.z());
+  for (const Rigid3& pose : cam_from_world) {
+    Eigen::Matrix4d m = WorldFromCam(pose, Eigen::Vector3d(1, -1, -1));
+    m.topRightCorner<3, 1>() -= origin;
+    s += "    (";
+    for (int r = 0; r < 4; ++r) {
+      s += fmt::format("({:.17g}, {:.17g}, {:.17g}, {:.17g}){}", m(r, 0), m(r, 1), m(r, 2), m(r, 3),
+                       r < 3 ? ", " : "");
+    }
+    s += "),\n";
+  }
+  s += "]\nPOINTS = [  # x, y, z, r, g, b (0-255)\n";
+  for (const ExportPoint& p : points) {
+    const Eigen::Vector3d x = p.position - origin;
+    s += fmt::format("    ({:.9g}, {:.9g}, {:.9g}, {}, {}, {}),\n", x.x(), x.y(), x.z(), p.r, p.g,
+                     p.b);
+  }
+  s += fmt::format(
+      "]\n\n"
+      "scene = bpy.context.scene\n"
+      "scene['autotour_origin'] = ORIGIN\n"
+      "scene.render.resolution_x = {w}\n"
+      "scene.render.resolution_y = {h}\n"
+      "scene.render.resolution_percentage = 100\n"
+      "scene.render.pixel_aspect_x = 1.0\n"
+      "scene.render.pixel_aspect_y = {aspect:.17g}\n"
+      "scene.render.fps = {fps}\n"
+      "scene.render.fps_base = {fps_base:.17g}\n"
+      "scene.frame_start = 1\n"
+      "scene.frame_end = len(POSES)\n"
+      "data = bpy.data.cameras.new('autotour')\n"
+      "data.sensor_fit = 'HORIZONTAL'\n"
+      "data.sensor_width = {sensor:.17g}\n"
+      "data.lens = {lens:.17g}\n"
+      "data.shift_x = {shift_x:.17g}\n"
+      "data.shift_y = {shift_y:.17g}\n"
+      "data.clip_start = 0.01\n"
+      "data.clip_end = 1e6\n"
+      "camera = bpy.data.objects.new('autotour', data)\n"
+      "scene.collection.objects.link(camera)\n"
+      "scene.camera = camera\n"
+      "camera.rotation_mode = 'QUATERNION'\n"
+      "for i, m in enumerate(POSES):\n"
+      "    camera.matrix_world = Matrix(m)\n"
+      "    camera.keyframe_insert('location', frame=i + 1)\n"
+      "    camera.keyframe_insert('rotation_quaternion', frame=i + 1)\n"
+      "if camera.animation_data and camera.animation_data.action:\n"
+      "    for curve in camera.animation_data.action.fcurves:\n"
+      "        for key in curve.keyframe_points:\n"
+      "            key.interpolation = 'LINEAR'\n"
+      "if POINTS:\n"
+      "    mesh = bpy.data.meshes.new('autotour scan')\n"
+      "    mesh.from_pydata([p[:3] for p in POINTS], [], [])\n"
+      "    colour = mesh.attributes.new('Col', 'FLOAT_COLOR', 'POINT')\n"
+      "    for i, p in enumerate(POINTS):\n"
+      "        colour.data[i].color = (p[3] / 255.0, p[4] / 255.0, p[5] / 255.0, 1.0)\n"
+      "    scene.collection.objects.link(bpy.data.objects.new('autotour scan', mesh))\n"
+      "scene.frame_set(1)\n"
+      "# After '--', the first argument ending in .blend names the file to save (others are left\n"
+      "# to the scripts that run after this one).\n"
+      "args = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else []\n"
+      "blend = next((a for a in args if a.endswith('.blend')), None)\n"
+      "if blend:\n"
+      "    bpy.ops.wm.save_as_mainfile(filepath=blend)\n",
+      fmt::arg("w", k.width), fmt::arg("h", k.height), fmt::arg("aspect", k.fx / k.fy),
+      fmt::arg("fps", static_cast<int>(std::ceil(fps))), fmt::arg("fps_base", std::ceil(fps) / fps),
+      fmt::arg("sensor", kSensorWidthMm), fmt::arg("lens", k.fx * kSensorWidthMm / k.width),
+      fmt::arg("shift_x", -((k.cx + 0.5) - 0.5 * k.width) / larger),
+      fmt::arg("shift_y", ((k.cy + 0.5) - 0.5 * k.height) / larger));
+  WriteFileAtomic(path, s);
 }
 
 void WriteCsvTrajectory(const std::string& path, const Intrinsics& k, const std::vector<double>& t,

@@ -12,6 +12,9 @@
 //     z backward: ours times diag(1, -1, -1)), fl_x, fl_y, cx, cy (pixel centres at +0.5), w, h.
 //   * Open3D PinholeCameraTrajectory JSON: world-to-camera extrinsic (our camera frame), the
 //     intrinsic matrix, both 4x4 / 3x3 in column-major order; pixel centres at integers.
+//   * Blender: a script; the camera's world matrix is camera-to-world in the OpenGL axes (Blender's
+//     camera looks along its -Z with +Y up), lens = fx * sensor_width / W, shift from cx, cy
+//     (centres at +0.5) in units of the image's larger side.
 //   * CSV: step, time, eye, pan, tilt, fx, fy, cx, cy; TUM: trajectory.tum's lines.
 
 #include <Eigen/Core>
@@ -45,6 +48,18 @@ void WriteNerfstudio(const std::string& path, const Intrinsics& intrinsics,
 // Open3D's PinholeCameraTrajectory JSON at `path` (o3d.io.read_pinhole_camera_trajectory).
 void WriteOpen3dTrajectory(const std::string& path, const Intrinsics& intrinsics,
                            const std::vector<Rigid3>& cam_from_world);
+
+// A Python script for Blender (3.x, `blender -b --python SCRIPT [-- OUT.blend]`, or its text
+// editor) that builds a camera named "autotour" with one keyframe per pose (frame i + 1, `fps`
+// frames per second; sensor width 36 mm, the focal length in millimetres from fx, the shift from
+// the principal point) and, with points, the scan subsampled as a mesh of vertices named
+// "autotour scan" with a "Col" colour attribute; given an argument OUT.blend after "--" it saves
+// the scene there (no other argument is ever written to).
+// Positions are relative to `origin` (Blender keeps them in float: a georeferenced scan at 10^6
+// would lose centimetres), which the script records as the scene's "autotour_origin".
+void WriteBlenderScript(const std::string& path, const Intrinsics& intrinsics,
+                        const std::vector<Rigid3>& cam_from_world, double fps,
+                        const std::vector<ExportPoint>& points, const Eigen::Vector3d& origin);
 
 // One row per pose: step,time,x,y,z,pan_deg,tilt_deg,fx,fy,cx,cy (times t[i], poses in the
 // frame `frame`).
