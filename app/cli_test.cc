@@ -1428,6 +1428,24 @@ TEST(Cli, ExportsReadByColmapAndOpen3d) {
 namespace autotour {
 namespace {
 
+// `explore --export F` exports the tour once it has ended, into its directory, as `export` does.
+TEST(Cli, ExploreExportsTheTourWhenItEnds) {
+  const std::string tour = testing::MakeTempDir() + "/tour";
+  const Result r =
+      RunAutotour("explore " + Room() + " --start 1.0,2.5,1.6,0,0 --steps 6 --out " + Quote(tour) +
+                  " --export colmap --export open3d --export csv " + "--export-size 160x120");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(CountFiles(tour + "/colmap/images", ".png"), 6);
+  EXPECT_THAT(ReadFile(tour + "/colmap/sparse/0/cameras.txt"),
+              ::testing::HasSubstr("\n1 PINHOLE 160 120 "));
+  EXPECT_EQ(nlohmann::json::parse(ReadFile(tour + "/open3d.json"))["parameters"].size(), 6u);
+  const std::string csv = ReadFile(tour + "/trajectory.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 7);
+  ExpectInputError(RunAutotour("explore " + Room() + " --start 1.0,2.5,1.6,0,0 --steps 2 --out " +
+                               Quote(tour + "2") + " --export colmap --export-size 0x5"),
+                   "--export-size");
+}
+
 // Issue 17: the Blender script run by Blender 3.4 (Debian's, installed by install_deps; skipped
 // loudly where absent) builds a camera whose world matrix at frames 1, N/2 and N is our pose
 // (trajectory.tum, read in Blender's own Python with mathutils, camera axes turned to OpenGL's,

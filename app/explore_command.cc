@@ -37,6 +37,7 @@
 #include "autotour/core/enum_names.h"
 #include "autotour/core/error.h"
 #include "autotour/core/logging.h"
+#include "autotour/pipeline/export_tour.h"
 #include "autotour/pipeline/run_tour.h"
 #include "autotour/tour/config.h"
 #include "autotour/tour/video.h"
@@ -66,8 +67,10 @@ struct ExploreArgs {
   int threads = 0;
   double fps = 25.0;
   bool force = false;
-  std::string resume;             // --resume DIR
-  const CLI::App* cmd = nullptr;  // the subcommand (which flags were given)
+  std::string resume;                // --resume DIR
+  std::vector<std::string> exports;  // --export F (after the tour, into DIR)
+  std::string export_size;           // --export-size WxH
+  const CLI::App* cmd = nullptr;     // the subcommand (which flags were given)
   // Which optional flags were given (they override the config file).
   const CLI::Option *steps_flag = nullptr, *mode_flag = nullptr, *flow_flag = nullptr,
                     *seed_flag = nullptr, *threads_flag = nullptr, *fps_flag = nullptr,
@@ -275,12 +278,39 @@ int RunWithProgress(
   return 0;
 }
 
+// `--export F`: once the tour has ended (not when it was stopped), each format into the tour's
+// directory (pipeline/export_tour.h): colmap/ and nerfstudio/ (images and model), open3d.json,
+// blender.py, trajectory.csv (tum: trajectory.tum already is).
+void ExportAfterTour(const ExploreArgs& args, const std::string& dir) {
+  for (const std::string& name : args.exports) {
+    pipeline::ExportRequest request;
+    request.format = *ValueOf(pipeline::kExportFormatNames, name);  // checked by CLI11
+    if (request.format == pipeline::ExportFormat::kTum) continue;
+    const std::string out = name == "open3d"    ? "open3d.json"
+                            : name == "blender" ? "blender.py"
+                            : name == "csv"     ? "trajectory.csv"
+                                                : name;
+    request.out = (std::filesystem::path(dir) / out).string();
+    request.force = true;  // the tour's own directory: a re-run (--force, --resume) replaces it
+    if (!args.export_size.empty()) {
+      const ImageSize size = ParseSize(args.export_size, "--export-size");
+      request.width = size.width;
+      request.height = size.height;
+    }
+    const pipeline::ExportResult r = pipeline::ExportTour(dir, request);
+    spdlog::info("exported {} poses as {} ({} images) into {}", r.poses, name, r.images, r.out);
+  }
+}
+
 // `explore --resume DIR`: continues the stopped tour in DIR with its own options.
 int RunResume(const ExploreArgs& args) {
   // The options are the stopped tour's: any other tour flag is refused rather than ignored.
   for (const CLI::Option* o : args.cmd->get_options()) {
     const std::string name = o->get_name();
-    if (o->count() == 0 || name == "--resume" || name == "--threads" || name == "--help") continue;
+    if (o->count() == 0 || name == "--resume" || name == "--threads" || name == "--help" ||
+        name == "--export" || name == "--export-size") {
+      continue;
+    }
     throw InputError(name +
                          " cannot be combined with --resume (the tour continues with the "
                          "options it was started with; only --threads may be given)",
@@ -288,12 +318,16 @@ int RunResume(const ExploreArgs& args) {
   }
   pipeline::ResumeOverrides overrides;
   if (args.threads_flag->count() > 0) overrides.threads = args.threads;
-  return RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
+  const int code = RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
     return pipeline::ResumeTour(args.resume, overrides, callbacks);
   });
+  if (code == 0) ExportAfterTour(args, args.resume);
+  return code;
 }
 
 int RunExplore(const ExploreArgs& args) {
+  // --export's size is checked before a tour that may take an hour.
+  if (!args.export_size.empty()) ParseSize(args.export_size, "--export-size");
   if (!args.resume.empty()) return RunResume(args);
   bool steps_given = false;
   pipeline::TourRequest request;
@@ -323,9 +357,11 @@ int RunExplore(const ExploreArgs& args) {
   request.config_file = args.config_file;
   if (args.out.empty()) spdlog::info("no --out: writing the tour into {}", request.out);
   if (!steps_given) spdlog::info("no --steps: at most {} steps", request.config.explorer.steps);
-  return RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
+  const int code = RunWithProgress([&](const pipeline::TourCallbacks& callbacks) {
     return pipeline::RunTour(request, callbacks);
   });
+  if (code == 0) ExportAfterTour(args, request.out);
+  return code;
 }
 
 }  // namespace
@@ -394,6 +430,15 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
   args->fps_flag = cmd->add_option("--fps", args->fps,
                                    "Frames per second of trajectory time and video (default 25)");
   cmd->add_flag("--force", args->force, "Replace the tour files of an existing output directory");
+  cmd->add_option(
+         "--export", args->exports,
+         "After the tour, also export it into DIR (repeatable): colmap (DIR/colmap/), "
+         "nerfstudio (DIR/nerfstudio/), open3d (DIR/open3d.json), blender (DIR/blender.py), "
+         "csv (DIR/trajectory.csv), tum; as `autotour export`")
+      ->check(CLI::IsMember(NameList(pipeline::kExportFormatNames)))
+      ->take_all();
+  cmd->add_option("--export-size", args->export_size,
+                  "Image size WxH of --export's rendered views (default: the tour's --size)");
   cmd->add_option("--resume", args->resume,
                   "Continue the stopped (killed or interrupted) tour in DIR with its own options "
                   "(only --threads may be given too)")
