@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <vector>
 
@@ -152,10 +154,15 @@ ExportResult ExportTour(const std::string& dir, const ExportRequest& request) {
   fs::create_directories(out / "images");
   std::vector<std::string> names;
   render::Frame frame;
+  // The splat cap is in pixels: at another size it scales with the width, so that a near surface
+  // closes as it does in the tour's views.
+  render::RenderOptions render = tour.config.explorer.render;
+  render.max_splat_px =
+      std::max(1, static_cast<int>(std::lround(render.max_splat_px * static_cast<double>(k.width) /
+                                               tour.camera.intrinsics.width)));
   for (std::size_t i = 0; i < poses.size(); ++i) {
     const std::string name = fmt::format("{:06d}.png", i);
-    RenderView(scene.scan(), poses[i], k, tour.config.explorer.render, tour.config.explorer.lod,
-               &frame);
+    RenderView(scene.scan(), poses[i], k, render, tour.config.explorer.lod, &frame);
     io::WritePng((out / "images" / name).string(), frame.width, frame.height, 3, frame.rgb.data());
     names.push_back(name);
     ++result.images;
