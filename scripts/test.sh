@@ -10,7 +10,7 @@
 # build-san/, clang). AUTOTOUR_SANITIZE=0 skips the sanitizers (a quick local run; CI runs them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install_deps.sh
+scripts/install_deps.sh --tests
 scripts/check_format.sh
 scripts/build.sh
 (cd build && ctest --output-on-failure -j2 --timeout 600)
