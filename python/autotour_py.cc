@@ -27,6 +27,7 @@
 
 #include "autotour/autotour.h"
 #include "autotour/io/cloud_builder.h"
+#include "autotour/pipeline/export_tour.h"
 
 namespace py = pybind11;
 
@@ -510,6 +511,37 @@ py::dict Explore(Scan& scan, const py::object& start, std::optional<int> steps,
   return d;
 }
 
+// `autotour export DIR --format F -o OUT` (see autotour.Tour.export).
+py::dict ExportTour(const std::string& dir, const std::string& format, const std::string& out,
+                    std::optional<std::pair<int, int>> size, std::size_t points, bool force) {
+  pipeline::ExportRequest request;
+  const auto f = ValueOf(pipeline::kExportFormatNames, format);
+  if (!f) {
+    throw InputError("format must be one of " + JoinNames(pipeline::kExportFormatNames, ", ") +
+                         ", not '" + format + "'",
+                     "format");
+  }
+  request.format = *f;
+  request.out = out;
+  request.force = force;
+  request.points = points;
+  if (size) {
+    request.width = size->first;
+    request.height = size->second;
+  }
+  pipeline::ExportResult r;
+  {
+    py::gil_scoped_release release;
+    r = pipeline::ExportTour(dir, request);
+  }
+  py::dict d;
+  d["out"] = r.out;
+  d["poses"] = r.poses;
+  d["images"] = r.images;
+  d["points"] = r.points;
+  return d;
+}
+
 // Continues a stopped tour (`explore --resume DIR`).
 py::dict Resume(const std::string& dir, std::optional<int> threads) {
   pipeline::ResumeOverrides overrides;
@@ -602,6 +634,9 @@ PYBIND11_MODULE(_autotour, m) {
   m.def("from_arrays", &FromArrays, py::arg("xyz"), py::arg("rgb"), py::arg("name"),
         py::arg("drop_invalid"), py::arg("no_lod"),
         "A scan of NumPy points (see autotour.Scan.from_arrays)");
+  m.def("export_tour", &ExportTour, py::arg("dir"), py::arg("format"), py::arg("out"),
+        py::arg("size"), py::arg("points"), py::arg("force"),
+        "Exports a tour (see autotour.Tour.export)");
   m.def("resume", &Resume, py::arg("dir"), py::arg("threads"),
         "Continues a stopped tour (see autotour.resume)");
 

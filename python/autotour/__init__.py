@@ -224,6 +224,16 @@ class Tour:
             self._tmp = None
         return self.out
 
+    def export(self, format, out, size=None, points=100000, force=False):
+        """Writes this tour for other tools, as `autotour export` does (docs/formats.md, "Exports"):
+        format "colmap" or "nerfstudio" (a directory: the views rendered along the path at `size`,
+        (W, H), default the tour's, and the model), "open3d" (a .json file), "blender" (a .py
+        script), "tum" or "csv". points: the scan points of COLMAP's points3D.txt and Blender's
+        point mesh. An existing output is refused unless force. Returns a dict: out, poses,
+        images, points."""
+        return _autotour.export_tour(self.out, str(format), _os.fspath(out),
+                                     None if size is None else tuple(size), int(points), bool(force))
+
     @property
     def trajectory(self):
         if self._trajectory is None:

@@ -65,6 +65,21 @@ def test_up_auto_is_the_clis_and_a_given_up_is_kept(tmp_path, scan):
         scan.explore(steps=2, out=tmp_path / "bad", up="down")
 
 
+def test_export_equals_cli(binary, tmp_path, scan):
+    tour = scan.explore(steps=4, out=tmp_path / "tour", start=(1.0, 2.5, 1.6, 0, 0))
+    r = tour.export("colmap", tmp_path / "py", size=(160, 120), points=1000)
+    assert r["poses"] == 4 and r["images"] == 4 and 0 < r["points"] <= 1000
+    run_cli(binary, "export", tmp_path / "tour", "--format", "colmap", "--size", "160x120",
+            "--points", 1000, "-o", tmp_path / "cli")
+    for name in ("cameras.txt", "images.txt", "points3D.txt"):
+        assert read(tmp_path / "py" / "sparse" / "0" / name) == read(tmp_path / "cli" / "sparse" / "0" / name)
+    assert read(tmp_path / "py" / "images" / "000003.png") == read(tmp_path / "cli" / "images" / "000003.png")
+    with pytest.raises(autotour.InputError, match="format must be one of"):
+        tour.export("ply", tmp_path / "x")
+    with pytest.raises(autotour.InputError, match="exists"):
+        tour.export("colmap", tmp_path / "py")
+
+
 def test_tour_with_options_equals_cli(binary, tmp_path, room, scan):
     run_cli(binary, "explore", room, "--steps", 40, "--out", tmp_path / "cli", "--no-video", "--no-report",
             "--start", "1.0,1.0,1.5,30.0,-10.0", "--mode", "max", "--flow", "2", "--size", "160x120", "--fov", "70")
