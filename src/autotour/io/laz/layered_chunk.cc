@@ -783,7 +783,7 @@ struct LayeredChunkDecoder::State {
   std::uint32_t count = 0;
   std::uint32_t decoded = 0;
   bool coded = false;  // the chunk has a layer table (not a lone raw point)
-  const std::string* where = nullptr;
+  std::string where;   // a copy: the item decoders and the overrun checks outlive Begin's argument
   std::optional<Point14Decoder> point;
   std::optional<RgbDecoder> rgb;
   std::optional<BytesDecoder> bytes;
@@ -815,7 +815,7 @@ void LayeredChunkDecoder::Begin(std::span<const std::uint8_t> chunk, std::uint32
   // Next() decodes nothing until Begin() has succeeded (a throw below leaves an empty chunk).
   s.count = 0;
   s.decoded = 0;
-  s.where = &where;
+  s.where = where;
   if (count == 0) return;
   const std::size_t record_length = s.record_length;
   std::vector<Layer>& layers = s.layers;
@@ -885,7 +885,7 @@ void LayeredChunkDecoder::Begin(std::span<const std::uint8_t> chunk, std::uint32
   s.coded = true;
 
   // The item decoders, each on its own layers, seeded from the first record.
-  s.point.emplace(layers.data(), s.first.data(), where);
+  s.point.emplace(layers.data(), s.first.data(), s.where);
   for (const ItemLayout& item : s.items) {
     if (item.kind == Kind::kRgb || item.kind == Kind::kRgbNir) {
       Layer* nir = item.kind == Kind::kRgbNir ? &layers[item.first_layer + 1] : nullptr;
@@ -922,10 +922,10 @@ void LayeredChunkDecoder::Next(std::uint32_t n, std::uint8_t* records) {
     if (s.bytes) s.bytes->Decode(s.point->channel(), out + s.bytes_offset);
     // Wave packets are not decoded: zeros ("no waveform"), as for the first point.
     if (s.wave) std::memset(out + s.wave_offset, 0, kWavePacketSize);
-    if (s.decoded % kOverrunCheckPoints == 0) CheckOverrun(s.layers, s.decoded, s.count, *s.where);
+    if (s.decoded % kOverrunCheckPoints == 0) CheckOverrun(s.layers, s.decoded, s.count, s.where);
     ++s.decoded;
   }
-  if (s.coded && s.decoded == s.count) CheckOverrun(s.layers, s.count, s.count, *s.where);
+  if (s.coded && s.decoded == s.count) CheckOverrun(s.layers, s.count, s.count, s.where);
 }
 
 void DecodeLayeredChunk(const LaszipInfo& info, std::span<const std::uint8_t> chunk,

@@ -63,8 +63,8 @@ class LayeredChunkDecoder {
 
   // Starts a chunk of `count` points: `chunk` is exactly its bytes (from the chunk table or the
   // COPC hierarchy), `count` the point count the file's index gives it. Reads and checks its
-  // first record, point count and layer table; throws InputError (with `where`, which must
-  // outlive the chunk's decode) when the sizes do not add up or the count disagrees.
+  // first record, point count and layer table; throws InputError (with `where`, kept for the
+  // messages of Next) when the sizes do not add up or the count disagrees.
   void Begin(std::span<const std::uint8_t> chunk, std::uint32_t count, const std::string& where);
   // Decodes the chunk's next `n` points (at most those left) into `records` (n * record_length
   // bytes). Throws InputError when a layer ends before its points do.
