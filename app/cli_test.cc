@@ -68,23 +68,23 @@ void ExpectInputError(const Result& r, const std::string& file, const std::strin
 }
 
 TEST(Cli, MissingFile) {
-  ExpectInputError(RunAutotour("info /nonexistent/scan.ply"), "/nonexistent/scan.ply",
+  ExpectInputError(RunAutotour("info --no-suggest /nonexistent/scan.ply"), "/nonexistent/scan.ply",
                    "no such file");
 }
 
 TEST(Cli, Directory) {
   const std::string d = testing::MakeTempDir();
-  ExpectInputError(RunAutotour("info " + Quote(d)), d, "directory");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(d)), d, "directory");
 }
 
 TEST(Cli, EmptyFile) {
   const std::string f = testing::WriteTempFile("empty.ply", "");
-  ExpectInputError(RunAutotour("info " + Quote(f)), f, "empty");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f)), f, "empty");
 }
 
 TEST(Cli, UnknownFormat) {
   const std::string f = testing::WriteTempFile("scan.xyzw", "1 2 3\n");
-  ExpectInputError(RunAutotour("info " + Quote(f)), f, "unknown point-cloud format");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f)), f, "unknown point-cloud format");
 }
 
 TEST(Cli, GarbageBytes) {
@@ -94,7 +94,7 @@ TEST(Cli, GarbageBytes) {
   for (const char* name : {"g.ply", "g.las", "g.pcd", "g.xyz", "g.pts"}) {
     const std::string f =
         testing::WriteTempFile(name, (std::string(name) == "g.ply" ? "ply\n" : "") + bytes);
-    ExpectInputError(RunAutotour("info " + Quote(f)), f);
+    ExpectInputError(RunAutotour("info --no-suggest " + Quote(f)), f);
   }
 }
 
@@ -116,23 +116,23 @@ std::string PlyWithPoints(int declared, const std::vector<std::array<float, 3>>&
 
 TEST(Cli, TruncatedBody) {
   const std::string f = testing::WriteTempFile("t.ply", PlyWithPoints(3, {{1, 2, 3}, {4, 5, 6}}));
-  ExpectInputError(RunAutotour("info " + Quote(f)), f, "truncated");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f)), f, "truncated");
 }
 
 TEST(Cli, HeaderLyingAboutCounts) {
   const std::string f = testing::WriteTempFile("l.ply", PlyWithPoints(2000000000, {{1, 2, 3}}));
-  ExpectInputError(RunAutotour("info " + Quote(f)), f);
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f)), f);
 }
 
 TEST(Cli, NonFiniteCoordinates) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::string f1 =
       testing::WriteTempFile("nan.ply", PlyWithPoints(2, {{1, 2, 3}, {nan, 0, 0}}));
-  ExpectInputError(RunAutotour("info " + Quote(f1)), f1, "non-finite");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f1)), f1, "non-finite");
   const std::string f2 = testing::WriteTempFile("inf.xyz", "1 2 3\n4 inf 6\n");
-  ExpectInputError(RunAutotour("info " + Quote(f2)), f2, "non-finite");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(f2)), f2, "non-finite");
   // --drop-invalid keeps the finite points and counts the others.
-  const Result r = RunAutotour("info --json --drop-invalid " + Quote(f1));
+  const Result r = RunAutotour("info --no-suggest --json --drop-invalid " + Quote(f1));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["points"], 1);
@@ -148,7 +148,8 @@ TEST(Cli, BadArguments) {
 }
 
 TEST(Cli, InfoJsonOnTheSampleScene) {
-  const Result r = RunAutotour("info --json " + Quote(testing::SourcePath("data/sample/room.ply")));
+  const Result r =
+      RunAutotour("info --no-suggest --json " + Quote(testing::SourcePath("data/sample/room.ply")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"format", "points", "dropped", "bbox_min", "bbox_max", "has_color",
@@ -168,7 +169,7 @@ TEST(Cli, LodCacheIsBuiltLoadedAndRebuilt) {
   const std::string dir = testing::MakeTempDir();
   const std::string scene = Quote(testing::SourcePath("data/sample/room.ply"));
   const std::string cache = " --cache " + Quote(dir + "/cache");
-  Result r = RunAutotour("info --json " + scene + cache);
+  Result r = RunAutotour("info --no-suggest --json " + scene + cache);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   ASSERT_TRUE(j["lod"].is_object());
@@ -179,7 +180,7 @@ TEST(Cli, LodCacheIsBuiltLoadedAndRebuilt) {
   EXPECT_EQ(file.rfind(dir + "/cache/room.ply-", 0), 0u) << file;
   EXPECT_GT(j["lod"]["cache_bytes"].get<double>(), 284665.0 * 16);
   EXPECT_EQ(j["points"], 284665);
-  r = RunAutotour("info --json " + scene + cache);
+  r = RunAutotour("info --no-suggest --json " + scene + cache);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["lod"]["cache_status"], "loaded");
@@ -190,12 +191,12 @@ TEST(Cli, LodCacheIsBuiltLoadedAndRebuilt) {
     f.seekp(5000);
     f.put('\x7f');
   }
-  r = RunAutotour("info --json " + scene + cache);
+  r = RunAutotour("info --no-suggest --json " + scene + cache);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_NE(j["lod"]["cache_status"].get<std::string>().find("corrupt"), std::string::npos)
       << j["lod"];
-  r = RunAutotour("info --json --no-lod " + scene);
+  r = RunAutotour("info --no-suggest --json --no-lod " + scene);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(nlohmann::json::parse(r.out)["lod"].is_null());
   // render: the LOD view and the every-point view of the sample room.
@@ -217,7 +218,7 @@ TEST(Cli, PeerCorpusNeverCrashes) {
   for (const auto& e : std::filesystem::recursive_directory_iterator(*dir + "/peer_pdal")) {
     if (!e.is_regular_file() || e.path().extension() == ".md") continue;
     const std::string f = e.path().string();
-    const Result r = RunAutotour("info --json " + Quote(f));
+    const Result r = RunAutotour("info --no-suggest --json " + Quote(f));
     ++files;
     if (r.exit_code == 0) {
       EXPECT_TRUE(nlohmann::json::accept(r.out)) << f;
@@ -235,13 +236,13 @@ TEST(Cli, PeerCorpusNeverCrashes) {
 TEST(CliE57, InfoListsScansAndScanSelectsOne) {
   AT_SHARED_DATA_OR_SKIP(lion, "peer_e57/lion_takanawa_3scans.e57");
   AT_SHARED_DATA_OR_SKIP(ab, "peer_e57/pdal_A_B.e57");
-  const Result text = RunAutotour("info --no-lod " + Quote(lion));
+  const Result text = RunAutotour("info --no-suggest --no-lod " + Quote(lion));
   ASSERT_EQ(text.exit_code, 0) << text.err;
   EXPECT_THAT(text.out, ::testing::HasSubstr("format      e57 1.0 (3 scans)"));
   EXPECT_THAT(text.out, ::testing::HasSubstr(
                             "scan 1      'station 2': 78241 records, 78241 points read, pose q "
                             "(w x y z) 0.865893504 0.00872620322 0.0151142273 -0.499923848"));
-  const Result one = RunAutotour("info --no-lod --json --scan 1 " + Quote(lion));
+  const Result one = RunAutotour("info --no-suggest --no-lod --json --scan 1 " + Quote(lion));
   ASSERT_EQ(one.exit_code, 0) << one.err;
   const nlohmann::json j = nlohmann::json::parse(one.out);
   EXPECT_EQ(j["points"], 78241);
@@ -249,10 +250,10 @@ TEST(CliE57, InfoListsScansAndScanSelectsOne) {
   EXPECT_EQ(j["scans"][0]["selected"], false);
   EXPECT_EQ(j["scans"][1]["points"], 78241);
   EXPECT_EQ(j["scans"][2]["records"], 113218);
-  ExpectInputError(RunAutotour("info --no-lod --scan 3 " + Quote(lion)), lion,
+  ExpectInputError(RunAutotour("info --no-suggest --no-lod --scan 3 " + Quote(lion)), lion,
                    "--scan 3: the E57 file has 3 scans (0 to 2)");
   auto points = [&](const std::string& extra) {
-    const Result r = RunAutotour("info --no-lod --json " + extra + Quote(ab));
+    const Result r = RunAutotour("info --no-suggest --no-lod --json " + extra + Quote(ab));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return nlohmann::json::parse(r.out)["points"].get<int>();
   };
@@ -262,26 +263,26 @@ TEST(CliE57, InfoListsScansAndScanSelectsOne) {
   // A scan of its own is also a cache of its own.
   const std::string cache = testing::MakeTempDir();
   const Result lod0 =
-      RunAutotour("info --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
+      RunAutotour("info --no-suggest --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
   const Result lod2 =
-      RunAutotour("info --json --scan 2 --cache " + Quote(cache) + " " + Quote(lion));
+      RunAutotour("info --no-suggest --json --scan 2 --cache " + Quote(cache) + " " + Quote(lion));
   ASSERT_EQ(lod0.exit_code, 0) << lod0.err;
   ASSERT_EQ(lod2.exit_code, 0) << lod2.err;
   EXPECT_EQ(nlohmann::json::parse(lod0.out)["points"], 150530);
   EXPECT_EQ(nlohmann::json::parse(lod2.out)["points"], 113218);
   const Result again =
-      RunAutotour("info --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
+      RunAutotour("info --no-suggest --json --scan 0 --cache " + Quote(cache) + " " + Quote(lion));
   const nlohmann::json a = nlohmann::json::parse(again.out);
   EXPECT_EQ(a["points"], 150530);
   EXPECT_EQ(a["lod"]["cache_status"], "loaded");
   EXPECT_EQ(a["scans"][0]["points"], 150530);  // the listing survives the cache
   // --scan is for E57 files alone, and an index.
   AT_SHARED_DATA_OR_SKIP(ply, "statue_lion_takanawa/lion_takanawa.ply");
-  ExpectInputError(RunAutotour("info --no-lod --scan 0 " + Quote(ply)), ply,
+  ExpectInputError(RunAutotour("info --no-suggest --no-lod --scan 0 " + Quote(ply)), ply,
                    "--scan 0 selects a scan of an E57 file; this file is not E57");
   for (const char* bad : {"-1", "one"}) {
     ExpectInputError(
-        RunAutotour("info --no-lod --scan " + std::string(bad) + " " + Quote(lion)),
+        RunAutotour("info --no-suggest --no-lod --scan " + std::string(bad) + " " + Quote(lion)),
         "run 'autotour --help'",
         "--scan: a scan index is 0 or more (as `info` lists the scans), not " + std::string(bad));
   }
@@ -313,7 +314,7 @@ TEST(CliE57, DamagedFilesAreOneLineErrors) {
   for (const auto& e : std::filesystem::directory_iterator(*dir + "/peer_e57")) {
     if (e.path().extension() != ".e57") continue;
     const std::string f = e.path().string();
-    const Result r = RunAutotour("info --no-lod --json " + Quote(f));
+    const Result r = RunAutotour("info --no-suggest --no-lod --json " + Quote(f));
     if (r.exit_code == 0) {
       EXPECT_TRUE(nlohmann::json::accept(r.out)) << f;
       ++loaded;
@@ -328,20 +329,20 @@ TEST(CliE57, DamagedFilesAreOneLineErrors) {
   ASSERT_EQ(a4.size(), 4096u);
   for (std::size_t n : {8, 47, 48, 1023, 1024, 2048, 3000, 4095}) {
     const std::string f = testing::WriteTempFile("cut.e57", a4.substr(0, n));
-    ExpectInputError(RunAutotour("info --no-lod " + Quote(f)), f);
+    ExpectInputError(RunAutotour("info --no-suggest --no-lod " + Quote(f)), f);
   }
   std::string random(8192, '\0');
   std::mt19937 rng(57);
   for (char& c : random) c = static_cast<char>(rng());
   const std::string r1 = testing::WriteTempFile("random.e57", random);
-  ExpectInputError(RunAutotour("info --no-lod " + Quote(r1)), r1);
+  ExpectInputError(RunAutotour("info --no-suggest --no-lod " + Quote(r1)), r1);
   const std::string r2 = testing::WriteTempFile("random.bin", "ASTM-E57" + random);
-  ExpectInputError(RunAutotour("info --no-lod " + Quote(r2)), r2);
+  ExpectInputError(RunAutotour("info --no-suggest --no-lod " + Quote(r2)), r2);
   // A header that lies about the file length.
   std::string lying = a4;
   lying[16] = 0x10;
   const std::string r3 = testing::WriteTempFile("lying.e57", lying);
-  ExpectInputError(RunAutotour("info --no-lod " + Quote(r3)), r3, "CRC-32C");
+  ExpectInputError(RunAutotour("info --no-suggest --no-lod " + Quote(r3)), r3, "CRC-32C");
 }
 
 // A COPC file opens through its own hierarchy: `info` shows its levels and nodes and says so, and
@@ -349,7 +350,7 @@ TEST(CliE57, DamagedFilesAreOneLineErrors) {
 TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
   AT_SHARED_DATA_OR_SKIP(f, "peer_pdal/copc/lone-star.copc.laz");
   const std::string cache = testing::MakeTempDir();
-  const Result r = RunAutotour("info " + Quote(f) + " --cache " + Quote(cache));
+  const Result r = RunAutotour("info --no-suggest " + Quote(f) + " --cache " + Quote(cache));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, ::testing::HasSubstr("format      copc (las 1.4 pdrf 6)"));
   EXPECT_THAT(r.out, ::testing::HasSubstr("points      518862\n"));
@@ -357,14 +358,14 @@ TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
                                           "level 58393 105600 354869, nodes per level 1 4 10\n"));
   EXPECT_THAT(r.out, ::testing::HasSubstr("lod source  the file's own COPC hierarchy: 1 page"));
   EXPECT_TRUE(std::filesystem::is_empty(cache));
-  const Result j = RunAutotour("info --json " + Quote(f));
+  const Result j = RunAutotour("info --no-suggest --json " + Quote(f));
   ASSERT_EQ(j.exit_code, 0) << j.err;
   const nlohmann::json lod = nlohmann::json::parse(j.out)["lod"];
   EXPECT_EQ(lod["source"], "copc");
   EXPECT_EQ(lod["copc"]["pages"], 1);
   EXPECT_NEAR(lod["copc"]["halfsize"].get<double>(), 20.38, 0.01);
   // --no-lod: every point, read as the LAZ 1.4 file it also is.
-  const Result flat = RunAutotour("info --no-lod " + Quote(f));
+  const Result flat = RunAutotour("info --no-suggest --no-lod " + Quote(f));
   ASSERT_EQ(flat.exit_code, 0) << flat.err;
   EXPECT_THAT(flat.out, ::testing::HasSubstr("points      518862\n"));
   EXPECT_THAT(flat.out, ::testing::HasSubstr("lod         off (--no-lod)"));
@@ -372,7 +373,7 @@ TEST(Cli, CopcInfoShowsTheFilesOwnHierarchy) {
   // ReadCopcOctree.DamagedRealFilesGiveOneClearLine.
   const std::string bytes = ReadFile(f);
   const std::string t = testing::WriteTempFile("t.copc.laz", bytes.substr(0, bytes.size() / 2));
-  ExpectInputError(RunAutotour("info " + Quote(t)), t, "malformed COPC hierarchy");
+  ExpectInputError(RunAutotour("info --no-suggest " + Quote(t)), t, "malformed COPC hierarchy");
 }
 
 // Truncated, lying and garbled LAZ and COPC files (made from the peer files in a temp dir): one
@@ -389,7 +390,7 @@ TEST(Cli, DamagedLazAndCopcFilesAreOneLineErrors) {
     auto expect_error = [&](const std::string& variant, const std::string& data) {
       const std::string f = testing::WriteTempFile(variant + "-" + base, data);
       SCOPED_TRACE(variant + " " + name);
-      const Result r = RunAutotour("info " + Quote(f));
+      const Result r = RunAutotour("info --no-suggest " + Quote(f));
       // A damaged COPC node is named after the file: "(<file>, node L-X-Y-Z)".
       const std::size_t node = r.err.find(", node ");
       if (node != std::string::npos && r.err.ends_with(")\n")) {
@@ -461,6 +462,14 @@ TEST(Cli, InfoSuggestsTheUpAxisAndTheStart) {
   EXPECT_EQ(summary["options"]["camera"]["up"], s["up"]["up"]);
   const Result quiet = RunAutotour("info --no-suggest --json " + Room());
   EXPECT_FALSE(nlohmann::json::parse(quiet.out).contains("suggested"));
+  // A scan of three points: described, without a start (the suggestion never fails `info`).
+  const std::string tiny = testing::WriteTempFile(
+      "tiny.ply",
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n");
+  const Result t3 = RunAutotour("info " + Quote(tiny));
+  EXPECT_EQ(t3.exit_code, 0) << t3.err;
+  EXPECT_THAT(t3.out, ::testing::HasSubstr("start       auto: none"));
   const Result render = RunAutotour("render " + Room() + " --pose 1,2.5,1.6,0,0 --up auto -o " +
                                     Quote(testing::MakeTempDir() + "/v.png"));
   EXPECT_EQ(render.exit_code, 2);
@@ -1250,7 +1259,7 @@ TEST(CliMemory, ScanLargerThanTheMemoryLeftIsAClearError) {
   const std::string dir = testing::MakeTempDir();
   const std::string out = dir + "/tour";
   for (const std::string& command :
-       {"info " + Quote(scan),
+       {"info --no-suggest " + Quote(scan),
         "explore " + Quote(scan) + " --start 0,0,1,0,0 --steps 3 --out " + Quote(out)}) {
     ExpectInputError(RunAutotour(command, "ulimit -v 307200 && "), scan,
                      "points needs 191 MiB of memory, only");
@@ -1296,7 +1305,8 @@ TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
     ASSERT_TRUE(out.good());
   }
   auto run = [](const std::string& args) { return RunAutotour(args, "ulimit -d 131072 && "); };
-  const Result lod = run("info --json " + Quote(scan) + " --cache " + Quote(dir + "/cache"));
+  const Result lod =
+      run("info --no-suggest --json " + Quote(scan) + " --cache " + Quote(dir + "/cache"));
   ASSERT_EQ(lod.exit_code, 0) << lod.err;
   const auto j = nlohmann::json::parse(lod.out);
   EXPECT_EQ(j["points"], kPoints);
@@ -1306,7 +1316,7 @@ TEST(CliMemory, LodBuildsAScanLargerThanTheDataLimit) {
   EXPECT_NEAR(j["spacing"].get<double>(), 0.01, 0.004);
   EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/cache"), fs::directory_iterator()), 1)
       << "the cache only (the points' temporary files have no name)";
-  const Result heap = run("info --no-lod " + Quote(scan));
+  const Result heap = run("info --no-suggest --no-lod " + Quote(scan));
   ExpectInputError(heap, scan, "points needs 191 MiB of memory, only");
   EXPECT_THAT(heap.err, ::testing::HasSubstr("ulimit -d"));
   fs::remove_all(dir);

@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "autotour/cloud/spacing.h"
+#include "autotour/core/error.h"
 #include "autotour/pipeline/open_scan.h"
 #include "autotour/pipeline/scene_up.h"
 
@@ -31,10 +32,19 @@ int RunInfo(const InfoCommandArgs& args) {
   const io::ScanInfo& info = scan.info;
   // What explore would choose by itself (--up auto, --start auto).
   std::optional<pipeline::TourSuggestion> suggestion;
-  if (args.suggest) suggestion = pipeline::SuggestTour(scene);
+  // A scan the explorer cannot start in (a few points, a plane) still gets its description.
+  std::string no_suggestion;
+  if (args.suggest) {
+    try {
+      suggestion = pipeline::SuggestTour(scene);
+    } catch (const InputError& e) {
+      no_suggestion = e.message();
+    }
+  }
   if (args.json) {
     nlohmann::json j = pipeline::ScanJson(scan);
     if (suggestion) j["suggested"] = suggestion->Json();
+    if (!no_suggestion.empty()) j["suggested"] = {{"error", no_suggestion}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -115,6 +125,7 @@ int RunInfo(const InfoCommandArgs& args) {
       std::printf("start       auto: none (%s)\n", suggestion->why.c_str());
     }
   }
+  if (!no_suggestion.empty()) std::printf("start       auto: none (%s)\n", no_suggestion.c_str());
   for (const auto& w : info.warnings) std::printf("warning     %s\n", w.c_str());
   return 0;
 }

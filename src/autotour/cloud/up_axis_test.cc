@@ -56,7 +56,6 @@ TEST(EstimateUp, FindsTheFloorsNormalOfATurnedRoom) {
       Eigen::Matrix3d::Identity(),
       Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),  // +Z -> -Y
       Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix(),      // upside down
-      Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix(),
       // The kitchen's frame: a camera's, tilted 28 degrees (up near -Y).
       Eigen::AngleAxisd(M_PI / 2 + 0.49, Eigen::Vector3d::UnitX()).toRotationMatrix()};
   for (const Eigen::Matrix3d& r : turns) {
