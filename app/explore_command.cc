@@ -311,10 +311,11 @@ int RunResume(const ExploreArgs& args) {
         name == "--export" || name == "--export-size") {
       continue;
     }
-    throw InputError(name +
-                         " cannot be combined with --resume (the tour continues with the "
-                         "options it was started with; only --threads may be given)",
-                     name);
+    throw InputError(
+        name +
+            " cannot be combined with --resume (the tour continues with the "
+            "options it was started with; only --threads, --export and --export-size may be given)",
+        name);
   }
   pipeline::ResumeOverrides overrides;
   if (args.threads_flag->count() > 0) overrides.threads = args.threads;
@@ -441,7 +442,7 @@ void AddExploreCommand(CLI::App* app, Runner* runner) {
                   "Image size WxH of --export's rendered views (default: the tour's --size)");
   cmd->add_option("--resume", args->resume,
                   "Continue the stopped (killed or interrupted) tour in DIR with its own options "
-                  "(only --threads may be given too)")
+                  "(only --threads, --export and --export-size may be given too)")
       ->type_name("DIR");
   args->cmd = cmd;
   AddLodOptions(cmd, &args->scan);

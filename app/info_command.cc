@@ -134,8 +134,10 @@ int RunInfo(const InfoCommandArgs& args) {
 
 void AddInfoCommand(CLI::App* app, Runner* runner) {
   auto args = std::make_shared<InfoCommandArgs>();
-  CLI::App* cmd = app->add_subcommand(
-      "info", "Describe a scan: format, points, bounds, colour, spacing, level-of-detail octree");
+  CLI::App* cmd = app->add_subcommand("info",
+                                      "Describe a scan: format, points, bounds, colour, spacing, "
+                                      "level-of-detail octree, and the up "
+                                      "axis and start explore would choose");
   AddScanOptions(cmd, &args->scan);
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_flag(
