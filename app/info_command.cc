@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <numbers>
 #include <optional>
 
 #include "app/commands.h"
@@ -118,9 +117,8 @@ int RunInfo(const InfoCommandArgs& args) {
       std::printf(
           "start       auto: %.3f,%.3f,%.3f,%.1f,%.1f (entropy %.3f bits, median of the "
           "candidates %.3f)\n",
-          p.eye.x(), p.eye.y(), p.eye.z(), p.pan * 180.0 / std::numbers::pi,
-          p.tilt * 180.0 / std::numbers::pi, suggestion->start->entropy,
-          suggestion->start->entropy_median);
+          p.eye.x(), p.eye.y(), p.eye.z(), RadToDeg(p.pan), RadToDeg(p.tilt),
+          suggestion->start->entropy, suggestion->start->entropy_median);
     } else {
       std::printf("start       auto: none (%s)\n", suggestion->why.c_str());
     }

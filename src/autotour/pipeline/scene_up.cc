@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "autotour/tour/config.h"
 
@@ -14,7 +13,7 @@ namespace {
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 double DegreesFromZ(const Eigen::Vector3d& up) {
-  return std::acos(std::clamp(up.normalized().z(), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+  return RadToDeg(std::acos(std::clamp(up.normalized().z(), -1.0, 1.0)));
 }
 
 }  // namespace
@@ -89,8 +88,8 @@ nlohmann::json TourSuggestion::Json() const {
   nlohmann::json j = {{"up", up.Json()}, {"start", nullptr}};
   if (start) {
     j["start"] = {{"eye", Vec(start->pose.eye)},
-                  {"pan_deg", start->pose.pan * 180.0 / std::numbers::pi},
-                  {"tilt_deg", start->pose.tilt * 180.0 / std::numbers::pi},
+                  {"pan_deg", RadToDeg(start->pose.pan)},
+                  {"tilt_deg", RadToDeg(start->pose.tilt)},
                   {"entropy", start->entropy},
                   {"entropy_median", start->entropy_median},
                   {"coverage", start->coverage}};
